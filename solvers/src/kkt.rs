@@ -1,0 +1,337 @@
+//! The one KKT evaluator of FORMULATION §2.5. Every backend returns
+//! `(w, λ, μ, z)`; this module — never the backend — computes the residuals
+//! that reports and statuses are based on.
+//!
+//! With `r = ∇f + J_cᵀλ + J_gᵀμ − z_lo + z_hi`:
+//!
+//! * stationarity `‖r‖_∞ / s_d`, `s_d = max(1, ‖(λ, μ, z)‖₁ / (100 · count))`
+//!   (IPOPT's scaling; `count` is the number of multipliers);
+//! * primal infeasibility `max(‖c‖_∞, ‖max(g, 0)‖_∞, bound violation)`;
+//! * complementarity `max(max_i |μ_i g_i|, max_j |z_j (w_j − bound_j)|)`;
+//! * dual infeasibility `max(0, −min μ, −min z)`; a nonzero multiplier of an
+//!   infinite bound counts here too (the bound does not exist).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_finite, check_len, EvalError, Quantity};
+use crate::nlp::Nlp;
+use crate::result::Multipliers;
+
+/// Convergence tolerances: a point is converged when its primal
+/// infeasibility and its (scaled) stationarity are within these.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Tolerances {
+    /// Largest admissible scaled constraint or bound violation.
+    pub primal: f64,
+    /// Largest admissible scaled stationarity residual.
+    pub stationarity: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Self {
+            primal: 1e-6,
+            stationarity: 1e-6,
+        }
+    }
+}
+
+impl Tolerances {
+    /// Checks that both tolerances are finite and positive.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [("primal", self.primal), ("stationarity", self.stationarity)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} must be finite and > 0, got {v}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The KKT residuals at a point with its multipliers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct KktResiduals {
+    pub objective: f64,
+    /// `‖r‖_∞ / s_d`.
+    pub stationarity: f64,
+    /// `‖r‖_∞`.
+    pub stationarity_unscaled: f64,
+    /// The scaling `s_d ≥ 1`.
+    pub dual_scaling: f64,
+    pub primal_infeasibility: f64,
+    pub max_eq_violation: f64,
+    pub max_ineq_violation: f64,
+    pub max_bound_violation: f64,
+    /// `max(complementarity_ineq, complementarity_bound)`.
+    pub complementarity: f64,
+    pub complementarity_ineq: f64,
+    pub complementarity_bound: f64,
+    pub dual_infeasibility: f64,
+    /// Index of the worst equality row, if any row is violated.
+    pub worst_eq: Option<usize>,
+    /// Index of the worst inequality row, if any row is violated.
+    pub worst_ineq: Option<usize>,
+    /// Index of the worst bound, if any bound is violated.
+    pub worst_bound: Option<usize>,
+    /// Index of the largest stationarity entry.
+    pub worst_stationarity: Option<usize>,
+}
+
+impl KktResiduals {
+    /// IPOPT's "overall NLP error": the largest of stationarity, primal
+    /// infeasibility, complementarity and dual infeasibility.
+    pub fn overall_error(&self) -> f64 {
+        self.stationarity
+            .max(self.primal_infeasibility)
+            .max(self.complementarity)
+            .max(self.dual_infeasibility)
+    }
+
+    /// Whether the point counts as converged (FORMULATION §2.5).
+    pub fn is_converged(&self, tol: &Tolerances) -> bool {
+        self.primal_infeasibility <= tol.primal && self.stationarity <= tol.stationarity
+    }
+}
+
+/// Largest entry and its index (`None` if every entry is ≤ 0).
+fn max_positive(values: impl Iterator<Item = f64>) -> (f64, Option<usize>) {
+    let mut best = (0.0, None);
+    for (i, v) in values.enumerate() {
+        if v > best.0 {
+            best = (v, Some(i));
+        }
+    }
+    best
+}
+
+/// Computes the KKT residuals of `nlp` at `w` with multipliers `m`.
+pub fn evaluate(nlp: &dyn Nlp, w: &[f64], m: &Multipliers) -> Result<KktResiduals, EvalError> {
+    let d = nlp.dims();
+    check_len(Quantity::Variables, d.n_vars, w.len())?;
+    check_len(Quantity::Multipliers, d.n_eq, m.lambda.len())?;
+    check_len(Quantity::Multipliers, d.n_ineq, m.mu.len())?;
+    check_len(Quantity::Multipliers, d.n_vars, m.z_lo.len())?;
+    check_len(Quantity::Multipliers, d.n_vars, m.z_hi.len())?;
+    check_finite(Quantity::Variables, w)?;
+    for v in [&m.lambda, &m.mu, &m.z_lo, &m.z_hi] {
+        check_finite(Quantity::Multipliers, v)?;
+    }
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+
+    let objective = nlp.objective(w)?;
+    if !objective.is_finite() {
+        return Err(EvalError::NonFinite {
+            quantity: Quantity::Objective,
+            index: 0,
+        });
+    }
+    let mut c = vec![0.0; d.n_eq];
+    let mut g = vec![0.0; d.n_ineq];
+    nlp.constraints(w, &mut c, &mut g)?;
+    check_finite(Quantity::Equalities, &c)?;
+    check_finite(Quantity::Inequalities, &g)?;
+
+    // Stationarity.
+    let mut r = vec![0.0; d.n_vars];
+    nlp.lagrangian_gradient(w, 1.0, &m.lambda, &m.mu, &mut r)?;
+    check_finite(Quantity::Gradient, &r)?;
+    for j in 0..d.n_vars {
+        r[j] += m.z_hi[j] - m.z_lo[j];
+    }
+    let (stationarity_unscaled, worst_stationarity) = max_positive(r.iter().map(|v| v.abs()));
+    let count = d.n_eq + d.n_ineq + 2 * d.n_vars;
+    let l1: f64 = [&m.lambda, &m.mu, &m.z_lo, &m.z_hi]
+        .iter()
+        .flat_map(|v| v.iter())
+        .map(|v| v.abs())
+        .sum();
+    let dual_scaling = if count == 0 {
+        1.0
+    } else {
+        (l1 / (100.0 * count as f64)).max(1.0)
+    };
+
+    // Primal infeasibility.
+    let (max_eq_violation, worst_eq) = max_positive(c.iter().map(|v| v.abs()));
+    let (max_ineq_violation, worst_ineq) = max_positive(g.iter().copied());
+    let (max_bound_violation, worst_bound) =
+        max_positive((0..d.n_vars).map(|j| (lo[j] - w[j]).max(w[j] - hi[j])));
+
+    // Complementarity and multiplier signs.
+    let complementarity_ineq = m
+        .mu
+        .iter()
+        .zip(&g)
+        .map(|(mu, g)| (mu * g).abs())
+        .fold(0.0, f64::max);
+    let mut complementarity_bound: f64 = 0.0;
+    let mut dual_infeasibility: f64 = 0.0;
+    for v in m.mu.iter() {
+        dual_infeasibility = dual_infeasibility.max(-v);
+    }
+    for j in 0..d.n_vars {
+        for (z, bound) in [(m.z_lo[j], lo[j]), (m.z_hi[j], hi[j])] {
+            dual_infeasibility = dual_infeasibility.max(-z);
+            if bound.is_finite() {
+                complementarity_bound = complementarity_bound.max((z * (w[j] - bound)).abs());
+            } else {
+                dual_infeasibility = dual_infeasibility.max(z.abs());
+            }
+        }
+    }
+
+    Ok(KktResiduals {
+        objective,
+        stationarity: stationarity_unscaled / dual_scaling,
+        stationarity_unscaled,
+        dual_scaling,
+        primal_infeasibility: max_eq_violation
+            .max(max_ineq_violation)
+            .max(max_bound_violation),
+        max_eq_violation,
+        max_ineq_violation,
+        max_bound_violation,
+        complementarity: complementarity_ineq.max(complementarity_bound),
+        complementarity_ineq,
+        complementarity_bound,
+        dual_infeasibility,
+        worst_eq,
+        worst_ineq,
+        worst_bound,
+        worst_stationarity,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testproblems::{EqualityQp, Hs071, MixedQp, Reference};
+
+    fn at_solution(p: &dyn Reference) -> (Vec<f64>, Multipliers) {
+        (p.solution(), p.multipliers())
+    }
+
+    fn assert_clean(p: &dyn Reference, tol: f64) -> KktResiduals {
+        let (w, m) = at_solution(p);
+        let k = evaluate(p.nlp(), &w, &m).unwrap();
+        assert!(k.stationarity <= tol, "{}: stationarity {}", p.name(), k.stationarity);
+        assert!(k.primal_infeasibility <= tol, "{}: primal {}", p.name(), k.primal_infeasibility);
+        assert!(k.complementarity <= tol, "{}: compl {}", p.name(), k.complementarity);
+        assert_eq!(k.dual_infeasibility, 0.0);
+        assert!((k.objective - p.optimal_objective()).abs() <= tol);
+        k
+    }
+
+    #[test]
+    fn residuals_vanish_at_known_solutions() {
+        assert_clean(&Hs071::new(), 1e-6);
+        assert_clean(&EqualityQp::new(), 1e-14);
+        assert_clean(&MixedQp::new(), 1e-14);
+    }
+
+    #[test]
+    fn perturbed_point_shows_in_primal_and_stationarity() {
+        let p = MixedQp::new();
+        let (mut w, m) = at_solution(&p);
+        w[0] += 1e-3; // breaks x1 + x2 + x3 = 1 and stationarity in x1
+        let k = evaluate(&p, &w, &m).unwrap();
+        assert!((k.max_eq_violation - 1e-3).abs() < 1e-12);
+        assert_eq!(k.worst_eq, Some(0));
+        assert!((k.stationarity - 1e-3).abs() < 1e-12);
+        assert_eq!(k.worst_stationarity, Some(0));
+        assert_eq!(k.max_ineq_violation, 0.0);
+        assert_eq!(k.max_bound_violation, 0.0);
+    }
+
+    #[test]
+    fn perturbed_inequality_multiplier_shows_in_stationarity() {
+        let p = MixedQp::new();
+        let (w, mut m) = at_solution(&p);
+        m.mu[0] += 0.05;
+        let k = evaluate(&p, &w, &m).unwrap();
+        assert!(k.primal_infeasibility < 1e-14);
+        assert!((k.stationarity - 0.05).abs() < 1e-12);
+        assert_eq!(k.worst_stationarity, Some(1)); // g = −x2 acts on x2
+        assert!(k.complementarity < 1e-14); // the row is active: g = 0
+    }
+
+    #[test]
+    fn wrong_sign_multiplier_is_dual_infeasible_and_inactive_one_breaks_complementarity() {
+        let p = MixedQp::new();
+        let (mut w, mut m) = at_solution(&p);
+        m.mu[0] = -0.2;
+        let k = evaluate(&p, &w, &m).unwrap();
+        assert!((k.dual_infeasibility - 0.2).abs() < 1e-15);
+        // Move x2 off its inequality (feasibly) with the multiplier kept.
+        let (_, m0) = at_solution(&p);
+        m = m0;
+        w[1] = 0.1;
+        w[0] = 0.2;
+        let k = evaluate(&p, &w, &m).unwrap();
+        assert!((k.complementarity_ineq - 0.2 * 0.1).abs() < 1e-15);
+        assert_eq!(k.primal_infeasibility, 0.0);
+    }
+
+    #[test]
+    fn bound_multiplier_perturbations_are_located() {
+        let p = MixedQp::new();
+        let (mut w, mut m) = at_solution(&p);
+        m.z_hi[2] += 0.01;
+        let k = evaluate(&p, &w, &m).unwrap();
+        assert!((k.stationarity - 0.01).abs() < 1e-12);
+        assert_eq!(k.worst_stationarity, Some(2));
+        w[2] = 0.75; // past the bound x3 ≤ 0.7
+        let k = evaluate(&p, &w, &m).unwrap();
+        assert!((k.max_bound_violation - 0.05).abs() < 1e-12);
+        assert_eq!(k.worst_bound, Some(2));
+        assert!(k.complementarity_bound > 0.0);
+        // A multiplier on an infinite bound is not admissible.
+        let (w, mut m) = at_solution(&p);
+        m.z_lo[0] = 0.3;
+        let k = evaluate(&p, &w, &m).unwrap();
+        assert!(k.dual_infeasibility >= 0.3);
+    }
+
+    #[test]
+    fn hs071_perturbations_are_positive() {
+        let p = Hs071::new();
+        let (mut w, mut m) = at_solution(&p);
+        m.lambda[0] *= 1.1;
+        let k = evaluate(&p, &w, &m).unwrap();
+        assert!(k.stationarity > 1e-3);
+        w[3] += 1e-2;
+        let k = evaluate(&p, &w, &m).unwrap();
+        assert!(k.max_eq_violation > 1e-2);
+    }
+
+    #[test]
+    fn large_multipliers_are_scaled() {
+        let p = EqualityQp::new();
+        let (w, mut m) = at_solution(&p);
+        // count = 1 + 0 + 2·3 = 7 multipliers; ‖·‖₁ = 7e5 gives s_d = 1000.
+        m.lambda[0] = 7e5;
+        let k = evaluate(&p, &w, &m).unwrap();
+        assert!((k.dual_scaling - 1000.0).abs() < 1e-9);
+        assert!((k.stationarity - k.stationarity_unscaled / 1000.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn non_finite_inputs_are_typed_errors() {
+        let p = Hs071::new();
+        let (mut w, m) = at_solution(&p);
+        w[1] = f64::NAN;
+        assert_eq!(
+            evaluate(&p, &w, &m).unwrap_err(),
+            EvalError::NonFinite {
+                quantity: Quantity::Variables,
+                index: 1
+            }
+        );
+        let w = vec![1.0; 3];
+        assert!(matches!(
+            evaluate(&p, &w, &m),
+            Err(EvalError::Dimension { .. })
+        ));
+    }
+}

@@ -1,0 +1,34 @@
+//! # trajbench-solvers
+//!
+//! The solver side of trajbench. This crate knows nothing of robots: it
+//! defines the nonlinear program (NLP)
+//!
+//! ```text
+//!     min f(w)   s.t.  c(w) = 0,  g(w) ≤ 0,  lo ≤ w ≤ hi
+//! ```
+//!
+//! as the [`Nlp`] trait (FORMULATION §2.4), the evaluation-counting wrapper
+//! [`Counted`], the result that every backend returns ([`SolveResult`]), the
+//! one KKT evaluator that every backend is judged by ([`kkt::evaluate`],
+//! FORMULATION §2.5), a derivative checker and a bank of small reference NLPs
+//! with known solutions ([`testproblems`]).
+
+pub mod counting;
+pub mod derivative_check;
+pub mod error;
+pub mod kkt;
+pub mod nlp;
+pub mod observer;
+pub mod result;
+pub mod sparse;
+pub mod testproblems;
+
+pub use counting::Counted;
+pub use error::{EvalError, Quantity};
+pub use kkt::{KktResiduals, Tolerances};
+pub use nlp::{JacobianStructure, LagrangianHessian, Nlp, NlpDims};
+pub use observer::{History, Observer};
+pub use result::{
+    EvalCounts, IterationRecord, Iterations, Multipliers, Phase, PhaseTimings, SolveResult, Status,
+};
+pub use sparse::SparsityPattern;

@@ -1,0 +1,52 @@
+//! A bank of small NLPs with known solutions and multipliers (as Clarabel's
+//! `tests/basic_qp.rs` or `argmin-testfunctions`), run against every backend
+//! and used to test the KKT evaluator.
+
+mod hs071;
+mod qp;
+mod rosenbrock;
+
+pub use hs071::Hs071;
+pub use qp::{EqualityQp, MixedQp};
+pub use rosenbrock::BoundedRosenbrock;
+
+use crate::nlp::Nlp;
+use crate::result::Multipliers;
+
+/// A reference problem: an NLP with its known optimum.
+pub trait Reference: Nlp {
+    fn name(&self) -> &'static str;
+    fn nlp(&self) -> &dyn Nlp;
+    /// The optimal point `w*`.
+    fn solution(&self) -> Vec<f64>;
+    /// The multipliers at `w*` (FORMULATION §2.5 convention).
+    fn multipliers(&self) -> Multipliers;
+    /// `f(w*)`.
+    fn optimal_objective(&self) -> f64;
+}
+
+/// Every reference problem of the bank.
+pub fn all() -> Vec<Box<dyn Reference>> {
+    vec![
+        Box::new(Hs071::new()),
+        Box::new(EqualityQp::new()),
+        Box::new(MixedQp::new()),
+        Box::new(BoundedRosenbrock::new()),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::derivative_check::check_first_derivatives;
+
+    #[test]
+    fn reference_derivatives_agree_with_finite_differences() {
+        for p in all() {
+            for w in [p.initial_point(), p.solution()] {
+                let r = check_first_derivatives(p.nlp(), &w, 1e-6).unwrap();
+                assert!(r.max_rel_error() < 1e-6, "{}: {r:?}", p.name());
+            }
+        }
+    }
+}
