@@ -1,1 +1,9 @@
+//! # trajbench
+//!
+//! Multi-objective optimal trajectory planning for robot manipulators
+//! (Khoukhi 2007), and a comparison of NLP solver backends on it. This crate
+//! holds the robot models, the optimal-control problem, its transcription to
+//! the NLP interface of `trajbench-solvers`, problem files and the CLI.
+//! `../shared/FORMULATION.md` (bundled as `docs/`) states the mathematics.
 
+pub mod robot;

@@ -1,0 +1,176 @@
+//! The planar serial nR arm (FORMULATION §1.1), for any n ≥ 2.
+
+use super::{c, Real};
+
+/// A planar chain of `n` revolute joints about the plane normal. Link `i`
+/// has length `L_i`, mass `m_i`, its centre of mass at mid-link and moment of
+/// inertia `I_i` about it. Gravity `g` acts along −y.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SerialArm {
+    /// `L_i` (m).
+    pub lengths: Vec<f64>,
+    /// `m_i` (kg).
+    pub masses: Vec<f64>,
+    /// `I_i` about the centre of mass (kg m²).
+    pub inertias: Vec<f64>,
+    /// Viscous friction `F_v,i` (N m s).
+    pub viscous_friction: Vec<f64>,
+    /// Coulomb friction `F_c,i` (N m).
+    pub coulomb_friction: Vec<f64>,
+    /// `ε_c` of the smoothed sign `tanh(q̇/ε_c)` (rad/s).
+    pub coulomb_smoothing: f64,
+    /// Gravitational acceleration along −y (m/s²).
+    pub gravity: f64,
+    /// Gear ratios `n_i` (1 = direct drive).
+    pub gear_ratio: Vec<f64>,
+    /// Rotor inertias `J_m,i` (kg m²).
+    pub rotor_inertia: Vec<f64>,
+    /// Rotor viscous damping `b_m,i` (N m s).
+    pub rotor_damping: Vec<f64>,
+}
+
+/// One link's kinematics during the forward recursion.
+struct LinkState<T> {
+    /// Origin (joint) of the link.
+    o: [T; 2],
+    /// `I_i α_i + p_c,i × m_i a_c,i`: the link's moment about the world origin.
+    moment: T,
+    /// `m_i a_c,i`.
+    force: [T; 2],
+}
+
+#[inline]
+fn cross<T: Real>(a: [T; 2], b: [T; 2]) -> T {
+    a[0] * b[1] - a[1] * b[0]
+}
+
+impl SerialArm {
+    pub fn dof(&self) -> usize {
+        self.lengths.len()
+    }
+
+    /// `p(q) = (Σ L_i cos θ_i, Σ L_i sin θ_i)`, `θ_i = q_1 + … + q_i` (T5.1).
+    pub fn end_effector<T: Real>(&self, q: &[T]) -> [T; 2] {
+        let (mut th, mut x, mut y) = (c::<T>(0.0), c::<T>(0.0), c::<T>(0.0));
+        for (qi, &l) in q.iter().zip(&self.lengths) {
+            th += *qi;
+            let (s, co) = th.sin_cos();
+            x += co * l;
+            y += s * l;
+        }
+        [x, y]
+    }
+
+    /// Walks the chain base to tip and hands each link's state to `visit`.
+    /// The base is given the upward acceleration `g` so that gravity enters
+    /// the inertial forces (the usual Newton–Euler device).
+    fn forward<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], g: f64, mut visit: impl FnMut(usize, &LinkState<T>)) {
+        let z = c::<T>(0.0);
+        let (mut th, mut om, mut al) = (z, z, z);
+        let mut o = [z, z];
+        let mut a_o = [z, c::<T>(g)];
+        for i in 0..self.dof() {
+            th += q[i];
+            om += qd[i];
+            al += qdd[i];
+            let (s, co) = th.sin_cos();
+            let (l, m) = (self.lengths[i], self.masses[i]);
+            let e = [co, s];
+            let nrm = [-s, co];
+            let om2 = om * om;
+            // a_c = a_o + α (L/2) n − ω² (L/2) e, and likewise at the tip.
+            let a_c = [
+                a_o[0] + (al * nrm[0] - om2 * e[0]) * (0.5 * l),
+                a_o[1] + (al * nrm[1] - om2 * e[1]) * (0.5 * l),
+            ];
+            let p_c = [o[0] + e[0] * (0.5 * l), o[1] + e[1] * (0.5 * l)];
+            let force = [a_c[0] * m, a_c[1] * m];
+            let moment = al * self.inertias[i] + cross(p_c, force);
+            visit(i, &LinkState { o, moment, force });
+            a_o = [
+                a_o[0] + (al * nrm[0] - om2 * e[0]) * l,
+                a_o[1] + (al * nrm[1] - om2 * e[1]) * l,
+            ];
+            o = [o[0] + e[0] * l, o[1] + e[1] * l];
+        }
+    }
+
+    /// Rigid-body inverse dynamics `M q̈ + C q̇ + G` of the planar chain by
+    /// Newton–Euler: the torque of joint i balances the moments of links
+    /// i..n about the joint,
+    /// `τ_i = Σ_{j≥i} [I_j α_j + (p_c,j − o_i) × m_j a_c,j]`.
+    /// The suffix sums are formed as totals minus prefixes, so that the
+    /// recursion needs no storage for any n.
+    pub fn rigid_body_torque<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], gravity: bool, tau: &mut [T]) {
+        let g = if gravity { self.gravity } else { 0.0 };
+        let z = c::<T>(0.0);
+        let (mut m_tot, mut f_tot) = (z, [z, z]);
+        self.forward(q, qd, qdd, g, |_, s| {
+            m_tot += s.moment;
+            f_tot = [f_tot[0] + s.force[0], f_tot[1] + s.force[1]];
+        });
+        let (mut m_pre, mut f_pre) = (z, [z, z]);
+        self.forward(q, qd, qdd, g, |i, s| {
+            let f = [f_tot[0] - f_pre[0], f_tot[1] - f_pre[1]];
+            tau[i] = (m_tot - m_pre) - cross(s.o, f);
+            m_pre += s.moment;
+            f_pre = [f_pre[0] + s.force[0], f_pre[1] + s.force[1]];
+        });
+    }
+
+    /// Joint torque `M q̈ + C q̇ + G + F(q̇)`, with the friction of T5.3,
+    /// `F = F_v q̇ + F_c tanh(q̇/ε_c)`, if `friction`.
+    pub fn joint_torque<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], friction: bool, tau: &mut [T]) {
+        self.rigid_body_torque(q, qd, qdd, true, tau);
+        if friction {
+            for i in 0..self.dof() {
+                tau[i] += qd[i] * self.viscous_friction[i]
+                    + (qd[i] / self.coulomb_smoothing).tanh() * self.coulomb_friction[i];
+            }
+        }
+    }
+
+    /// Motor torques `τ_m,i = τ_i/n_i + n_i J_m,i q̈_i + n_i b_m,i q̇_i`
+    /// (T5.B4–B8), friction included.
+    pub fn motor_torque<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], tau: &mut [T]) {
+        self.joint_torque(q, qd, qdd, true, tau);
+        for i in 0..self.dof() {
+            let n = self.gear_ratio[i];
+            tau[i] = tau[i] / n
+                + qdd[i] * (n * self.rotor_inertia[i])
+                + qd[i] * (n * self.rotor_damping[i]);
+        }
+    }
+
+    /// `det(J Jᵀ)` with column j of the EE Jacobian `ẑ × (p − o_j)`.
+    pub fn det_jjt<T: Real>(&self, q: &[T]) -> T {
+        let p = self.end_effector(q);
+        let z = c::<T>(0.0);
+        let (mut sxx, mut syy, mut sxy) = (z, z, z);
+        let (mut th, mut o) = (z, [z, z]);
+        for i in 0..self.dof() {
+            let jx = -(p[1] - o[1]);
+            let jy = p[0] - o[0];
+            sxx += jx * jx;
+            syy += jy * jy;
+            sxy += jx * jy;
+            th += q[i];
+            let (s, co) = th.sin_cos();
+            o = [o[0] + co * self.lengths[i], o[1] + s * self.lengths[i]];
+        }
+        sxx * syy - sxy * sxy
+    }
+
+    /// `V = g Σ m_i y_c,i`.
+    pub fn potential_energy<T: Real>(&self, q: &[T]) -> T {
+        let z = c::<T>(0.0);
+        let (mut th, mut y, mut v) = (z, z, z);
+        for i in 0..self.dof() {
+            th += q[i];
+            let s = th.sin();
+            v += (y + s * (0.5 * self.lengths[i])) * (self.masses[i] * self.gravity);
+            y += s * self.lengths[i];
+        }
+        v
+    }
+}
