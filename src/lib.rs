@@ -7,3 +7,5 @@
 //! `../shared/FORMULATION.md` (bundled as `docs/`) states the mathematics.
 
 pub mod robot;
+pub mod ocp;
+pub mod problem;

@@ -174,3 +174,45 @@ impl SerialArm {
         v
     }
 }
+
+impl SerialArm {
+    /// Inverse kinematics for a Cartesian point (FORMULATION §3): for n = 2
+    /// the two-link solution with `sign(q_2) = elbow`; for n = 3 the wrist
+    /// `p − L_3 (cos φ, sin φ)` is solved for `(q_1, q_2)` and
+    /// `q_3 = φ − q_1 − q_2`. `None` if the point (or wrist) is out of reach
+    /// or n > 3.
+    pub fn inverse_kinematics(&self, p: [f64; 2], orientation: f64, elbow: f64) -> Option<Vec<f64>> {
+        let n = self.dof();
+        let (w, l1, l2) = match n {
+            2 => (p, self.lengths[0], self.lengths[1]),
+            3 => {
+                let l3 = self.lengths[2];
+                (
+                    [p[0] - l3 * orientation.cos(), p[1] - l3 * orientation.sin()],
+                    self.lengths[0],
+                    self.lengths[1],
+                )
+            }
+            _ => return None,
+        };
+        let r2 = w[0] * w[0] + w[1] * w[1];
+        let c2 = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+        if !(-1.0..=1.0).contains(&c2) {
+            return None;
+        }
+        let q2 = elbow.signum() * c2.acos();
+        let q1 = w[1].atan2(w[0]) - (l2 * q2.sin()).atan2(l1 + l2 * q2.cos());
+        let mut q = vec![q1, q2];
+        if n == 3 {
+            q.push(orientation - q1 - q2);
+        }
+        Some(q)
+    }
+
+    /// The inner and outer radius of the reachable annulus.
+    pub fn reach_annulus(&self) -> (f64, f64) {
+        let sum: f64 = self.lengths.iter().sum();
+        let longest = self.lengths.iter().cloned().fold(0.0, f64::max);
+        ((2.0 * longest - sum).max(0.0), sum)
+    }
+}

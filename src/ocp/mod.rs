@@ -1,0 +1,9 @@
+//! The optimal-control problem (FORMULATION §2) and its initial guess (§3).
+
+pub mod guess;
+mod problem;
+
+pub use problem::{
+    Cost, Elbow, Grid, GuessProfile, GuessSpec, Interval, Limits, Problem, Quadrature, Target,
+    Task, TimeGrid, ViaPoint,
+};
