@@ -9,3 +9,4 @@
 pub mod robot;
 pub mod ocp;
 pub mod problem;
+pub mod transcription;

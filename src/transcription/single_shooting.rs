@@ -1,0 +1,463 @@
+//! The single-shooting transcription (FORMULATION §2.1): the decision
+//! variables are the controls `(v_k, h_k)`; the states come from the exact
+//! rollout of the double integrator from the fixed start.
+//!
+//! Derivatives are exact. Each step's local outputs are differentiated with
+//! respect to `z_k = (q_k, q̇_k, v_k, h_k)` by forward-mode dual numbers, 8
+//! directions at a time. Then
+//!
+//! * gradients (`∇f`, and `σ∇f + J_cᵀλ + J_gᵀμ`) by the adjoint recursion
+//!   `a_k = ω_kᵀ ∂y_k/∂x_k + a_{k+1}ᵀ ∂x_{k+1}/∂x_k`, O(N) per evaluation;
+//! * Jacobians by the forward sensitivities `S_{k+1} = ∂x_{k+1}/∂z_k [S_k; E_k]`
+//!   (dense lower block-triangular: a row of step k depends on steps 0..k).
+
+use std::cell::{RefCell, RefMut};
+
+use num_dual::DualSVec64;
+use trajbench_solvers::error::{check_finite, check_len};
+use trajbench_solvers::{EvalError, JacobianStructure, Nlp, NlpDims, Quantity, SparsityPattern};
+
+use super::layout::Layout;
+use super::rows::{self, Rows, Source};
+use super::step::{Outputs, StepModel};
+use super::TranscriptionError;
+use crate::ocp::guess::initial_controls;
+use crate::ocp::Problem;
+
+/// Directions per forward-mode pass.
+const CHUNK: usize = 8;
+type Chunk = DualSVec64<CHUNK>;
+
+/// The largest Jacobian (structural nonzeros) a transcription may declare.
+pub const MAX_JACOBIAN_NNZ: usize = 200_000_000;
+
+/// Preallocated buffers of the evaluations (reused at every call).
+struct Workspace {
+    /// The point the cached values belong to.
+    point: Vec<f64>,
+    have_values: bool,
+    have_derivatives: bool,
+    /// States `x_k = (q_k, q̇_k)`, `(N+1) × 2n`.
+    x: Vec<f64>,
+    /// Local outputs `y_k`, `N × m`.
+    y: Vec<f64>,
+    /// Local derivatives `∂y_k/∂z_k`, `N × m × (3n+1)`, row-major per step.
+    dy: Vec<f64>,
+    z: Vec<f64>,
+    zd: Vec<Chunk>,
+    yd: Vec<Chunk>,
+    /// Sensitivities `S_k = ∂x_k/∂w`, `2n × n_vars`.
+    s: Vec<f64>,
+    s_next: Vec<f64>,
+    adj: Vec<f64>,
+    omega: Vec<f64>,
+    gz: Vec<f64>,
+}
+
+/// A problem transcribed by single shooting.
+pub struct SingleShooting {
+    problem: Problem,
+    layout: Layout,
+    outputs: Outputs,
+    rows: Rows,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    structure: JacobianStructure,
+    /// Start of each row's entries in the Jacobian values.
+    eq_offsets: Vec<usize>,
+    ineq_offsets: Vec<usize>,
+    /// For each step, the rows fed by its outputs: `(output, is_eq, row)`.
+    step_rows: Vec<Vec<(usize, bool, usize)>>,
+    zeros_eq: Vec<f64>,
+    zeros_ineq: Vec<f64>,
+    ws: RefCell<Workspace>,
+}
+
+impl SingleShooting {
+    pub fn new(problem: &Problem) -> Result<Self, TranscriptionError> {
+        let n = problem.robot.dof();
+        let steps = problem.grid.steps;
+        let layout = Layout {
+            n,
+            steps,
+            grid: problem.grid.time_grid,
+        };
+        let outputs = Outputs { n };
+        let rows = rows::build(problem);
+        let nv = layout.n_vars();
+
+        // Sparsity: a row of step k depends on the columns of steps 0..=k.
+        let row_len = |src: &Source| match src {
+            Source::Local { step, .. } => layout.prefix_end(step + 1) + usize::from(layout.shared_h().is_some()),
+            Source::TotalTime => if layout.shared_h().is_some() { 1 } else { steps },
+        };
+        let nnz: usize = rows.eq.iter().chain(&rows.ineq).map(|r| row_len(&r.source)).sum();
+        if nnz > MAX_JACOBIAN_NNZ {
+            return Err(TranscriptionError::TooLarge { nnz, limit: MAX_JACOBIAN_NNZ });
+        }
+        let pattern = |list: &[rows::Row], offsets: &mut Vec<usize>| {
+            let mut p = SparsityPattern::new(list.len(), nv);
+            for (r, row) in list.iter().enumerate() {
+                offsets.push(p.nnz());
+                match row.source {
+                    Source::Local { step, .. } => {
+                        for c in 0..layout.prefix_end(step + 1) {
+                            p.push(r, c);
+                        }
+                        if let Some(h) = layout.shared_h() {
+                            p.push(r, h);
+                        }
+                    }
+                    Source::TotalTime => match layout.shared_h() {
+                        Some(h) => p.push(r, h),
+                        None => (0..steps).for_each(|k| p.push(r, layout.h_col(k))),
+                    },
+                }
+            }
+            p
+        };
+        let (mut eq_offsets, mut ineq_offsets) = (Vec::new(), Vec::new());
+        let structure = JacobianStructure {
+            eq: pattern(&rows.eq, &mut eq_offsets),
+            ineq: pattern(&rows.ineq, &mut ineq_offsets),
+        };
+        let mut step_rows = vec![Vec::new(); steps];
+        for (is_eq, list) in [(true, &rows.eq), (false, &rows.ineq)] {
+            for (r, row) in list.iter().enumerate() {
+                if let Source::Local { step, output } = row.source {
+                    step_rows[step].push((output, is_eq, r));
+                }
+            }
+        }
+
+        let mut lo = vec![f64::NEG_INFINITY; nv];
+        let mut hi = vec![f64::INFINITY; nv];
+        for k in 0..steps {
+            if let Some(a) = &problem.limits.acceleration_max {
+                for j in 0..n {
+                    lo[layout.v_col(k, j)] = -a[j];
+                    hi[layout.v_col(k, j)] = a[j];
+                }
+            }
+            lo[layout.h_col(k)] = problem.limits.step.min;
+            hi[layout.h_col(k)] = problem.limits.step.max;
+        }
+
+        let (m, ni) = (outputs.len(), outputs.n_inputs());
+        let ws = Workspace {
+            point: vec![f64::NAN; nv],
+            have_values: false,
+            have_derivatives: false,
+            x: vec![0.0; (steps + 1) * 2 * n],
+            y: vec![0.0; steps * m],
+            dy: vec![0.0; steps * m * ni],
+            z: vec![0.0; ni],
+            zd: vec![Chunk::from_re(0.0); ni],
+            yd: vec![Chunk::from_re(0.0); m],
+            s: vec![0.0; 2 * n * nv],
+            s_next: vec![0.0; 2 * n * nv],
+            adj: vec![0.0; 2 * n],
+            omega: vec![0.0; m],
+            gz: vec![0.0; ni],
+        };
+        Ok(Self {
+            problem: problem.clone(),
+            layout,
+            outputs,
+            zeros_eq: vec![0.0; rows.eq.len()],
+            zeros_ineq: vec![0.0; rows.ineq.len()],
+            rows,
+            lo,
+            hi,
+            structure,
+            eq_offsets,
+            ineq_offsets,
+            step_rows,
+            ws: RefCell::new(ws),
+        })
+    }
+
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+    pub fn rows(&self) -> &Rows {
+        &self.rows
+    }
+
+    fn model(&self) -> StepModel<'_> {
+        StepModel {
+            robot: &self.problem.robot,
+            cost: &self.problem.cost,
+            quadrature: self.problem.grid.quadrature,
+        }
+    }
+
+    /// The states `x_0..x_N` (row-major, `2n` each) and local outputs of the
+    /// rollout at `w`.
+    pub fn rollout(&self, w: &[f64]) -> Result<(Vec<f64>, Vec<f64>), EvalError> {
+        let ws = self.values(w)?;
+        Ok((ws.x.clone(), ws.y.clone()))
+    }
+
+    fn fill_z(&self, z: &mut [f64], x: &[f64], w: &[f64], k: usize) {
+        let n = self.layout.n;
+        z[..2 * n].copy_from_slice(&x[k * 2 * n..(k + 1) * 2 * n]);
+        for j in 0..n {
+            z[2 * n + j] = w[self.layout.v_col(k, j)];
+        }
+        z[3 * n] = w[self.layout.h_col(k)];
+    }
+
+    /// Rolls out at `w` unless the cache holds it.
+    fn values(&self, w: &[f64]) -> Result<RefMut<'_, Workspace>, EvalError> {
+        check_len(Quantity::Variables, self.layout.n_vars(), w.len())?;
+        check_finite(Quantity::Variables, w)?;
+        let mut guard = self.ws.borrow_mut();
+        if guard.have_values && guard.point == w {
+            return Ok(guard);
+        }
+        let ws = &mut *guard;
+        ws.point.copy_from_slice(w);
+        ws.have_values = false;
+        ws.have_derivatives = false;
+        let (n, m) = (self.layout.n, self.outputs.len());
+        let model = self.model();
+        ws.x[..n].copy_from_slice(&self.problem.task.start);
+        ws.x[n..2 * n].fill(0.0);
+        for k in 0..self.layout.steps {
+            self.fill_z(&mut ws.z, &ws.x, w, k);
+            let yk = &mut ws.y[k * m..(k + 1) * m];
+            model.eval(&ws.z, yk);
+            if let Some(o) = yk.iter().position(|v| !v.is_finite()) {
+                return Err(EvalError::Model(format!(
+                    "the {} of step {k} is not finite: the rollout left the model's domain (q_{k} = {:?})",
+                    self.outputs.name(o),
+                    &ws.x[k * 2 * n..k * 2 * n + n]
+                )));
+            }
+            for i in 0..2 * n {
+                ws.x[(k + 1) * 2 * n + i] = yk[1 + 2 * n + i];
+            }
+        }
+        ws.have_values = true;
+        Ok(guard)
+    }
+
+    /// Values and local derivatives at `w`.
+    fn derivatives(&self, w: &[f64]) -> Result<RefMut<'_, Workspace>, EvalError> {
+        let mut guard = self.values(w)?;
+        if guard.have_derivatives {
+            return Ok(guard);
+        }
+        let ws = &mut *guard;
+        let (m, ni) = (self.outputs.len(), self.outputs.n_inputs());
+        let model = self.model();
+        for k in 0..self.layout.steps {
+            self.fill_z(&mut ws.z, &ws.x, w, k);
+            let dyk = &mut ws.dy[k * m * ni..(k + 1) * m * ni];
+            for c0 in (0..ni).step_by(CHUNK) {
+                for (i, zd) in ws.zd.iter_mut().enumerate() {
+                    let d = Chunk::from_re(ws.z[i]);
+                    *zd = if (c0..c0 + CHUNK).contains(&i) { d.derivative(i - c0) } else { d };
+                }
+                model.eval(&ws.zd, &mut ws.yd);
+                let width = CHUNK.min(ni - c0);
+                for (o, yo) in ws.yd.iter().enumerate() {
+                    let row = &mut dyk[o * ni + c0..o * ni + c0 + width];
+                    match &yo.eps.0 {
+                        Some(e) => row.iter_mut().enumerate().for_each(|(l, r)| *r = e[l]),
+                        None => row.fill(0.0),
+                    }
+                }
+            }
+        }
+        check_finite(Quantity::Jacobian, &ws.dy)?;
+        ws.have_derivatives = true;
+        Ok(guard)
+    }
+
+    fn total_time(&self, w: &[f64]) -> f64 {
+        (0..self.layout.steps).map(|k| w[self.layout.h_col(k)]).sum()
+    }
+}
+
+impl Nlp for SingleShooting {
+    fn dims(&self) -> NlpDims {
+        NlpDims {
+            n_vars: self.layout.n_vars(),
+            n_eq: self.rows.eq.len(),
+            n_ineq: self.rows.ineq.len(),
+        }
+    }
+
+    fn lower_bounds(&self) -> &[f64] {
+        &self.lo
+    }
+
+    fn upper_bounds(&self) -> &[f64] {
+        &self.hi
+    }
+
+    fn initial_point(&self) -> Vec<f64> {
+        self.layout.to_w(&initial_controls(&self.problem))
+    }
+
+    fn objective(&self, w: &[f64]) -> Result<f64, EvalError> {
+        let ws = self.values(w)?;
+        let m = self.outputs.len();
+        Ok((0..self.layout.steps).map(|k| ws.y[k * m + Outputs::COST]).sum())
+    }
+
+    fn gradient(&self, w: &[f64], grad: &mut [f64]) -> Result<(), EvalError> {
+        self.lagrangian_gradient(w, 1.0, &self.zeros_eq, &self.zeros_ineq, grad)
+    }
+
+    fn constraints(&self, w: &[f64], c: &mut [f64], g: &mut [f64]) -> Result<(), EvalError> {
+        check_len(Quantity::Equalities, self.rows.eq.len(), c.len())?;
+        check_len(Quantity::Inequalities, self.rows.ineq.len(), g.len())?;
+        let ws = self.values(w)?;
+        let m = self.outputs.len();
+        let total = self.total_time(w);
+        for (list, out) in [(&self.rows.eq, c), (&self.rows.ineq, g)] {
+            for (row, o) in list.iter().zip(out.iter_mut()) {
+                *o = match row.source {
+                    Source::Local { step, output } => row.value(ws.y[step * m + output]),
+                    Source::TotalTime => row.value(total),
+                };
+            }
+        }
+        Ok(())
+    }
+
+    fn jacobian_structure(&self) -> JacobianStructure {
+        self.structure.clone()
+    }
+
+    fn jacobian_values(&self, w: &[f64], jc: &mut [f64], jg: &mut [f64]) -> Result<(), EvalError> {
+        check_len(Quantity::Jacobian, self.structure.eq.nnz(), jc.len())?;
+        check_len(Quantity::Jacobian, self.structure.ineq.nnz(), jg.len())?;
+        let mut guard = self.derivatives(w)?;
+        let ws = &mut *guard;
+        let l = self.layout;
+        let (n, nx, nv) = (l.n, 2 * l.n, l.n_vars());
+        let (m, ni) = (self.outputs.len(), self.outputs.n_inputs());
+        let shared_h = l.shared_h();
+        ws.s.fill(0.0);
+        for k in 0..l.steps {
+            let pe = l.prefix_end(k);
+            let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
+            let s = &ws.s;
+            // ∂y/∂w = ∂y/∂x_k S_k + ∂y/∂(v_k, h_k) E_k, for one local output.
+            let chain = |d: &[f64], c: usize| -> f64 { (0..nx).map(|i| d[i] * s[i * nv + c]).sum() };
+            for &(o, is_eq, r) in &self.step_rows[k] {
+                let (row, vals) = if is_eq {
+                    (&self.rows.eq[r], &mut jc[self.eq_offsets[r]..])
+                } else {
+                    (&self.rows.ineq[r], &mut jg[self.ineq_offsets[r]..])
+                };
+                let slope = row.slope();
+                let d = &dyk[o * ni..(o + 1) * ni];
+                for c in 0..pe {
+                    vals[c] = slope * chain(d, c);
+                }
+                for j in 0..n {
+                    vals[pe + j] = slope * d[nx + j];
+                }
+                vals[pe + n] = slope
+                    * match shared_h {
+                        Some(h) => d[3 * n] + chain(d, h),
+                        None => d[3 * n],
+                    };
+            }
+            // S_{k+1} from the local derivatives of x_{k+1} = (q_{k+1}, q̇_{k+1}).
+            for i in 0..nx {
+                let d = &dyk[(1 + nx + i) * ni..(2 + nx + i) * ni];
+                let next = &mut ws.s_next[i * nv..(i + 1) * nv];
+                for c in 0..pe {
+                    next[c] = chain(d, c);
+                }
+                for j in 0..n {
+                    next[l.v_col(k, j)] = d[nx + j];
+                }
+                next[l.h_col(k)] = match shared_h {
+                    Some(h) => d[3 * n] + chain(d, h),
+                    None => d[3 * n],
+                };
+            }
+            std::mem::swap(&mut ws.s, &mut ws.s_next);
+        }
+        for (list, offsets, vals) in [
+            (&self.rows.eq, &self.eq_offsets, &mut *jc),
+            (&self.rows.ineq, &self.ineq_offsets, &mut *jg),
+        ] {
+            for (row, &off) in list.iter().zip(offsets.iter()) {
+                if row.source == Source::TotalTime {
+                    match shared_h {
+                        Some(_) => vals[off] = row.slope() * l.steps as f64,
+                        None => vals[off..off + l.steps].fill(row.slope()),
+                    }
+                }
+            }
+        }
+        check_finite(Quantity::Jacobian, jc)?;
+        check_finite(Quantity::Jacobian, jg)
+    }
+
+    fn lagrangian_gradient(
+        &self,
+        w: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        mu: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), EvalError> {
+        check_len(Quantity::Multipliers, self.rows.eq.len(), lambda.len())?;
+        check_len(Quantity::Multipliers, self.rows.ineq.len(), mu.len())?;
+        check_len(Quantity::Gradient, self.layout.n_vars(), out.len())?;
+        let mut guard = self.derivatives(w)?;
+        let ws = &mut *guard;
+        let l = self.layout;
+        let (n, nx) = (l.n, 2 * l.n);
+        let (m, ni) = (self.outputs.len(), self.outputs.n_inputs());
+        out.fill(0.0);
+        ws.adj.fill(0.0);
+        for k in (0..l.steps).rev() {
+            // Weights ω_k of the local outputs in σ f + λᵀc + μᵀg, plus the
+            // adjoint a_{k+1} on x_{k+1}.
+            ws.omega.fill(0.0);
+            ws.omega[Outputs::COST] = sigma;
+            for &(o, is_eq, r) in &self.step_rows[k] {
+                let (row, y) = if is_eq { (&self.rows.eq[r], lambda[r]) } else { (&self.rows.ineq[r], mu[r]) };
+                ws.omega[o] += y * row.slope();
+            }
+            for i in 0..nx {
+                ws.omega[1 + nx + i] += ws.adj[i];
+            }
+            let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
+            ws.gz.fill(0.0);
+            for (o, &wo) in ws.omega.iter().enumerate() {
+                if wo != 0.0 {
+                    for (g, d) in ws.gz.iter_mut().zip(&dyk[o * ni..(o + 1) * ni]) {
+                        *g += wo * d;
+                    }
+                }
+            }
+            for j in 0..n {
+                out[l.v_col(k, j)] += ws.gz[nx + j];
+            }
+            out[l.h_col(k)] += ws.gz[3 * n];
+            ws.adj.copy_from_slice(&ws.gz[..nx]);
+        }
+        for (r, row) in self.rows.ineq.iter().enumerate() {
+            if row.source == Source::TotalTime {
+                for k in 0..l.steps {
+                    out[l.h_col(k)] += mu[r] * row.slope();
+                }
+            }
+        }
+        check_finite(Quantity::Gradient, out)
+    }
+}

@@ -1,0 +1,154 @@
+//! The local function of one step (FORMULATION §2.1–§2.2). Every cost term
+//! and every constraint row of the problem is a function of exactly one
+//! step's local input `z_k = (q_k, q̇_k, v_k, h_k)`; this module evaluates
+//! all of them, generically in the scalar so that their derivatives with
+//! respect to `z_k` are exact.
+
+use crate::ocp::{Cost, Quadrature};
+use crate::robot::{Real, Robot};
+
+/// The positions of the local outputs `y_k` (physical units).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Outputs {
+    pub n: usize,
+}
+
+impl Outputs {
+    /// The step's cost `E_k` (its share of the objective).
+    pub const COST: usize = 0;
+    /// `τ_k⁻ = ID(q_k, q̇_k, v_k)`.
+    pub fn tau_minus(&self, j: usize) -> usize {
+        1 + j
+    }
+    /// `τ_k⁺ = ID(q_{k+1}, q̇_{k+1}, v_k)`.
+    pub fn tau_plus(&self, j: usize) -> usize {
+        1 + self.n + j
+    }
+    /// `q_{k+1} = q_k + h q̇_k + ½ h² v_k`.
+    pub fn q_next(&self, j: usize) -> usize {
+        1 + 2 * self.n + j
+    }
+    /// `q̇_{k+1} = q̇_k + h v_k`.
+    pub fn qd_next(&self, j: usize) -> usize {
+        1 + 3 * self.n + j
+    }
+    /// Actuator rates `J_a(q_{k+1}) q̇_{k+1}`.
+    pub fn rate_next(&self, j: usize) -> usize {
+        1 + 4 * self.n + j
+    }
+    /// End-effector position `p(q_{k+1})`.
+    pub fn ee_next(&self, axis: usize) -> usize {
+        1 + 5 * self.n + axis
+    }
+    /// Parallel manipulator at `q_{k+1}`: `s_1 s_2` (i = 0), `det J²` (i = 1).
+    pub fn margin_next(&self, i: usize) -> usize {
+        3 + 5 * self.n + i
+    }
+    pub fn len(&self) -> usize {
+        5 + 5 * self.n
+    }
+    /// Local inputs `z = (q, q̇, v, h)`: `3n + 1`.
+    pub fn n_inputs(&self) -> usize {
+        3 * self.n + 1
+    }
+}
+
+/// What the step function needs of the problem.
+#[derive(Debug, Clone, Copy)]
+pub struct StepModel<'a> {
+    pub robot: &'a Robot,
+    pub cost: &'a Cost,
+    pub quadrature: Quadrature,
+}
+
+impl StepModel<'_> {
+    /// The stage cost (T3.13, T4.48, T6.19)
+    /// `ℓ = ½τᵀUτ + ½q̇ᵀQq̇ + ι + δϖ(q) + ½(q − q̄)ᵀW(q − q̄)`, `ϖ = 1/det(JJᵀ)`.
+    pub fn stage_cost<T: Real>(&self, q: &[T], qd: &[T], tau: &[T]) -> T {
+        let c = self.cost;
+        let mut l = T::from(c.time_weight);
+        for j in 0..q.len() {
+            l += tau[j] * tau[j] * (0.5 * c.effort_weights[j]) + qd[j] * qd[j] * (0.5 * c.rate_weights[j]);
+        }
+        if c.singularity_weight > 0.0 {
+            l += self.robot.manipulability_squared(q).recip() * c.singularity_weight;
+        }
+        if let Some((w, centre)) = &c.centring {
+            for j in 0..q.len() {
+                let d = q[j] - centre[j];
+                l += d * d * (0.5 * w[j]);
+            }
+        }
+        l
+    }
+
+    /// The energy integrand `½τᵀUτ + ½q̇ᵀQq̇` (what reports call energy).
+    pub fn energy_rate(&self, qd: &[f64], tau: &[f64]) -> f64 {
+        let c = self.cost;
+        (0..qd.len())
+            .map(|j| 0.5 * (c.effort_weights[j] * tau[j] * tau[j] + c.rate_weights[j] * qd[j] * qd[j]))
+            .sum()
+    }
+
+    /// Evaluates every local output of one step into `out` (length
+    /// [`Outputs::len`]) from `z = (q_k, q̇_k, v_k, h_k)`.
+    pub fn eval<T: Real>(&self, z: &[T], out: &mut [T]) {
+        let n = self.robot.dof();
+        let o = Outputs { n };
+        let (q0, rest) = z.split_at(n);
+        let (qd0, rest) = rest.split_at(n);
+        let (v, h) = rest.split_at(n);
+        let h = h[0];
+        // Exact double-integrator step (T4.54).
+        for j in 0..n {
+            out[o.q_next(j)] = q0[j] + h * qd0[j] + h * h * v[j] * 0.5;
+            out[o.qd_next(j)] = qd0[j] + h * v[j];
+        }
+        let (head, tail) = out.split_at_mut(1 + 2 * n);
+        let (x1, tail) = tail.split_at_mut(2 * n);
+        let (q1, qd1) = x1.split_at(n);
+        // Efforts at both ends of the step, with the step's acceleration (T4.52).
+        self.robot.inverse_dynamics(q0, qd0, v, &mut head[1..1 + n]);
+        self.robot.inverse_dynamics(q1, qd1, v, &mut head[1 + n..1 + 2 * n]);
+        self.robot.actuator_rates(q1, qd1, &mut tail[..n]);
+        let p = self.robot.end_effector(q1);
+        tail[n] = p[0];
+        tail[n + 1] = p[1];
+        match self.robot {
+            Robot::Parallel(pkm) => {
+                tail[n + 2] = pkm.leg_margin(q1);
+                let d = pkm.jacobian_determinant(q1);
+                tail[n + 3] = d * d;
+            }
+            Robot::Serial(_) => {
+                tail[n + 2] = T::from(0.0);
+                tail[n + 3] = T::from(0.0);
+            }
+        }
+        let l0 = self.stage_cost(q0, qd0, &head[1..1 + n]);
+        head[Outputs::COST] = match self.quadrature {
+            Quadrature::Trapezoid => {
+                let l1 = self.stage_cost(q1, qd1, &head[1 + n..1 + 2 * n]);
+                h * 0.5 * (l0 + l1)
+            }
+            Quadrature::Left => h * l0,
+        };
+    }
+}
+
+impl Outputs {
+    /// A name for local output `o`, for messages.
+    pub fn name(&self, o: usize) -> String {
+        let n = self.n;
+        match o {
+            0 => "step cost".into(),
+            o if o < 1 + n => format!("effort τ⁻[{}]", o - 1),
+            o if o < 1 + 2 * n => format!("effort τ⁺[{}]", o - 1 - n),
+            o if o < 1 + 3 * n => format!("coordinate q[{}]", o - 1 - 2 * n),
+            o if o < 1 + 4 * n => format!("velocity q̇[{}]", o - 1 - 3 * n),
+            o if o < 1 + 5 * n => format!("actuator rate[{}]", o - 1 - 4 * n),
+            o if o < 3 + 5 * n => format!("end-effector position[{}]", o - 1 - 5 * n),
+            o => format!("singularity margin[{}]", o - 3 - 5 * n),
+        }
+    }
+}

@@ -1,0 +1,94 @@
+//! Every gradient and Jacobian of every bundled problem agrees with central
+//! finite differences at random points (FORMULATION §2.4; issue: relative
+//! error ≤ 1e-6).
+
+mod common;
+
+use common::{bundled, load, SplitMix};
+use trajbench::ocp::TimeGrid;
+use trajbench::transcription::SingleShooting;
+use trajbench_solvers::derivative_check::check_first_derivatives;
+use trajbench_solvers::Nlp;
+
+/// A random point near the initial guess, inside the bounds.
+fn random_point(nlp: &SingleShooting, rng: &mut SplitMix) -> Vec<f64> {
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    let layout = nlp.layout();
+    let mut w = nlp.initial_point();
+    let total: f64 = (0..layout.steps).map(|k| w[layout.h_col(k)]).sum();
+    for k in 0..layout.steps {
+        // Keep the drift of the rollout to about 5 cm (or 0.05 rad), so
+        // that the manipulator stays assemblable.
+        let h = w[layout.h_col(k)];
+        for j in 0..layout.n {
+            let c = layout.v_col(k, j);
+            let span = if hi[c].is_finite() { hi[c] } else { 1.0 };
+            let amp = (0.3 * span).min(0.05 / (h * total));
+            w[c] = (w[c] + amp * rng.signed()).clamp(lo[c], hi[c]);
+        }
+        let c = layout.h_col(k);
+        w[c] = (w[c] * (1.0 + 0.2 * rng.signed())).clamp(lo[c], hi[c]);
+    }
+    w
+}
+
+#[test]
+fn every_bundled_problem_has_exact_first_derivatives() {
+    let mut rng = SplitMix(2007);
+    for path in bundled() {
+        let problem = load(&path);
+        let nlp = SingleShooting::new(&problem).unwrap();
+        for trial in 0..3 {
+            let w = if trial == 0 { nlp.initial_point() } else { random_point(&nlp, &mut rng) };
+            let r = check_first_derivatives(&nlp, &w, 1e-6).unwrap();
+            assert!(
+                r.max_rel_error() <= 1e-6,
+                "{} (trial {trial}): {r:?}",
+                problem.name
+            );
+        }
+    }
+}
+
+/// The derivative check itself can fail: a wrong Jacobian entry is caught.
+#[test]
+fn derivative_check_detects_a_wrong_derivative() {
+    struct Broken(SingleShooting);
+    impl Nlp for Broken {
+        fn dims(&self) -> trajbench_solvers::NlpDims { self.0.dims() }
+        fn lower_bounds(&self) -> &[f64] { self.0.lower_bounds() }
+        fn upper_bounds(&self) -> &[f64] { self.0.upper_bounds() }
+        fn initial_point(&self) -> Vec<f64> { self.0.initial_point() }
+        fn objective(&self, w: &[f64]) -> Result<f64, trajbench_solvers::EvalError> { self.0.objective(w) }
+        fn gradient(&self, w: &[f64], g: &mut [f64]) -> Result<(), trajbench_solvers::EvalError> {
+            self.0.gradient(w, g)?;
+            g[0] *= 1.0 + 1e-4;
+            Ok(())
+        }
+        fn constraints(&self, w: &[f64], c: &mut [f64], g: &mut [f64]) -> Result<(), trajbench_solvers::EvalError> { self.0.constraints(w, c, g) }
+        fn jacobian_structure(&self) -> trajbench_solvers::JacobianStructure { self.0.jacobian_structure() }
+        fn jacobian_values(&self, w: &[f64], a: &mut [f64], b: &mut [f64]) -> Result<(), trajbench_solvers::EvalError> { self.0.jacobian_values(w, a, b) }
+    }
+    let p = common::bundled_problem("pkm-line");
+    let b = Broken(SingleShooting::new(&p).unwrap());
+    let r = check_first_derivatives(&b, &b.initial_point(), 1e-6).unwrap();
+    assert!(r.gradient.0 > 1e-6);
+}
+
+#[test]
+fn jacobian_patterns_are_valid_and_uniform_grids_share_one_step() {
+    for path in bundled() {
+        let problem = load(&path);
+        let nlp = SingleShooting::new(&problem).unwrap();
+        let s = nlp.jacobian_structure();
+        s.eq.validate().unwrap();
+        s.ineq.validate().unwrap();
+        let d = nlp.dims();
+        let n = problem.robot.dof();
+        let steps = problem.grid.steps;
+        match problem.grid.time_grid {
+            TimeGrid::Variable => assert_eq!(d.n_vars, steps * (n + 1)),
+            TimeGrid::Uniform => assert_eq!(d.n_vars, steps * n + 1),
+        }
+    }
+}
