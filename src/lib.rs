@@ -10,3 +10,5 @@ pub mod robot;
 pub mod ocp;
 pub mod problem;
 pub mod transcription;
+pub mod metrics;
+pub mod trajectory;

@@ -34,6 +34,10 @@ pub enum Family {
     LegMargin,
     /// `det(J)² ≥ ε_2` (T4.74).
     JacobianMargin,
+    /// `|v_k| ≤ a_max`: simple bounds, not rows (reported in summaries).
+    AccelerationBound,
+    /// `h_min ≤ h_k ≤ h_max`: simple bounds, not rows (reported in summaries).
+    StepBound,
 }
 
 impl Family {
@@ -50,6 +54,8 @@ impl Family {
             Family::TotalTime => "total time limit",
             Family::LegMargin => "leg singularity margin",
             Family::JacobianMargin => "Jacobian singularity margin",
+            Family::AccelerationBound => "acceleration bounds",
+            Family::StepBound => "step-length bounds",
         }
     }
 
@@ -82,6 +88,14 @@ impl Family {
             Family::TotalTime => "s",
             Family::LegMargin => "m²",
             Family::JacobianMargin => "1",
+            Family::AccelerationBound => {
+                if serial {
+                    "rad/s²"
+                } else {
+                    "m/s²"
+                }
+            }
+            Family::StepBound => "s",
         }
     }
 }

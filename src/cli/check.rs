@@ -1,0 +1,143 @@
+//! `trajbench check`.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use serde::Serialize;
+use trajbench::metrics::{summarize, PointSummary};
+use trajbench::ocp::{Problem, TimeGrid};
+use trajbench::problem::{self, ProblemError};
+use trajbench::robot::Robot;
+use trajbench::transcription::SingleShooting;
+use trajbench_solvers::Nlp;
+
+use super::{EXIT_FAILURE, EXIT_INVALID_PROBLEM};
+
+#[derive(Serialize)]
+struct CheckReport<'a> {
+    problem: &'a str,
+    file: String,
+    robot: &'static str,
+    dof: usize,
+    steps: usize,
+    time_grid: TimeGrid,
+    quadrature: trajbench::ocp::Quadrature,
+    n_variables: usize,
+    n_equalities: usize,
+    n_inequalities: usize,
+    jacobian_nonzeros: usize,
+    initial_guess: GuessReport,
+}
+
+#[derive(Serialize)]
+struct GuessReport {
+    profile: trajbench::ocp::GuessProfile,
+    profile_duration: f64,
+    #[serde(flatten)]
+    summary: PointSummary,
+}
+
+/// Reports an invalid problem file on stderr.
+pub(super) fn report_problem_error(e: &ProblemError, json: bool) -> ExitCode {
+    if json {
+        eprintln!("{}", serde_json::json!({ "error": e }));
+    } else {
+        eprintln!("{e}");
+    }
+    ExitCode::from(EXIT_INVALID_PROBLEM)
+}
+
+/// Loads a problem file, or reports why it cannot be used.
+pub(super) fn load(path: &Path, json: bool) -> Result<Problem, ExitCode> {
+    problem::load(path).map_err(|e| report_problem_error(&e, json))
+}
+
+fn failure(msg: String, json: bool) -> ExitCode {
+    if json {
+        eprintln!("{}", serde_json::json!({ "error": { "reason": msg } }));
+    } else {
+        eprintln!("error: {msg}");
+    }
+    ExitCode::from(EXIT_FAILURE)
+}
+
+pub(super) fn run(path: &Path, json: bool) -> ExitCode {
+    let problem = match load(path, json) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    let nlp = match SingleShooting::new(&problem) {
+        Ok(nlp) => nlp,
+        Err(e) => return failure(format!("{}: {e}", path.display()), json),
+    };
+    let w0 = nlp.initial_point();
+    let summary = match summarize(&nlp, &w0) {
+        Ok(s) => s,
+        Err(e) => return failure(format!("{}: the initial guess cannot be evaluated: {e}", path.display()), json),
+    };
+    let d = nlp.dims();
+    let s = nlp.jacobian_structure();
+    let report = CheckReport {
+        problem: &problem.name,
+        file: path.display().to_string(),
+        robot: match problem.robot {
+            Robot::Serial(_) => "serial",
+            Robot::Parallel(_) => "parallel",
+        },
+        dof: problem.robot.dof(),
+        steps: problem.grid.steps,
+        time_grid: problem.grid.time_grid,
+        quadrature: problem.grid.quadrature,
+        n_variables: d.n_vars,
+        n_equalities: d.n_eq,
+        n_inequalities: d.n_ineq,
+        jacobian_nonzeros: s.eq.nnz() + s.ineq.nnz(),
+        initial_guess: GuessReport {
+            profile: problem.guess.profile,
+            profile_duration: problem.guess.duration,
+            summary,
+        },
+    };
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report).expect("serializable"));
+    } else {
+        print_table(&report);
+    }
+    ExitCode::SUCCESS
+}
+
+fn print_table(r: &CheckReport<'_>) {
+    let g = &r.initial_guess;
+    let s = &g.summary;
+    println!("problem     {} ({})", r.problem, r.file);
+    println!(
+        "robot       {}, n = {}; N = {} steps, {} grid, {} quadrature",
+        r.robot,
+        r.dof,
+        r.steps,
+        serde_json::to_value(r.time_grid).expect("enum").as_str().unwrap_or("?"),
+        serde_json::to_value(r.quadrature).expect("enum").as_str().unwrap_or("?")
+    );
+    println!(
+        "NLP         {} variables, {} equalities, {} inequalities, {} Jacobian nonzeros",
+        r.n_variables, r.n_equalities, r.n_inequalities, r.jacobian_nonzeros
+    );
+    println!(
+        "initial guess: {} profile of {:.4} s",
+        serde_json::to_value(g.profile).expect("enum").as_str().unwrap_or("?"),
+        g.profile_duration
+    );
+    println!("  objective        {:.6e}", s.objective);
+    println!("  total time       {:.4} s", s.total_time);
+    println!("  energy           {:.6e}", s.energy);
+    println!("  worst violation  {:.3e} (scaled)", s.max_violation);
+    println!("  {:<30} {:>11} {:>13} {:<8} {:>7}", "constraint family", "scaled", "physical", "unit", "sample");
+    for v in &s.violations {
+        let sample = v.sample.map_or("-".to_string(), |k| k.to_string());
+        println!("  {:<30} {:>11.3e} {:>13.4e} {:<8} {:>7}", v.label, v.scaled, v.physical, v.unit, sample);
+    }
+    if let Some(p) = &s.peak_effort_ratio {
+        let cells: Vec<String> = p.iter().map(|x| format!("{x:.3}")).collect();
+        println!("  peak |τ|/τ_max   {}", cells.join("  "));
+    }
+}
