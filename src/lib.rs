@@ -6,9 +6,9 @@
 //! the NLP interface of `trajbench-solvers`, problem files and the CLI.
 //! `../shared/FORMULATION.md` (bundled as `docs/`) states the mathematics.
 
-pub mod robot;
+pub mod metrics;
 pub mod ocp;
 pub mod problem;
-pub mod transcription;
-pub mod metrics;
+pub mod robot;
 pub mod trajectory;
+pub mod transcription;

@@ -46,7 +46,9 @@ pub fn energy(model: &StepModel<'_>, traj: &Trajectory) -> f64 {
         .map(|k| {
             let e0 = model.energy_rate(&traj.qd[k], &traj.tau[k]);
             match model.quadrature {
-                Quadrature::Trapezoid => 0.5 * traj.h[k] * (e0 + model.energy_rate(&traj.qd[k + 1], &traj.tau_end[k])),
+                Quadrature::Trapezoid => {
+                    0.5 * traj.h[k] * (e0 + model.energy_rate(&traj.qd[k + 1], &traj.tau_end[k]))
+                }
                 Quadrature::Left => traj.h[k] * e0,
             }
         })
@@ -122,7 +124,11 @@ pub fn summarize(nlp: &SingleShooting, w: &[f64]) -> Result<PointSummary, EvalEr
         for taus in ends {
             for tau in taus {
                 for j in 0..n {
-                    let r = if tau[j] >= 0.0 { tau[j] / lim.max[j] } else { tau[j] / lim.min[j] };
+                    let r = if tau[j] >= 0.0 {
+                        tau[j] / lim.max[j]
+                    } else {
+                        tau[j] / lim.min[j]
+                    };
                     peak[j] = peak[j].max(r);
                 }
             }

@@ -42,11 +42,17 @@ impl Trajectory {
         for k in 0..steps {
             t[k + 1] = t[k] + controls.h[k];
         }
-        let q: Vec<Vec<f64>> = (0..=steps).map(|k| x[k * 2 * n..k * 2 * n + n].to_vec()).collect();
-        let qd = (0..=steps).map(|k| x[k * 2 * n + n..(k + 1) * 2 * n].to_vec()).collect();
+        let q: Vec<Vec<f64>> = (0..=steps)
+            .map(|k| x[k * 2 * n..k * 2 * n + n].to_vec())
+            .collect();
+        let qd = (0..=steps)
+            .map(|k| x[k * 2 * n + n..(k + 1) * 2 * n].to_vec())
+            .collect();
         let ee = q.iter().map(|qk| robot.end_effector(qk)).collect();
         let pick = |f: fn(&Outputs, usize) -> usize| -> Vec<Vec<f64>> {
-            (0..steps).map(|k| (0..n).map(|j| y[k * m + f(&o, j)]).collect()).collect()
+            (0..steps)
+                .map(|k| (0..n).map(|j| y[k * m + f(&o, j)]).collect())
+                .collect()
         };
         Ok(Self {
             t,

@@ -20,25 +20,52 @@ fn every_bad_input_gets_a_located_error_and_no_panic() {
     assert!(files.len() >= 10, "only {} bad inputs", files.len());
     for f in files {
         let text = std::fs::read_to_string(&f).unwrap();
-        let expect = text.lines().next().and_then(|l| l.strip_prefix("# expect: ")).unwrap_or_else(|| panic!("{}: no expect line", f.display()));
+        let expect = text
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# expect: "))
+            .unwrap_or_else(|| panic!("{}: no expect line", f.display()));
         let mut parts = expect.split_whitespace();
         let (kind, field) = (parts.next().unwrap(), parts.next().unwrap());
-        let out = trajbench().arg("check").arg("--json").arg(&f).output().unwrap();
+        let out = trajbench()
+            .arg("check")
+            .arg("--json")
+            .arg(&f)
+            .output()
+            .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(3), "{}: exit {:?}, stderr {stderr}", f.display(), out.status.code());
+        assert_eq!(
+            out.status.code(),
+            Some(3),
+            "{}: exit {:?}, stderr {stderr}",
+            f.display(),
+            out.status.code()
+        );
         assert!(!stderr.contains("panicked"), "{}: {stderr}", f.display());
-        let err: serde_json::Value = serde_json::from_str(stderr.trim()).unwrap_or_else(|e| panic!("{}: {e}: {stderr}", f.display()));
+        let err: serde_json::Value = serde_json::from_str(stderr.trim())
+            .unwrap_or_else(|e| panic!("{}: {e}: {stderr}", f.display()));
         let issue = &err["error"]["issues"][0];
         assert_eq!(issue["kind"], kind, "{}: {stderr}", f.display());
         if field != "-" {
             assert_eq!(issue["field"], field, "{}: {stderr}", f.display());
         }
-        assert!(issue["line"].as_u64().is_some_and(|l| l > 1), "{}: no line: {stderr}", f.display());
-        assert!(err["error"]["file"].as_str().unwrap().ends_with(f.file_name().unwrap().to_str().unwrap()));
+        assert!(
+            issue["line"].as_u64().is_some_and(|l| l > 1),
+            "{}: no line: {stderr}",
+            f.display()
+        );
+        assert!(err["error"]["file"]
+            .as_str()
+            .unwrap()
+            .ends_with(f.file_name().unwrap().to_str().unwrap()));
         // The human form names file:line:column.
         let out = trajbench().arg("check").arg(&f).output().unwrap();
         let human = String::from_utf8_lossy(&out.stderr);
         let line = issue["line"].as_u64().unwrap();
-        assert!(human.contains(&format!(".toml:{line}:")), "{}: {human}", f.display());
+        assert!(
+            human.contains(&format!(".toml:{line}:")),
+            "{}: {human}",
+            f.display()
+        );
     }
 }

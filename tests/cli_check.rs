@@ -13,7 +13,11 @@ fn check_json(name: &str) -> Value {
         .args(["check", "--json", &path])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{name}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -25,12 +29,19 @@ fn f(v: &Value) -> f64 {
 fn serial_line_guess_is_the_thesis_cycloid_just_below_the_joint_1_limit() {
     let r = check_json("serial3r-line");
     let g = &r["initial_guess"];
-    assert!((f(&g["total_time"]) - 1.945).abs() < 2e-3, "{}", g["total_time"]);
+    assert!(
+        (f(&g["total_time"]) - 1.945).abs() < 2e-3,
+        "{}",
+        g["total_time"]
+    );
     let peak = &g["peak_effort_ratio"];
     assert!((f(&peak[0]) - 0.976).abs() < 3e-3, "{peak}");
     assert!(f(&peak[0]) < 1.0);
     // 10.0 and 1.0 N m of 25 and 20.
-    assert!((f(&peak[1]) * 25.0 - 10.0).abs() < 0.2 && (f(&peak[2]) * 20.0 - 1.0).abs() < 0.2, "{peak}");
+    assert!(
+        (f(&peak[1]) * 25.0 - 10.0).abs() < 0.2 && (f(&peak[2]) * 20.0 - 1.0).abs() < 0.2,
+        "{peak}"
+    );
     assert_eq!(r["n_variables"], 120);
     for key in ["problem", "n_equalities", "n_inequalities"] {
         assert!(!r[key].is_null(), "{key}");
@@ -50,7 +61,11 @@ fn heavy_arm_guess_breaks_the_joint_1_limit() {
 #[test]
 fn parallel_line_guess_is_the_thesis_trapezoid() {
     let g = &check_json("pkm-line")["initial_guess"];
-    assert!((f(&g["total_time"]) - 7.716).abs() < 1e-3, "{}", g["total_time"]);
+    assert!(
+        (f(&g["total_time"]) - 7.716).abs() < 1e-3,
+        "{}",
+        g["total_time"]
+    );
     for j in 0..2 {
         let p = f(&g["peak_effort_ratio"][j]);
         assert!((p - 0.59).abs() < 0.01, "slider {j}: {p}");
@@ -82,5 +97,8 @@ fn a_missing_file_is_reported_not_a_panic() {
         .unwrap();
     assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("/nonexistent/problem.toml") && err.contains("cannot read"), "{err}");
+    assert!(
+        err.contains("/nonexistent/problem.toml") && err.contains("cannot read"),
+        "{err}"
+    );
 }

@@ -13,11 +13,15 @@ fn load(name: &str) -> Value {
 }
 
 fn vecf(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 fn matf(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().flat_map(|r| vecf(r)).collect()
+    v.as_array().unwrap().iter().flat_map(vecf).collect()
 }
 
 fn assert_close(what: &str, got: &[f64], want: &[f64], tol: f64) {
@@ -93,22 +97,52 @@ fn serial_arm_matches_pinocchio() {
             let (q, qd, qdd) = (vecf(&v["q"]), vecf(&v["qd"]), vecf(&v["qdd"]));
             let mut tau = vec![0.0; 3];
             a.rigid_body_torque(&q, &qd, &qdd, true, &mut tau);
-            assert_close(&format!("{set} tau_rnea"), &tau, &vecf(&v["tau_rnea"]), 1e-9);
+            assert_close(
+                &format!("{set} tau_rnea"),
+                &tau,
+                &vecf(&v["tau_rnea"]),
+                1e-9,
+            );
             a0.rigid_body_torque(&q, &qd, &qdd, true, &mut tau);
-            assert_close(&format!("{set} tau_rnea_g0"), &tau, &vecf(&v["tau_rnea_g0"]), 1e-9);
+            assert_close(
+                &format!("{set} tau_rnea_g0"),
+                &tau,
+                &vecf(&v["tau_rnea_g0"]),
+                1e-9,
+            );
             // Coulomb sign smoothed by tanh(q̇/0.01): identical to sgn for |q̇| ≥ 0.5.
             a.joint_torque(&q, &qd, &qdd, true, &mut tau);
-            assert_close(&format!("{set} tau_total"), &tau, &vecf(&v["tau_total"]), 1e-9);
+            assert_close(
+                &format!("{set} tau_total"),
+                &tau,
+                &vecf(&v["tau_total"]),
+                1e-9,
+            );
             let zero = [0.0; 3];
-            assert_close(&format!("{set} G"), &gf(&robot, &q, &zero, &zero), &vecf(&v["G"]), 1e-9);
+            assert_close(
+                &format!("{set} G"),
+                &gf(&robot, &q, &zero, &zero),
+                &vecf(&v["G"]),
+                1e-9,
+            );
             let cqd: Vec<f64> = gf(&robot, &q, &qd, &zero)
                 .iter()
                 .zip(gf(&robot, &q, &zero, &zero))
                 .map(|(a, b)| a - b)
                 .collect();
             assert_close(&format!("{set} Cqd"), &cqd, &vecf(&v["Cqd"]), 1e-9);
-            assert_close(&format!("{set} M"), &robot.mass_matrix(&q), &matf(&v["M"]), 1e-9);
-            assert_close(&format!("{set} tip"), &robot.end_effector(&q), &vecf(&v["tip"]), 1e-12);
+            assert_close(
+                &format!("{set} M"),
+                &robot.mass_matrix(&q),
+                &matf(&v["M"]),
+                1e-9,
+            );
+            assert_close(
+                &format!("{set} tip"),
+                &robot.end_effector(&q),
+                &vecf(&v["tip"]),
+                1e-12,
+            );
         }
     }
 }
@@ -122,7 +156,12 @@ fn parallel_manipulator_matches_symbolic_model() {
     for v in d["vectors"].as_array().unwrap() {
         let (q, qd, qdd) = (vecf(&v["p"]), vecf(&v["pd"]), vecf(&v["pdd"]));
         let e = &v["exact"];
-        assert_close("y_sliders", &p.slider_positions(&q), &vecf(&e["y_sliders"]), 1e-12);
+        assert_close(
+            "y_sliders",
+            &p.slider_positions(&q),
+            &vecf(&e["y_sliders"]),
+            1e-12,
+        );
         let mut yd = [0.0; 2];
         robot.actuator_rates(&q, &qd, &mut yd);
         assert_close("yd_sliders", &yd, &vecf(&e["yd_sliders"]), 1e-12);
@@ -131,7 +170,12 @@ fn parallel_manipulator_matches_symbolic_model() {
         let qddual: Vec<Dual64> = (0..2).map(|i| Dual64::new(qd[i], qdd[i])).collect();
         let mut ydd = [Dual64::from(0.0); 2];
         robot.actuator_rates(&qdual, &qddual, &mut ydd);
-        assert_close("ydd_sliders", &[ydd[0].eps, ydd[1].eps], &vecf(&e["ydd_sliders"]), 1e-12);
+        assert_close(
+            "ydd_sliders",
+            &[ydd[0].eps, ydd[1].eps],
+            &vecf(&e["ydd_sliders"]),
+            1e-12,
+        );
         // J: columns are the rates of unit platform velocities.
         let mut j = vec![0.0; 4];
         for col in 0..2 {
@@ -146,7 +190,11 @@ fn parallel_manipulator_matches_symbolic_model() {
         assert_close("M", &robot.mass_matrix(&q), &matf(&e["M"]), 1e-9);
         let g = gf(&robot, &q, &zero, &zero);
         assert_close("G", &g, &vecf(&e["G"]), 1e-9);
-        let cpd: Vec<f64> = gf(&robot, &q, &qd, &zero).iter().zip(&g).map(|(a, b)| a - b).collect();
+        let cpd: Vec<f64> = gf(&robot, &q, &qd, &zero)
+            .iter()
+            .zip(&g)
+            .map(|(a, b)| a - b)
+            .collect();
         assert_close("Cpd", &cpd, &vecf(&e["Cpd"]), 1e-9);
         assert_close("F", &gf(&robot, &q, &qd, &qdd), &vecf(&e["F"]), 1e-9);
         let mut tau = [0.0; 2];
@@ -165,8 +213,12 @@ fn samples(robot: &Robot) -> Vec<(Vec<f64>, Vec<f64>)> {
         let t = k as f64;
         let (q, qd) = match robot {
             Robot::Serial(_) => (
-                (0..n).map(|i| (0.7 * t + 1.3 * i as f64).sin() * 1.4).collect(),
-                (0..n).map(|i| (0.4 * t - 0.9 * i as f64).cos() * 1.5).collect(),
+                (0..n)
+                    .map(|i| (0.7 * t + 1.3 * i as f64).sin() * 1.4)
+                    .collect(),
+                (0..n)
+                    .map(|i| (0.4 * t - 0.9 * i as f64).cos() * 1.5)
+                    .collect(),
             ),
             Robot::Parallel(_) => (
                 vec![0.6 * (0.8 * t).sin(), -1.2 + 0.4 * (1.1 * t).cos()],
@@ -203,7 +255,10 @@ fn robots() -> Vec<(&'static str, Robot)> {
 }
 
 fn dual_q(q: &[f64], dir: &[f64]) -> Vec<Dual64> {
-    q.iter().zip(dir).map(|(&a, &b)| Dual64::new(a, b)).collect()
+    q.iter()
+        .zip(dir)
+        .map(|(&a, &b)| Dual64::new(a, b))
+        .collect()
 }
 
 #[test]
@@ -212,9 +267,15 @@ fn mass_matrix_is_symmetric_positive_definite() {
         let n = robot.dof();
         for (q, _) in samples(&robot) {
             let m = DMatrix::from_row_slice(n, n, &robot.mass_matrix(&q));
-            assert!((&m - m.transpose()).amax() < 1e-10 * m.amax(), "{name}: M not symmetric");
+            assert!(
+                (&m - m.transpose()).amax() < 1e-10 * m.amax(),
+                "{name}: M not symmetric"
+            );
             let eig = m.symmetric_eigen().eigenvalues;
-            assert!(eig.min() > 0.0, "{name}: M not positive definite at {q:?}: {eig}");
+            assert!(
+                eig.min() > 0.0,
+                "{name}: M not positive definite at {q:?}: {eig}"
+            );
         }
     }
 }
@@ -231,10 +292,18 @@ fn coriolis_is_consistent_with_mass_matrix_and_mdot_minus_2c_is_skew() {
                 .map(|k| {
                     let mut e = vec![0.0; n];
                     e[k] = 1.0;
-                    robot.mass_matrix(&dual_q(&q, &e)).iter().map(|x| x.eps).collect()
+                    robot
+                        .mass_matrix(&dual_q(&q, &e))
+                        .iter()
+                        .map(|x| x.eps)
+                        .collect()
                 })
                 .collect();
-            let mdot: Vec<f64> = robot.mass_matrix(&dual_q(&q, &qd)).iter().map(|x| x.eps).collect();
+            let mdot: Vec<f64> = robot
+                .mass_matrix(&dual_q(&q, &qd))
+                .iter()
+                .map(|x| x.eps)
+                .collect();
             let mut cmat = vec![0.0; n * n];
             for i in 0..n {
                 for j in 0..n {
@@ -250,11 +319,17 @@ fn coriolis_is_consistent_with_mass_matrix_and_mdot_minus_2c_is_skew() {
             for i in 0..n {
                 let cq: f64 = (0..n).map(|j| cmat[i * n + j] * qd[j]).sum();
                 let want = bias[i] - g[i];
-                assert!((cq - want).abs() < 1e-9 * want.abs().max(1.0), "{name}: (C q̇)_{i} = {cq} vs {want}");
+                assert!(
+                    (cq - want).abs() < 1e-9 * want.abs().max(1.0),
+                    "{name}: (C q̇)_{i} = {cq} vs {want}"
+                );
                 for j in 0..n {
                     let s_ij = mdot[i * n + j] - 2.0 * cmat[i * n + j];
                     let s_ji = mdot[j * n + i] - 2.0 * cmat[j * n + i];
-                    assert!((s_ij + s_ji).abs() < 1e-9, "{name}: Ṁ − 2C not skew at ({i},{j})");
+                    assert!(
+                        (s_ij + s_ji).abs() < 1e-9,
+                        "{name}: Ṁ − 2C not skew at ({i},{j})"
+                    );
                 }
             }
         }
@@ -272,7 +347,10 @@ fn gravity_is_the_gradient_of_potential_energy() {
                 let mut e = vec![0.0; n];
                 e[k] = 1.0;
                 let dv = robot.potential_energy(&dual_q(&q, &e)).eps;
-                assert!((dv - g[k]).abs() < 1e-9 * g[k].abs().max(1.0), "{name}: ∂V/∂q_{k}");
+                assert!(
+                    (dv - g[k]).abs() < 1e-9 * g[k].abs().max(1.0),
+                    "{name}: ∂V/∂q_{k}"
+                );
             }
         }
     }
@@ -297,7 +375,9 @@ fn free_motion_conserves_energy() {
         };
         let e0 = energy(&q, &qd);
         let h = 2e-4;
-        let axpy = |a: &[f64], s: f64, b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x + s * y).collect() };
+        let axpy = |a: &[f64], s: f64, b: &[f64]| -> Vec<f64> {
+            a.iter().zip(b).map(|(x, y)| x + s * y).collect()
+        };
         for _ in 0..2500 {
             let k1q = qd.clone();
             let k1v = accel(&q, &qd);
@@ -314,7 +394,10 @@ fn free_motion_conserves_energy() {
         }
         let e1 = energy(&q, &qd);
         let scale = e0.abs().max(1.0);
-        assert!((e1 - e0).abs() < 1e-8 * scale, "{name}: energy {e0} -> {e1}");
+        assert!(
+            (e1 - e0).abs() < 1e-8 * scale,
+            "{name}: energy {e0} -> {e1}"
+        );
         // The motion was not trivial.
         assert!(qd.iter().any(|v| v.abs() > 1e-2), "{name}: no motion");
     }
@@ -343,7 +426,10 @@ fn motor_torque_follows_the_transmission() {
     a.gear_ratio = vec![7.0, 5.0, 3.0, 2.0, 1.5];
     a.rotor_inertia = vec![1e-3, 2e-3, 3e-3, 4e-3, 5e-3];
     a.rotor_damping = vec![0.01, 0.02, 0.03, 0.04, 0.05];
-    let (q, qd) = (vec![0.1, 0.2, -0.3, 0.4, 0.5], vec![0.5, -0.4, 0.3, -0.2, 0.1]);
+    let (q, qd) = (
+        vec![0.1, 0.2, -0.3, 0.4, 0.5],
+        vec![0.5, -0.4, 0.3, -0.2, 0.1],
+    );
     let qdd = vec![1.0, -1.0, 0.5, 2.0, -0.5];
     let mut joint = vec![0.0; 5];
     let mut motor = vec![0.0; 5];
@@ -381,7 +467,10 @@ fn manipulability_matches_end_effector_jacobian() {
                 Robot::Parallel(p) => p.jacobian_determinant(&q).powi(2),
             };
             let got = robot.manipulability_squared(&q);
-            assert!((got - det).abs() < 1e-10 * det.abs().max(1.0), "{name}: {got} vs {det}");
+            assert!(
+                (got - det).abs() < 1e-10 * det.abs().max(1.0),
+                "{name}: {got} vs {det}"
+            );
         }
     }
 }

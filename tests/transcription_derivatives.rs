@@ -39,7 +39,11 @@ fn every_bundled_problem_has_exact_first_derivatives() {
         let problem = load(&path);
         let nlp = SingleShooting::new(&problem).unwrap();
         for trial in 0..3 {
-            let w = if trial == 0 { nlp.initial_point() } else { random_point(&nlp, &mut rng) };
+            let w = if trial == 0 {
+                nlp.initial_point()
+            } else {
+                random_point(&nlp, &mut rng)
+            };
             let r = check_first_derivatives(&nlp, &w, 1e-6).unwrap();
             assert!(
                 r.max_rel_error() <= 1e-6,
@@ -55,19 +59,45 @@ fn every_bundled_problem_has_exact_first_derivatives() {
 fn derivative_check_detects_a_wrong_derivative() {
     struct Broken(SingleShooting);
     impl Nlp for Broken {
-        fn dims(&self) -> trajbench_solvers::NlpDims { self.0.dims() }
-        fn lower_bounds(&self) -> &[f64] { self.0.lower_bounds() }
-        fn upper_bounds(&self) -> &[f64] { self.0.upper_bounds() }
-        fn initial_point(&self) -> Vec<f64> { self.0.initial_point() }
-        fn objective(&self, w: &[f64]) -> Result<f64, trajbench_solvers::EvalError> { self.0.objective(w) }
+        fn dims(&self) -> trajbench_solvers::NlpDims {
+            self.0.dims()
+        }
+        fn lower_bounds(&self) -> &[f64] {
+            self.0.lower_bounds()
+        }
+        fn upper_bounds(&self) -> &[f64] {
+            self.0.upper_bounds()
+        }
+        fn initial_point(&self) -> Vec<f64> {
+            self.0.initial_point()
+        }
+        fn objective(&self, w: &[f64]) -> Result<f64, trajbench_solvers::EvalError> {
+            self.0.objective(w)
+        }
         fn gradient(&self, w: &[f64], g: &mut [f64]) -> Result<(), trajbench_solvers::EvalError> {
             self.0.gradient(w, g)?;
             g[0] *= 1.0 + 1e-4;
             Ok(())
         }
-        fn constraints(&self, w: &[f64], c: &mut [f64], g: &mut [f64]) -> Result<(), trajbench_solvers::EvalError> { self.0.constraints(w, c, g) }
-        fn jacobian_structure(&self) -> trajbench_solvers::JacobianStructure { self.0.jacobian_structure() }
-        fn jacobian_values(&self, w: &[f64], a: &mut [f64], b: &mut [f64]) -> Result<(), trajbench_solvers::EvalError> { self.0.jacobian_values(w, a, b) }
+        fn constraints(
+            &self,
+            w: &[f64],
+            c: &mut [f64],
+            g: &mut [f64],
+        ) -> Result<(), trajbench_solvers::EvalError> {
+            self.0.constraints(w, c, g)
+        }
+        fn jacobian_structure(&self) -> trajbench_solvers::JacobianStructure {
+            self.0.jacobian_structure()
+        }
+        fn jacobian_values(
+            &self,
+            w: &[f64],
+            a: &mut [f64],
+            b: &mut [f64],
+        ) -> Result<(), trajbench_solvers::EvalError> {
+            self.0.jacobian_values(w, a, b)
+        }
     }
     let p = common::bundled_problem("pkm-line");
     let b = Broken(SingleShooting::new(&p).unwrap());

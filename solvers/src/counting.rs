@@ -72,13 +72,11 @@ impl Nlp for Counted<'_> {
     fn jacobian_structure(&self) -> JacobianStructure {
         self.inner.jacobian_structure()
     }
-    fn jacobian_values(
-        &self,
-        w: &[f64],
-        jc: &mut [f64],
-        jg: &mut [f64],
-    ) -> Result<(), EvalError> {
-        self.timed(|c| c.jacobian += 1, || self.inner.jacobian_values(w, jc, jg))
+    fn jacobian_values(&self, w: &[f64], jc: &mut [f64], jg: &mut [f64]) -> Result<(), EvalError> {
+        self.timed(
+            |c| c.jacobian += 1,
+            || self.inner.jacobian_values(w, jc, jg),
+        )
     }
     fn lagrangian_gradient(
         &self,
@@ -138,7 +136,8 @@ mod tests {
         c.objective(&w).unwrap();
         c.objective(&w).unwrap();
         c.gradient(&w, &mut g).unwrap();
-        c.lagrangian_gradient(&w, 1.0, &[0.0], &[0.0], &mut g).unwrap();
+        c.lagrangian_gradient(&w, 1.0, &[0.0], &[0.0], &mut g)
+            .unwrap();
         let k = c.counts();
         assert_eq!(
             (k.objective, k.gradient, k.lagrangian_gradient, k.jacobian),

@@ -159,12 +159,11 @@ pub fn evaluate(nlp: &dyn Nlp, w: &[f64], m: &Multipliers) -> Result<KktResidual
         max_positive((0..d.n_vars).map(|j| (lo[j] - w[j]).max(w[j] - hi[j])));
 
     // Complementarity and multiplier signs.
-    let complementarity_ineq = m
-        .mu
-        .iter()
-        .zip(&g)
-        .map(|(mu, g)| (mu * g).abs())
-        .fold(0.0, f64::max);
+    let complementarity_ineq =
+        m.mu.iter()
+            .zip(&g)
+            .map(|(mu, g)| (mu * g).abs())
+            .fold(0.0, f64::max);
     let mut complementarity_bound: f64 = 0.0;
     let mut dual_infeasibility: f64 = 0.0;
     for v in m.mu.iter() {
@@ -215,9 +214,24 @@ mod tests {
     fn assert_clean(p: &dyn Reference, tol: f64) -> KktResiduals {
         let (w, m) = at_solution(p);
         let k = evaluate(p.nlp(), &w, &m).unwrap();
-        assert!(k.stationarity <= tol, "{}: stationarity {}", p.name(), k.stationarity);
-        assert!(k.primal_infeasibility <= tol, "{}: primal {}", p.name(), k.primal_infeasibility);
-        assert!(k.complementarity <= tol, "{}: compl {}", p.name(), k.complementarity);
+        assert!(
+            k.stationarity <= tol,
+            "{}: stationarity {}",
+            p.name(),
+            k.stationarity
+        );
+        assert!(
+            k.primal_infeasibility <= tol,
+            "{}: primal {}",
+            p.name(),
+            k.primal_infeasibility
+        );
+        assert!(
+            k.complementarity <= tol,
+            "{}: compl {}",
+            p.name(),
+            k.complementarity
+        );
         assert_eq!(k.dual_infeasibility, 0.0);
         assert!((k.objective - p.optimal_objective()).abs() <= tol);
         k

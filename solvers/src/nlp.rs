@@ -58,8 +58,7 @@ pub trait Nlp {
     fn jacobian_structure(&self) -> JacobianStructure;
 
     /// The Jacobian values in the order of [`Nlp::jacobian_structure`].
-    fn jacobian_values(&self, w: &[f64], jc: &mut [f64], jg: &mut [f64])
-        -> Result<(), EvalError>;
+    fn jacobian_values(&self, w: &[f64], jc: &mut [f64], jg: &mut [f64]) -> Result<(), EvalError>;
 
     /// The gradient of the weighted combination
     /// `σ ∇f(w) + J_c(w)ᵀ λ + J_g(w)ᵀ μ` (an augmented-Lagrangian or merit

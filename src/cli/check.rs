@@ -73,7 +73,15 @@ pub(super) fn run(path: &Path, json: bool) -> ExitCode {
     let w0 = nlp.initial_point();
     let summary = match summarize(&nlp, &w0) {
         Ok(s) => s,
-        Err(e) => return failure(format!("{}: the initial guess cannot be evaluated: {e}", path.display()), json),
+        Err(e) => {
+            return failure(
+                format!(
+                    "{}: the initial guess cannot be evaluated: {e}",
+                    path.display()
+                ),
+                json,
+            )
+        }
     };
     let d = nlp.dims();
     let s = nlp.jacobian_structure();
@@ -99,7 +107,10 @@ pub(super) fn run(path: &Path, json: bool) -> ExitCode {
         },
     };
     if json {
-        println!("{}", serde_json::to_string_pretty(&report).expect("serializable"));
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).expect("serializable")
+        );
     } else {
         print_table(&report);
     }
@@ -115,8 +126,14 @@ fn print_table(r: &CheckReport<'_>) {
         r.robot,
         r.dof,
         r.steps,
-        serde_json::to_value(r.time_grid).expect("enum").as_str().unwrap_or("?"),
-        serde_json::to_value(r.quadrature).expect("enum").as_str().unwrap_or("?")
+        serde_json::to_value(r.time_grid)
+            .expect("enum")
+            .as_str()
+            .unwrap_or("?"),
+        serde_json::to_value(r.quadrature)
+            .expect("enum")
+            .as_str()
+            .unwrap_or("?")
     );
     println!(
         "NLP         {} variables, {} equalities, {} inequalities, {} Jacobian nonzeros",
@@ -124,17 +141,26 @@ fn print_table(r: &CheckReport<'_>) {
     );
     println!(
         "initial guess: {} profile of {:.4} s",
-        serde_json::to_value(g.profile).expect("enum").as_str().unwrap_or("?"),
+        serde_json::to_value(g.profile)
+            .expect("enum")
+            .as_str()
+            .unwrap_or("?"),
         g.profile_duration
     );
     println!("  objective        {:.6e}", s.objective);
     println!("  total time       {:.4} s", s.total_time);
     println!("  energy           {:.6e}", s.energy);
     println!("  worst violation  {:.3e} (scaled)", s.max_violation);
-    println!("  {:<30} {:>11} {:>13} {:<8} {:>7}", "constraint family", "scaled", "physical", "unit", "sample");
+    println!(
+        "  {:<30} {:>11} {:>13} {:<8} {:>7}",
+        "constraint family", "scaled", "physical", "unit", "sample"
+    );
     for v in &s.violations {
         let sample = v.sample.map_or("-".to_string(), |k| k.to_string());
-        println!("  {:<30} {:>11.3e} {:>13.4e} {:<8} {:>7}", v.label, v.scaled, v.physical, v.unit, sample);
+        println!(
+            "  {:<30} {:>11.3e} {:>13.4e} {:<8} {:>7}",
+            v.label, v.scaled, v.physical, v.unit, sample
+        );
     }
     if let Some(p) = &s.peak_effort_ratio {
         let cells: Vec<String> = p.iter().map(|x| format!("{x:.3}")).collect();

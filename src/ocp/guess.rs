@@ -95,7 +95,11 @@ impl GuessSpec {
                     0.0
                 };
                 for (j, o) in out.iter_mut().enumerate() {
-                    *o = if d > 0.0 { (self.goal[j] - start[j]) / d * sd } else { 0.0 };
+                    *o = if d > 0.0 {
+                        (self.goal[j] - start[j]) / d * sd
+                    } else {
+                        0.0
+                    };
                 }
             }
         }
@@ -136,7 +140,11 @@ impl GuessSpec {
                     d - 0.5 * a * (total - t) * (total - t)
                 };
                 for (j, o) in out.iter_mut().enumerate() {
-                    *o = if d > 0.0 { start[j] + (self.goal[j] - start[j]) / d * dist } else { start[j] };
+                    *o = if d > 0.0 {
+                        start[j] + (self.goal[j] - start[j]) / d * dist
+                    } else {
+                        start[j]
+                    };
                 }
             }
         }
@@ -174,7 +182,11 @@ mod tests {
     #[test]
     fn cycloid_duration_of_the_seed_arm() {
         // FORMULATION §6: Δq_2 = −103.51° dominates, sqrt(2π·1.8066/3) ≈ 1.945 s.
-        let delta = [70.99f64.to_radians(), (-73.51f64 - 30.0).to_radians(), (62.52f64 - 30.0).to_radians()];
+        let delta = [
+            70.99f64.to_radians(),
+            (-73.51f64 - 30.0).to_radians(),
+            (62.52f64 - 30.0).to_radians(),
+        ];
         let t = cycloid_duration(&delta, Some(&[2.0; 3]), Some(&[3.0; 3]), None).unwrap();
         assert!((t - 1.945).abs() < 2e-3, "{t}");
         assert!(cycloid_duration(&delta, None, None, None).is_none());

@@ -51,7 +51,10 @@ impl Checker {
     /// Checks a vector's length (`n`, one per `what`) and every entry.
     pub fn vector(&mut self, field: &str, v: &[f64], n: usize, what: &str, rule: Rule) -> bool {
         if v.len() != n {
-            self.fail(field, format!("has {} entries, expected {n} (one per {what})", v.len()));
+            self.fail(
+                field,
+                format!("has {} entries, expected {n} (one per {what})", v.len()),
+            );
             return false;
         }
         let mut ok = true;

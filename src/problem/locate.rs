@@ -108,7 +108,8 @@ fn search_value(v: &Value, offset: usize, path: String) -> Option<String> {
         Value::Array(a) => {
             for (i, e) in a.iter().enumerate() {
                 if contains(e.span(), offset) {
-                    return search_value(e, offset, format!("{path}[{i}]")).or(Some(format!("{path}[{i}]")));
+                    return search_value(e, offset, format!("{path}[{i}]"))
+                        .or(Some(format!("{path}[{i}]")));
                 }
             }
             None
@@ -128,17 +129,22 @@ fn search_value(v: &Value, offset: usize, path: String) -> Option<String> {
 
 fn search_table(t: &Table, offset: usize, prefix: &str) -> Option<String> {
     for (k, item) in t.iter() {
-        let p = if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") };
+        let p = if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        };
         match item {
             Item::Table(sub) => {
                 if let Some(found) = search_table(sub, offset, &p) {
                     return Some(found);
                 }
             }
-            Item::Value(v) => {
-                if contains(t.key(k).and_then(|k| k.span()), offset) || contains(v.span(), offset) {
-                    return search_value(v, offset, p.clone()).or(Some(p));
-                }
+            Item::Value(v)
+                if (contains(t.key(k).and_then(|k| k.span()), offset)
+                    || contains(v.span(), offset)) =>
+            {
+                return search_value(v, offset, p.clone()).or(Some(p));
             }
             _ => {}
         }

@@ -27,7 +27,9 @@ pub fn load(path: &Path) -> Result<Problem, ProblemError> {
             reason: format!("cannot read the file: {e}"),
         }],
     })?;
-    let stem = path.file_stem().map_or("problem".into(), |s| s.to_string_lossy().into_owned());
+    let stem = path
+        .file_stem()
+        .map_or("problem".into(), |s| s.to_string_lossy().into_owned());
     parse(&src, &display, &stem)
 }
 

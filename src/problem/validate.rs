@@ -13,7 +13,10 @@ use crate::robot::{ParallelManipulator, Robot, SerialArm};
 pub const MAX_STEPS: usize = 100_000;
 
 /// Validates `file`; `default_name` names a problem without `name`.
-pub(super) fn validate(file: ProblemFile, default_name: &str) -> Result<Problem, Vec<(String, String)>> {
+pub(super) fn validate(
+    file: ProblemFile,
+    default_name: &str,
+) -> Result<Problem, Vec<(String, String)>> {
     let mut ck = Checker::default();
     let Some(robot) = robot(&mut ck, &file.robot) else {
         return Err(ck.issues);
@@ -36,7 +39,14 @@ pub(super) fn validate(file: ProblemFile, default_name: &str) -> Result<Problem,
     if !ck.is_clean() {
         return Err(ck.issues);
     }
-    let guess = guess(&mut ck, &file.initial_guess, &robot, &task, &limits, grid.steps);
+    let guess = guess(
+        &mut ck,
+        &file.initial_guess,
+        &robot,
+        &task,
+        &limits,
+        grid.steps,
+    );
     if !ck.is_clean() {
         return Err(ck.issues);
     }
@@ -60,44 +70,80 @@ fn robot(ck: &mut Checker, r: &RobotFile) -> Option<Robot> {
     };
     for (field, set) in other {
         if set {
-            ck.fail(format!("robot.{field}"), format!("does not apply to a robot of kind \"{kind}\""));
+            ck.fail(
+                format!("robot.{field}"),
+                format!("does not apply to a robot of kind \"{kind}\""),
+            );
         }
     }
     let gravity = r.gravity.unwrap_or(9.81);
     let mut ok = ck.is_clean() & ck.scalar("robot.gravity", gravity, Rule::Finite);
     match r.kind {
         RobotKind::Serial => {
-            let (Some(lengths), Some(masses), Some(inertias)) = (&r.lengths, &r.masses, &r.inertias) else {
-                for (field, v) in [("lengths", &r.lengths), ("masses", &r.masses), ("inertias", &r.inertias)] {
+            let (Some(lengths), Some(masses), Some(inertias)) =
+                (&r.lengths, &r.masses, &r.inertias)
+            else {
+                for (field, v) in [
+                    ("lengths", &r.lengths),
+                    ("masses", &r.masses),
+                    ("inertias", &r.inertias),
+                ] {
                     if v.is_none() {
-                        ck.fail("robot", format!("missing field `{field}`, required for a serial arm"));
+                        ck.fail(
+                            "robot",
+                            format!("missing field `{field}`, required for a serial arm"),
+                        );
                     }
                 }
                 return None;
             };
             let n = lengths.len();
             if n < 2 {
-                ck.fail("robot.lengths", format!("a serial arm needs at least 2 links, got {n}"));
+                ck.fail(
+                    "robot.lengths",
+                    format!("a serial arm needs at least 2 links, got {n}"),
+                );
                 return None;
             }
             let link = "link";
             ok &= ck.vector("robot.lengths", lengths, n, link, Rule::Positive);
             ok &= ck.vector("robot.masses", masses, n, link, Rule::Positive);
             ok &= ck.vector("robot.inertias", inertias, n, link, Rule::NonNegative);
-            let mut opt = |field: &str, v: &Option<Vec<f64>>, default: f64, rule: Rule| -> Vec<f64> {
-                match v {
-                    Some(v) => {
-                        ok &= ck.vector(field, v, n, "joint", rule);
-                        v.clone()
+            let mut opt =
+                |field: &str, v: &Option<Vec<f64>>, default: f64, rule: Rule| -> Vec<f64> {
+                    match v {
+                        Some(v) => {
+                            ok &= ck.vector(field, v, n, "joint", rule);
+                            v.clone()
+                        }
+                        None => vec![default; n],
                     }
-                    None => vec![default; n],
-                }
-            };
-            let viscous_friction = opt("robot.viscous_friction", &r.viscous_friction, 0.0, Rule::NonNegative);
-            let coulomb_friction = opt("robot.coulomb_friction", &r.coulomb_friction, 0.0, Rule::NonNegative);
+                };
+            let viscous_friction = opt(
+                "robot.viscous_friction",
+                &r.viscous_friction,
+                0.0,
+                Rule::NonNegative,
+            );
+            let coulomb_friction = opt(
+                "robot.coulomb_friction",
+                &r.coulomb_friction,
+                0.0,
+                Rule::NonNegative,
+            );
             let gear_ratio = opt("robot.gear_ratio", &r.gear_ratio, 1.0, Rule::Positive);
-            let rotor_inertia = opt("robot.rotor_inertia", &r.rotor_inertia, 0.0, Rule::NonNegative);
-            let rotor_damping = opt("robot.rotor_damping", &r.rotor_damping, 0.0, Rule::NonNegative);
+            let rotor_inertia = opt(
+                "robot.rotor_inertia",
+                &r.rotor_inertia,
+                0.0,
+                Rule::NonNegative,
+            );
+            let rotor_damping = opt(
+                "robot.rotor_damping",
+                &r.rotor_damping,
+                0.0,
+                Rule::NonNegative,
+            );
             let coulomb_smoothing = r.coulomb_smoothing.unwrap_or(0.01);
             ok &= ck.scalar("robot.coulomb_smoothing", coulomb_smoothing, Rule::Positive);
             ok.then(|| {
@@ -123,7 +169,12 @@ fn robot(ck: &mut Checker, r: &RobotFile) -> Option<Robot> {
                         x
                     }
                     None => {
-                        ck.fail("robot", format!("missing field `{field}`, required for the parallel manipulator"));
+                        ck.fail(
+                            "robot",
+                            format!(
+                                "missing field `{field}`, required for the parallel manipulator"
+                            ),
+                        );
                         ok = false;
                         f64::NAN
                     }
@@ -147,7 +198,13 @@ fn grid(ck: &mut Checker, g: &GridFile) -> Grid {
     if g.steps == 0 {
         ck.fail("grid.steps", "must be at least 1");
     } else if g.steps > MAX_STEPS {
-        ck.fail("grid.steps", format!("{} is more than the {MAX_STEPS} steps trajbench accepts", g.steps));
+        ck.fail(
+            "grid.steps",
+            format!(
+                "{} is more than the {MAX_STEPS} steps trajbench accepts",
+                g.steps
+            ),
+        );
     }
     Grid {
         steps: g.steps,
@@ -175,11 +232,17 @@ fn task(ck: &mut Checker, t: &TaskFile, n: usize, steps: usize) -> Option<Task> 
             Target::Joints(q.clone())
         }
         (Some(_), Some(_)) => {
-            ck.fail("task.target_joints", "give either target_position or target_joints, not both");
+            ck.fail(
+                "task.target_joints",
+                "give either target_position or target_joints, not both",
+            );
             return None;
         }
         (None, None) => {
-            ck.fail("task", "missing the target: give target_position (Cartesian, m) or target_joints");
+            ck.fail(
+                "task",
+                "missing the target: give target_position (Cartesian, m) or target_joints",
+            );
             return None;
         }
     };
@@ -190,7 +253,10 @@ fn task(ck: &mut Checker, t: &TaskFile, n: usize, steps: usize) -> Option<Task> 
     let indices = match &t.via_indices {
         Some(idx) => {
             if idx.len() != count {
-                ck.fail("task.via_indices", format!("has {} entries for {count} via points", idx.len()));
+                ck.fail(
+                    "task.via_indices",
+                    format!("has {} entries for {count} via points", idx.len()),
+                );
                 return None;
             }
             idx.clone()
@@ -210,7 +276,13 @@ fn task(ck: &mut Checker, t: &TaskFile, n: usize, steps: usize) -> Option<Task> 
             );
             ok = false;
         } else if l > 0 && k <= indices[l - 1] {
-            ck.fail(format!("{origin}[{l}]"), format!("sample indices must increase, got {} then {k}", indices[l - 1]));
+            ck.fail(
+                format!("{origin}[{l}]"),
+                format!(
+                    "sample indices must increase, got {} then {k}",
+                    indices[l - 1]
+                ),
+            );
             ok = false;
         }
     }
@@ -221,7 +293,10 @@ fn task(ck: &mut Checker, t: &TaskFile, n: usize, steps: usize) -> Option<Task> 
             .via_points
             .iter()
             .zip(indices)
-            .map(|(p, index)| ViaPoint { position: *p, index })
+            .map(|(p, index)| ViaPoint {
+                position: *p,
+                index,
+            })
             .collect(),
     })
 }
@@ -230,7 +305,10 @@ fn ordered(ck: &mut Checker, field_min: &str, field_max: &str, min: &[f64], max:
     let mut ok = true;
     for (i, (a, b)) in min.iter().zip(max).enumerate() {
         if a >= b {
-            ck.fail(format!("{field_min}[{i}]"), format!("{a} must be below {field_max}[{i}] = {b}"));
+            ck.fail(
+                format!("{field_min}[{i}]"),
+                format!("{a} must be below {field_max}[{i}] = {b}"),
+            );
             ok = false;
         }
     }
@@ -245,12 +323,18 @@ fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
         (_, Some(max)) => {
             let max_ok = ck.vector("limits.effort_max", max, n, act, Rule::Finite);
             let min = match &l.effort_min {
-                Some(min) => ck.vector("limits.effort_min", min, n, act, Rule::Finite).then(|| min.clone()),
+                Some(min) => ck
+                    .vector("limits.effort_min", min, n, act, Rule::Finite)
+                    .then(|| min.clone()),
                 None => Some(max.iter().map(|v| -v).collect()),
             };
             match (max_ok, min) {
                 (true, Some(min)) => {
-                    let field = if l.effort_min.is_some() { "limits.effort_min" } else { "limits.effort_max" };
+                    let field = if l.effort_min.is_some() {
+                        "limits.effort_min"
+                    } else {
+                        "limits.effort_max"
+                    };
                     if l.effort_min.is_none() {
                         for (i, &m) in max.iter().enumerate() {
                             if m <= 0.0 {
@@ -260,7 +344,10 @@ fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
                     } else {
                         ordered(ck, field, "limits.effort_max", &min, max);
                     }
-                    Some(Interval { min, max: max.clone() })
+                    Some(Interval {
+                        min,
+                        max: max.clone(),
+                    })
                 }
                 _ => None,
             }
@@ -272,27 +359,52 @@ fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
         (None, None) => None,
     };
     let rate_max = ck.opt_vector("limits.rate_max", &l.rate_max, n, act, Rule::Positive);
-    let acceleration_max = ck.opt_vector("limits.acceleration_max", &l.acceleration_max, n, "coordinate", Rule::Positive);
+    let acceleration_max = ck.opt_vector(
+        "limits.acceleration_max",
+        &l.acceleration_max,
+        n,
+        "coordinate",
+        Rule::Positive,
+    );
     let h_min = l.step_min.unwrap_or(1e-3);
     let h_max = l.step_max.unwrap_or(f64::INFINITY);
     ck.scalar("limits.step_min", h_min, Rule::Positive);
-    if l.step_max.is_some() && ck.scalar("limits.step_max", h_max, Rule::Positive) && h_min > h_max {
-        ck.fail("limits.step_min", format!("{h_min} s is above limits.step_max = {h_max} s"));
+    if l.step_max.is_some() && ck.scalar("limits.step_max", h_max, Rule::Positive) && h_min > h_max
+    {
+        ck.fail(
+            "limits.step_min",
+            format!("{h_min} s is above limits.step_max = {h_max} s"),
+        );
     }
     let coordinates = match (&l.coordinate_min, &l.coordinate_max) {
         (Some(min), Some(max)) => {
             let ok = ck.vector("limits.coordinate_min", min, n, "coordinate", Rule::Finite)
                 & ck.vector("limits.coordinate_max", max, n, "coordinate", Rule::Finite);
-            (ok && ordered(ck, "limits.coordinate_min", "limits.coordinate_max", min, max))
-                .then(|| Interval { min: min.clone(), max: max.clone() })
+            (ok && ordered(
+                ck,
+                "limits.coordinate_min",
+                "limits.coordinate_max",
+                min,
+                max,
+            ))
+            .then(|| Interval {
+                min: min.clone(),
+                max: max.clone(),
+            })
         }
         (None, None) => None,
         (Some(_), None) => {
-            ck.fail("limits.coordinate_min", "is given without limits.coordinate_max");
+            ck.fail(
+                "limits.coordinate_min",
+                "is given without limits.coordinate_max",
+            );
             None
         }
         (None, Some(_)) => {
-            ck.fail("limits.coordinate_max", "is given without limits.coordinate_min");
+            ck.fail(
+                "limits.coordinate_max",
+                "is given without limits.coordinate_min",
+            );
             None
         }
     };
@@ -300,16 +412,26 @@ fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
         (Some(min), Some(max)) => {
             let ok = ck.vector("limits.workspace_min", min, 2, "axis", Rule::Finite)
                 & ck.vector("limits.workspace_max", max, 2, "axis", Rule::Finite);
-            (ok && ordered(ck, "limits.workspace_min", "limits.workspace_max", min, max))
-                .then(|| Interval { min: *min, max: *max })
+            (ok && ordered(ck, "limits.workspace_min", "limits.workspace_max", min, max)).then_some(
+                Interval {
+                    min: *min,
+                    max: *max,
+                },
+            )
         }
         (None, None) => None,
         (Some(_), None) => {
-            ck.fail("limits.workspace_min", "is given without limits.workspace_max");
+            ck.fail(
+                "limits.workspace_min",
+                "is given without limits.workspace_max",
+            );
             None
         }
         (None, Some(_)) => {
-            ck.fail("limits.workspace_max", "is given without limits.workspace_min");
+            ck.fail(
+                "limits.workspace_max",
+                "is given without limits.workspace_min",
+            );
             None
         }
     };
@@ -318,16 +440,28 @@ fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
     }
     if let Some(m) = l.singularity_margins {
         if matches!(robot, Robot::Serial(_)) {
-            ck.fail("limits.singularity_margins", "applies to the parallel manipulator only");
+            ck.fail(
+                "limits.singularity_margins",
+                "applies to the parallel manipulator only",
+            );
         } else {
-            ck.vector("limits.singularity_margins", &m, 2, "margin", Rule::Positive);
+            ck.vector(
+                "limits.singularity_margins",
+                &m,
+                2,
+                "margin",
+                Rule::Positive,
+            );
         }
     }
-    (ck.issues.len() == before).then(|| Limits {
+    (ck.issues.len() == before).then_some(Limits {
         effort,
         rate_max,
         acceleration_max,
-        step: Interval { min: h_min, max: h_max },
+        step: Interval {
+            min: h_min,
+            max: h_max,
+        },
         coordinates,
         workspace,
         total_time_max: l.total_time_max,
@@ -343,7 +477,12 @@ fn cost(ck: &mut Checker, c: &CostFile, n: usize, limits: &Limits) -> Option<Cos
             u.clone()
         }
         None => match &limits.effort {
-            Some(e) => e.min.iter().zip(&e.max).map(|(a, b)| 1.0 / a.abs().max(b.abs()).powi(2)).collect(),
+            Some(e) => e
+                .min
+                .iter()
+                .zip(&e.max)
+                .map(|(a, b)| 1.0 / a.abs().max(b.abs()).powi(2))
+                .collect(),
             None => vec![0.0; n],
         },
     };
@@ -357,14 +496,34 @@ fn cost(ck: &mut Checker, c: &CostFile, n: usize, limits: &Limits) -> Option<Cos
     let time_weight = c.time_weight.unwrap_or(1.0);
     ck.scalar("cost.time_weight", time_weight, Rule::NonNegative);
     let singularity_weight = c.singularity_weight.unwrap_or(0.0);
-    ck.scalar("cost.singularity_weight", singularity_weight, Rule::NonNegative);
+    ck.scalar(
+        "cost.singularity_weight",
+        singularity_weight,
+        Rule::NonNegative,
+    );
     let centring = match &c.centring_weights {
         Some(w) => {
-            ck.vector("cost.centring_weights", w, n, "coordinate", Rule::NonNegative);
+            ck.vector(
+                "cost.centring_weights",
+                w,
+                n,
+                "coordinate",
+                Rule::NonNegative,
+            );
             match &limits.coordinates {
-                Some(lim) => Some((w.clone(), lim.min.iter().zip(&lim.max).map(|(a, b)| 0.5 * (a + b)).collect())),
+                Some(lim) => Some((
+                    w.clone(),
+                    lim.min
+                        .iter()
+                        .zip(&lim.max)
+                        .map(|(a, b)| 0.5 * (a + b))
+                        .collect(),
+                )),
                 None => {
-                    ck.fail("cost.centring_weights", "needs limits.coordinate_min and coordinate_max: it centres q between them");
+                    ck.fail(
+                        "cost.centring_weights",
+                        "needs limits.coordinate_min and coordinate_max: it centres q between them",
+                    );
                     None
                 }
             }
@@ -394,8 +553,20 @@ fn guess(
         Robot::Serial(_) => GuessProfile::Cycloidal,
         Robot::Parallel(_) => GuessProfile::Trapezoidal,
     });
-    let posture = ck.opt_vector("initial_guess.posture", &g.posture, n, "coordinate", Rule::Finite);
-    let jerk = ck.opt_vector("initial_guess.jerk_max", &g.jerk_max, n, "coordinate", Rule::Positive);
+    let posture = ck.opt_vector(
+        "initial_guess.posture",
+        &g.posture,
+        n,
+        "coordinate",
+        Rule::Finite,
+    );
+    let jerk = ck.opt_vector(
+        "initial_guess.jerk_max",
+        &g.jerk_max,
+        n,
+        "coordinate",
+        Rule::Positive,
+    );
     for (field, v) in [
         ("initial_guess.duration", g.duration),
         ("initial_guess.speed", g.speed),
@@ -422,7 +593,9 @@ fn guess(
                 return None;
             }
             let phi = g.orientation.unwrap_or_else(|| start.iter().sum());
-            let elbow = g.elbow.map_or(if start[1] < 0.0 { -1.0 } else { 1.0 }, |e| e.sign());
+            let elbow = g
+                .elbow
+                .map_or(if start[1] < 0.0 { -1.0 } else { 1.0 }, |e| e.sign());
             match arm.inverse_kinematics(*p, phi, elbow) {
                 Some(q) => q,
                 None => {
@@ -439,7 +612,10 @@ fn guess(
     let (speed, acceleration) = match profile {
         GuessProfile::Cycloidal => (0.0, 0.0),
         GuessProfile::Trapezoidal => {
-            let min = |v: &Option<Vec<f64>>| v.as_ref().map(|v| v.iter().cloned().fold(f64::INFINITY, f64::min));
+            let min = |v: &Option<Vec<f64>>| {
+                v.as_ref()
+                    .map(|v| v.iter().cloned().fold(f64::INFINITY, f64::min))
+            };
             let speed = g.speed.or_else(|| min(&limits.rate_max));
             let acc = g.acceleration.or_else(|| min(&limits.acceleration_max));
             match (speed, acc) {
@@ -463,7 +639,12 @@ fn guess(
                 Robot::Serial(_) => limits.rate_max.as_deref(),
                 Robot::Parallel(_) => None,
             };
-            match cycloid_duration(&delta, rate, limits.acceleration_max.as_deref(), jerk.as_deref()) {
+            match cycloid_duration(
+                &delta,
+                rate,
+                limits.acceleration_max.as_deref(),
+                jerk.as_deref(),
+            ) {
                 Some(t) => t,
                 None => {
                     ck.fail("initial_guess.duration", "is required: there are no rate, acceleration or jerk limits to derive the cycloid's duration from");
@@ -477,7 +658,11 @@ fn guess(
         }
     };
     // A task that does not move still needs a grid.
-    let duration = if duration > 0.0 { duration } else { steps as f64 * limits.step.min };
+    let duration = if duration > 0.0 {
+        duration
+    } else {
+        steps as f64 * limits.step.min
+    };
     Some(GuessSpec {
         profile,
         goal,
@@ -529,7 +714,13 @@ fn feasibility(ck: &mut Checker, robot: &Robot, task: &Task, limits: &Limits, gr
         let mut check = |field: &str, q: &[f64]| {
             for j in 0..q.len() {
                 if q[j] < lim.min[j] || q[j] > lim.max[j] {
-                    ck.fail(format!("{field}[{j}]"), format!("{} lies outside the coordinate limits [{}, {}]", q[j], lim.min[j], lim.max[j]));
+                    ck.fail(
+                        format!("{field}[{j}]"),
+                        format!(
+                            "{} lies outside the coordinate limits [{}, {}]",
+                            q[j], lim.min[j], lim.max[j]
+                        ),
+                    );
                 }
             }
         };
@@ -556,7 +747,13 @@ fn feasibility(ck: &mut Checker, robot: &Robot, task: &Task, limits: &Limits, gr
     if let Some(t_max) = limits.total_time_max {
         let t_min = grid.steps as f64 * limits.step.min;
         if t_min > t_max {
-            ck.fail("limits.total_time_max", format!("{t_max} s is below N · step_min = {} · {} = {t_min} s: no time grid fits", grid.steps, limits.step.min));
+            ck.fail(
+                "limits.total_time_max",
+                format!(
+                    "{t_max} s is below N · step_min = {} · {} = {t_min} s: no time grid fits",
+                    grid.steps, limits.step.min
+                ),
+            );
         }
     }
 }

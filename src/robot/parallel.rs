@@ -34,9 +34,16 @@ struct Legs<T> {
 
 impl ParallelManipulator {
     fn legs<T: Real>(&self, q: &[T]) -> Legs<T> {
-        let (r, big_r, l2) = (self.platform_radius, self.base_radius, self.leg_length.powi(2));
+        let (r, big_r, l2) = (
+            self.platform_radius,
+            self.base_radius,
+            self.leg_length.powi(2),
+        );
         let u = [q[0] + (r - big_r), q[0] - (r - big_r)];
-        let s = [(c::<T>(l2) - u[0] * u[0]).sqrt(), (c::<T>(l2) - u[1] * u[1]).sqrt()];
+        let s = [
+            (c::<T>(l2) - u[0] * u[0]).sqrt(),
+            (c::<T>(l2) - u[1] * u[1]).sqrt(),
+        ];
         Legs {
             s,
             j: [-u[0] / s[0], -u[1] / s[1]],

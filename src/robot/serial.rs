@@ -64,7 +64,14 @@ impl SerialArm {
     /// Walks the chain base to tip and hands each link's state to `visit`.
     /// The base is given the upward acceleration `g` so that gravity enters
     /// the inertial forces (the usual Newton–Euler device).
-    fn forward<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], g: f64, mut visit: impl FnMut(usize, &LinkState<T>)) {
+    fn forward<T: Real>(
+        &self,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        g: f64,
+        mut visit: impl FnMut(usize, &LinkState<T>),
+    ) {
         let z = c::<T>(0.0);
         let (mut th, mut om, mut al) = (z, z, z);
         let mut o = [z, z];
@@ -101,7 +108,14 @@ impl SerialArm {
     /// `τ_i = Σ_{j≥i} [I_j α_j + (p_c,j − o_i) × m_j a_c,j]`.
     /// The suffix sums are formed as totals minus prefixes, so that the
     /// recursion needs no storage for any n.
-    pub fn rigid_body_torque<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], gravity: bool, tau: &mut [T]) {
+    pub fn rigid_body_torque<T: Real>(
+        &self,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        gravity: bool,
+        tau: &mut [T],
+    ) {
         let g = if gravity { self.gravity } else { 0.0 };
         let z = c::<T>(0.0);
         let (mut m_tot, mut f_tot) = (z, [z, z]);
@@ -120,7 +134,14 @@ impl SerialArm {
 
     /// Joint torque `M q̈ + C q̇ + G + F(q̇)`, with the friction of T5.3,
     /// `F = F_v q̇ + F_c tanh(q̇/ε_c)`, if `friction`.
-    pub fn joint_torque<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], friction: bool, tau: &mut [T]) {
+    pub fn joint_torque<T: Real>(
+        &self,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        friction: bool,
+        tau: &mut [T],
+    ) {
         self.rigid_body_torque(q, qd, qdd, true, tau);
         if friction {
             for i in 0..self.dof() {
@@ -181,7 +202,12 @@ impl SerialArm {
     /// `p − L_3 (cos φ, sin φ)` is solved for `(q_1, q_2)` and
     /// `q_3 = φ − q_1 − q_2`. `None` if the point (or wrist) is out of reach
     /// or n > 3.
-    pub fn inverse_kinematics(&self, p: [f64; 2], orientation: f64, elbow: f64) -> Option<Vec<f64>> {
+    pub fn inverse_kinematics(
+        &self,
+        p: [f64; 2],
+        orientation: f64,
+        elbow: f64,
+    ) -> Option<Vec<f64>> {
         let n = self.dof();
         let (w, l1, l2) = match n {
             2 => (p, self.lengths[0], self.lengths[1]),

@@ -89,7 +89,11 @@ mod tests {
     #[test]
     fn layouts_round_trip() {
         for grid in [TimeGrid::Variable, TimeGrid::Uniform] {
-            let l = Layout { n: 3, steps: 4, grid };
+            let l = Layout {
+                n: 3,
+                steps: 4,
+                grid,
+            };
             let c = Controls {
                 v: (0..12).map(|i| i as f64).collect(),
                 h: vec![0.5; 4],
@@ -97,7 +101,10 @@ mod tests {
             let w = l.to_w(&c);
             assert_eq!(w.len(), l.n_vars());
             assert_eq!(l.controls(&w), c);
-            assert_eq!(l.prefix_end(4) + usize::from(grid == TimeGrid::Uniform), l.n_vars());
+            assert_eq!(
+                l.prefix_end(4) + usize::from(grid == TimeGrid::Uniform),
+                l.n_vars()
+            );
         }
     }
 }

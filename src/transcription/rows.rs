@@ -150,7 +150,16 @@ struct Builder {
 }
 
 impl Builder {
-    fn push(&mut self, family: Family, step: usize, output: usize, sign: f64, offset: f64, scale: f64, component: usize) {
+    fn push(
+        &mut self,
+        family: Family,
+        step: usize,
+        output: usize,
+        sign: f64,
+        offset: f64,
+        scale: f64,
+        component: usize,
+    ) {
         self.rows.push(Row {
             family,
             source: Source::Local { step, output },
@@ -163,7 +172,16 @@ impl Builder {
     }
 
     /// `lo ≤ y ≤ hi` as the two rows `(y − hi)/s ≤ 0`, `(lo − y)/s ≤ 0`.
-    fn interval(&mut self, family: Family, step: usize, output: usize, lo: f64, hi: f64, scale: f64, component: usize) {
+    fn interval(
+        &mut self,
+        family: Family,
+        step: usize,
+        output: usize,
+        lo: f64,
+        hi: f64,
+        scale: f64,
+        component: usize,
+    ) {
         self.push(family, step, output, 1.0, hi, scale, component);
         self.push(family, step, output, -1.0, lo, scale, component);
     }
@@ -200,21 +218,53 @@ pub fn build(problem: &Problem) -> Rows {
     match &problem.task.target {
         Target::Joints(q) => {
             for j in 0..n {
-                eq.push(Family::TerminalPosition, last, o.q_next(j), 1.0, q[j], 1.0, j);
+                eq.push(
+                    Family::TerminalPosition,
+                    last,
+                    o.q_next(j),
+                    1.0,
+                    q[j],
+                    1.0,
+                    j,
+                );
             }
         }
         Target::Position(p) => {
             for a in 0..2 {
-                eq.push(Family::TerminalPosition, last, o.ee_next(a), 1.0, p[a], position_scale(problem, a), a);
+                eq.push(
+                    Family::TerminalPosition,
+                    last,
+                    o.ee_next(a),
+                    1.0,
+                    p[a],
+                    position_scale(problem, a),
+                    a,
+                );
             }
         }
     }
     for j in 0..n {
-        eq.push(Family::TerminalVelocity, last, o.qd_next(j), 1.0, 0.0, velocity_scale(problem, j), j);
+        eq.push(
+            Family::TerminalVelocity,
+            last,
+            o.qd_next(j),
+            1.0,
+            0.0,
+            velocity_scale(problem, j),
+            j,
+        );
     }
     for via in &problem.task.via {
         for a in 0..2 {
-            eq.push(Family::ViaPoint, via.index - 1, o.ee_next(a), 1.0, via.position[a], position_scale(problem, a), a);
+            eq.push(
+                Family::ViaPoint,
+                via.index - 1,
+                o.ee_next(a),
+                1.0,
+                via.position[a],
+                position_scale(problem, a),
+                a,
+            );
         }
     }
 
@@ -241,7 +291,15 @@ pub fn build(problem: &Problem) -> Rows {
     if let Some(c) = &lim.coordinates {
         for k in 0..steps {
             for j in 0..n {
-                ineq.interval(Family::Coordinate, k, o.q_next(j), c.min[j], c.max[j], c.max[j] - c.min[j], j);
+                ineq.interval(
+                    Family::Coordinate,
+                    k,
+                    o.q_next(j),
+                    c.min[j],
+                    c.max[j],
+                    c.max[j] - c.min[j],
+                    j,
+                );
             }
         }
     }
@@ -255,7 +313,15 @@ pub fn build(problem: &Problem) -> Rows {
     if let Some(b) = &lim.workspace {
         for k in 0..steps {
             for a in 0..2 {
-                ineq.interval(Family::Workspace, k, o.ee_next(a), b.min[a], b.max[a], b.max[a] - b.min[a], a);
+                ineq.interval(
+                    Family::Workspace,
+                    k,
+                    o.ee_next(a),
+                    b.min[a],
+                    b.max[a],
+                    b.max[a] - b.min[a],
+                    a,
+                );
             }
         }
     }

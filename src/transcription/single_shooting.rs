@@ -88,12 +88,28 @@ impl SingleShooting {
 
         // Sparsity: a row of step k depends on the columns of steps 0..=k.
         let row_len = |src: &Source| match src {
-            Source::Local { step, .. } => layout.prefix_end(step + 1) + usize::from(layout.shared_h().is_some()),
-            Source::TotalTime => if layout.shared_h().is_some() { 1 } else { steps },
+            Source::Local { step, .. } => {
+                layout.prefix_end(step + 1) + usize::from(layout.shared_h().is_some())
+            }
+            Source::TotalTime => {
+                if layout.shared_h().is_some() {
+                    1
+                } else {
+                    steps
+                }
+            }
         };
-        let nnz: usize = rows.eq.iter().chain(&rows.ineq).map(|r| row_len(&r.source)).sum();
+        let nnz: usize = rows
+            .eq
+            .iter()
+            .chain(&rows.ineq)
+            .map(|r| row_len(&r.source))
+            .sum();
         if nnz > MAX_JACOBIAN_NNZ {
-            return Err(TranscriptionError::TooLarge { nnz, limit: MAX_JACOBIAN_NNZ });
+            return Err(TranscriptionError::TooLarge {
+                nnz,
+                limit: MAX_JACOBIAN_NNZ,
+            });
         }
         let pattern = |list: &[rows::Row], offsets: &mut Vec<usize>| {
             let mut p = SparsityPattern::new(list.len(), nv);
@@ -261,7 +277,11 @@ impl SingleShooting {
             for c0 in (0..ni).step_by(CHUNK) {
                 for (i, zd) in ws.zd.iter_mut().enumerate() {
                     let d = Chunk::from_re(ws.z[i]);
-                    *zd = if (c0..c0 + CHUNK).contains(&i) { d.derivative(i - c0) } else { d };
+                    *zd = if (c0..c0 + CHUNK).contains(&i) {
+                        d.derivative(i - c0)
+                    } else {
+                        d
+                    };
                 }
                 model.eval(&ws.zd, &mut ws.yd);
                 let width = CHUNK.min(ni - c0);
@@ -280,7 +300,9 @@ impl SingleShooting {
     }
 
     fn total_time(&self, w: &[f64]) -> f64 {
-        (0..self.layout.steps).map(|k| w[self.layout.h_col(k)]).sum()
+        (0..self.layout.steps)
+            .map(|k| w[self.layout.h_col(k)])
+            .sum()
     }
 }
 
@@ -308,7 +330,9 @@ impl Nlp for SingleShooting {
     fn objective(&self, w: &[f64]) -> Result<f64, EvalError> {
         let ws = self.values(w)?;
         let m = self.outputs.len();
-        Ok((0..self.layout.steps).map(|k| ws.y[k * m + Outputs::COST]).sum())
+        Ok((0..self.layout.steps)
+            .map(|k| ws.y[k * m + Outputs::COST])
+            .sum())
     }
 
     fn gradient(&self, w: &[f64], grad: &mut [f64]) -> Result<(), EvalError> {
@@ -351,7 +375,8 @@ impl Nlp for SingleShooting {
             let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
             let s = &ws.s;
             // ∂y/∂w = ∂y/∂x_k S_k + ∂y/∂(v_k, h_k) E_k, for one local output.
-            let chain = |d: &[f64], c: usize| -> f64 { (0..nx).map(|i| d[i] * s[i * nv + c]).sum() };
+            let chain =
+                |d: &[f64], c: usize| -> f64 { (0..nx).map(|i| d[i] * s[i * nv + c]).sum() };
             for &(o, is_eq, r) in &self.step_rows[k] {
                 let (row, vals) = if is_eq {
                     (&self.rows.eq[r], &mut jc[self.eq_offsets[r]..])
@@ -430,7 +455,11 @@ impl Nlp for SingleShooting {
             ws.omega.fill(0.0);
             ws.omega[Outputs::COST] = sigma;
             for &(o, is_eq, r) in &self.step_rows[k] {
-                let (row, y) = if is_eq { (&self.rows.eq[r], lambda[r]) } else { (&self.rows.ineq[r], mu[r]) };
+                let (row, y) = if is_eq {
+                    (&self.rows.eq[r], lambda[r])
+                } else {
+                    (&self.rows.ineq[r], mu[r])
+                };
                 ws.omega[o] += y * row.slope();
             }
             for i in 0..nx {

@@ -44,6 +44,7 @@ impl Outputs {
     pub fn margin_next(&self, i: usize) -> usize {
         3 + 5 * self.n + i
     }
+    #[allow(clippy::len_without_is_empty)]
     pub fn len(&self) -> usize {
         5 + 5 * self.n
     }
@@ -68,7 +69,8 @@ impl StepModel<'_> {
         let c = self.cost;
         let mut l = T::from(c.time_weight);
         for j in 0..q.len() {
-            l += tau[j] * tau[j] * (0.5 * c.effort_weights[j]) + qd[j] * qd[j] * (0.5 * c.rate_weights[j]);
+            l += tau[j] * tau[j] * (0.5 * c.effort_weights[j])
+                + qd[j] * qd[j] * (0.5 * c.rate_weights[j]);
         }
         if c.singularity_weight > 0.0 {
             l += self.robot.manipulability_squared(q).recip() * c.singularity_weight;
@@ -86,7 +88,9 @@ impl StepModel<'_> {
     pub fn energy_rate(&self, qd: &[f64], tau: &[f64]) -> f64 {
         let c = self.cost;
         (0..qd.len())
-            .map(|j| 0.5 * (c.effort_weights[j] * tau[j] * tau[j] + c.rate_weights[j] * qd[j] * qd[j]))
+            .map(|j| {
+                0.5 * (c.effort_weights[j] * tau[j] * tau[j] + c.rate_weights[j] * qd[j] * qd[j])
+            })
             .sum()
     }
 
@@ -109,7 +113,8 @@ impl StepModel<'_> {
         let (q1, qd1) = x1.split_at(n);
         // Efforts at both ends of the step, with the step's acceleration (T4.52).
         self.robot.inverse_dynamics(q0, qd0, v, &mut head[1..1 + n]);
-        self.robot.inverse_dynamics(q1, qd1, v, &mut head[1 + n..1 + 2 * n]);
+        self.robot
+            .inverse_dynamics(q1, qd1, v, &mut head[1 + n..1 + 2 * n]);
         self.robot.actuator_rates(q1, qd1, &mut tail[..n]);
         let p = self.robot.end_effector(q1);
         tail[n] = p[0];

@@ -22,7 +22,11 @@ pub fn load(path: &Path) -> Problem {
 }
 
 pub fn bundled_problem(name: &str) -> Problem {
-    load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(format!("{name}.toml")))
+    load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("problems")
+            .join(format!("{name}.toml")),
+    )
 }
 
 /// SplitMix64: a small deterministic generator for test points.

@@ -91,7 +91,12 @@ impl Reference for Hs071 {
         self
     }
     fn solution(&self) -> Vec<f64> {
-        vec![1.0, 4.742999637264417, 3.821149984184874, 1.3794082931726723]
+        vec![
+            1.0,
+            4.742999637264417,
+            3.821149984184874,
+            1.3794082931726723,
+        ]
     }
     fn multipliers(&self) -> Multipliers {
         let mut m = Multipliers::zeros(4, 1, 1);

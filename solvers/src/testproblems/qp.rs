@@ -85,7 +85,12 @@ macro_rules! qp_nlp {
                 self.0.gradient(x, g);
                 Ok(())
             }
-            fn constraints(&self, x: &[f64], c: &mut [f64], g: &mut [f64]) -> Result<(), EvalError> {
+            fn constraints(
+                &self,
+                x: &[f64],
+                c: &mut [f64],
+                g: &mut [f64],
+            ) -> Result<(), EvalError> {
                 self.0.constraints(x, c, g);
                 Ok(())
             }

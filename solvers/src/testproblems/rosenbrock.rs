@@ -65,7 +65,12 @@ impl Nlp for BoundedRosenbrock {
             ineq: SparsityPattern::new(0, 2),
         }
     }
-    fn jacobian_values(&self, _x: &[f64], _jc: &mut [f64], _jg: &mut [f64]) -> Result<(), EvalError> {
+    fn jacobian_values(
+        &self,
+        _x: &[f64],
+        _jc: &mut [f64],
+        _jg: &mut [f64],
+    ) -> Result<(), EvalError> {
         Ok(())
     }
 }
