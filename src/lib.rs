@@ -10,5 +10,6 @@ pub mod metrics;
 pub mod ocp;
 pub mod problem;
 pub mod robot;
+pub mod solve;
 pub mod trajectory;
 pub mod transcription;

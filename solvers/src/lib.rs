@@ -13,21 +13,27 @@
 //! FORMULATION §2.5), a derivative checker and a bank of small reference NLPs
 //! with known solutions ([`testproblems`]).
 
+pub mod ald;
+pub mod backend;
 pub mod counting;
+pub mod dense;
 pub mod derivative_check;
 pub mod error;
 pub mod kkt;
 pub mod nlp;
 pub mod observer;
+pub mod options;
 pub mod result;
 pub mod sparse;
 pub mod testproblems;
 
+pub use backend::Backend;
 pub use counting::Counted;
 pub use error::{EvalError, Quantity};
 pub use kkt::{KktResiduals, Tolerances};
 pub use nlp::{JacobianStructure, LagrangianHessian, Nlp, NlpDims};
 pub use observer::{History, Observer};
+pub use options::SolveOptions;
 pub use result::{
     EvalCounts, IterationRecord, Iterations, Multipliers, Phase, PhaseTimings, SolveResult, Status,
 };

@@ -3,6 +3,7 @@
 //! 3 an invalid problem file.
 
 mod check;
+mod solve;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -42,11 +43,22 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Solve a problem file with one backend and print a summary: status,
+    /// objective, total time, energy, the KKT block of the common
+    /// evaluator, iterations, evaluations and wall time.
+    ///
+    /// The status is `converged` only when the common KKT evaluator finds
+    /// the primal infeasibility and stationarity within the problem's
+    /// tolerances; otherwise the message names the worst violated
+    /// constraint family. Exit code 0 whenever the solve ran (whatever its
+    /// status), 3 for an invalid problem file, 1 for a failure.
+    Solve(solve::SolveArgs),
 }
 
 /// Runs the CLI and maps the outcome to an exit code.
 pub fn run(cli: Cli) -> ExitCode {
     match cli.command {
         Command::Check { problem, json } => check::run(&problem, json),
+        Command::Solve(args) => solve::run(&args),
     }
 }

@@ -4,6 +4,6 @@ pub mod guess;
 mod problem;
 
 pub use problem::{
-    Cost, Elbow, Grid, GuessProfile, GuessSpec, Interval, Limits, Problem, Quadrature, Target,
-    Task, TimeGrid, ViaPoint,
+    Cost, Elbow, Grid, GuessProfile, GuessSpec, Interval, Limits, Problem, Quadrature,
+    SolverSettings, Target, Task, TimeGrid, ViaPoint,
 };

@@ -148,6 +148,12 @@ pub struct GuessSpec {
     pub acceleration: f64,
 }
 
+/// The backends' settings from the problem file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SolverSettings {
+    pub ald: trajbench_solvers::ald::AldSettings,
+}
+
 /// A validated problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
@@ -160,4 +166,5 @@ pub struct Problem {
     pub cost: Cost,
     pub guess: GuessSpec,
     pub tolerances: Tolerances,
+    pub solver: SolverSettings,
 }

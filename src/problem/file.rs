@@ -26,6 +26,17 @@ pub struct ProblemFile {
     pub initial_guess: GuessFile,
     #[serde(default)]
     pub tolerances: trajbench_solvers::Tolerances,
+    #[serde(default)]
+    pub solver: SolverFile,
+}
+
+/// `[solver.*]`: settings of each backend (documented in the backend's
+/// settings struct; every field optional).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverFile {
+    #[serde(default)]
+    pub ald: trajbench_solvers::ald::AldSettings,
 }
 
 /// Which robot a `[robot]` table describes.

@@ -28,6 +28,10 @@ pub(super) fn validate(
     if let Err(e) = file.tolerances.validate() {
         ck.fail("tolerances", e);
     }
+    if let Err(e) = file.solver.ald.validate() {
+        let field = e.split_whitespace().next().unwrap_or("").to_string();
+        ck.fail(format!("solver.ald.{field}"), e);
+    }
     let (Some(limits), Some(task)) = (limits, task) else {
         return Err(ck.issues);
     };
@@ -60,6 +64,9 @@ pub(super) fn validate(
         cost: cost.expect("checked"),
         guess: guess.expect("checked"),
         tolerances: file.tolerances,
+        solver: SolverSettings {
+            ald: file.solver.ald,
+        },
     })
 }
 

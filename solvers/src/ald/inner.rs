@@ -1,0 +1,260 @@
+//! The inner solver: L-BFGS with projection onto the simple bounds
+//! (a two-metric projection method in Bertsekas's form). At each iterate
+//! the variables held at a bound by the gradient (within
+//! `ε = min(ε̄, ‖w − P(w − ∇Φ)‖)`) are fixed; the L-BFGS direction acts on
+//! the others; an Armijo backtracking search runs along the projected path
+//! `P(w + α d)`. The projected variant also projects the direction onto the
+//! equalities' tangent space and restores each trial point.
+
+use super::lbfgs::Lbfgs;
+use super::merit::{Merit, Point};
+use super::settings::AldSettings;
+use super::tangent::Tangent;
+use crate::error::EvalError;
+use crate::nlp::Nlp;
+use crate::options::Deadline;
+
+/// Why an inner solve stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum InnerStop {
+    Converged,
+    MaxIterations,
+    MaxTime,
+    /// No step along the projected path gave sufficient decrease.
+    LineSearchFailed,
+    /// The projected variant could not restore feasibility.
+    RestorationFailed,
+}
+
+/// The outcome of an inner solve.
+#[derive(Debug, Clone)]
+pub struct InnerResult {
+    pub iterations: usize,
+    pub stop: InnerStop,
+}
+
+/// Buffers of the inner solver, allocated once per solve.
+pub struct Inner {
+    lbfgs: Lbfgs,
+    d: Vec<f64>,
+    q: Vec<f64>,
+    s: Vec<f64>,
+    y: Vec<f64>,
+    pub free: Vec<bool>,
+    trial: Point,
+}
+
+impl Inner {
+    pub fn new(n: usize, n_eq: usize, n_ineq: usize, memory: usize) -> Self {
+        Self {
+            lbfgs: Lbfgs::new(memory, n),
+            d: vec![0.0; n],
+            q: vec![0.0; n],
+            s: vec![0.0; n],
+            y: vec![0.0; n],
+            free: vec![true; n],
+            trial: Point::new(n, n_eq, n_ineq),
+        }
+    }
+
+    /// Updates the free set at `p` and returns the projected-gradient norm
+    /// `‖w − P(w − ∇Φ)‖_∞`.
+    pub fn update_free(&mut self, p: &Point, lo: &[f64], hi: &[f64]) -> f64 {
+        let n = p.w.len();
+        let mut pg: f64 = 0.0;
+        for j in 0..n {
+            pg = pg.max((p.w[j] - (p.w[j] - p.grad[j]).clamp(lo[j], hi[j])).abs());
+        }
+        for j in 0..n {
+            let range = hi[j] - lo[j];
+            let eps = pg.min(if range.is_finite() {
+                1e-3 * range
+            } else {
+                1e-3
+            });
+            let at_lo = p.w[j] - lo[j] <= eps && p.grad[j] > 0.0;
+            let at_hi = hi[j] - p.w[j] <= eps && p.grad[j] < 0.0;
+            self.free[j] = !(at_lo || at_hi);
+        }
+        pg
+    }
+
+    /// The projected variant's measure: the tangent-projected gradient on
+    /// the free variables, the projected gradient on the others.
+    pub fn tangent_measure(&mut self, p: &Point, lo: &[f64], hi: &[f64], t: &mut Tangent) -> f64 {
+        let n = p.w.len();
+        for j in 0..n {
+            self.q[j] = if self.free[j] { p.grad[j] } else { 0.0 };
+        }
+        t.project(&mut self.q, &self.free);
+        let mut m: f64 = 0.0;
+        for j in 0..n {
+            m = m.max(if self.free[j] {
+                self.q[j].abs()
+            } else {
+                (p.w[j] - (p.w[j] - p.grad[j]).clamp(lo[j], hi[j])).abs()
+            });
+        }
+        m
+    }
+
+    /// Minimizes `Φ` from `p` (with `Φ`, `∇Φ` evaluated) to the measure `omega`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve(
+        &mut self,
+        nlp: &dyn Nlp,
+        merit: &mut Merit,
+        p: &mut Point,
+        omega: f64,
+        max_iterations: usize,
+        settings: &AldSettings,
+        deadline: &Deadline,
+        mut tangent: Option<&mut Tangent>,
+        restore_tol: f64,
+    ) -> Result<InnerResult, EvalError> {
+        let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+        let n = p.w.len();
+        self.lbfgs.reset();
+        let mut it = 0;
+        let mut steepest_retry = false;
+        loop {
+            let pg = self.update_free(p, lo, hi);
+            let measure = match tangent.as_deref_mut() {
+                Some(t) => {
+                    t.refresh(nlp, &p.w, &self.free)?;
+                    self.tangent_measure(p, lo, hi, t)
+                }
+                None => pg,
+            };
+            if measure <= omega {
+                return Ok(InnerResult {
+                    iterations: it,
+                    stop: InnerStop::Converged,
+                });
+            }
+            if it >= max_iterations {
+                return Ok(InnerResult {
+                    iterations: it,
+                    stop: InnerStop::MaxIterations,
+                });
+            }
+            if deadline.passed() {
+                return Ok(InnerResult {
+                    iterations: it,
+                    stop: InnerStop::MaxTime,
+                });
+            }
+            // Direction: d = −P H P ∇Φ on the free variables.
+            let mut qmax: f64 = 0.0;
+            for j in 0..n {
+                self.q[j] = if self.free[j] { p.grad[j] } else { 0.0 };
+                qmax = qmax.max(self.q[j].abs());
+            }
+            if let Some(t) = tangent.as_deref_mut() {
+                t.project(&mut self.q, &self.free);
+            }
+            let gamma0 = 1e-2 / qmax.max(1e-12);
+            self.lbfgs.apply(&self.q, &mut self.d, gamma0);
+            for j in 0..n {
+                self.d[j] = if self.free[j] { -self.d[j] } else { 0.0 };
+            }
+            if let Some(t) = tangent.as_deref_mut() {
+                t.project(&mut self.d, &self.free);
+            }
+            // Variables held by the gradient against a bound step onto it
+            // (reached at α = 1): a descent step, since the gradient points out.
+            for j in 0..n {
+                if !self.free[j] {
+                    self.d[j] = if p.grad[j] > 0.0 {
+                        lo[j] - p.w[j]
+                    } else {
+                        hi[j] - p.w[j]
+                    };
+                }
+            }
+            let mut slope: f64 = self.d.iter().zip(&p.grad).map(|(d, g)| d * g).sum();
+            if !(slope < 0.0) || !slope.is_finite() {
+                // Not a descent direction: restart from scaled steepest descent.
+                self.lbfgs.reset();
+                for j in 0..n {
+                    self.d[j] = if self.free[j] {
+                        -gamma0 * self.q[j]
+                    } else if p.grad[j] > 0.0 {
+                        lo[j] - p.w[j]
+                    } else {
+                        hi[j] - p.w[j]
+                    };
+                }
+                slope = self.d.iter().zip(&p.grad).map(|(d, g)| d * g).sum();
+                if !(slope < 0.0) {
+                    return Ok(InnerResult {
+                        iterations: it,
+                        stop: InnerStop::LineSearchFailed,
+                    });
+                }
+            }
+            // Armijo backtracking along the projected path.
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            for _ in 0..settings.max_backtracks {
+                for j in 0..n {
+                    self.trial.w[j] = (p.w[j] + alpha * self.d[j]).clamp(lo[j], hi[j]);
+                }
+                let ok = match tangent.as_deref_mut() {
+                    Some(t) => {
+                        match nlp.constraints(&self.trial.w, &mut self.trial.c, &mut self.trial.g) {
+                            Ok(()) => t
+                                .restore(
+                                    nlp,
+                                    &mut self.trial.w,
+                                    &mut self.trial.c,
+                                    lo,
+                                    hi,
+                                    &self.free,
+                                    restore_tol,
+                                    settings.max_restoration_steps,
+                                )
+                                .unwrap_or(false),
+                            Err(_) => false,
+                        }
+                    }
+                    None => true,
+                };
+                if ok && merit.value(nlp, &mut self.trial).is_ok() {
+                    let decrease: f64 =
+                        (0..n).map(|j| p.grad[j] * (self.trial.w[j] - p.w[j])).sum();
+                    if self.trial.phi <= p.phi + settings.armijo * decrease {
+                        accepted = true;
+                        break;
+                    }
+                }
+                alpha *= 0.5;
+            }
+            if !accepted {
+                if !steepest_retry && !self.lbfgs.is_empty() {
+                    steepest_retry = true;
+                    self.lbfgs.reset();
+                    continue;
+                }
+                let stop = if tangent.is_some() {
+                    InnerStop::RestorationFailed
+                } else {
+                    InnerStop::LineSearchFailed
+                };
+                return Ok(InnerResult {
+                    iterations: it,
+                    stop,
+                });
+            }
+            steepest_retry = false;
+            merit.gradient(nlp, &mut self.trial)?;
+            for j in 0..n {
+                self.s[j] = self.trial.w[j] - p.w[j];
+                self.y[j] = self.trial.grad[j] - p.grad[j];
+            }
+            self.lbfgs.push(&self.s, &self.y);
+            std::mem::swap(p, &mut self.trial);
+            it += 1;
+        }
+    }
+}

@@ -1,0 +1,134 @@
+//! The Powell–Hestenes–Rockafellar augmented Lagrangian (T3.14, T4.49–T4.50)
+//!
+//! ```text
+//! Φ(w) = f + λᵀc + (ρ/2)‖c‖² + (1/(2ρ)) Σ_i [max(0, μ_i + ρ g_i)² − μ_i²]
+//! ∇Φ(w) = ∇f + J_cᵀ(λ + ρc) + J_gᵀ max(0, μ + ρg)
+//! ```
+//!
+//! With `equalities = false` (the projected variant) the `c` terms are left
+//! out: the equalities are then kept by projection.
+
+use crate::error::EvalError;
+use crate::nlp::Nlp;
+
+/// Multipliers, penalty and scratch of the augmented Lagrangian.
+pub struct Merit {
+    pub rho: f64,
+    pub lambda: Vec<f64>,
+    pub mu: Vec<f64>,
+    pub equalities: bool,
+    y_eq: Vec<f64>,
+    y_ineq: Vec<f64>,
+}
+
+/// A point with everything the inner loop needs of it.
+pub struct Point {
+    pub w: Vec<f64>,
+    pub f: f64,
+    pub phi: f64,
+    pub c: Vec<f64>,
+    pub g: Vec<f64>,
+    pub grad: Vec<f64>,
+}
+
+impl Point {
+    pub fn new(n: usize, n_eq: usize, n_ineq: usize) -> Self {
+        Self {
+            w: vec![0.0; n],
+            f: 0.0,
+            phi: 0.0,
+            c: vec![0.0; n_eq],
+            g: vec![0.0; n_ineq],
+            grad: vec![0.0; n],
+        }
+    }
+}
+
+impl Merit {
+    pub fn new(n_eq: usize, n_ineq: usize, rho: f64, equalities: bool) -> Self {
+        Self {
+            rho,
+            lambda: vec![0.0; n_eq],
+            mu: vec![0.0; n_ineq],
+            equalities,
+            y_eq: vec![0.0; n_eq],
+            y_ineq: vec![0.0; n_ineq],
+        }
+    }
+
+    /// Evaluates `f`, `c`, `g` and `Φ` at `p.w`.
+    pub fn value(&self, nlp: &dyn Nlp, p: &mut Point) -> Result<(), EvalError> {
+        p.f = nlp.objective(&p.w)?;
+        nlp.constraints(&p.w, &mut p.c, &mut p.g)?;
+        let rho = self.rho;
+        let mut phi = p.f;
+        if self.equalities {
+            for (l, c) in self.lambda.iter().zip(&p.c) {
+                phi += l * c + 0.5 * rho * c * c;
+            }
+        }
+        for (m, g) in self.mu.iter().zip(&p.g) {
+            let t = (m + rho * g).max(0.0);
+            phi += (t * t - m * m) / (2.0 * rho);
+        }
+        if !phi.is_finite() {
+            return Err(EvalError::NonFinite {
+                quantity: crate::Quantity::Objective,
+                index: 0,
+            });
+        }
+        p.phi = phi;
+        Ok(())
+    }
+
+    /// Evaluates `∇Φ` at `p.w` (after [`Merit::value`] at the same point).
+    pub fn gradient(&mut self, nlp: &dyn Nlp, p: &mut Point) -> Result<(), EvalError> {
+        self.first_order_multipliers(&p.c, &p.g);
+        nlp.lagrangian_gradient(&p.w, 1.0, &self.y_eq, &self.y_ineq, &mut p.grad)
+    }
+
+    /// The first-order multiplier estimates `λ + ρc`, `max(0, μ + ρg)` at
+    /// `c, g`, kept in the scratch and returned.
+    pub fn first_order_multipliers(&mut self, c: &[f64], g: &[f64]) -> (&[f64], &[f64]) {
+        let rho = self.rho;
+        for i in 0..c.len() {
+            self.y_eq[i] = if self.equalities {
+                self.lambda[i] + rho * c[i]
+            } else {
+                0.0
+            };
+        }
+        for i in 0..g.len() {
+            self.y_ineq[i] = (self.mu[i] + rho * g[i]).max(0.0);
+        }
+        (&self.y_eq, &self.y_ineq)
+    }
+
+    /// The multiplier update `λ ← λ + ρc`, `μ ← max(0, μ + ρg)`.
+    pub fn update_multipliers(&mut self, c: &[f64], g: &[f64]) {
+        self.first_order_multipliers(c, g);
+        self.lambda.copy_from_slice(&self.y_eq);
+        self.mu.copy_from_slice(&self.y_ineq);
+    }
+
+    /// The violation measure of the outer loop:
+    /// `max(‖c‖_∞, max_i |max(g_i, −μ_i/ρ)|)` (it vanishes exactly at a
+    /// feasible, complementary point).
+    pub fn violation(&self, c: &[f64], g: &[f64]) -> f64 {
+        let ce = c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let gi = self
+            .mu
+            .iter()
+            .zip(g)
+            .fold(0.0f64, |a, (m, g)| a.max(g.max(-m / self.rho).abs()));
+        ce.max(gi)
+    }
+
+    /// ‖(λ, μ)‖_∞.
+    pub fn multiplier_norm(&self) -> f64 {
+        self.lambda
+            .iter()
+            .chain(&self.mu)
+            .fold(0.0f64, |a, v| a.max(v.abs()))
+    }
+}

@@ -1,0 +1,241 @@
+//! Settings of the ALD backend (`[solver.ald]` in a problem file).
+
+use serde::{Deserialize, Serialize};
+
+/// Which ALD variant runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Variant {
+    /// Powell–Hestenes–Rockafellar augmented Lagrangian over `c` and `g`.
+    #[default]
+    Plain,
+    /// The thesis's ALDP (annex A): the equalities are kept satisfied at
+    /// every iterate by projecting the search direction onto their tangent
+    /// space, `P = I − Qᵀ(QQᵀ)⁻¹Q`, and restoring feasibility by
+    /// Gauss–Newton steps; only the inequalities enter the augmented
+    /// Lagrangian.
+    Projected,
+}
+
+/// The preset an outer-loop [`Schedule`] starts from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// The default: see [`Schedule::robust`].
+    #[default]
+    Robust,
+    /// The thesis's values: see [`Schedule::thesis`].
+    Thesis,
+}
+
+/// The outer loop's schedule (Conn, Gould & Toint's, which the thesis's
+/// Fig. 3.4 follows). With the penalty `ρ` and tolerances `ω` (inner
+/// optimality) and `η` (feasibility): after an inner solve to `ω`,
+///
+/// * if the violation is within `η`, the multipliers are updated,
+///   `ω ← ω ρ^(−β_ω)`, `η ← η ρ^(−β_η)`;
+/// * otherwise `ρ ← penalty_factor · ρ`, `ω ← ω_s ρ^(−α_ω)`, `η ← η_s ρ^(−α_η)`;
+///
+/// never below the final tolerances.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Schedule {
+    /// Initial penalty `ρ_0`.
+    pub initial_penalty: f64,
+    /// Factor by which `ρ` grows when the violation is not within `η`.
+    pub penalty_factor: f64,
+    pub omega_s: f64,
+    pub eta_s: f64,
+    pub alpha_omega: f64,
+    pub alpha_eta: f64,
+    pub beta_omega: f64,
+    pub beta_eta: f64,
+    /// Initial `ω_0`; default `ω_s ρ_0^(−α_ω)`.
+    pub initial_omega: Option<f64>,
+    /// Initial `η_0`; default `η_s ρ_0^(−α_η)`.
+    pub initial_eta: Option<f64>,
+    /// Final `ω*`; default: the stationarity tolerance of the solve.
+    pub final_omega: Option<f64>,
+    /// Final `η*`; default: the primal tolerance of the solve.
+    pub final_eta: Option<f64>,
+}
+
+impl Default for Schedule {
+    fn default() -> Self {
+        Self::robust()
+    }
+}
+
+impl Schedule {
+    /// The default schedule. It differs from the thesis's in three ways, for
+    /// the reasons given:
+    ///
+    /// * the penalty grows by 10, not 100, per failed feasibility test: the
+    ///   thesis's factor makes the inner problems ill-conditioned after two
+    ///   failures, and L-BFGS then stalls short of 1e-6 stationarity;
+    /// * the tolerances follow LANCELOT's exponents (α_ω = β_ω = 1,
+    ///   α_η = 0.1, β_η = 0.9): the feasibility tolerance starts loose and
+    ///   tightens fast once multipliers are accurate;
+    /// * the final tolerances are the solve's own (1e-6 by default), not
+    ///   the thesis's 1e-5.
+    pub fn robust() -> Self {
+        Self {
+            initial_penalty: 10.0,
+            penalty_factor: 10.0,
+            omega_s: 1.0,
+            eta_s: 1.0,
+            alpha_omega: 1.0,
+            alpha_eta: 0.1,
+            beta_omega: 1.0,
+            beta_eta: 0.9,
+            initial_omega: None,
+            initial_eta: None,
+            final_omega: None,
+            final_eta: None,
+        }
+    }
+
+    /// The thesis's values (§4.7.3): `ω_s = η_s = 0.5`, all four exponents
+    /// 0.4, `ω_0 = η_0 = 1e-2`, `ω* = η* = 1e-5` and the penalty factor
+    /// 0.01 (in the thesis's parametrization by `1/ρ`: `ρ` grows by 100).
+    /// The thesis does not give `ρ_0`; 10 is used.
+    pub fn thesis() -> Self {
+        Self {
+            initial_penalty: 10.0,
+            penalty_factor: 100.0,
+            omega_s: 0.5,
+            eta_s: 0.5,
+            alpha_omega: 0.4,
+            alpha_eta: 0.4,
+            beta_omega: 0.4,
+            beta_eta: 0.4,
+            initial_omega: Some(1e-2),
+            initial_eta: Some(1e-2),
+            final_omega: Some(1e-5),
+            final_eta: Some(1e-5),
+        }
+    }
+
+    pub fn of(preset: Preset) -> Self {
+        match preset {
+            Preset::Robust => Self::robust(),
+            Preset::Thesis => Self::thesis(),
+        }
+    }
+}
+
+/// Settings of the ALD backend.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AldSettings {
+    pub variant: Variant,
+    /// The schedule preset.
+    pub preset: Preset,
+    /// A full schedule that replaces the preset's (fields it omits take the
+    /// robust values).
+    pub schedule: Option<Schedule>,
+    /// L-BFGS memory `m`.
+    pub lbfgs_memory: usize,
+    /// Outer iterations (multiplier or penalty updates) at most.
+    pub max_outer_iterations: usize,
+    /// Inner (L-BFGS) iterations per outer iteration at most.
+    pub max_inner_iterations: usize,
+    /// Inner iterations in all at most.
+    pub max_total_inner_iterations: usize,
+    /// Sufficient-decrease constant of the Armijo line search.
+    pub armijo: f64,
+    /// Backtracking steps of one line search at most.
+    pub max_backtracks: usize,
+    /// The penalty at which an infeasible solve gives up.
+    pub max_penalty: f64,
+    /// Gauss–Newton restoration steps per trial point (projected variant).
+    pub max_restoration_steps: usize,
+}
+
+impl Default for AldSettings {
+    fn default() -> Self {
+        Self {
+            variant: Variant::Plain,
+            preset: Preset::Robust,
+            schedule: None,
+            lbfgs_memory: 10,
+            max_outer_iterations: 60,
+            max_inner_iterations: 5_000,
+            max_total_inner_iterations: 50_000,
+            armijo: 1e-4,
+            max_backtracks: 40,
+            max_penalty: 1e12,
+            max_restoration_steps: 8,
+        }
+    }
+}
+
+impl AldSettings {
+    /// The schedule in force.
+    pub fn schedule(&self) -> Schedule {
+        self.schedule.unwrap_or_else(|| Schedule::of(self.preset))
+    }
+
+    /// Checks every setting; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let s = self.schedule();
+        let positive = [
+            ("schedule.initial_penalty", s.initial_penalty),
+            ("schedule.omega_s", s.omega_s),
+            ("schedule.eta_s", s.eta_s),
+            ("armijo", self.armijo),
+            ("max_penalty", self.max_penalty),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} must be finite and > 0, got {v}"));
+            }
+        }
+        if !(s.penalty_factor.is_finite() && s.penalty_factor > 1.0) {
+            return Err(format!(
+                "schedule.penalty_factor must be > 1, got {}",
+                s.penalty_factor
+            ));
+        }
+        for (name, v) in [
+            ("schedule.alpha_omega", s.alpha_omega),
+            ("schedule.alpha_eta", s.alpha_eta),
+            ("schedule.beta_omega", s.beta_omega),
+            ("schedule.beta_eta", s.beta_eta),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name} must be finite and ≥ 0, got {v}"));
+            }
+        }
+        for (name, v) in [
+            ("schedule.initial_omega", s.initial_omega),
+            ("schedule.initial_eta", s.initial_eta),
+            ("schedule.final_omega", s.final_omega),
+            ("schedule.final_eta", s.final_eta),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(format!("{name} must be finite and > 0, got {v}"));
+                }
+            }
+        }
+        if !(self.armijo < 0.5) {
+            return Err(format!("armijo must be below 0.5, got {}", self.armijo));
+        }
+        for (name, v) in [
+            ("lbfgs_memory", self.lbfgs_memory),
+            ("max_outer_iterations", self.max_outer_iterations),
+            ("max_inner_iterations", self.max_inner_iterations),
+            (
+                "max_total_inner_iterations",
+                self.max_total_inner_iterations,
+            ),
+            ("max_backtracks", self.max_backtracks),
+        ] {
+            if v == 0 {
+                return Err(format!("{name} must be at least 1"));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,36 @@
+//! Options common to every backend.
+
+use std::time::{Duration, Instant};
+
+use crate::kkt::Tolerances;
+
+/// What every backend honours, whatever its own settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveOptions {
+    /// Convergence tolerances of the common KKT evaluator.
+    pub tolerances: Tolerances,
+    /// Wall-time limit; `None` for none.
+    pub max_time: Option<Duration>,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        Self {
+            tolerances: Tolerances::default(),
+            max_time: None,
+        }
+    }
+}
+
+/// A wall-clock deadline.
+#[derive(Debug, Clone, Copy)]
+pub struct Deadline(Option<Instant>);
+
+impl Deadline {
+    pub fn new(max_time: Option<Duration>) -> Self {
+        Self(max_time.map(|d| Instant::now() + d))
+    }
+    pub fn passed(&self) -> bool {
+        self.0.is_some_and(|t| Instant::now() >= t)
+    }
+}

@@ -1,0 +1,87 @@
+//! The ALD on the bank of reference NLPs: each reaches its known optimum.
+
+use trajbench_solvers::ald::{AldSettings, Preset, Variant};
+use trajbench_solvers::testproblems::{all, Reference};
+use trajbench_solvers::{Backend, History, Nlp, SolveOptions, Status};
+
+fn run(p: &dyn Reference, settings: AldSettings) -> trajbench_solvers::SolveResult {
+    let mut h = History::default();
+    Backend::Ald(settings)
+        .solve(
+            p.nlp(),
+            &p.initial_point(),
+            &SolveOptions::default(),
+            &mut h,
+        )
+        .unwrap()
+}
+
+#[test]
+fn every_reference_problem_reaches_its_optimum_with_both_variants() {
+    for variant in [Variant::Plain, Variant::Projected] {
+        for p in all() {
+            let r = run(
+                p.as_ref(),
+                AldSettings {
+                    variant,
+                    ..Default::default()
+                },
+            );
+            assert_eq!(
+                r.status,
+                Status::Converged,
+                "{} {variant:?}: {}",
+                p.name(),
+                r.message
+            );
+            let f = p.nlp().objective(&r.w).unwrap();
+            assert!(
+                (f - p.optimal_objective()).abs() <= 1e-6 * p.optimal_objective().abs().max(1.0),
+                "{} {variant:?}: f = {f}",
+                p.name()
+            );
+            for (a, b) in r.w.iter().zip(p.solution()) {
+                assert!((a - b).abs() < 1e-4, "{} {variant:?}: {:?}", p.name(), r.w);
+            }
+            assert!(r.evaluations.objective > 0 && !r.history.is_empty());
+        }
+    }
+}
+
+#[test]
+fn the_thesis_preset_also_solves_the_reference_problems() {
+    for p in all() {
+        let r = run(
+            p.as_ref(),
+            AldSettings {
+                preset: Preset::Thesis,
+                ..Default::default()
+            },
+        );
+        // The thesis's final tolerances are 1e-5: its KKT point is judged by
+        // the solve's 1e-6, so it may stop at max iterations short of that.
+        let f = p.nlp().objective(&r.w).unwrap();
+        assert!(
+            (f - p.optimal_objective()).abs() <= 1e-4 * p.optimal_objective().abs().max(1.0),
+            "{}: {} f = {f}",
+            p.name(),
+            r.message
+        );
+    }
+}
+
+#[test]
+fn invalid_settings_are_an_error_not_a_panic() {
+    let p = &all()[0];
+    let s = AldSettings {
+        lbfgs_memory: 0,
+        ..Default::default()
+    };
+    let e = Backend::Ald(s).solve(
+        p.nlp(),
+        &p.initial_point(),
+        &SolveOptions::default(),
+        &mut History::default(),
+    );
+    assert!(e.unwrap_err().contains("lbfgs_memory"));
+}

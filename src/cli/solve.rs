@@ -1,0 +1,185 @@
+//! `trajbench solve`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::{Args, ValueEnum};
+use trajbench::solve::{solve, SolveReport};
+use trajbench_solvers::ald::{Preset, Variant};
+use trajbench_solvers::observer::{Silent, TablePrinter};
+use trajbench_solvers::{Backend, Observer, SolveOptions};
+
+use super::check::load;
+use super::EXIT_FAILURE;
+
+/// The backends the CLI can run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SolverName {
+    /// The augmented Lagrangian with L-BFGS and gradient projection.
+    Ald,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum VariantArg {
+    /// Plain PHR augmented Lagrangian.
+    Plain,
+    /// ALDP: equalities kept by tangent projection and restoration.
+    Projected,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PresetArg {
+    /// The default schedule.
+    Robust,
+    /// The thesis's parameter values (§4.7.3).
+    Thesis,
+}
+
+#[derive(Debug, Args)]
+pub struct SolveArgs {
+    /// The problem file (TOML).
+    pub problem: PathBuf,
+    /// The backend.
+    #[arg(long, value_enum, default_value = "ald")]
+    pub solver: SolverName,
+    /// ALD variant (overrides `[solver.ald] variant`).
+    #[arg(long, value_enum)]
+    pub variant: Option<VariantArg>,
+    /// ALD schedule preset (overrides `[solver.ald] preset`).
+    #[arg(long, value_enum)]
+    pub preset: Option<PresetArg>,
+    /// Wall-time limit in seconds.
+    #[arg(long)]
+    pub max_time: Option<f64>,
+    /// Print one JSON object (the full record, trajectory included) on
+    /// stdout instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the JSON record to this file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print a table of the outer iterations on stderr while solving.
+    #[arg(long, short)]
+    pub verbose: bool,
+}
+
+fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
+    match args.solver {
+        SolverName::Ald => {
+            let mut s = problem.solver.ald.clone();
+            if let Some(v) = args.variant {
+                s.variant = match v {
+                    VariantArg::Plain => Variant::Plain,
+                    VariantArg::Projected => Variant::Projected,
+                };
+            }
+            if let Some(p) = args.preset {
+                s.preset = match p {
+                    PresetArg::Robust => Preset::Robust,
+                    PresetArg::Thesis => Preset::Thesis,
+                };
+            }
+            Backend::Ald(s)
+        }
+    }
+}
+
+pub(super) fn run(args: &SolveArgs) -> ExitCode {
+    let problem = match load(&args.problem, args.json) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    let max_time = match args.max_time {
+        None => None,
+        Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
+        Some(t) => {
+            eprintln!("error: --max-time must be a positive number of seconds, got {t}");
+            return ExitCode::from(2);
+        }
+    };
+    let options = SolveOptions {
+        tolerances: problem.tolerances,
+        max_time,
+    };
+    let backend = backend(args, &problem);
+    let mut printer = TablePrinter::new(std::io::stderr());
+    let mut silent = Silent;
+    let observer: &mut dyn Observer = if args.verbose {
+        &mut printer
+    } else {
+        &mut silent
+    };
+    let report = match solve(&problem, &backend, &options, observer) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {}: {e}", args.problem.display());
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    let json = serde_json::to_string_pretty(&report).expect("serializable");
+    if let Some(out) = &args.out {
+        if let Err(e) = std::fs::write(out, &json) {
+            eprintln!("error: cannot write {}: {e}", out.display());
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    }
+    if args.json {
+        println!("{json}");
+    } else {
+        print_summary(&report, &backend);
+    }
+    ExitCode::SUCCESS
+}
+
+fn print_summary(r: &SolveReport, backend: &Backend) {
+    let variant = match backend {
+        Backend::Ald(s) => format!(" ({:?}, {:?} schedule)", s.variant, s.preset).to_lowercase(),
+    };
+    println!("{} solved by {}{variant}", r.problem, r.solver);
+    println!("status       {}: {}", r.status, r.message);
+    println!("objective    {:.10e}", r.objective);
+    println!("total time   {:.6} s", r.total_time);
+    println!("energy       {:.6e}", r.energy);
+    println!();
+    println!("                                   (common KKT evaluator)");
+    println!(
+        "Objective...............................: {:.16e}",
+        r.kkt.objective
+    );
+    println!(
+        "Dual infeasibility (stationarity).......: {:.16e}",
+        r.kkt.stationarity
+    );
+    println!(
+        "Constraint violation....................: {:.16e}",
+        r.kkt.primal_infeasibility
+    );
+    println!(
+        "Complementarity.........................: {:.16e}",
+        r.kkt.complementarity
+    );
+    println!(
+        "Multiplier sign violation...............: {:.16e}",
+        r.kkt.dual_infeasibility
+    );
+    println!(
+        "Overall NLP error.......................: {:.16e}",
+        r.kkt.overall_error()
+    );
+    println!();
+    println!(
+        "iterations   {} outer, {} inner",
+        r.iterations_outer, r.iterations_inner
+    );
+    println!(
+        "evaluations  {} function, {} gradient ({} objective, {} constraints, {} Lagrangian gradients, {} Jacobians)",
+        r.function_evaluations,
+        r.gradient_evaluations,
+        r.evaluations.objective,
+        r.evaluations.constraints,
+        r.evaluations.lagrangian_gradient,
+        r.evaluations.jacobian
+    );
+    println!("wall time    {:.4} s", r.wall_time_s);
+}

@@ -1,0 +1,174 @@
+//! Solving a problem with a backend, and the record of the solve: the
+//! backend's result re-judged by the common KKT evaluator (FORMULATION
+//! §2.5), the physical figures of the trajectory, and the trajectory itself.
+//! This record is the JSON that `trajbench solve --json` prints and that
+//! reports are rebuilt from.
+
+use serde::{Deserialize, Serialize};
+use trajbench_solvers::kkt::{self, KktResiduals};
+use trajbench_solvers::{
+    Backend, EvalCounts, IterationRecord, Multipliers, Observer, PhaseTimings, SolveOptions, Status,
+};
+
+use crate::metrics::{summarize, FamilyViolation};
+use crate::ocp::Problem;
+use crate::trajectory::Trajectory;
+use crate::transcription::SingleShooting;
+
+/// The worst violation of one family, as saved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedViolation {
+    pub family: crate::transcription::Family,
+    pub scaled: f64,
+    pub physical: f64,
+    pub unit: String,
+    pub sample: Option<usize>,
+}
+
+impl From<&FamilyViolation> for SavedViolation {
+    fn from(v: &FamilyViolation) -> Self {
+        Self {
+            family: v.family,
+            scaled: v.scaled,
+            physical: v.physical,
+            unit: v.unit.to_string(),
+            sample: v.sample,
+        }
+    }
+}
+
+/// Everything about one solve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveReport {
+    pub problem: String,
+    pub solver: String,
+    /// The backend's settings, as run.
+    pub settings: Backend,
+    /// The status after the common KKT evaluation: `converged` only when
+    /// its primal infeasibility and stationarity are within tolerance.
+    pub status: Status,
+    /// The backend's own status and message.
+    pub backend_status: Status,
+    pub message: String,
+    pub objective: f64,
+    pub total_time: f64,
+    pub energy: f64,
+    pub max_eq_violation: f64,
+    pub max_ineq_violation: f64,
+    pub max_bound_violation: f64,
+    pub kkt_stationarity: f64,
+    pub kkt_complementarity: f64,
+    pub kkt: KktResiduals,
+    /// Worst violation per constraint family (scaled and physical).
+    pub violations: Vec<SavedViolation>,
+    pub iterations_outer: usize,
+    pub iterations_inner: usize,
+    pub function_evaluations: usize,
+    pub gradient_evaluations: usize,
+    pub evaluations: EvalCounts,
+    pub wall_time_s: f64,
+    pub timings: PhaseTimings,
+    pub history: Vec<IterationRecord>,
+    /// The decision vector and multipliers (to re-evaluate or warm-start).
+    pub w: Vec<f64>,
+    pub multipliers: Multipliers,
+    pub trajectory: Trajectory,
+}
+
+/// Why a solve could not run at all.
+#[derive(Debug, thiserror::Error)]
+pub enum SolveError {
+    #[error(transparent)]
+    Transcription(#[from] crate::transcription::TranscriptionError),
+    #[error("invalid solver settings: {0}")]
+    Settings(String),
+    #[error("the final point cannot be evaluated: {0}")]
+    Evaluation(#[from] trajbench_solvers::EvalError),
+}
+
+/// Solves `problem` with `backend` from the problem's initial guess.
+pub fn solve(
+    problem: &Problem,
+    backend: &Backend,
+    options: &SolveOptions,
+    observer: &mut dyn Observer,
+) -> Result<SolveReport, SolveError> {
+    let nlp = SingleShooting::new(problem)?;
+    let w0 = trajbench_solvers::Nlp::initial_point(&nlp);
+    let t0 = std::time::Instant::now();
+    let result = backend
+        .solve(&nlp, &w0, options, observer)
+        .map_err(SolveError::Settings)?;
+    let wall_time_s = t0.elapsed().as_secs_f64();
+    report(problem, &nlp, backend, result, wall_time_s, options)
+}
+
+/// The record of a finished solve, judged by the common evaluator.
+pub fn report(
+    problem: &Problem,
+    nlp: &SingleShooting,
+    backend: &Backend,
+    result: trajbench_solvers::SolveResult,
+    wall_time_s: f64,
+    options: &SolveOptions,
+) -> Result<SolveReport, SolveError> {
+    let kkt = kkt::evaluate(nlp, &result.w, &result.multipliers)?;
+    let summary = summarize(nlp, &result.w)?;
+    let converged = kkt.is_converged(&options.tolerances);
+    let status = match (converged, result.status) {
+        (true, _) => Status::Converged,
+        (false, Status::Converged) => Status::InsufficientProgress,
+        (false, s) => s,
+    };
+    let mut message = result.message.clone();
+    if !converged {
+        if let Some(worst) = summary
+            .violations
+            .iter()
+            .filter(|v| v.scaled > options.tolerances.primal)
+            .max_by(|a, b| a.scaled.total_cmp(&b.scaled))
+        {
+            message.push_str(&format!(
+                "; worst violation: {} by {:.3e} (scaled), {:.4e} {} at sample {}",
+                worst.label,
+                worst.scaled,
+                worst.physical,
+                worst.unit,
+                worst.sample.map_or("-".into(), |k| k.to_string())
+            ));
+        }
+    }
+    Ok(SolveReport {
+        problem: problem.name.clone(),
+        solver: backend.name().to_string(),
+        settings: backend.clone(),
+        status,
+        backend_status: result.status,
+        message,
+        objective: kkt.objective,
+        total_time: summary.total_time,
+        energy: summary.energy,
+        max_eq_violation: kkt.max_eq_violation,
+        max_ineq_violation: kkt.max_ineq_violation,
+        max_bound_violation: kkt.max_bound_violation,
+        kkt_stationarity: kkt.stationarity,
+        kkt_complementarity: kkt.complementarity,
+        violations: summary
+            .violations
+            .iter()
+            .map(SavedViolation::from)
+            .collect(),
+        kkt,
+        iterations_outer: result.iterations.outer,
+        iterations_inner: result.iterations.inner,
+        function_evaluations: result.evaluations.function_evaluations(),
+        gradient_evaluations: result.evaluations.gradient_evaluations(),
+        evaluations: result.evaluations,
+        wall_time_s,
+        timings: result.timings,
+        history: result.history,
+        trajectory: Trajectory::of(nlp, &result.w)?,
+        w: result.w,
+        multipliers: result.multipliers,
+    })
+}
