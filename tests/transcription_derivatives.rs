@@ -122,3 +122,32 @@ fn jacobian_patterns_are_valid_and_uniform_grids_share_one_step() {
         }
     }
 }
+
+/// The exact Lagrangian Hessian agrees with central differences of the
+/// Lagrangian gradient, on every bundled problem, with multipliers on
+/// every row.
+#[test]
+fn every_bundled_problem_has_an_exact_lagrangian_hessian() {
+    use trajbench_solvers::derivative_check::check_hessian;
+    let mut rng = SplitMix(71);
+    for path in bundled() {
+        let problem = load(&path);
+        let nlp = SingleShooting::new(&problem).unwrap();
+        let d = nlp.dims();
+        let lambda: Vec<f64> = (0..d.n_eq).map(|_| rng.signed()).collect();
+        let mu: Vec<f64> = (0..d.n_ineq).map(|_| rng.signed().abs()).collect();
+        for trial in 0..2 {
+            let w = if trial == 0 {
+                nlp.initial_point()
+            } else {
+                random_point(&nlp, &mut rng)
+            };
+            let (err, at) = check_hessian(&nlp, &w, 0.8, &lambda, &mu, 1e-6).unwrap();
+            assert!(
+                err <= 1e-5,
+                "{} (trial {trial}): error {err:.2e} at {at:?}",
+                problem.name
+            );
+        }
+    }
+}

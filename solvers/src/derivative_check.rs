@@ -106,3 +106,49 @@ pub fn check_first_derivatives(
     }
     Ok(report)
 }
+
+/// Checks the Lagrangian Hessian at `w` against central differences of the
+/// Lagrangian gradient `σ∇f + J_cᵀλ + J_gᵀμ`; returns the largest error and
+/// its `(row, column)`. `Err(NotProvided)` if the NLP has no Hessian.
+pub fn check_hessian(
+    nlp: &dyn Nlp,
+    w: &[f64],
+    sigma: f64,
+    lambda: &[f64],
+    mu: &[f64],
+    step: f64,
+) -> Result<(f64, (usize, usize)), EvalError> {
+    let h = nlp
+        .hessian()
+        .ok_or(EvalError::NotProvided(crate::Quantity::Hessian))?;
+    let n = nlp.dims().n_vars;
+    let pattern = h.hessian_structure();
+    let mut values = vec![0.0; pattern.nnz()];
+    h.hessian_values(w, sigma, lambda, mu, &mut values)?;
+    let mut dense = vec![vec![0.0; n]; n];
+    for ((&r, &c), &v) in pattern.rows.iter().zip(&pattern.cols).zip(&values) {
+        dense[r][c] += v;
+        if r != c {
+            dense[c][r] += v;
+        }
+    }
+    let (mut gp, mut gm) = (vec![0.0; n], vec![0.0; n]);
+    let mut wp = w.to_vec();
+    let mut worst = (0.0, (0, 0));
+    for j in 0..n {
+        let hj = step * w[j].abs().max(1.0);
+        wp[j] = w[j] + hj;
+        nlp.lagrangian_gradient(&wp, sigma, lambda, mu, &mut gp)?;
+        wp[j] = w[j] - hj;
+        nlp.lagrangian_gradient(&wp, sigma, lambda, mu, &mut gm)?;
+        wp[j] = w[j];
+        for i in 0..n {
+            let d = (gp[i] - gm[i]) / (2.0 * hj);
+            let e = rel(dense[i][j], d);
+            if e > worst.0 {
+                worst = (e, (i, j));
+            }
+        }
+    }
+    Ok(worst)
+}

@@ -17,6 +17,8 @@ use num_dual::DualSVec64;
 use trajbench_solvers::error::{check_finite, check_len};
 use trajbench_solvers::{EvalError, JacobianStructure, Nlp, NlpDims, Quantity, SparsityPattern};
 
+mod hessian;
+
 use super::layout::Layout;
 use super::rows::{self, Rows, Source};
 use super::step::{Outputs, StepModel};
@@ -32,26 +34,26 @@ type Chunk = DualSVec64<CHUNK>;
 pub const MAX_JACOBIAN_NNZ: usize = 200_000_000;
 
 /// Preallocated buffers of the evaluations (reused at every call).
-struct Workspace {
+pub(super) struct Workspace {
     /// The point the cached values belong to.
-    point: Vec<f64>,
-    have_values: bool,
-    have_derivatives: bool,
+    pub(super) point: Vec<f64>,
+    pub(super) have_values: bool,
+    pub(super) have_derivatives: bool,
     /// States `x_k = (q_k, q̇_k)`, `(N+1) × 2n`.
-    x: Vec<f64>,
+    pub(super) x: Vec<f64>,
     /// Local outputs `y_k`, `N × m`.
-    y: Vec<f64>,
+    pub(super) y: Vec<f64>,
     /// Local derivatives `∂y_k/∂z_k`, `N × m × (3n+1)`, row-major per step.
-    dy: Vec<f64>,
-    z: Vec<f64>,
-    zd: Vec<Chunk>,
-    yd: Vec<Chunk>,
+    pub(super) dy: Vec<f64>,
+    pub(super) z: Vec<f64>,
+    pub(super) zd: Vec<Chunk>,
+    pub(super) yd: Vec<Chunk>,
     /// Sensitivities `S_k = ∂x_k/∂w`, `2n × n_vars`.
-    s: Vec<f64>,
-    s_next: Vec<f64>,
-    adj: Vec<f64>,
-    omega: Vec<f64>,
-    gz: Vec<f64>,
+    pub(super) s: Vec<f64>,
+    pub(super) s_next: Vec<f64>,
+    pub(super) adj: Vec<f64>,
+    pub(super) omega: Vec<f64>,
+    pub(super) gz: Vec<f64>,
 }
 
 /// A problem transcribed by single shooting.
@@ -71,6 +73,8 @@ pub struct SingleShooting {
     zeros_eq: Vec<f64>,
     zeros_ineq: Vec<f64>,
     ws: RefCell<Workspace>,
+    /// Buffers of the Hessian, allocated on first use.
+    hws: RefCell<Option<hessian::HessianWorkspace>>,
 }
 
 impl SingleShooting {
@@ -190,6 +194,7 @@ impl SingleShooting {
             ineq_offsets,
             step_rows,
             ws: RefCell::new(ws),
+            hws: RefCell::new(None),
         })
     }
 
@@ -203,7 +208,7 @@ impl SingleShooting {
         &self.rows
     }
 
-    fn model(&self) -> StepModel<'_> {
+    pub(super) fn model(&self) -> StepModel<'_> {
         StepModel {
             robot: &self.problem.robot,
             cost: &self.problem.cost,
@@ -218,7 +223,7 @@ impl SingleShooting {
         Ok((ws.x.clone(), ws.y.clone()))
     }
 
-    fn fill_z(&self, z: &mut [f64], x: &[f64], w: &[f64], k: usize) {
+    pub(super) fn fill_z(&self, z: &mut [f64], x: &[f64], w: &[f64], k: usize) {
         let n = self.layout.n;
         z[..2 * n].copy_from_slice(&x[k * 2 * n..(k + 1) * 2 * n]);
         for j in 0..n {
@@ -228,7 +233,7 @@ impl SingleShooting {
     }
 
     /// Rolls out at `w` unless the cache holds it.
-    fn values(&self, w: &[f64]) -> Result<RefMut<'_, Workspace>, EvalError> {
+    pub(super) fn values(&self, w: &[f64]) -> Result<RefMut<'_, Workspace>, EvalError> {
         check_len(Quantity::Variables, self.layout.n_vars(), w.len())?;
         check_finite(Quantity::Variables, w)?;
         let mut guard = self.ws.borrow_mut();
@@ -263,7 +268,7 @@ impl SingleShooting {
     }
 
     /// Values and local derivatives at `w`.
-    fn derivatives(&self, w: &[f64]) -> Result<RefMut<'_, Workspace>, EvalError> {
+    pub(super) fn derivatives(&self, w: &[f64]) -> Result<RefMut<'_, Workspace>, EvalError> {
         let mut guard = self.values(w)?;
         if guard.have_derivatives {
             return Ok(guard);
@@ -297,6 +302,57 @@ impl SingleShooting {
         check_finite(Quantity::Jacobian, &ws.dy)?;
         ws.have_derivatives = true;
         Ok(guard)
+    }
+
+    /// The weights `ω_k` of step k's local outputs in `σ f + λᵀc + μᵀg`,
+    /// plus the adjoint `a_{k+1}` on its outputs `x_{k+1}`.
+    pub(super) fn step_weights(
+        &self,
+        k: usize,
+        sigma: f64,
+        lambda: &[f64],
+        mu: &[f64],
+        adj: &[f64],
+        omega: &mut [f64],
+    ) {
+        omega.fill(0.0);
+        omega[Outputs::COST] = sigma;
+        for &(o, is_eq, r) in &self.step_rows[k] {
+            let (row, y) = if is_eq {
+                (&self.rows.eq[r], lambda[r])
+            } else {
+                (&self.rows.ineq[r], mu[r])
+            };
+            omega[o] += y * row.slope();
+        }
+        let nx = 2 * self.layout.n;
+        for i in 0..nx {
+            omega[1 + nx + i] += adj[i];
+        }
+    }
+
+    /// `S_{k+1} = ∂x_{k+1}/∂z_k [S_k; E_k]` from the local derivatives `dyk`
+    /// of step k (only the columns of steps `0..=k` are written).
+    pub(super) fn advance_sensitivity(&self, k: usize, dyk: &[f64], s: &[f64], next: &mut [f64]) {
+        let l = self.layout;
+        let (n, nx, nv) = (l.n, 2 * l.n, l.n_vars());
+        let ni = self.outputs.n_inputs();
+        let pe = l.prefix_end(k);
+        let chain = |d: &[f64], c: usize| -> f64 { (0..nx).map(|i| d[i] * s[i * nv + c]).sum() };
+        for i in 0..nx {
+            let d = &dyk[(1 + nx + i) * ni..(2 + nx + i) * ni];
+            let row = &mut next[i * nv..(i + 1) * nv];
+            for c in 0..pe {
+                row[c] = chain(d, c);
+            }
+            for j in 0..n {
+                row[l.v_col(k, j)] = d[nx + j];
+            }
+            row[l.h_col(k)] = match l.shared_h() {
+                Some(h) => d[3 * n] + chain(d, h),
+                None => d[3 * n],
+            };
+        }
     }
 
     fn total_time(&self, w: &[f64]) -> f64 {
@@ -397,21 +453,7 @@ impl Nlp for SingleShooting {
                         None => d[3 * n],
                     };
             }
-            // S_{k+1} from the local derivatives of x_{k+1} = (q_{k+1}, q̇_{k+1}).
-            for i in 0..nx {
-                let d = &dyk[(1 + nx + i) * ni..(2 + nx + i) * ni];
-                let next = &mut ws.s_next[i * nv..(i + 1) * nv];
-                for c in 0..pe {
-                    next[c] = chain(d, c);
-                }
-                for j in 0..n {
-                    next[l.v_col(k, j)] = d[nx + j];
-                }
-                next[l.h_col(k)] = match shared_h {
-                    Some(h) => d[3 * n] + chain(d, h),
-                    None => d[3 * n],
-                };
-            }
+            self.advance_sensitivity(k, dyk, &ws.s, &mut ws.s_next);
             std::mem::swap(&mut ws.s, &mut ws.s_next);
         }
         for (list, offsets, vals) in [
@@ -450,21 +492,7 @@ impl Nlp for SingleShooting {
         out.fill(0.0);
         ws.adj.fill(0.0);
         for k in (0..l.steps).rev() {
-            // Weights ω_k of the local outputs in σ f + λᵀc + μᵀg, plus the
-            // adjoint a_{k+1} on x_{k+1}.
-            ws.omega.fill(0.0);
-            ws.omega[Outputs::COST] = sigma;
-            for &(o, is_eq, r) in &self.step_rows[k] {
-                let (row, y) = if is_eq {
-                    (&self.rows.eq[r], lambda[r])
-                } else {
-                    (&self.rows.ineq[r], mu[r])
-                };
-                ws.omega[o] += y * row.slope();
-            }
-            for i in 0..nx {
-                ws.omega[1 + nx + i] += ws.adj[i];
-            }
+            self.step_weights(k, sigma, lambda, mu, &ws.adj, &mut ws.omega);
             let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
             ws.gz.fill(0.0);
             for (o, &wo) in ws.omega.iter().enumerate() {
@@ -488,5 +516,9 @@ impl Nlp for SingleShooting {
             }
         }
         check_finite(Quantity::Gradient, out)
+    }
+
+    fn hessian(&self) -> Option<&dyn trajbench_solvers::LagrangianHessian> {
+        Some(self)
     }
 }

@@ -1,0 +1,182 @@
+//! The exact Lagrangian Hessian of the single-shooting transcription.
+//!
+//! With `L(w) = Σ_k ω̂_kᵀ y_k(z_k)` — the weights `ω̂_k` of step k's outputs
+//! including the adjoint of its next state, as in the gradient — the
+//! second-order chain rule gives
+//!
+//! ```text
+//!     ∇²L = Σ_k S̃_kᵀ H_k S̃_k,   H_k = ∇²_z (ω̂_kᵀ y_k),   S̃_k = ∂z_k/∂w,
+//! ```
+//!
+//! since the rollout's curvature enters through the adjoint weights on
+//! `x_{k+1}`. `H_k` comes from hyper-dual numbers, one pair of input
+//! directions at a time. The Hessian of single shooting is dense; its
+//! lower triangle is returned.
+
+use num_dual::HyperDual64;
+use trajbench_solvers::error::{check_finite, check_len};
+use trajbench_solvers::{EvalError, LagrangianHessian, Quantity, SparsityPattern};
+
+use super::SingleShooting;
+
+/// The largest number of variables whose dense Hessian is formed.
+pub const MAX_HESSIAN_VARS: usize = 5_000;
+
+pub(crate) struct HessianWorkspace {
+    /// `ω̂_k` of every step, `N × m`.
+    omega: Vec<f64>,
+    hz: Vec<HyperDual64>,
+    hy: Vec<HyperDual64>,
+    /// `H_k`, `ni × ni`.
+    hk: Vec<f64>,
+    /// `S̃_k` on its columns, `ni × cols`, and `H_k S̃_k`.
+    t: Vec<f64>,
+    ht: Vec<f64>,
+    /// The dense Hessian, `n_vars × n_vars`.
+    acc: Vec<f64>,
+}
+
+impl LagrangianHessian for SingleShooting {
+    fn hessian_structure(&self) -> SparsityPattern {
+        let nv = self.layout.n_vars();
+        let mut p = SparsityPattern::new(nv, nv);
+        for r in 0..nv {
+            for c in 0..=r {
+                p.push(r, c);
+            }
+        }
+        p
+    }
+
+    fn hessian_values(
+        &self,
+        w: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        mu: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let l = self.layout;
+        let (n, nx, nv) = (l.n, 2 * l.n, l.n_vars());
+        if nv > MAX_HESSIAN_VARS {
+            return Err(EvalError::Model(format!(
+                "the dense single-shooting Hessian of {nv} variables is above the limit of {MAX_HESSIAN_VARS}"
+            )));
+        }
+        check_len(Quantity::Hessian, nv * (nv + 1) / 2, values.len())?;
+        check_len(Quantity::Multipliers, self.rows.eq.len(), lambda.len())?;
+        check_len(Quantity::Multipliers, self.rows.ineq.len(), mu.len())?;
+        let (m, ni) = (self.outputs.len(), self.outputs.n_inputs());
+        let mut guard = self.derivatives(w)?;
+        let ws = &mut *guard;
+        let mut hguard = self.hws.borrow_mut();
+        let hs = hguard.get_or_insert_with(|| HessianWorkspace {
+            omega: vec![0.0; l.steps * m],
+            hz: vec![HyperDual64::from(0.0); ni],
+            hy: vec![HyperDual64::from(0.0); m],
+            hk: vec![0.0; ni * ni],
+            t: vec![0.0; ni * nv],
+            ht: vec![0.0; ni * nv],
+            acc: vec![0.0; nv * nv],
+        });
+
+        // Backward: the weights ω̂_k, as in the gradient.
+        ws.adj.fill(0.0);
+        for k in (0..l.steps).rev() {
+            let omega = &mut hs.omega[k * m..(k + 1) * m];
+            self.step_weights(k, sigma, lambda, mu, &ws.adj, omega);
+            let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
+            ws.gz.fill(0.0);
+            for (o, &wo) in omega.iter().enumerate() {
+                if wo != 0.0 {
+                    for (g, d) in ws.gz.iter_mut().zip(&dyk[o * ni..(o + 1) * ni]) {
+                        *g += wo * d;
+                    }
+                }
+            }
+            ws.adj.copy_from_slice(&ws.gz[..nx]);
+        }
+
+        // Forward: H += S̃_kᵀ H_k S̃_k.
+        let model = self.model();
+        hs.acc.fill(0.0);
+        ws.s.fill(0.0);
+        for k in 0..l.steps {
+            self.fill_z(&mut ws.z, &ws.x, w, k);
+            let omega = &hs.omega[k * m..(k + 1) * m];
+            for a in 0..ni {
+                for b in a..ni {
+                    for (i, hz) in hs.hz.iter_mut().enumerate() {
+                        *hz = HyperDual64::new(
+                            ws.z[i],
+                            f64::from(u8::from(i == a)),
+                            f64::from(u8::from(i == b)),
+                            0.0,
+                        );
+                    }
+                    model.eval(&hs.hz, &mut hs.hy);
+                    let h: f64 = omega
+                        .iter()
+                        .zip(&hs.hy)
+                        .map(|(wo, y)| wo * y.eps1eps2)
+                        .sum();
+                    hs.hk[a * ni + b] = h;
+                    hs.hk[b * ni + a] = h;
+                }
+            }
+            // Columns of S̃_k: the steps 0..=k (and the shared h).
+            let cols = l.prefix_end(k + 1);
+            let shared = l.shared_h();
+            let nc = cols + usize::from(shared.is_some());
+            let col = |c: usize| if c < cols { c } else { shared.unwrap_or(0) };
+            // S_k depends on the columns of steps 0..k only (and the shared
+            // h); its buffer's other columns are stale and must not be read.
+            let pe = l.prefix_end(k);
+            for i in 0..ni {
+                for c in 0..nc {
+                    let g = col(c);
+                    let depends = c < pe || c >= cols;
+                    hs.t[i * nc + c] = if i < nx && depends {
+                        ws.s[i * nv + g]
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            for j in 0..n {
+                hs.t[(nx + j) * nc + l.v_col(k, j)] = 1.0;
+            }
+            let hc = if shared.is_some() { cols } else { l.h_col(k) };
+            hs.t[3 * n * nc + hc] = 1.0;
+            for i in 0..ni {
+                for c in 0..nc {
+                    hs.ht[i * nc + c] = (0..ni).map(|j| hs.hk[i * ni + j] * hs.t[j * nc + c]).sum();
+                }
+            }
+            for c1 in 0..nc {
+                let g1 = col(c1);
+                for c2 in 0..nc {
+                    let g2 = col(c2);
+                    if g2 > g1 {
+                        continue;
+                    }
+                    let v: f64 = (0..ni)
+                        .map(|i| hs.t[i * nc + c1] * hs.ht[i * nc + c2])
+                        .sum();
+                    hs.acc[g1 * nv + g2] += v;
+                }
+            }
+            let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
+            self.advance_sensitivity(k, dyk, &ws.s, &mut ws.s_next);
+            std::mem::swap(&mut ws.s, &mut ws.s_next);
+        }
+        let mut idx = 0;
+        for r in 0..nv {
+            for c in 0..=r {
+                values[idx] = hs.acc[r * nv + c];
+                idx += 1;
+            }
+        }
+        check_finite(Quantity::Hessian, values)
+    }
+}
