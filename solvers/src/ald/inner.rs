@@ -45,9 +45,12 @@ pub struct Inner {
 }
 
 impl Inner {
-    pub fn new(n: usize, n_eq: usize, n_ineq: usize, memory: usize) -> Self {
+    /// `scale`: a typical magnitude of each variable (see [`Lbfgs::set_scales`]).
+    pub fn new(n: usize, n_eq: usize, n_ineq: usize, memory: usize, scale: &[f64]) -> Self {
+        let mut lbfgs = Lbfgs::new(memory, n);
+        lbfgs.set_scales(scale);
         Self {
-            lbfgs: Lbfgs::new(memory, n),
+            lbfgs,
             d: vec![0.0; n],
             q: vec![0.0; n],
             s: vec![0.0; n],
@@ -55,6 +58,11 @@ impl Inner {
             free: vec![true; n],
             trial: Point::new(n, n_eq, n_ineq),
         }
+    }
+
+    /// Sets the variable scales of L-BFGS's initial matrix.
+    pub fn set_scales(&mut self, scale: &[f64]) {
+        self.lbfgs.set_scales(scale);
     }
 
     /// Updates the free set at `p` and returns the projected-gradient norm
@@ -153,7 +161,7 @@ impl Inner {
             if let Some(t) = tangent.as_deref_mut() {
                 t.project(&mut self.q, &self.free);
             }
-            let gamma0 = 1e-2 / qmax.max(1e-12);
+            let gamma0 = 1e-2 / qmax.max(1e-12) / self.lbfgs.mean_diag();
             self.lbfgs.apply(&self.q, &mut self.d, gamma0);
             for j in 0..n {
                 self.d[j] = if self.free[j] { -self.d[j] } else { 0.0 };

@@ -12,8 +12,10 @@ pub struct Lbfgs {
     len: usize,
     /// Slot of the newest pair.
     newest: usize,
-    /// Scaling `γ = sᵀy / yᵀy` of the initial matrix `H_0 = γ I`.
+    /// Scaling `γ = sᵀy / yᵀDy` of the initial matrix `H_0 = γ D`.
     gamma: f64,
+    /// The diagonal `D` of the initial matrix (variable scales squared).
+    diag: Vec<f64>,
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -32,7 +34,22 @@ impl Lbfgs {
             len: 0,
             newest: 0,
             gamma: 1.0,
+            diag: vec![1.0; n],
         }
+    }
+
+    /// Sets the diagonal `D` of the initial matrix `H_0 = γ D`: the squared
+    /// typical scale of each variable, so that variables of very different
+    /// scales (step lengths and accelerations) start well conditioned.
+    pub fn set_scales(&mut self, scale: &[f64]) {
+        for (d, s) in self.diag.iter_mut().zip(scale) {
+            *d = s * s;
+        }
+    }
+
+    /// The mean of `D`.
+    pub fn mean_diag(&self) -> f64 {
+        self.diag.iter().sum::<f64>() / self.n.max(1) as f64
     }
 
     pub fn reset(&mut self) {
@@ -47,8 +64,8 @@ impl Lbfgs {
     /// (`sᵀy > 1e-10 ‖s‖ ‖y‖`); returns whether it was stored.
     pub fn push(&mut self, s: &[f64], y: &[f64]) -> bool {
         let sy = dot(s, y);
-        let yy = dot(y, y);
-        let ss = dot(s, s);
+        let yy: f64 = y.iter().zip(&self.diag).map(|(y, d)| y * y * d).sum();
+        let ss: f64 = s.iter().zip(&self.diag).map(|(s, d)| s * s / d).sum();
         if !(sy > 1e-10 * (ss * yy).sqrt()) || !sy.is_finite() {
             return false;
         }
@@ -79,7 +96,9 @@ impl Lbfgs {
             }
         }
         let g = if self.len == 0 { gamma0 } else { self.gamma };
-        d.iter_mut().for_each(|v| *v *= g);
+        d.iter_mut()
+            .zip(&self.diag)
+            .for_each(|(v, dj)| *v *= g * dj);
         for t in (0..self.len).rev() {
             let i = (self.newest + self.m - t) % self.m;
             let b = self.rho[i] * dot(&self.y[i * n..(i + 1) * n], d);
@@ -95,18 +114,22 @@ impl Lbfgs {
 mod tests {
     use super::*;
 
-    /// On a quadratic, L-BFGS with n pairs of exact curvature reproduces the
-    /// inverse Hessian on the span of the pairs.
+    /// On a quadratic, BFGS from n A-conjugate steps with exact curvature
+    /// reproduces the inverse Hessian (quadratic termination), and every
+    /// stored pair satisfies the secant condition `H y = s`.
     #[test]
     fn two_loop_inverts_a_quadratic() {
         let a = [[3.0, 1.0], [1.0, 2.0]];
-        let mut h = Lbfgs::new(5, 2);
-        for s in [[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]] {
-            let y = [
+        let mul = |s: [f64; 2]| {
+            [
                 a[0][0] * s[0] + a[0][1] * s[1],
                 a[1][0] * s[0] + a[1][1] * s[1],
-            ];
-            assert!(h.push(&s, &y));
+            ]
+        };
+        let mut h = Lbfgs::new(5, 2);
+        // s2 ⟂_A s1: s2ᵀ A s1 = (1, −3)·(3, 1) = 0.
+        for s in [[1.0, 0.0], [1.0, -3.0]] {
+            assert!(h.push(&s, &mul(s)));
         }
         let mut d = [0.0; 2];
         h.apply(&[1.0, 0.0], &mut d, 1.0);
@@ -115,6 +138,10 @@ mod tests {
             (d[0] - 0.4).abs() < 1e-12 && (d[1] + 0.2).abs() < 1e-12,
             "{d:?}"
         );
+        for s in [[1.0, 0.0], [1.0, -3.0]] {
+            h.apply(&mul(s), &mut d, 1.0);
+            assert!((d[0] - s[0]).abs() < 1e-12 && (d[1] - s[1]).abs() < 1e-12);
+        }
         assert!(!h.push(&[1.0, 0.0], &[-1.0, 0.0]));
     }
 }

@@ -17,6 +17,7 @@
 mod inner;
 mod lbfgs;
 mod merit;
+mod polish;
 pub mod settings;
 mod tangent;
 
@@ -40,7 +41,7 @@ use tangent::Tangent;
 /// variable on a bound (to within 1e-12 relative) that `r` pushes against
 /// it gets the multiplier `|r_j|` (FORMULATION §2.5 signs); anywhere else
 /// `r_j` stays in the stationarity residual.
-fn bound_multipliers(w: &[f64], r: &[f64], lo: &[f64], hi: &[f64], m: &mut Multipliers) {
+pub(crate) fn bound_multipliers(w: &[f64], r: &[f64], lo: &[f64], hi: &[f64], m: &mut Multipliers) {
     let on = |w: f64, b: f64| b.is_finite() && (w - b).abs() <= 1e-12 * b.abs().max(1.0);
     for j in 0..w.len() {
         m.z_lo[j] = 0.0;
@@ -51,6 +52,50 @@ fn bound_multipliers(w: &[f64], r: &[f64], lo: &[f64], hi: &[f64], m: &mut Multi
             m.z_hi[j] = -r[j];
         }
     }
+}
+
+/// Jacobi scales for L-BFGS's initial matrix from the diagonal of the
+/// augmented Lagrangian's Hessian, `diag(∇²L) + ρ Σ_rows (∂row/∂w_j)²` over
+/// the equalities and the inequalities it penalizes (`μ + ρg > 0`):
+/// `scale_j = 1/sqrt(|diag_j|)`, floored relative to the largest. `None`
+/// without a problem Hessian.
+fn jacobi_scales(nlp: &dyn Nlp, merit: &mut Merit, p: &Point) -> Option<Vec<f64>> {
+    let h = nlp.hessian()?;
+    let d = nlp.dims();
+    let hs = h.hessian_structure();
+    let mut hv = vec![0.0; hs.nnz()];
+    let (l, mu) = merit.first_order_multipliers(&p.c, &p.g);
+    let (l, mu) = (l.to_vec(), mu.to_vec());
+    h.hessian_values(&p.w, 1.0, &l, &mu, &mut hv).ok()?;
+    let mut diag = vec![0.0; d.n_vars];
+    for ((&r, &c), &v) in hs.rows.iter().zip(&hs.cols).zip(&hv) {
+        if r == c {
+            diag[r] += v;
+        }
+    }
+    let js = nlp.jacobian_structure();
+    let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
+    nlp.jacobian_values(&p.w, &mut jc, &mut jg).ok()?;
+    let rho = merit.rho;
+    if merit.equalities {
+        for (&c, &v) in js.eq.cols.iter().zip(&jc) {
+            diag[c] += rho * v * v;
+        }
+    }
+    for ((&r, &c), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(&jg) {
+        if mu[r] > 0.0 {
+            diag[c] += rho * v * v;
+        }
+    }
+    let top = diag.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    if !(top > 0.0 && top.is_finite()) {
+        return None;
+    }
+    Some(
+        diag.iter()
+            .map(|v| 1.0 / v.abs().max(1e-8 * top).sqrt())
+            .collect(),
+    )
 }
 
 /// The multipliers the solve reports at `p`, and their KKT residuals.
@@ -125,7 +170,19 @@ pub fn solve(
         .unwrap_or(sched.eta_s * rho.powf(-sched.alpha_eta))
         .max(eta_star);
     let mut merit = Merit::new(d.n_eq, d.n_ineq, rho, !projected);
-    let mut inner = Inner::new(d.n_vars, d.n_eq, d.n_ineq, settings.lbfgs_memory);
+    // Variable scales for L-BFGS's initial matrix: the width of finite
+    // bounds (step lengths and accelerations differ by orders of magnitude).
+    let scale: Vec<f64> = (0..d.n_vars)
+        .map(|j| {
+            let r = hi[j] - lo[j];
+            if r.is_finite() && r > 0.0 {
+                r
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let mut inner = Inner::new(d.n_vars, d.n_eq, d.n_ineq, settings.lbfgs_memory, &scale);
     let mut tangent = projected.then(|| Tangent::new(nlp));
     let mut p = Point::new(d.n_vars, d.n_eq, d.n_ineq);
     for j in 0..d.n_vars {
@@ -186,6 +243,9 @@ pub fn solve(
     }
 
     loop {
+        if let Some(scale) = jacobi_scales(nlp, &mut merit, &p) {
+            inner.set_scales(&scale);
+        }
         let inner_result = match inner.solve(
             nlp,
             &mut merit,
@@ -227,10 +287,51 @@ pub fn solve(
         history.push(record);
         iterations.outer += 1;
 
+        let done = |k: &KktResiduals| {
+            k.is_converged(&tol) && k.complementarity <= tol.stationarity.max(tol.primal)
+        };
+        // Polish once multipliers have been estimated (not at the start).
+        if settings.polish
+            && iterations.outer > 1
+            && !done(&est.kkt)
+            && est.kkt.primal_infeasibility <= settings.polish_threshold
+        {
+            match polish::polish(
+                nlp,
+                &p.w,
+                &est.multipliers,
+                &est.kkt,
+                &tol,
+                settings.polish_steps,
+            ) {
+                Ok(Some(pol)) if done(&pol.kkt) => {
+                    let msg = format!(
+                        "converged after {} polish steps: primal infeasibility {:.2e}, stationarity {:.2e}",
+                        pol.steps, pol.kkt.primal_infeasibility, pol.kkt.stationarity
+                    );
+                    if let Some(last) = history.last_mut() {
+                        last.note = Some(format!("polished in {} Newton steps", pol.steps));
+                        last.primal_infeasibility = pol.kkt.primal_infeasibility;
+                        last.stationarity = pol.kkt.stationarity;
+                        last.objective = pol.kkt.objective;
+                    }
+                    p.w.copy_from_slice(&pol.w);
+                    return Ok(finish(
+                        Status::Converged,
+                        msg,
+                        &p,
+                        pol.multipliers,
+                        iterations,
+                        history,
+                    ));
+                }
+                // A polish that fails leaves the augmented Lagrangian to go on.
+                Ok(_) | Err(_) => {}
+            }
+        }
         // Stricter than the reports' definition (§2.5): complementarity too,
         // so that a stop at a converged point is a stop at the optimum.
-        if est.kkt.is_converged(&tol) && est.kkt.complementarity <= tol.stationarity.max(tol.primal)
-        {
+        if done(&est.kkt) {
             let msg = format!(
                 "converged: primal infeasibility {:.2e}, stationarity {:.2e}",
                 est.kkt.primal_infeasibility, est.kkt.stationarity

@@ -150,6 +150,13 @@ pub struct AldSettings {
     pub max_penalty: f64,
     /// Gauss–Newton restoration steps per trial point (projected variant).
     pub max_restoration_steps: usize,
+    /// Polish with Newton steps on the active set's KKT system (when the
+    /// problem provides a Hessian) once the primal infeasibility is below
+    /// `polish_threshold`.
+    pub polish: bool,
+    pub polish_threshold: f64,
+    /// Newton steps per polish attempt at most.
+    pub polish_steps: usize,
 }
 
 impl Default for AldSettings {
@@ -166,6 +173,9 @@ impl Default for AldSettings {
             max_backtracks: 40,
             max_penalty: 1e12,
             max_restoration_steps: 8,
+            polish: true,
+            polish_threshold: 1e-3,
+            polish_steps: 10,
         }
     }
 }
@@ -185,6 +195,7 @@ impl AldSettings {
             ("schedule.eta_s", s.eta_s),
             ("armijo", self.armijo),
             ("max_penalty", self.max_penalty),
+            ("polish_threshold", self.polish_threshold),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {

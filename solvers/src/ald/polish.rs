@@ -1,0 +1,288 @@
+//! Polish (as ALTRO's projected-Newton phase): Newton steps on the KKT
+//! system of the active constraints,
+//!
+//! ```text
+//!     [ H_FF + δI   A_Fᵀ ] [ dw_F ]     [ r_F ]
+//!     [ A_F         −εI  ] [ dy   ] = − [ c_A ]
+//! ```
+//!
+//! with `H = ∇²L` (exact, from the problem), `r = ∇L` at the current
+//! multipliers, `A` the Jacobian of the equalities and of the active
+//! inequalities, restricted to the variables `F` not held at a bound. The
+//! active set is re-identified after each step: an inequality whose
+//! multiplier turns negative leaves it, a violated one enters. A step is
+//! kept only if the common KKT error decreases; the best point is returned.
+
+use crate::dense::{lu_in_place, lu_solve};
+use crate::error::EvalError;
+use crate::kkt::{self, KktResiduals, Tolerances};
+use crate::nlp::Nlp;
+use crate::result::Multipliers;
+
+use super::bound_multipliers;
+
+/// What a polish achieved.
+pub struct Polished {
+    pub w: Vec<f64>,
+    pub multipliers: Multipliers,
+    pub kkt: KktResiduals,
+    /// Newton steps taken.
+    pub steps: usize,
+}
+
+fn on_bound(w: f64, b: f64) -> bool {
+    b.is_finite() && (w - b).abs() <= 1e-12 * b.abs().max(1.0)
+}
+
+/// The error a polish step must decrease.
+fn merit(k: &KktResiduals) -> f64 {
+    k.primal_infeasibility
+        .max(k.stationarity)
+        .max(k.complementarity)
+}
+
+/// The KKT residuals at a trial point with least-squares multipliers of
+/// the working set: `min ‖∇f + A_Fᵀ y‖` over the free variables, then
+/// `μ` clipped at 0 and bound multipliers read off the gradient. `None` if
+/// the point cannot be evaluated or the working set is degenerate.
+#[allow(clippy::too_many_arguments)]
+fn trial(
+    nlp: &dyn Nlp,
+    w: &[f64],
+    active: &[bool],
+    free: &[usize],
+    js: &crate::nlp::JacobianStructure,
+    jc: &mut [f64],
+    jg: &mut [f64],
+    r: &mut [f64],
+) -> Option<(KktResiduals, Multipliers)> {
+    let d = nlp.dims();
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    let (ne, ni) = (d.n_eq, d.n_ineq);
+    let mut m = Multipliers::zeros(d.n_vars, ne, ni);
+    nlp.gradient(w, r).ok()?;
+    nlp.jacobian_values(w, jc, jg).ok()?;
+    // Working-set rows as dense rows over the free variables.
+    let mut is_free = vec![false; d.n_vars];
+    for &j in free {
+        is_free[j] = true;
+    }
+    let rows: Vec<usize> = (0..ni).filter(|&i| active[i]).collect();
+    let na = ne + rows.len();
+    let mut row_of = vec![usize::MAX; ni];
+    for (k, &i) in rows.iter().enumerate() {
+        row_of[i] = ne + k;
+    }
+    let n = d.n_vars;
+    let mut a = vec![0.0; na * n];
+    for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(jc.iter()) {
+        if is_free[j] {
+            a[i * n + j] = v;
+        }
+    }
+    for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(jg.iter()) {
+        if row_of[i] != usize::MAX && is_free[j] {
+            a[row_of[i] * n + j] = v;
+        }
+    }
+    // (A Aᵀ + εI) y = −A ∇f.
+    let mut aat = vec![0.0; na * na];
+    let mut rhs = vec![0.0; na];
+    for p in 0..na {
+        for q in 0..=p {
+            let v: f64 = (0..n).map(|j| a[p * n + j] * a[q * n + j]).sum();
+            aat[p * na + q] = v;
+            aat[q * na + p] = v;
+        }
+        rhs[p] = -(0..n).map(|j| a[p * n + j] * r[j]).sum::<f64>();
+    }
+    let scale = (0..na).map(|p| aat[p * na + p]).fold(1e-300, f64::max);
+    for p in 0..na {
+        aat[p * na + p] += 1e-12 * scale;
+    }
+    if !crate::dense::cholesky_in_place(&mut aat, na) {
+        return None;
+    }
+    crate::dense::cholesky_solve(&aat, na, &mut rhs);
+    m.lambda.copy_from_slice(&rhs[..ne]);
+    for (k, &i) in rows.iter().enumerate() {
+        m.mu[i] = rhs[ne + k].max(0.0);
+    }
+    nlp.lagrangian_gradient(w, 1.0, &m.lambda, &m.mu, r).ok()?;
+    bound_multipliers(w, r, lo, hi, &mut m);
+    let k = kkt::evaluate(nlp, w, &m).ok()?;
+    Some((k, m))
+}
+
+/// Polishes `(w, m)`; `None` if the problem has no Hessian.
+pub fn polish(
+    nlp: &dyn Nlp,
+    w0: &[f64],
+    m0: &Multipliers,
+    kkt0: &KktResiduals,
+    tol: &Tolerances,
+    max_steps: usize,
+) -> Result<Option<Polished>, EvalError> {
+    let Some(hess) = nlp.hessian() else {
+        return Ok(None);
+    };
+    let d = nlp.dims();
+    let (nv, ne, ni) = (d.n_vars, d.n_eq, d.n_ineq);
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    let js = nlp.jacobian_structure();
+    let hs = hess.hessian_structure();
+    let (mut jc, mut jg, mut hv) = (
+        vec![0.0; js.eq.nnz()],
+        vec![0.0; js.ineq.nnz()],
+        vec![0.0; hs.nnz()],
+    );
+    let (mut c, mut g, mut r) = (vec![0.0; ne], vec![0.0; ni], vec![0.0; nv]);
+
+    let mut w = w0.to_vec();
+    let mut lambda = m0.lambda.clone();
+    let mut mu = m0.mu.clone();
+    nlp.constraints(&w, &mut c, &mut g)?;
+    // The working set: rows with a positive multiplier, and rows within
+    // `NEAR` of their limit (the augmented Lagrangian leaves nearly active
+    // rows with zero multipliers; a Newton step would cross them).
+    const NEAR: f64 = 1e-4;
+    let mut active: Vec<bool> = (0..ni).map(|i| mu[i] > 0.0 || g[i] > -NEAR).collect();
+    for i in 0..ni {
+        if !active[i] {
+            mu[i] = 0.0;
+        }
+    }
+    let mut best = Polished {
+        w: w.clone(),
+        multipliers: m0.clone(),
+        kkt: kkt0.clone(),
+        steps: 0,
+    };
+    for step in 1..=max_steps {
+        nlp.constraints(&w, &mut c, &mut g)?;
+        nlp.lagrangian_gradient(&w, 1.0, &lambda, &mu, &mut r)?;
+        let free: Vec<usize> = (0..nv)
+            .filter(|&j| {
+                !((on_bound(w[j], lo[j]) && r[j] > 0.0) || (on_bound(w[j], hi[j]) && r[j] < 0.0))
+            })
+            .collect();
+        let mut col_of = vec![usize::MAX; nv];
+        for (k, &j) in free.iter().enumerate() {
+            col_of[j] = k;
+        }
+        let rows: Vec<usize> = (0..ni).filter(|&i| active[i]).collect();
+        let (nf, na) = (free.len(), ne + rows.len());
+        let dim = nf + na;
+        hess.hessian_values(&w, 1.0, &lambda, &mu, &mut hv)?;
+        nlp.jacobian_values(&w, &mut jc, &mut jg)?;
+        let mut kmat = vec![0.0; dim * dim];
+        for ((&a, &b), &v) in hs.rows.iter().zip(&hs.cols).zip(&hv) {
+            let (ca, cb) = (col_of[a], col_of[b]);
+            if ca != usize::MAX && cb != usize::MAX {
+                kmat[ca * dim + cb] += v;
+                if a != b {
+                    kmat[cb * dim + ca] += v;
+                }
+            }
+        }
+        let mut row_of = vec![usize::MAX; ni];
+        for (k, &i) in rows.iter().enumerate() {
+            row_of[i] = nf + ne + k;
+        }
+        for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(&jc) {
+            if col_of[j] != usize::MAX {
+                kmat[(nf + i) * dim + col_of[j]] = v;
+                kmat[col_of[j] * dim + nf + i] = v;
+            }
+        }
+        for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(&jg) {
+            if row_of[i] != usize::MAX && col_of[j] != usize::MAX {
+                kmat[row_of[i] * dim + col_of[j]] = v;
+                kmat[col_of[j] * dim + row_of[i]] = v;
+            }
+        }
+        let hnorm = (0..nf).map(|k| kmat[k * dim + k].abs()).fold(1.0, f64::max);
+        for k in nf..dim {
+            kmat[k * dim + k] = -1e-12 * hnorm;
+        }
+        let mut rhs = vec![0.0; dim];
+        for (k, &j) in free.iter().enumerate() {
+            rhs[k] = -r[j];
+        }
+        for i in 0..ne {
+            rhs[nf + i] = -c[i];
+        }
+        for (k, &i) in rows.iter().enumerate() {
+            rhs[nf + ne + k] = -g[i];
+        }
+        // Levenberg–Marquardt damping: for δ = 0, 1e-8, …, 1 (relative to
+        // the Hessian's diagonal) solve, then backtrack; keep the first step
+        // that lowers the KKT error. The flat directions of a nearly
+        // degenerate reduced Hessian need δ > 0.
+        let mut piv = vec![0; dim];
+        let mut tmp = vec![0.0; dim];
+        let (w_base, lambda_base, mu_base) = (w.clone(), lambda.clone(), mu.clone());
+        let mut improved = false;
+        'damping: for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
+            let mut lu = kmat.clone();
+            for k in 0..nf {
+                lu[k * dim + k] += delta * hnorm;
+            }
+            if !lu_in_place(&mut lu, dim, &mut piv) {
+                continue;
+            }
+            let mut x = rhs.clone();
+            lu_solve(&lu, dim, &piv, &mut x, &mut tmp);
+            if !x.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            let mut alpha = 1.0;
+            for _ in 0..3 {
+                for (k, &j) in free.iter().enumerate() {
+                    w[j] = (w_base[j] + alpha * x[k]).clamp(lo[j], hi[j]);
+                }
+                for i in 0..ne {
+                    lambda[i] = lambda_base[i] + alpha * x[nf + i];
+                }
+                for (k, &i) in rows.iter().enumerate() {
+                    mu[i] = mu_base[i] + alpha * x[nf + ne + k];
+                }
+                if let Some(k) = trial(nlp, &w, &active, &free, &js, &mut jc, &mut jg, &mut r) {
+                    if merit(&k.0) < merit(&best.kkt) {
+                        best = Polished {
+                            w: w.clone(),
+                            multipliers: k.1,
+                            kkt: k.0,
+                            steps: step,
+                        };
+                        mu.copy_from_slice(&best.multipliers.mu);
+                        improved = true;
+                        break 'damping;
+                    }
+                }
+                alpha *= 0.5;
+            }
+        }
+        if !improved {
+            break;
+        }
+        if best.kkt.is_converged(tol)
+            && best.kkt.complementarity <= tol.primal.max(tol.stationarity)
+        {
+            break;
+        }
+        // Re-identify the active set at the new point.
+        w.copy_from_slice(&best.w);
+        lambda.copy_from_slice(&best.multipliers.lambda);
+        nlp.constraints(&w, &mut c, &mut g)?;
+        for i in 0..ni {
+            if active[i] && mu[i] < 0.0 {
+                active[i] = false;
+                mu[i] = 0.0;
+            } else if !active[i] && g[i] > tol.primal {
+                active[i] = true;
+            }
+        }
+    }
+    Ok(Some(best))
+}
