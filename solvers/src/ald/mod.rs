@@ -191,6 +191,7 @@ pub fn solve(
 
     let mut history = Vec::new();
     let mut iterations = Iterations::default();
+    let mut violations_at_increase: Vec<f64> = Vec::new();
     let finish =
         |status: Status, message: String, p: &Point, m: Multipliers, iterations, history| {
             SolveResult {
@@ -306,7 +307,7 @@ pub fn solve(
             ) {
                 Ok(Some(pol)) if done(&pol.kkt) => {
                     let msg = format!(
-                        "converged after {} polish steps: primal infeasibility {:.2e}, stationarity {:.2e}",
+                        "after {} polish steps: primal infeasibility {:.2e}, stationarity {:.2e}",
                         pol.steps, pol.kkt.primal_infeasibility, pol.kkt.stationarity
                     );
                     if let Some(last) = history.last_mut() {
@@ -333,7 +334,7 @@ pub fn solve(
         // so that a stop at a converged point is a stop at the optimum.
         if done(&est.kkt) {
             let msg = format!(
-                "converged: primal infeasibility {:.2e}, stationarity {:.2e}",
+                "primal infeasibility {:.2e}, stationarity {:.2e}",
                 est.kkt.primal_infeasibility, est.kkt.stationarity
             );
             return Ok(finish(
@@ -383,9 +384,30 @@ pub fn solve(
             omega = (omega * rho.powf(-sched.beta_omega)).max(omega_star);
             eta = (eta * rho.powf(-sched.beta_eta)).max(eta_star);
         } else {
+            // Local infeasibility: the violation no longer falls as the
+            // penalty grows (by less than 1 % over the last two increases,
+            // at a penalty of 1e6 or more).
+            violations_at_increase.push(violation);
+            let stagnant = rho >= 1e6
+                && violations_at_increase.len() >= 3
+                && violation > 0.99 * violations_at_increase[violations_at_increase.len() - 3];
+            if stagnant {
+                let msg = format!(
+                    "the violation stays at {:.2e} as the penalty grows to {:.1e}",
+                    est.kkt.primal_infeasibility, rho
+                );
+                return Ok(finish(
+                    Status::Infeasible,
+                    msg,
+                    &p,
+                    est.multipliers,
+                    iterations,
+                    history,
+                ));
+            }
             if rho >= settings.max_penalty {
                 let msg = format!(
-                    "infeasible: the violation stays at {:.2e} with the penalty at its limit {:.1e}",
+                    "the violation stays at {:.2e} with the penalty at its limit {:.1e}",
                     est.kkt.primal_infeasibility, rho
                 );
                 return Ok(finish(

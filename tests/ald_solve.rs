@@ -1,0 +1,316 @@
+//! The ALD end to end through `trajbench solve --json --out`: every saved
+//! solution is re-evaluated independently of the transcription — the
+//! efforts recomputed from `q, q̇, v` with the robot model, every limit,
+//! the terminal state and the via points checked — and the infeasible
+//! problem ends with an honest status.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use serde_json::Value;
+use trajbench::ocp::{Problem, Target};
+use trajbench::robot::Robot;
+
+fn solve_to_file(problem: &Path, extra: &[&str]) -> Value {
+    let dir = std::env::temp_dir().join(format!("trajbench-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join(format!(
+        "{}.json",
+        problem.file_stem().unwrap().to_str().unwrap()
+    ));
+    let status = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .arg("solve")
+        .arg(problem)
+        .args(["--solver", "ald", "--out"])
+        .arg(&out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}: {}",
+        problem.display(),
+        String::from_utf8_lossy(&status.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+}
+
+fn rows(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect()
+}
+
+fn vals(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+/// The worst scaled violation of the saved trajectory, computed from the
+/// problem and the robot model alone (FORMULATION §2.3–§2.4 scales).
+fn independent_violation(p: &Problem, traj: &Value) -> (f64, String) {
+    let (q, qd, v, tau, tau_end, h) = (
+        rows(&traj["q"]),
+        rows(&traj["qd"]),
+        rows(&traj["v"]),
+        rows(&traj["tau"]),
+        rows(&traj["tau_end"]),
+        vals(&traj["h"]),
+    );
+    let n = p.robot.dof();
+    let steps = p.grid.steps;
+    assert_eq!((q.len(), v.len(), h.len()), (steps + 1, steps, steps));
+    let mut worst = (0.0f64, String::new());
+    let mut note = |what: String, x: f64| {
+        if x > worst.0 {
+            worst = (x, what);
+        }
+    };
+    // The start, and the rollout (T4.54).
+    for j in 0..n {
+        assert!((q[0][j] - p.task.start[j]).abs() < 1e-12 && qd[0][j] == 0.0);
+    }
+    for k in 0..steps {
+        for j in 0..n {
+            let qn = q[k][j] + h[k] * qd[k][j] + 0.5 * h[k] * h[k] * v[k][j];
+            let vn = qd[k][j] + h[k] * v[k][j];
+            assert!(
+                (qn - q[k + 1][j]).abs() < 1e-9 && (vn - qd[k + 1][j]).abs() < 1e-9,
+                "rollout at step {k}"
+            );
+        }
+    }
+    // Efforts from the robot model, at both ends of each step.
+    let mut t = vec![0.0; n];
+    for k in 0..steps {
+        p.robot.inverse_dynamics(&q[k], &qd[k], &v[k], &mut t);
+        for j in 0..n {
+            assert!(
+                (t[j] - tau[k][j]).abs() <= 1e-8 * t[j].abs().max(1.0),
+                "tau[{k}][{j}]"
+            );
+        }
+        p.robot
+            .inverse_dynamics(&q[k + 1], &qd[k + 1], &v[k], &mut t);
+        for j in 0..n {
+            assert!(
+                (t[j] - tau_end[k][j]).abs() <= 1e-8 * t[j].abs().max(1.0),
+                "tau_end[{k}][{j}]"
+            );
+        }
+    }
+    let lim = &p.limits;
+    if let Some(e) = &lim.effort {
+        for k in 0..steps {
+            for j in 0..n {
+                let s = e.min[j].abs().max(e.max[j].abs());
+                for x in [tau[k][j], tau_end[k][j]] {
+                    note(
+                        format!("effort {k} {j}"),
+                        ((x - e.max[j]).max(e.min[j] - x)) / s,
+                    );
+                }
+            }
+        }
+    }
+    let mut rate = vec![0.0; n];
+    for k in 1..=steps {
+        if let Some(r) = &lim.rate_max {
+            p.robot.actuator_rates(&q[k], &qd[k], &mut rate);
+            for j in 0..n {
+                note(format!("rate {k} {j}"), (rate[j].abs() - r[j]) / r[j]);
+            }
+        }
+        let ee = p.robot.end_effector(&q[k]);
+        if let Some(b) = &lim.workspace {
+            for a in 0..2 {
+                note(
+                    format!("box {k} {a}"),
+                    (ee[a] - b.max[a]).max(b.min[a] - ee[a]) / (b.max[a] - b.min[a]),
+                );
+            }
+        }
+        if let Some(c) = &lim.coordinates {
+            for j in 0..n {
+                note(
+                    format!("coordinate {k} {j}"),
+                    (q[k][j] - c.max[j]).max(c.min[j] - q[k][j]) / (c.max[j] - c.min[j]),
+                );
+            }
+        }
+        if let (Some([e1, e2]), Robot::Parallel(pkm)) = (lim.singularity_margins, &p.robot) {
+            note(format!("leg margin {k}"), (e1 - pkm.leg_margin(&q[k])) / e1);
+            note(
+                format!("jacobian margin {k}"),
+                (e2 - pkm.jacobian_determinant(&q[k]).powi(2)) / e2,
+            );
+        }
+    }
+    for k in 0..steps {
+        if let Some(a) = &lim.acceleration_max {
+            for j in 0..n {
+                note(format!("acceleration {k} {j}"), v[k][j].abs() - a[j]);
+            }
+        }
+        note(
+            format!("step {k}"),
+            (lim.step.min - h[k]).max(h[k] - lim.step.max),
+        );
+    }
+    let total: f64 = h.iter().sum();
+    if let Some(t_max) = lim.total_time_max {
+        note("total time".into(), (total - t_max) / t_max);
+    }
+    // End at rest on the target; via points.
+    let pos_scale = |a: usize| {
+        lim.workspace
+            .as_ref()
+            .map_or(p.robot.reach(), |b| b.max[a] - b.min[a])
+    };
+    let vel_scale = |j: usize| match (&lim.rate_max, &p.robot) {
+        (Some(r), Robot::Serial(_)) => r[j],
+        (Some(r), Robot::Parallel(_)) => r.iter().cloned().fold(f64::INFINITY, f64::min),
+        (None, _) => 1.0,
+    };
+    for j in 0..n {
+        note(
+            format!("terminal velocity {j}"),
+            qd[steps][j].abs() / vel_scale(j),
+        );
+    }
+    match &p.task.target {
+        Target::Position(pt) => {
+            let ee = p.robot.end_effector(&q[steps]);
+            for a in 0..2 {
+                note(
+                    format!("terminal position {a}"),
+                    (ee[a] - pt[a]).abs() / pos_scale(a),
+                );
+            }
+        }
+        Target::Joints(qt) => {
+            for j in 0..n {
+                note(format!("terminal joint {j}"), (q[steps][j] - qt[j]).abs());
+            }
+        }
+    }
+    for (l, via) in p.task.via.iter().enumerate() {
+        let ee = p.robot.end_effector(&q[via.index]);
+        for a in 0..2 {
+            note(
+                format!("via {l} {a}"),
+                (ee[a] - via.position[a]).abs() / pos_scale(a),
+            );
+        }
+    }
+    worst
+}
+
+const REQUIRED: [&str; 17] = [
+    "problem",
+    "solver",
+    "status",
+    "objective",
+    "total_time",
+    "energy",
+    "max_eq_violation",
+    "max_ineq_violation",
+    "max_bound_violation",
+    "kkt_stationarity",
+    "kkt_complementarity",
+    "iterations_outer",
+    "iterations_inner",
+    "function_evaluations",
+    "gradient_evaluations",
+    "wall_time_s",
+    "trajectory",
+];
+
+#[test]
+fn every_saved_solution_reevaluates_independently() {
+    let mut summary = Vec::new();
+    for path in common::bundled() {
+        let p = common::load(&path);
+        let r = solve_to_file(&path, &[]);
+        for key in REQUIRED {
+            assert!(!r[key].is_null(), "{}: missing {key}", p.name);
+        }
+        for key in ["t", "q", "qd", "v", "tau", "tau_end", "h", "ee"] {
+            assert!(
+                r["trajectory"][key].is_array(),
+                "{}: trajectory.{key}",
+                p.name
+            );
+        }
+        let (worst, at) = independent_violation(&p, &r["trajectory"]);
+        let reported = r["kkt"]["primal_infeasibility"].as_f64().unwrap();
+        // The independent check agrees with what the solve reported ...
+        assert!(
+            worst <= reported * (1.0 + 1e-6) + 1e-9,
+            "{}: independent violation {worst:.3e} ({at}) above the reported {reported:.3e}",
+            p.name
+        );
+        // ... and a converged solve is feasible to the tolerance.
+        let status = r["status"].as_str().unwrap();
+        if status == "converged" {
+            assert!(
+                worst <= p.tolerances.primal,
+                "{}: {worst:.3e} at {at}",
+                p.name
+            );
+            assert!(r["kkt_stationarity"].as_f64().unwrap() <= p.tolerances.stationarity);
+        }
+        summary.push(format!("{}: {status}, worst {worst:.2e}", p.name));
+    }
+    eprintln!("{}", summary.join("\n"));
+}
+
+#[test]
+fn an_infeasible_problem_ends_non_converged_naming_the_violated_family() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/infeasible/pkm-tmax-too-short.toml");
+    let r = solve_to_file(&path, &[]);
+    let status = r["status"].as_str().unwrap();
+    assert_ne!(status, "converged");
+    let msg = r["message"].as_str().unwrap();
+    let families = [
+        "terminal position",
+        "effort limits",
+        "total time limit",
+        "acceleration bounds",
+        "terminal velocity",
+    ];
+    assert!(families.iter().any(|f| msg.contains(f)), "{msg}");
+    assert!(r["kkt"]["primal_infeasibility"].as_f64().unwrap() > 1e-2);
+}
+
+#[test]
+fn the_projected_variant_and_the_thesis_preset_run_end_to_end() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line-uniform.toml");
+    for extra in [["--variant", "projected"], ["--preset", "thesis"]] {
+        let r = solve_to_file(&path, &extra);
+        let p = common::load(&path);
+        let (worst, _) = independent_violation(&p, &r["trajectory"]);
+        let reported = r["kkt"]["primal_infeasibility"].as_f64().unwrap();
+        assert!(worst <= reported * (1.0 + 1e-6) + 1e-9);
+        // The thesis's tolerances are 1e-5: it reaches them at least.
+        assert!(
+            reported <= 1e-5,
+            "{extra:?}: {reported:.2e}: {}",
+            r["message"]
+        );
+    }
+}
