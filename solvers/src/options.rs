@@ -5,21 +5,12 @@ use std::time::{Duration, Instant};
 use crate::kkt::Tolerances;
 
 /// What every backend honours, whatever its own settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SolveOptions {
     /// Convergence tolerances of the common KKT evaluator.
     pub tolerances: Tolerances,
     /// Wall-time limit; `None` for none.
     pub max_time: Option<Duration>,
-}
-
-impl Default for SolveOptions {
-    fn default() -> Self {
-        Self {
-            tolerances: Tolerances::default(),
-            max_time: None,
-        }
-    }
 }
 
 /// A wall-clock deadline.

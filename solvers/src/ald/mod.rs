@@ -225,16 +225,14 @@ pub fn solve(
         if let Some(t) = tangent.as_mut() {
             nlp.constraints(&p.w, &mut p.c, &mut p.g)?;
             let free = vec![true; d.n_vars];
-            t.restore(
-                nlp,
-                &mut p.w,
-                &mut p.c,
-                lo,
-                hi,
-                &free,
-                (eta_star * 1e-2).max(1e-12),
-                50,
-            )?;
+            let tol = (eta_star * 1e-2).max(1e-12);
+            // Gauss–Newton from the guess: refresh the Jacobian every 5 steps.
+            for _ in 0..10 {
+                t.refresh(nlp, &p.w, &free)?;
+                if t.restore(nlp, &mut p.w, &mut p.c, lo, hi, &free, tol, 5)? {
+                    break;
+                }
+            }
         }
         merit.value(nlp, &mut p)?;
         merit.gradient(nlp, &mut p)

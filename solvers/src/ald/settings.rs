@@ -174,7 +174,7 @@ impl Default for AldSettings {
             max_penalty: 1e12,
             max_restoration_steps: 8,
             polish: true,
-            polish_threshold: 1e-3,
+            polish_threshold: 1e-2,
             polish_steps: 10,
         }
     }

@@ -7,13 +7,14 @@
 use crate::dense::{cholesky_in_place, cholesky_solve};
 use crate::error::EvalError;
 use crate::nlp::Nlp;
-use crate::sparse::SparsityPattern;
 
 /// Workspace of the projector, allocated once.
 pub struct Tangent {
-    pattern: SparsityPattern,
-    jc: Vec<f64>,
-    jg: Vec<f64>,
+    unit: Vec<f64>,
+    zeros_ineq: Vec<f64>,
+    /// `Q` on the free columns, dense `m × n` (there are few equalities).
+    q: Vec<f64>,
+    n: usize,
     qqt: Vec<f64>,
     t: Vec<f64>,
     g_scratch: Vec<f64>,
@@ -23,12 +24,12 @@ pub struct Tangent {
 
 impl Tangent {
     pub fn new(nlp: &dyn Nlp) -> Self {
-        let s = nlp.jacobian_structure();
         let m = nlp.dims().n_eq;
         Self {
-            jc: vec![0.0; s.eq.nnz()],
-            jg: vec![0.0; s.ineq.nnz()],
-            pattern: s.eq,
+            unit: vec![0.0; m],
+            zeros_ineq: vec![0.0; nlp.dims().n_ineq],
+            q: vec![0.0; m * nlp.dims().n_vars],
+            n: nlp.dims().n_vars,
             qqt: vec![0.0; m * m],
             t: vec![0.0; m],
             g_scratch: vec![0.0; nlp.dims().n_ineq],
@@ -38,64 +39,58 @@ impl Tangent {
     }
 
     /// Evaluates `Q` at `w` and factors `QQᵀ` over the `free` columns.
-    /// Returns `false` if `QQᵀ` is singular (the equalities are degenerate).
+    /// Row i of `Q` is the gradient of `c_i`, taken as the Lagrangian
+    /// gradient with `λ = e_i` (an adjoint pass where the problem has one:
+    /// far cheaper than the whole Jacobian). Returns `false` if `QQᵀ` is
+    /// singular (the equalities are degenerate).
     pub fn refresh(&mut self, nlp: &dyn Nlp, w: &[f64], free: &[bool]) -> Result<bool, EvalError> {
-        nlp.jacobian_values(w, &mut self.jc, &mut self.jg)?;
-        let m = self.m;
-        self.qqt.fill(0.0);
-        // QQᵀ: accumulate row by row over shared columns. Rows of the
-        // pattern are stored contiguously in row order by the transcriptions,
-        // but this does not rely on it: a dense m × n scan of the triplets.
-        let (rows, cols) = (&self.pattern.rows, &self.pattern.cols);
-        for a in 0..rows.len() {
-            if !free[cols[a]] {
-                continue;
-            }
-            for b in 0..rows.len() {
-                if cols[b] == cols[a] && rows[b] >= rows[a] {
-                    self.qqt[rows[b] * m + rows[a]] += self.jc[a] * self.jc[b];
+        let (m, n) = (self.m, self.n);
+        for i in 0..m {
+            self.unit.fill(0.0);
+            self.unit[i] = 1.0;
+            nlp.lagrangian_gradient(
+                w,
+                0.0,
+                &self.unit,
+                &self.zeros_ineq,
+                &mut self.q[i * n..(i + 1) * n],
+            )?;
+            for j in 0..n {
+                if !free[j] {
+                    self.q[i * n + j] = 0.0;
                 }
             }
         }
-        for i in 0..m {
-            for j in 0..i {
-                self.qqt[j * m + i] = self.qqt[i * m + j];
+        for a in 0..m {
+            for b in 0..=a {
+                let v: f64 = (0..n).map(|j| self.q[a * n + j] * self.q[b * n + j]).sum();
+                self.qqt[a * m + b] = v;
+                self.qqt[b * m + a] = v;
             }
         }
         self.factored = cholesky_in_place(&mut self.qqt, m);
         Ok(self.factored)
     }
 
-    /// `t = (QQᵀ)⁻¹ Q d` over the free columns, then `d ← d − Qᵀ t` (or, with
-    /// `rhs`, `t = (QQᵀ)⁻¹ rhs` and `d ← d − Qᵀ t`).
-    fn subtract_range(&mut self, d: &mut [f64], free: &[bool], rhs: Option<&[f64]>) {
-        match rhs {
-            Some(r) => self.t.copy_from_slice(r),
-            None => {
-                self.t.fill(0.0);
-                for ((&r, &c), &v) in self
-                    .pattern
-                    .rows
-                    .iter()
-                    .zip(&self.pattern.cols)
-                    .zip(&self.jc)
-                {
-                    if free[c] {
-                        self.t[r] += v * d[c];
-                    }
-                }
-            }
+    /// `d ← d − Qᵀ (QQᵀ)⁻¹ Q d` over the free columns.
+    fn subtract_range(&mut self, d: &mut [f64], free: &[bool]) {
+        for i in 0..self.m {
+            self.t[i] = (0..self.n)
+                .filter(|&j| free[j])
+                .map(|j| self.q[i * self.n + j] * d[j])
+                .sum();
         }
+        self.subtract_range_t(d, free);
+    }
+
+    /// `d ← d − Qᵀ (QQᵀ)⁻¹ t` with the right-hand side already in `self.t`.
+    fn subtract_range_t(&mut self, d: &mut [f64], free: &[bool]) {
         cholesky_solve(&self.qqt, self.m, &mut self.t);
-        for ((&r, &c), &v) in self
-            .pattern
-            .rows
-            .iter()
-            .zip(&self.pattern.cols)
-            .zip(&self.jc)
-        {
-            if free[c] {
-                d[c] -= v * self.t[r];
+        for i in 0..self.m {
+            for j in 0..self.n {
+                if free[j] {
+                    d[j] -= self.q[i * self.n + j] * self.t[i];
+                }
             }
         }
     }
@@ -103,7 +98,7 @@ impl Tangent {
     /// Projects `d` onto the tangent space: `d ← P d` on the free columns.
     pub fn project(&mut self, d: &mut [f64], free: &[bool]) {
         if self.factored && self.m > 0 {
-            self.subtract_range(d, free, None);
+            self.subtract_range(d, free);
         }
     }
 
@@ -114,16 +109,11 @@ impl Tangent {
         if !self.factored || self.m == 0 {
             return;
         }
-        for ((&row, &c), &v) in self
-            .pattern
-            .rows
-            .iter()
-            .zip(&self.pattern.cols)
-            .zip(&self.jc)
-        {
-            if free[c] {
-                lambda[row] -= v * r[c];
-            }
+        for i in 0..self.m {
+            lambda[i] = -(0..self.n)
+                .filter(|&j| free[j])
+                .map(|j| self.q[i * self.n + j] * r[j])
+                .sum::<f64>();
         }
         cholesky_solve(&self.qqt, self.m, lambda);
     }
@@ -143,15 +133,18 @@ impl Tangent {
         tol: f64,
         max_steps: usize,
     ) -> Result<bool, EvalError> {
+        // A chord Gauss–Newton iteration: the Jacobian of the last refresh
+        // (the current iterate's) serves every step; each costs one
+        // constraint evaluation.
+        if !self.factored {
+            return Ok(c.iter().all(|v| v.abs() <= tol));
+        }
         for _ in 0..max_steps {
             if c.iter().all(|v| v.abs() <= tol) {
                 return Ok(true);
             }
-            if !self.refresh(nlp, w, free)? {
-                return Ok(false);
-            }
-            let rhs = c.to_vec();
-            self.subtract_range(w, free, Some(&rhs));
+            self.t.copy_from_slice(c);
+            self.subtract_range_t(w, free);
             for j in 0..w.len() {
                 w[j] = w[j].clamp(lo[j], hi[j]);
             }
