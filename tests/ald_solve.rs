@@ -314,3 +314,28 @@ fn the_projected_variant_and_the_thesis_preset_run_end_to_end() {
         );
     }
 }
+
+/// On the uniform-grid manipulator problem (a unique optimum, FORMULATION
+/// §2.2) the SQP and the ALD, started from the same guess, agree.
+#[test]
+fn sqp_and_ald_agree_on_the_uniform_grid_manipulator() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line-uniform.toml");
+    let ald = solve_to_file(&path, &[]);
+    let out = std::env::temp_dir().join(format!("trajbench-sqp-{}.json", std::process::id()));
+    let run = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .arg("solve")
+        .arg(&path)
+        .args(["--solver", "sqp", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let sqp: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(ald["status"], "converged");
+    assert_eq!(sqp["status"], "converged", "{}", sqp["message"]);
+    let (fa, fs) = (ald["objective"].as_f64().unwrap(), sqp["objective"].as_f64().unwrap());
+    assert!((fa - fs).abs() <= 1e-6 * fa.abs(), "ALD {fa} vs SQP {fs}");
+    let p = common::load(&path);
+    let (worst, at) = independent_violation(&p, &sqp["trajectory"]);
+    assert!(worst <= p.tolerances.primal, "{worst:.2e} at {at}");
+}

@@ -10,6 +10,7 @@ use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::SolveOptions;
 use crate::result::{Phase, SolveResult};
+use crate::sqp::SqpSettings;
 
 /// Which backend to run, with its settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -17,6 +18,8 @@ use crate::result::{Phase, SolveResult};
 pub enum Backend {
     /// The hand-written augmented Lagrangian (FORMULATION §4.1).
     Ald(AldSettings),
+    /// Line-search SQP with Clarabel QPs (FORMULATION §4.3).
+    Sqp(SqpSettings),
 }
 
 impl Backend {
@@ -24,6 +27,7 @@ impl Backend {
     pub fn name(&self) -> &'static str {
         match self {
             Backend::Ald(_) => "ald",
+            Backend::Sqp(_) => "sqp",
         }
     }
 
@@ -39,6 +43,7 @@ impl Backend {
         let counted = Counted::new(nlp);
         let mut result = match self {
             Backend::Ald(s) => crate::ald::solve(&counted, w0, s, options, observer)?,
+            Backend::Sqp(s) => crate::sqp::solve(&counted, w0, s, options, observer)?,
         };
         result.evaluations = counted.counts();
         result.timings.add(Phase::Evaluation, counted.eval_time());

@@ -25,6 +25,7 @@ pub mod observer;
 pub mod options;
 pub mod result;
 pub mod sparse;
+pub mod sqp;
 pub mod testproblems;
 
 pub use backend::Backend;

@@ -2,7 +2,7 @@
 
 use trajbench_solvers::ald::{AldSettings, Preset, Variant};
 use trajbench_solvers::testproblems::{all, Reference};
-use trajbench_solvers::{Backend, History, Nlp, SolveOptions, Status};
+use trajbench_solvers::{Backend, History, SolveOptions, Status};
 
 fn run(p: &dyn Reference, settings: AldSettings) -> trajbench_solvers::SolveResult {
     let mut h = History::default();

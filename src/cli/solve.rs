@@ -18,6 +18,8 @@ use super::EXIT_FAILURE;
 pub enum SolverName {
     /// The augmented Lagrangian with L-BFGS and gradient projection.
     Ald,
+    /// Line-search SQP whose QPs Clarabel solves.
+    Sqp,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -82,6 +84,7 @@ fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
             }
             Backend::Ald(s)
         }
+        SolverName::Sqp => Backend::Sqp(problem.solver.sqp.clone()),
     }
 }
 
@@ -135,6 +138,7 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
 fn print_summary(r: &SolveReport, backend: &Backend) {
     let variant = match backend {
         Backend::Ald(s) => format!(" ({:?}, {:?} schedule)", s.variant, s.preset).to_lowercase(),
+        Backend::Sqp(s) => format!(" ({:?} Hessian)", s.hessian).to_lowercase(),
     };
     println!("{} solved by {}{variant}", r.problem, r.solver);
     println!("status       {}: {}", r.status, r.message);

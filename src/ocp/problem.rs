@@ -152,6 +152,7 @@ pub struct GuessSpec {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SolverSettings {
     pub ald: trajbench_solvers::ald::AldSettings,
+    pub sqp: trajbench_solvers::sqp::SqpSettings,
 }
 
 /// A validated problem.

@@ -37,6 +37,8 @@ pub struct ProblemFile {
 pub struct SolverFile {
     #[serde(default)]
     pub ald: trajbench_solvers::ald::AldSettings,
+    #[serde(default)]
+    pub sqp: trajbench_solvers::sqp::SqpSettings,
 }
 
 /// Which robot a `[robot]` table describes.

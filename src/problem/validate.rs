@@ -32,6 +32,10 @@ pub(super) fn validate(
         let field = e.split_whitespace().next().unwrap_or("").to_string();
         ck.fail(format!("solver.ald.{field}"), e);
     }
+    if let Err(e) = file.solver.sqp.validate() {
+        let field = e.split_whitespace().next().unwrap_or("").to_string();
+        ck.fail(format!("solver.sqp.{field}"), e);
+    }
     let (Some(limits), Some(task)) = (limits, task) else {
         return Err(ck.issues);
     };
@@ -66,6 +70,7 @@ pub(super) fn validate(
         tolerances: file.tolerances,
         solver: SolverSettings {
             ald: file.solver.ald,
+            sqp: file.solver.sqp,
         },
     })
 }

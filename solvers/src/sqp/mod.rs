@@ -1,0 +1,409 @@
+//! SQP on Clarabel (FORMULATION §4.3): a line-search SQP whose QP
+//! subproblems ([`qp`]) Clarabel solves, globalized by the ℓ1 merit
+//! function `φ_ν = f + ν(‖c‖₁ + ‖max(g, 0)‖₁)` with Armijo backtracking,
+//! with an elastic (ℓ1-relaxed) QP whenever a QP is not solved. `B` is the
+//! exact Lagrangian Hessian made positive definite, or damped BFGS.
+//! Multipliers come from the QP duals; convergence is decided by the
+//! common KKT evaluator.
+
+mod qp;
+pub mod settings;
+
+use std::time::Instant;
+
+pub use settings::{HessianKind, SqpSettings};
+
+use crate::ald::bound_multipliers;
+use crate::dense::cholesky_in_place;
+use crate::error::EvalError;
+use crate::kkt::{self, KktResiduals};
+use crate::nlp::Nlp;
+use crate::observer::Observer;
+use crate::options::{Deadline, SolveOptions};
+use crate::result::{
+    IterationRecord, Iterations, Multipliers, Phase, PhaseTimings, SolveResult, Status,
+};
+
+/// `‖c‖₁ + ‖max(g, 0)‖₁`.
+fn infeasibility_l1(c: &[f64], g: &[f64]) -> f64 {
+    c.iter().map(|v| v.abs()).sum::<f64>() + g.iter().map(|v| v.max(0.0)).sum::<f64>()
+}
+
+/// The point's evaluations.
+struct Eval {
+    f: f64,
+    c: Vec<f64>,
+    g: Vec<f64>,
+}
+
+fn evaluate(nlp: &dyn Nlp, w: &[f64], e: &mut Eval) -> Result<(), EvalError> {
+    e.f = nlp.objective(w)?;
+    nlp.constraints(w, &mut e.c, &mut e.g)?;
+    if !e.f.is_finite() || e.c.iter().chain(&e.g).any(|v| !v.is_finite()) {
+        return Err(EvalError::NonFinite {
+            quantity: crate::Quantity::Objective,
+            index: 0,
+        });
+    }
+    Ok(())
+}
+
+/// `B = H + δI` positive definite, δ the first of 0, 1e-8, 1e-6, …
+/// relative to `max(1, max |H_ii|)`; returns δ (relative), or `None`.
+fn convexify(b: &mut [f64], n: usize, scratch: &mut [f64]) -> Option<f64> {
+    let s = (0..n).map(|i| b[i * n + i].abs()).fold(1.0, f64::max);
+    for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0, 1e2] {
+        scratch.copy_from_slice(b);
+        for i in 0..n {
+            scratch[i * n + i] += delta * s;
+        }
+        if cholesky_in_place(scratch, n) {
+            for i in 0..n {
+                b[i * n + i] += delta * s;
+            }
+            return Some(delta);
+        }
+    }
+    None
+}
+
+/// Solves `nlp` from `w0` (projected into the bounds).
+pub fn solve(
+    nlp: &dyn Nlp,
+    w0: &[f64],
+    settings: &SqpSettings,
+    options: &SolveOptions,
+    observer: &mut dyn Observer,
+) -> Result<SolveResult, String> {
+    settings.validate()?;
+    options.tolerances.validate()?;
+    let t0 = Instant::now();
+    let d = nlp.dims();
+    let (n, ne, ni) = (d.n_vars, d.n_eq, d.n_ineq);
+    if w0.len() != n {
+        return Err(format!(
+            "the starting point has {} entries, the problem {n} variables",
+            w0.len()
+        ));
+    }
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    let tol = options.tolerances;
+    let deadline = Deadline::new(options.max_time);
+    let js = nlp.jacobian_structure();
+    let exact = match settings.hessian {
+        HessianKind::Exact => nlp.hessian(),
+        HessianKind::Bfgs => None,
+    };
+    let hs = exact.map(|h| h.hessian_structure());
+    let mut hv = vec![0.0; hs.as_ref().map_or(0, |p| p.nnz())];
+    let mut bmat = vec![0.0; n * n];
+    let mut scratch = vec![0.0; n * n];
+    if exact.is_none() {
+        for i in 0..n {
+            bmat[i * n + i] = 1.0;
+        }
+    }
+    let mut w: Vec<f64> = (0..n).map(|j| w0[j].clamp(lo[j], hi[j])).collect();
+    let mut m = Multipliers::zeros(n, ne, ni);
+    let mut cur = Eval {
+        f: 0.0,
+        c: vec![0.0; ne],
+        g: vec![0.0; ni],
+    };
+    let mut trial = Eval {
+        f: 0.0,
+        c: vec![0.0; ne],
+        g: vec![0.0; ni],
+    };
+    let (mut grad, mut jc, mut jg) = (
+        vec![0.0; n],
+        vec![0.0; js.eq.nnz()],
+        vec![0.0; js.ineq.nnz()],
+    );
+    let mut r = vec![0.0; n];
+    let mut wt = vec![0.0; n];
+    let mut nu = settings.initial_merit_penalty;
+    let mut history = Vec::new();
+    let mut iterations = Iterations::default();
+    let mut qp_time = std::time::Duration::ZERO;
+
+    let finish = |status: Status,
+                  message: String,
+                  w: &[f64],
+                  m: Multipliers,
+                  iterations,
+                  history,
+                  qp_time| {
+        let mut t = PhaseTimings::default();
+        t.add(Phase::Total, t0.elapsed());
+        t.add(Phase::QpSolve, qp_time);
+        SolveResult {
+            status,
+            message,
+            w: w.to_vec(),
+            multipliers: m,
+            iterations,
+            evaluations: Default::default(),
+            timings: t,
+            history,
+        }
+    };
+    macro_rules! try_eval {
+        ($e:expr) => {
+            match $e {
+                Ok(v) => v,
+                Err(e) => {
+                    let msg = format!("evaluation failed: {e}");
+                    return Ok(finish(
+                        Status::EvaluationError,
+                        msg,
+                        &w,
+                        m,
+                        iterations,
+                        history,
+                        qp_time,
+                    ));
+                }
+            }
+        };
+    }
+    try_eval!(evaluate(nlp, &w, &mut cur));
+    try_eval!(nlp.gradient(&w, &mut grad));
+    try_eval!(nlp.jacobian_values(&w, &mut jc, &mut jg));
+    let mut last_step = None;
+    let mut last_note = None;
+    loop {
+        // Judge the current point with the common evaluator.
+        try_eval!(nlp.lagrangian_gradient(&w, 1.0, &m.lambda, &m.mu, &mut r));
+        bound_multipliers(&w, &r, lo, hi, &mut m);
+        let k: KktResiduals = try_eval!(kkt::evaluate(nlp, &w, &m));
+        let record = IterationRecord {
+            outer: iterations.outer,
+            inner: iterations.inner,
+            objective: k.objective,
+            primal_infeasibility: k.primal_infeasibility,
+            stationarity: k.stationarity,
+            penalty: Some(nu),
+            multiplier_norm: Some(
+                m.lambda
+                    .iter()
+                    .chain(&m.mu)
+                    .fold(0.0f64, |a, v| a.max(v.abs())),
+            ),
+            step: last_step,
+            note: last_note.take(),
+        };
+        observer.observe(&record);
+        history.push(record);
+        let summary = format!(
+            "primal infeasibility {:.2e}, stationarity {:.2e}",
+            k.primal_infeasibility, k.stationarity
+        );
+        if k.is_converged(&tol) && k.complementarity <= tol.primal.max(tol.stationarity) {
+            return Ok(finish(
+                Status::Converged,
+                summary,
+                &w,
+                m,
+                iterations,
+                history,
+                qp_time,
+            ));
+        }
+        if deadline.passed() {
+            let msg = format!("the wall-time limit was reached: {summary}");
+            return Ok(finish(
+                Status::MaxTime,
+                msg,
+                &w,
+                m,
+                iterations,
+                history,
+                qp_time,
+            ));
+        }
+        if iterations.outer >= settings.max_iterations {
+            let msg = format!("{} iterations: {summary}", iterations.outer);
+            return Ok(finish(
+                Status::MaxIterations,
+                msg,
+                &w,
+                m,
+                iterations,
+                history,
+                qp_time,
+            ));
+        }
+
+        // B: the exact Hessian, convexified; or the BFGS matrix.
+        if let (Some(h), Some(p)) = (exact, &hs) {
+            try_eval!(h.hessian_values(&w, 1.0, &m.lambda, &m.mu, &mut hv));
+            bmat.fill(0.0);
+            for ((&a, &b), &v) in p.rows.iter().zip(&p.cols).zip(&hv) {
+                bmat[a * n + b] += v;
+                if a != b {
+                    bmat[b * n + a] += v;
+                }
+            }
+            match convexify(&mut bmat, n, &mut scratch) {
+                None => {
+                    let msg = format!(
+                        "the Lagrangian Hessian could not be made positive definite: {summary}"
+                    );
+                    return Ok(finish(
+                        Status::NumericalError,
+                        msg,
+                        &w,
+                        m,
+                        iterations,
+                        history,
+                        qp_time,
+                    ));
+                }
+                Some(delta) if delta > 0.0 => {
+                    last_note = Some(format!(
+                        "Hessian shifted by {delta:.0e} of its largest diagonal"
+                    ))
+                }
+                Some(_) => {}
+            }
+        }
+        let lin = qp::Linearization {
+            b: &bmat,
+            grad: &grad,
+            c: &cur.c,
+            g: &cur.g,
+            structure: &js,
+            jc: &jc,
+            jg: &jg,
+            w: &w,
+            lo,
+            hi,
+        };
+        let tq = Instant::now();
+        let step = qp::solve(&lin, settings.elastic_penalty, settings.qp_max_iterations);
+        qp_time += tq.elapsed();
+        iterations.inner += 1;
+        let Some(step) = step else {
+            let msg = format!("the QP and its elastic relaxation both failed: {summary}");
+            return Ok(finish(
+                Status::NumericalError,
+                msg,
+                &w,
+                m,
+                iterations,
+                history,
+                qp_time,
+            ));
+        };
+        if step.elastic {
+            last_note = Some(format!("elastic QP (Clarabel: {:?})", step.status));
+        }
+
+        // ℓ1 merit: penalty above the QP multipliers, directional derivative.
+        let ymax = step
+            .lambda
+            .iter()
+            .chain(&step.mu)
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        if nu < 1.1 * ymax {
+            nu = 2.0 * ymax;
+        }
+        let mut lc = cur.c.clone();
+        let mut lg = cur.g.clone();
+        js.eq.mul_add(&jc, &step.d, &mut lc);
+        js.ineq.mul_add(&jg, &step.d, &mut lg);
+        let m0 = infeasibility_l1(&cur.c, &cur.g);
+        let slope = grad.iter().zip(&step.d).map(|(a, b)| a * b).sum::<f64>()
+            + nu * (infeasibility_l1(&lc, &lg) - m0);
+        let phi = cur.f + nu * m0;
+        let mut alpha = 1.0;
+        let mut accepted = false;
+        for _ in 0..settings.max_backtracks {
+            for j in 0..n {
+                // Clarabel is an interior-point method: a step to a bound
+                // stops just short of it (within its tolerance, ~1e-8); land on it.
+                let x = (w[j] + alpha * step.d[j]).clamp(lo[j], hi[j]);
+                let near = |b: f64| b.is_finite() && (x - b).abs() <= 1e-7 * b.abs().max(1.0);
+                wt[j] = if near(lo[j]) {
+                    lo[j]
+                } else if near(hi[j]) {
+                    hi[j]
+                } else {
+                    x
+                };
+            }
+            if evaluate(nlp, &wt, &mut trial).is_ok() {
+                let phit = trial.f + nu * infeasibility_l1(&trial.c, &trial.g);
+                if phit <= phi + settings.armijo * alpha * slope.min(0.0) {
+                    accepted = true;
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        if !accepted {
+            let msg = format!("the merit line search failed: {summary}");
+            return Ok(finish(
+                Status::InsufficientProgress,
+                msg,
+                &w,
+                m,
+                iterations,
+                history,
+                qp_time,
+            ));
+        }
+        // Multipliers move with the step; B (BFGS) is updated.
+        for i in 0..ne {
+            m.lambda[i] += alpha * (step.lambda[i] - m.lambda[i]);
+        }
+        for i in 0..ni {
+            m.mu[i] += alpha * (step.mu[i] - m.mu[i]);
+        }
+        let old_w = std::mem::replace(&mut w, wt.clone());
+        std::mem::swap(&mut cur, &mut trial);
+        try_eval!(nlp.gradient(&w, &mut grad));
+        try_eval!(nlp.jacobian_values(&w, &mut jc, &mut jg));
+        if exact.is_none() {
+            let mut y_new = vec![0.0; n];
+            let mut y_old = vec![0.0; n];
+            try_eval!(nlp.lagrangian_gradient(&w, 1.0, &m.lambda, &m.mu, &mut y_new));
+            try_eval!(nlp.lagrangian_gradient(&old_w, 1.0, &m.lambda, &m.mu, &mut y_old));
+            let s: Vec<f64> = (0..n).map(|j| w[j] - old_w[j]).collect();
+            let y: Vec<f64> = (0..n).map(|j| y_new[j] - y_old[j]).collect();
+            damped_bfgs(&mut bmat, n, &s, &y);
+        }
+        last_step = Some(alpha);
+        iterations.outer += 1;
+    }
+}
+
+/// Powell's damped BFGS update of the dense `B` (stays positive definite).
+fn damped_bfgs(b: &mut [f64], n: usize, s: &[f64], y: &[f64]) {
+    let bs: Vec<f64> = (0..n)
+        .map(|i| (0..n).map(|j| b[i * n + j] * s[j]).sum())
+        .collect();
+    let sbs: f64 = s.iter().zip(&bs).map(|(a, b)| a * b).sum();
+    if !(sbs > 0.0) {
+        return;
+    }
+    let sy: f64 = s.iter().zip(y).map(|(a, b)| a * b).sum();
+    let theta = if sy >= 0.2 * sbs {
+        1.0
+    } else {
+        0.8 * sbs / (sbs - sy)
+    };
+    let r: Vec<f64> = (0..n)
+        .map(|i| theta * y[i] + (1.0 - theta) * bs[i])
+        .collect();
+    let sr: f64 = s.iter().zip(&r).map(|(a, b)| a * b).sum();
+    if !(sr > 0.0) {
+        return;
+    }
+    for i in 0..n {
+        for j in 0..n {
+            b[i * n + j] += r[i] * r[j] / sr - bs[i] * bs[j] / sbs;
+        }
+    }
+}

@@ -1,0 +1,77 @@
+//! Settings of the SQP backend (`[solver.sqp]` in a problem file).
+
+use serde::{Deserialize, Serialize};
+
+/// The matrix `B` of the QP subproblems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HessianKind {
+    /// The exact Lagrangian Hessian from the problem, shifted by `δI` (the
+    /// smallest `δ` of the sequence 0, 1e-8, 1e-6, … relative to its
+    /// largest diagonal entry that makes it positive definite).
+    #[default]
+    Exact,
+    /// A dense BFGS matrix with Powell's damping (always positive definite).
+    Bfgs,
+}
+
+/// Settings of the SQP backend.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SqpSettings {
+    pub hessian: HessianKind,
+    /// Major iterations at most.
+    pub max_iterations: usize,
+    /// Initial ℓ1 merit penalty `ν` (raised to 2‖y‖_∞ when needed).
+    pub initial_merit_penalty: f64,
+    /// Sufficient-decrease constant of the merit line search.
+    pub armijo: f64,
+    /// Halvings of one line search at most.
+    pub max_backtracks: usize,
+    /// Weight of the ℓ1 slacks of the elastic QP.
+    pub elastic_penalty: f64,
+    /// Clarabel's iteration limit per QP.
+    pub qp_max_iterations: u32,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        Self {
+            hessian: HessianKind::Exact,
+            max_iterations: 200,
+            initial_merit_penalty: 10.0,
+            armijo: 1e-4,
+            max_backtracks: 30,
+            elastic_penalty: 1e4,
+            qp_max_iterations: 200,
+        }
+    }
+}
+
+impl SqpSettings {
+    /// Checks every setting; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("initial_merit_penalty", self.initial_merit_penalty),
+            ("armijo", self.armijo),
+            ("elastic_penalty", self.elastic_penalty),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} must be finite and > 0, got {v}"));
+            }
+        }
+        if !(self.armijo < 0.5) {
+            return Err(format!("armijo must be below 0.5, got {}", self.armijo));
+        }
+        for (name, v) in [
+            ("max_iterations", self.max_iterations),
+            ("max_backtracks", self.max_backtracks),
+            ("qp_max_iterations", self.qp_max_iterations as usize),
+        ] {
+            if v == 0 {
+                return Err(format!("{name} must be at least 1"));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,138 @@
+//! The SQP on the bank of reference NLPs, and its elastic fallback.
+
+use trajbench_solvers::error::EvalError;
+use trajbench_solvers::sqp::{HessianKind, SqpSettings};
+use trajbench_solvers::testproblems::{all, Reference};
+use trajbench_solvers::{
+    Backend, History, JacobianStructure, Nlp, NlpDims, SolveOptions, SparsityPattern, Status,
+};
+
+fn run(nlp: &dyn Nlp, w0: &[f64], s: SqpSettings) -> trajbench_solvers::SolveResult {
+    Backend::Sqp(s)
+        .solve(nlp, w0, &SolveOptions::default(), &mut History::default())
+        .unwrap()
+}
+
+#[test]
+fn every_reference_problem_reaches_its_optimum_with_bfgs() {
+    // The reference NLPs provide no Hessian: the exact setting falls back
+    // to BFGS as well.
+    for hessian in [HessianKind::Exact, HessianKind::Bfgs] {
+        for p in all() {
+            let r = run(
+                p.nlp(),
+                &p.initial_point(),
+                SqpSettings {
+                    hessian,
+                    ..Default::default()
+                },
+            );
+            assert_eq!(
+                r.status,
+                Status::Converged,
+                "{} {hessian:?}: {}",
+                p.name(),
+                r.message
+            );
+            let f = p.nlp().objective(&r.w).unwrap();
+            assert!(
+                (f - p.optimal_objective()).abs() <= 1e-6 * p.optimal_objective().abs().max(1.0),
+                "{}: f = {f}",
+                p.name()
+            );
+        }
+    }
+}
+
+/// `min (x − 1)² + y²` s.t. `x² − 4 = 0`, `x ∈ [0, 3]`, from `x = 0.5`:
+/// the linearization asks for `dx = 3.75`, past the bound, so Clarabel
+/// finds the first QP primal infeasible; the elastic QP must carry the
+/// solve to `x = 2` (with `λ = −1/2`).
+struct BoundedRoot {
+    lo: [f64; 2],
+    hi: [f64; 2],
+}
+
+impl Nlp for BoundedRoot {
+    fn dims(&self) -> NlpDims {
+        NlpDims {
+            n_vars: 2,
+            n_eq: 1,
+            n_ineq: 0,
+        }
+    }
+    fn lower_bounds(&self) -> &[f64] {
+        &self.lo
+    }
+    fn upper_bounds(&self) -> &[f64] {
+        &self.hi
+    }
+    fn initial_point(&self) -> Vec<f64> {
+        vec![0.5, 0.5]
+    }
+    fn objective(&self, x: &[f64]) -> Result<f64, EvalError> {
+        Ok((x[0] - 1.0).powi(2) + x[1] * x[1])
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        g[0] = 2.0 * (x[0] - 1.0);
+        g[1] = 2.0 * x[1];
+        Ok(())
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64], _g: &mut [f64]) -> Result<(), EvalError> {
+        c[0] = x[0] * x[0] - 4.0;
+        Ok(())
+    }
+    fn jacobian_structure(&self) -> JacobianStructure {
+        JacobianStructure {
+            eq: SparsityPattern::dense(1, 2),
+            ineq: SparsityPattern::new(0, 2),
+        }
+    }
+    fn jacobian_values(&self, x: &[f64], jc: &mut [f64], _jg: &mut [f64]) -> Result<(), EvalError> {
+        jc[0] = 2.0 * x[0];
+        jc[1] = 0.0;
+        Ok(())
+    }
+}
+
+#[test]
+fn an_infeasible_qp_goes_through_the_elastic_qp() {
+    let p = BoundedRoot {
+        lo: [0.0, -1.0],
+        hi: [3.0, 1.0],
+    };
+    let r = run(&p, &p.initial_point(), SqpSettings::default());
+    assert!(
+        r.history
+            .iter()
+            .any(|h| h.note.as_deref().is_some_and(|n| n.contains("elastic"))),
+        "{:?}",
+        r.history
+    );
+    assert_eq!(r.status, Status::Converged, "{}", r.message);
+    assert!(
+        (r.w[0] - 2.0).abs() < 1e-6 && r.w[1].abs() < 1e-6,
+        "{:?}",
+        r.w
+    );
+    assert!((r.multipliers.lambda[0] + 0.5).abs() < 1e-6);
+}
+
+#[test]
+fn invalid_settings_are_an_error() {
+    let p = &all()[0];
+    let e = Backend::Sqp(SqpSettings {
+        armijo: 0.9,
+        ..Default::default()
+    })
+    .solve(
+        p.nlp(),
+        &p.initial_point(),
+        &SolveOptions::default(),
+        &mut History::default(),
+    );
+    assert!(e.unwrap_err().contains("armijo"));
+}
+
+#[allow(dead_code)]
+fn _uses(_: &dyn Reference) {}
