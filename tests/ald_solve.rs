@@ -333,7 +333,10 @@ fn sqp_and_ald_agree_on_the_uniform_grid_manipulator() {
     let sqp: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(ald["status"], "converged");
     assert_eq!(sqp["status"], "converged", "{}", sqp["message"]);
-    let (fa, fs) = (ald["objective"].as_f64().unwrap(), sqp["objective"].as_f64().unwrap());
+    let (fa, fs) = (
+        ald["objective"].as_f64().unwrap(),
+        sqp["objective"].as_f64().unwrap(),
+    );
     assert!((fa - fs).abs() <= 1e-6 * fa.abs(), "ALD {fa} vs SQP {fs}");
     let p = common::load(&path);
     let (worst, at) = independent_violation(&p, &sqp["trajectory"]);

@@ -25,3 +25,21 @@ impl Deadline {
         self.0.is_some_and(|t| Instant::now() >= t)
     }
 }
+
+/// Checks what every backend checks before it starts: the tolerances and
+/// the length of the starting point.
+pub(crate) fn check_start(
+    nlp: &dyn crate::nlp::Nlp,
+    w0: &[f64],
+    options: &SolveOptions,
+) -> Result<(), String> {
+    options.tolerances.validate()?;
+    let n = nlp.dims().n_vars;
+    if w0.len() != n {
+        return Err(format!(
+            "the starting point has {} entries, the problem {n} variables",
+            w0.len()
+        ));
+    }
+    Ok(())
+}

@@ -51,13 +51,19 @@ pub fn trapezoid_duration(distance: f64, speed: f64, acceleration: f64) -> f64 {
     }
 }
 
-/// Path speed `ṡ(t)` of the trapezoidal profile of duration `T`.
-fn trapezoid_speed(t: f64, total: f64, distance: f64, speed: f64, acceleration: f64) -> f64 {
-    let ta = if distance * acceleration >= speed * speed {
+/// The acceleration phase `t_a` of a trapezoidal profile over `distance`
+/// (shorter than `speed/acceleration` when the cruise is not reached).
+fn trapezoid_ramp(distance: f64, speed: f64, acceleration: f64) -> f64 {
+    if distance * acceleration >= speed * speed {
         speed / acceleration
     } else {
         (distance / acceleration).sqrt()
-    };
+    }
+}
+
+/// Path speed `ṡ(t)` of the trapezoidal profile of duration `T`.
+fn trapezoid_speed(t: f64, total: f64, distance: f64, speed: f64, acceleration: f64) -> f64 {
+    let ta = trapezoid_ramp(distance, speed, acceleration);
     let vmax = acceleration * ta;
     if t <= 0.0 || t >= total {
         0.0
@@ -71,6 +77,16 @@ fn trapezoid_speed(t: f64, total: f64, distance: f64, speed: f64, acceleration: 
 }
 
 impl GuessSpec {
+    /// `‖goal − start‖`, the length of the straight line.
+    fn distance(&self, start: &[f64]) -> f64 {
+        self.goal
+            .iter()
+            .zip(start)
+            .map(|(g, s)| (g - s) * (g - s))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     /// The profile's velocity `q̇(t)` written into `out`.
     pub fn velocity(&self, start: &[f64], t: f64, out: &mut [f64]) {
         let total = self.duration;
@@ -82,13 +98,7 @@ impl GuessSpec {
                 }
             }
             GuessProfile::Trapezoidal => {
-                let d: f64 = self
-                    .goal
-                    .iter()
-                    .zip(start)
-                    .map(|(g, s)| (g - s) * (g - s))
-                    .sum::<f64>()
-                    .sqrt();
+                let d = self.distance(start);
                 let sd = if d > 0.0 {
                     trapezoid_speed(t, total, d, self.speed, self.acceleration)
                 } else {
@@ -117,19 +127,9 @@ impl GuessSpec {
             }
             GuessProfile::Trapezoidal => {
                 // Integrate ṡ exactly: the profile is piecewise linear in t.
-                let d: f64 = self
-                    .goal
-                    .iter()
-                    .zip(start)
-                    .map(|(g, s)| (g - s) * (g - s))
-                    .sum::<f64>()
-                    .sqrt();
+                let d = self.distance(start);
                 let (a, total) = (self.acceleration, self.duration);
-                let ta = if d * a >= self.speed * self.speed {
-                    self.speed / a
-                } else {
-                    (d / a).sqrt()
-                };
+                let ta = trapezoid_ramp(d, self.speed, a);
                 let t = t.clamp(0.0, total);
                 let vmax = a * ta;
                 let dist = if t < ta {

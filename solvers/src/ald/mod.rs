@@ -142,16 +142,9 @@ pub fn solve(
     observer: &mut dyn Observer,
 ) -> Result<SolveResult, String> {
     settings.validate()?;
-    options.tolerances.validate()?;
+    crate::options::check_start(nlp, w0, options)?;
     let t0 = Instant::now();
     let d = nlp.dims();
-    if w0.len() != d.n_vars {
-        return Err(format!(
-            "the starting point has {} entries, the problem {} variables",
-            w0.len(),
-            d.n_vars
-        ));
-    }
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
     let sched = settings.schedule();
     let tol = options.tolerances;
@@ -219,6 +212,13 @@ pub fn solve(
             history,
         )
     };
+
+    // Every stop returns the current point with its multipliers and record.
+    macro_rules! stop {
+        ($status:expr, $msg:expr, $mult:expr) => {
+            return Ok(finish($status, $msg, &p, $mult, iterations, history))
+        };
+    }
 
     // The starting point: restored onto c = 0 for ALDP, then evaluated.
     let start = (|| -> Result<(), EvalError> {
@@ -315,14 +315,7 @@ pub fn solve(
                         last.objective = pol.kkt.objective;
                     }
                     p.w.copy_from_slice(&pol.w);
-                    return Ok(finish(
-                        Status::Converged,
-                        msg,
-                        &p,
-                        pol.multipliers,
-                        iterations,
-                        history,
-                    ));
+                    stop!(Status::Converged, msg, pol.multipliers);
                 }
                 // A polish that fails leaves the augmented Lagrangian to go on.
                 Ok(_) | Err(_) => {}
@@ -335,14 +328,7 @@ pub fn solve(
                 "primal infeasibility {:.2e}, stationarity {:.2e}",
                 est.kkt.primal_infeasibility, est.kkt.stationarity
             );
-            return Ok(finish(
-                Status::Converged,
-                msg,
-                &p,
-                est.multipliers,
-                iterations,
-                history,
-            ));
+            stop!(Status::Converged, msg, est.multipliers);
         }
         let stop = if inner_result.stop == InnerStop::MaxTime || deadline.passed() {
             Some((
@@ -394,28 +380,14 @@ pub fn solve(
                     "the violation stays at {:.2e} as the penalty grows to {:.1e}",
                     est.kkt.primal_infeasibility, rho
                 );
-                return Ok(finish(
-                    Status::Infeasible,
-                    msg,
-                    &p,
-                    est.multipliers,
-                    iterations,
-                    history,
-                ));
+                stop!(Status::Infeasible, msg, est.multipliers);
             }
             if rho >= settings.max_penalty {
                 let msg = format!(
                     "the violation stays at {:.2e} with the penalty at its limit {:.1e}",
                     est.kkt.primal_infeasibility, rho
                 );
-                return Ok(finish(
-                    Status::Infeasible,
-                    msg,
-                    &p,
-                    est.multipliers,
-                    iterations,
-                    history,
-                ));
+                stop!(Status::Infeasible, msg, est.multipliers);
             }
             rho = (rho * sched.penalty_factor).min(settings.max_penalty);
             merit.rho = rho;

@@ -76,16 +76,10 @@ pub fn solve(
     observer: &mut dyn Observer,
 ) -> Result<SolveResult, String> {
     settings.validate()?;
-    options.tolerances.validate()?;
+    crate::options::check_start(nlp, w0, options)?;
     let t0 = Instant::now();
     let d = nlp.dims();
     let (n, ne, ni) = (d.n_vars, d.n_eq, d.n_ineq);
-    if w0.len() != n {
-        return Err(format!(
-            "the starting point has {} entries, the problem {n} variables",
-            w0.len()
-        ));
-    }
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
     let tol = options.tolerances;
     let deadline = Deadline::new(options.max_time);
@@ -148,21 +142,19 @@ pub fn solve(
             history,
         }
     };
+    // Every stop returns the current point with its record.
+    macro_rules! stop {
+        ($status:expr, $msg:expr) => {
+            return Ok(finish($status, $msg, &w, m, iterations, history, qp_time))
+        };
+    }
     macro_rules! try_eval {
         ($e:expr) => {
             match $e {
                 Ok(v) => v,
                 Err(e) => {
                     let msg = format!("evaluation failed: {e}");
-                    return Ok(finish(
-                        Status::EvaluationError,
-                        msg,
-                        &w,
-                        m,
-                        iterations,
-                        history,
-                        qp_time,
-                    ));
+                    stop!(Status::EvaluationError, msg);
                 }
             }
         };
@@ -200,39 +192,15 @@ pub fn solve(
             k.primal_infeasibility, k.stationarity
         );
         if k.is_converged(&tol) && k.complementarity <= tol.primal.max(tol.stationarity) {
-            return Ok(finish(
-                Status::Converged,
-                summary,
-                &w,
-                m,
-                iterations,
-                history,
-                qp_time,
-            ));
+            stop!(Status::Converged, summary);
         }
         if deadline.passed() {
             let msg = format!("the wall-time limit was reached: {summary}");
-            return Ok(finish(
-                Status::MaxTime,
-                msg,
-                &w,
-                m,
-                iterations,
-                history,
-                qp_time,
-            ));
+            stop!(Status::MaxTime, msg);
         }
         if iterations.outer >= settings.max_iterations {
             let msg = format!("{} iterations: {summary}", iterations.outer);
-            return Ok(finish(
-                Status::MaxIterations,
-                msg,
-                &w,
-                m,
-                iterations,
-                history,
-                qp_time,
-            ));
+            stop!(Status::MaxIterations, msg);
         }
 
         // B: the exact Hessian, convexified; or the BFGS matrix.
@@ -250,15 +218,7 @@ pub fn solve(
                     let msg = format!(
                         "the Lagrangian Hessian could not be made positive definite: {summary}"
                     );
-                    return Ok(finish(
-                        Status::NumericalError,
-                        msg,
-                        &w,
-                        m,
-                        iterations,
-                        history,
-                        qp_time,
-                    ));
+                    stop!(Status::NumericalError, msg);
                 }
                 Some(delta) if delta > 0.0 => {
                     last_note = Some(format!(
@@ -286,15 +246,7 @@ pub fn solve(
         iterations.inner += 1;
         let Some(step) = step else {
             let msg = format!("the QP and its elastic relaxation both failed: {summary}");
-            return Ok(finish(
-                Status::NumericalError,
-                msg,
-                &w,
-                m,
-                iterations,
-                history,
-                qp_time,
-            ));
+            stop!(Status::NumericalError, msg);
         };
         if step.elastic {
             last_note = Some(format!("elastic QP (Clarabel: {:?})", step.status));
@@ -344,15 +296,7 @@ pub fn solve(
         }
         if !accepted {
             let msg = format!("the merit line search failed: {summary}");
-            return Ok(finish(
-                Status::InsufficientProgress,
-                msg,
-                &w,
-                m,
-                iterations,
-                history,
-                qp_time,
-            ));
+            stop!(Status::InsufficientProgress, msg);
         }
         // Multipliers move with the step; B (BFGS) is updated.
         for i in 0..ne {
