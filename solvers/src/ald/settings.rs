@@ -77,10 +77,16 @@ impl Schedule {
     ///   α_η = 0.1, β_η = 0.9): the feasibility tolerance starts loose and
     ///   tightens fast once multipliers are accurate;
     /// * the final tolerances are the solve's own (1e-6 by default), not
-    ///   the thesis's 1e-5.
+    ///   the thesis's 1e-5;
+    /// * the initial penalty is 30: with rows scaled to be dimensionless,
+    ///   10 lets the first subproblem trade the task away (a terminal
+    ///   violation of 0.25 on serial3r-line) and 100 or more conditions the
+    ///   subproblems badly from the start. 30 was chosen by a sweep over
+    ///   10, 30, 100, 300 on the bundled problems, the only value of the
+    ///   four with which all of them converge.
     pub fn robust() -> Self {
         Self {
-            initial_penalty: 10.0,
+            initial_penalty: 30.0,
             penalty_factor: 10.0,
             omega_s: 1.0,
             eta_s: 1.0,
