@@ -9,9 +9,7 @@ use trajbench_solvers::observer::Silent;
 use trajbench_solvers::{Backend, SolveOptions};
 
 fn bench(c: &mut Criterion) {
-    // serial3r-line is left out: the ALD does not converge on it (it stops
-    // at its iteration limit after about 15 s; see the issue notes).
-    for name in ["pkm-line", "pkm-line-uniform", "serial3r-line-uniform"] {
+    for name in ["pkm-line", "pkm-line-uniform", "serial3r-line", "serial3r-line-uniform"] {
         let path = format!("{}/problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let p = trajbench::problem::load(std::path::Path::new(&path)).unwrap();
         let options = SolveOptions {
@@ -20,9 +18,9 @@ fn bench(c: &mut Criterion) {
         };
         let mut g = c.benchmark_group(format!("solve/{name}"));
         g.sample_size(10);
-        // The projected variant takes over a minute on the arm; it is timed
-        // on the manipulator only.
-        let variants: &[Variant] = if name.starts_with("pkm") {
+        // The projected variant takes over a minute on the arm and does not
+        // converge on pkm-line; it is timed on pkm-line-uniform only.
+        let variants: &[Variant] = if name == "pkm-line-uniform" {
             &[Variant::Plain, Variant::Projected]
         } else {
             &[Variant::Plain]
