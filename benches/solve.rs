@@ -9,7 +9,12 @@ use trajbench_solvers::observer::Silent;
 use trajbench_solvers::{Backend, SolveOptions};
 
 fn bench(c: &mut Criterion) {
-    for name in ["pkm-line", "pkm-line-uniform", "serial3r-line", "serial3r-line-uniform"] {
+    for name in [
+        "pkm-line",
+        "pkm-line-uniform",
+        "serial3r-line",
+        "serial3r-line-uniform",
+    ] {
         let path = format!("{}/problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let p = trajbench::problem::load(std::path::Path::new(&path)).unwrap();
         let options = SolveOptions {

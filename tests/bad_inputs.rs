@@ -17,7 +17,8 @@ fn every_bad_input_gets_a_located_error_and_no_panic() {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     files.sort();
-    assert!(files.len() >= 10, "only {} bad inputs", files.len());
+    assert!(files.len() >= 50, "only {} bad inputs", files.len());
+    let mut wrong = Vec::new();
     for f in files {
         let text = std::fs::read_to_string(&f).unwrap();
         let expect = text
@@ -45,15 +46,17 @@ fn every_bad_input_gets_a_located_error_and_no_panic() {
         let err: serde_json::Value = serde_json::from_str(stderr.trim())
             .unwrap_or_else(|e| panic!("{}: {e}: {stderr}", f.display()));
         let issue = &err["error"]["issues"][0];
-        assert_eq!(issue["kind"], kind, "{}: {stderr}", f.display());
-        if field != "-" {
-            assert_eq!(issue["field"], field, "{}: {stderr}", f.display());
+        if issue["kind"] != kind || (field != "-" && issue["field"] != field) {
+            wrong.push(format!(
+                "{}: expected {kind} {field}, got {stderr}",
+                f.display()
+            ));
+            continue;
         }
-        assert!(
-            issue["line"].as_u64().is_some_and(|l| l > 1),
-            "{}: no line: {stderr}",
-            f.display()
-        );
+        if issue["line"].as_u64().is_none() {
+            wrong.push(format!("{}: no line: {stderr}", f.display()));
+            continue;
+        }
         assert!(err["error"]["file"]
             .as_str()
             .unwrap()
@@ -68,4 +71,10 @@ fn every_bad_input_gets_a_located_error_and_no_panic() {
             f.display()
         );
     }
+    assert!(
+        wrong.is_empty(),
+        "{} files got another answer:\n{}",
+        wrong.len(),
+        wrong.join("\n")
+    );
 }

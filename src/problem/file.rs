@@ -2,6 +2,9 @@
 //! reference page). These structs are read with serde, every table with
 //! `deny_unknown_fields`; [`super::validate`] then turns them into a checked
 //! [`crate::ocp::Problem`]. Units are SI; angles are in radians.
+//!
+//! Points and pairs are read as vectors, not `[f64; 2]`: the TOML
+//! deserializer would silently drop a third entry; validation demands two.
 
 use serde::Deserialize;
 
@@ -132,12 +135,12 @@ pub struct TaskFile {
     /// Start coordinates `q_S` (rad or m); the start is at rest.
     pub start: Vec<f64>,
     /// Cartesian target `p_T` (m). Give this or `target_joints`.
-    pub target_position: Option<[f64; 2]>,
+    pub target_position: Option<Vec<f64>>,
     /// Joint-space target `q_T`. Give this or `target_position`.
     pub target_joints: Option<Vec<f64>>,
     /// Via points `p_l` (m).
     #[serde(default)]
-    pub via_points: Vec<[f64; 2]>,
+    pub via_points: Vec<Vec<f64>>,
     /// Sample indices `k_l` of the via points; default `round(l N/(L+1))`.
     pub via_indices: Option<Vec<usize>>,
 }
@@ -185,13 +188,13 @@ pub struct LimitsFile {
     /// Coordinate limits `q_max` (rad or m).
     pub coordinate_max: Option<Vec<f64>>,
     /// Workspace box lower corner `p_min` (m).
-    pub workspace_min: Option<[f64; 2]>,
+    pub workspace_min: Option<Vec<f64>>,
     /// Workspace box upper corner `p_max` (m).
-    pub workspace_max: Option<[f64; 2]>,
+    pub workspace_max: Option<Vec<f64>>,
     /// Total time limit `T_max` (s).
     pub total_time_max: Option<f64>,
     /// Parallel manipulator only: singularity margins `[ε_1 (m²), ε_2]`.
-    pub singularity_margins: Option<[f64; 2]>,
+    pub singularity_margins: Option<Vec<f64>>,
 }
 
 /// `[cost]`: the weights of the stage cost (FORMULATION §2.2).

@@ -139,6 +139,10 @@ fn search_table(t: &Table, offset: usize, prefix: &str) -> Option<String> {
                 if let Some(found) = search_table(sub, offset, &p) {
                     return Some(found);
                 }
+                // An error at a table's header (a missing field) names the table.
+                if contains(sub.span(), offset) {
+                    return Some(p);
+                }
             }
             Item::Value(v)
                 if (contains(t.key(k).and_then(|k| k.span()), offset)

@@ -9,6 +9,11 @@ use crate::ocp::guess::{cycloid_duration, trapezoid_duration};
 use crate::ocp::*;
 use crate::robot::{ParallelManipulator, Robot, SerialArm};
 
+/// The first two entries of a vector checked to have two.
+fn pair(v: &[f64]) -> [f64; 2] {
+    [v[0], v[1]]
+}
+
 /// The largest number of steps accepted.
 pub const MAX_STEPS: usize = 100_000;
 
@@ -236,8 +241,10 @@ fn task(ck: &mut Checker, t: &TaskFile, n: usize, steps: usize) -> Option<Task> 
     let mut ok = ck.vector("task.start", &t.start, n, "coordinate", Rule::Finite);
     let target = match (&t.target_position, &t.target_joints) {
         (Some(p), None) => {
-            ok &= ck.vector("task.target_position", p, 2, "axis", Rule::Finite);
-            Target::Position(*p)
+            if !ck.vector("task.target_position", p, 2, "axis", Rule::Finite) {
+                return None;
+            }
+            Target::Position(pair(p))
         }
         (None, Some(q)) => {
             ok &= ck.vector("task.target_joints", q, n, "coordinate", Rule::Finite);
@@ -306,7 +313,7 @@ fn task(ck: &mut Checker, t: &TaskFile, n: usize, steps: usize) -> Option<Task> 
             .iter()
             .zip(indices)
             .map(|(p, index)| ViaPoint {
-                position: *p,
+                position: pair(p),
                 index,
             })
             .collect(),
@@ -424,10 +431,11 @@ fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
         (Some(min), Some(max)) => {
             let ok = ck.vector("limits.workspace_min", min, 2, "axis", Rule::Finite)
                 & ck.vector("limits.workspace_max", max, 2, "axis", Rule::Finite);
-            (ok && ordered(ck, "limits.workspace_min", "limits.workspace_max", min, max)).then_some(
-                Interval {
-                    min: *min,
-                    max: *max,
+            // Lazily: `pair` needs the two entries the checks demand.
+            (ok && ordered(ck, "limits.workspace_min", "limits.workspace_max", min, max)).then(
+                || Interval {
+                    min: pair(min),
+                    max: pair(max),
                 },
             )
         }
@@ -450,20 +458,17 @@ fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
     if let Some(t) = l.total_time_max {
         ck.scalar("limits.total_time_max", t, Rule::Positive);
     }
-    if let Some(m) = l.singularity_margins {
+    let mut margins = None;
+    if let Some(m) = &l.singularity_margins {
         if matches!(robot, Robot::Serial(_)) {
             ck.fail(
                 "limits.singularity_margins",
                 "applies to the parallel manipulator only",
             );
         } else {
-            ck.vector(
-                "limits.singularity_margins",
-                &m,
-                2,
-                "margin",
-                Rule::Positive,
-            );
+            if ck.vector("limits.singularity_margins", m, 2, "margin", Rule::Positive) {
+                margins = Some(pair(m));
+            }
         }
     }
     (ck.issues.len() == before).then_some(Limits {
@@ -477,7 +482,7 @@ fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
         coordinates,
         workspace,
         total_time_max: l.total_time_max,
-        singularity_margins: l.singularity_margins,
+        singularity_margins: margins,
     })
 }
 
