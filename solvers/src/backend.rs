@@ -9,6 +9,7 @@ use crate::counting::Counted;
 use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::SolveOptions;
+use crate::penalty::PenaltySettings;
 use crate::result::{Phase, SolveResult};
 use crate::sqp::SqpSettings;
 
@@ -20,6 +21,8 @@ pub enum Backend {
     Ald(AldSettings),
     /// Line-search SQP with Clarabel QPs (FORMULATION §4.3).
     Sqp(SqpSettings),
+    /// Quadratic penalty on argmin's L-BFGS (FORMULATION §4.2).
+    Penalty(PenaltySettings),
 }
 
 impl Backend {
@@ -28,6 +31,7 @@ impl Backend {
         match self {
             Backend::Ald(_) => "ald",
             Backend::Sqp(_) => "sqp",
+            Backend::Penalty(_) => "penalty",
         }
     }
 
@@ -44,6 +48,7 @@ impl Backend {
         let mut result = match self {
             Backend::Ald(s) => crate::ald::solve(&counted, w0, s, options, observer)?,
             Backend::Sqp(s) => crate::sqp::solve(&counted, w0, s, options, observer)?,
+            Backend::Penalty(s) => crate::penalty::solve(&counted, w0, s, options, observer)?,
         };
         result.evaluations = counted.counts();
         result.timings.add(Phase::Evaluation, counted.eval_time());

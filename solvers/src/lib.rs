@@ -23,6 +23,7 @@ pub mod kkt;
 pub mod nlp;
 pub mod observer;
 pub mod options;
+pub mod penalty;
 pub mod result;
 pub mod sparse;
 pub mod sqp;

@@ -20,6 +20,8 @@ pub enum SolverName {
     Ald,
     /// Line-search SQP whose QPs Clarabel solves.
     Sqp,
+    /// Quadratic penalty minimized by argmin's L-BFGS (the baseline).
+    Penalty,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -85,6 +87,7 @@ fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
             Backend::Ald(s)
         }
         SolverName::Sqp => Backend::Sqp(problem.solver.sqp.clone()),
+        SolverName::Penalty => Backend::Penalty(problem.solver.penalty.clone()),
     }
 }
 
@@ -139,6 +142,7 @@ fn print_summary(r: &SolveReport, backend: &Backend) {
     let variant = match backend {
         Backend::Ald(s) => format!(" ({:?}, {:?} schedule)", s.variant, s.preset).to_lowercase(),
         Backend::Sqp(s) => format!(" ({:?} Hessian)", s.hessian).to_lowercase(),
+        Backend::Penalty(_) => " (argmin L-BFGS, More–Thuente)".to_string(),
     };
     println!("{} solved by {}{variant}", r.problem, r.solver);
     println!("status       {}: {}", r.status, r.message);

@@ -153,6 +153,7 @@ pub struct GuessSpec {
 pub struct SolverSettings {
     pub ald: trajbench_solvers::ald::AldSettings,
     pub sqp: trajbench_solvers::sqp::SqpSettings,
+    pub penalty: trajbench_solvers::penalty::PenaltySettings,
 }
 
 /// A validated problem.

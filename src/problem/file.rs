@@ -42,6 +42,8 @@ pub struct SolverFile {
     pub ald: trajbench_solvers::ald::AldSettings,
     #[serde(default)]
     pub sqp: trajbench_solvers::sqp::SqpSettings,
+    #[serde(default)]
+    pub penalty: trajbench_solvers::penalty::PenaltySettings,
 }
 
 /// Which robot a `[robot]` table describes.

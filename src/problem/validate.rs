@@ -41,6 +41,10 @@ pub(super) fn validate(
         let field = e.split_whitespace().next().unwrap_or("").to_string();
         ck.fail(format!("solver.sqp.{field}"), e);
     }
+    if let Err(e) = file.solver.penalty.validate() {
+        let field = e.split_whitespace().next().unwrap_or("").to_string();
+        ck.fail(format!("solver.penalty.{field}"), e);
+    }
     let (Some(limits), Some(task)) = (limits, task) else {
         return Err(ck.issues);
     };
@@ -76,6 +80,7 @@ pub(super) fn validate(
         solver: SolverSettings {
             ald: file.solver.ald,
             sqp: file.solver.sqp,
+            penalty: file.solver.penalty,
         },
     })
 }
