@@ -35,13 +35,22 @@ use crate::result::{
     IterationRecord, Iterations, Multipliers, Phase, PhaseTimings, SolveResult, Status,
 };
 
+/// Buffers of the penalty function: `c`, `g` and the multipliers `ρc`,
+/// `ρ max(g, 0)` handed to the Lagrangian gradient.
+struct Scratch {
+    c: Vec<f64>,
+    g: Vec<f64>,
+    yc: Vec<f64>,
+    yg: Vec<f64>,
+}
+
 /// The penalty function of one subproblem, as argmin sees it.
 struct PenaltyProblem<'a> {
     nlp: &'a dyn Nlp,
     rho: f64,
     /// The penalty function is divided by this (see [`solve`]).
     scale: f64,
-    scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    scratch: RefCell<Scratch>,
 }
 
 impl PenaltyProblem<'_> {
@@ -51,12 +60,12 @@ impl PenaltyProblem<'_> {
             nlp,
             rho,
             scale: 1.0,
-            scratch: RefCell::new((
-                vec![0.0; d.n_eq],
-                vec![0.0; d.n_ineq],
-                vec![0.0; d.n_eq],
-                vec![0.0; d.n_ineq],
-            )),
+            scratch: RefCell::new(Scratch {
+                c: vec![0.0; d.n_eq],
+                g: vec![0.0; d.n_ineq],
+                yc: vec![0.0; d.n_eq],
+                yg: vec![0.0; d.n_ineq],
+            }),
         }
     }
 }
@@ -67,7 +76,7 @@ impl CostFunction for PenaltyProblem<'_> {
 
     fn cost(&self, w: &Self::Param) -> Result<f64, argmin::core::Error> {
         let mut s = self.scratch.borrow_mut();
-        let (c, g, _, _) = &mut *s;
+        let Scratch { c, g, .. } = &mut *s;
         let f = self.nlp.objective(w)?;
         self.nlp.constraints(w, c, g)?;
         let (lo, hi) = (self.nlp.lower_bounds(), self.nlp.upper_bounds());
@@ -92,7 +101,7 @@ impl Gradient for PenaltyProblem<'_> {
 
     fn gradient(&self, w: &Self::Param) -> Result<Vec<f64>, argmin::core::Error> {
         let mut s = self.scratch.borrow_mut();
-        let (c, g, yc, yg) = &mut *s;
+        let Scratch { c, g, yc, yg } = &mut *s;
         self.nlp.constraints(w, c, g)?;
         for i in 0..c.len() {
             yc[i] = self.rho * c[i];
