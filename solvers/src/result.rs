@@ -1,7 +1,7 @@
 //! What every backend returns: a [`Status`] saying how the solve ended, the
 //! final point with its multipliers, and the record of how it got there.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
@@ -186,4 +186,32 @@ pub struct SolveResult {
     pub evaluations: EvalCounts,
     pub timings: PhaseTimings,
     pub history: Vec<IterationRecord>,
+}
+
+impl SolveResult {
+    /// The result of a finished solve: `timings` holds the total time since
+    /// `started` (a backend adds its own phases); the evaluation counts are
+    /// filled in by [`crate::Backend::solve`].
+    pub fn finished(
+        status: Status,
+        message: String,
+        w: Vec<f64>,
+        multipliers: Multipliers,
+        iterations: Iterations,
+        history: Vec<IterationRecord>,
+        started: Instant,
+    ) -> Self {
+        let mut timings = PhaseTimings::default();
+        timings.add(Phase::Total, started.elapsed());
+        Self {
+            status,
+            message,
+            w,
+            multipliers,
+            iterations,
+            evaluations: EvalCounts::default(),
+            timings,
+            history,
+        }
+    }
 }

@@ -30,9 +30,7 @@ use crate::kkt::{self, KktResiduals};
 use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::{Deadline, SolveOptions};
-use crate::result::{
-    IterationRecord, Iterations, Multipliers, Phase, PhaseTimings, SolveResult, Status,
-};
+use crate::result::{IterationRecord, Iterations, Multipliers, SolveResult, Status};
 use inner::{Inner, InnerStop};
 use merit::{Merit, Point};
 use tangent::Tangent;
@@ -185,23 +183,9 @@ pub fn solve(
     let mut history = Vec::new();
     let mut iterations = Iterations::default();
     let mut violations_at_increase: Vec<f64> = Vec::new();
-    let finish =
-        |status: Status, message: String, p: &Point, m: Multipliers, iterations, history| {
-            SolveResult {
-                status,
-                message,
-                w: p.w.clone(),
-                multipliers: m,
-                iterations,
-                evaluations: Default::default(),
-                timings: {
-                    let mut t = PhaseTimings::default();
-                    t.add(Phase::Total, t0.elapsed());
-                    t
-                },
-                history,
-            }
-        };
+    let finish = |status, message, p: &Point, m, iterations, history| {
+        SolveResult::finished(status, message, p.w.clone(), m, iterations, history, t0)
+    };
     let fail_eval = |e: EvalError, p: &Point, iterations, history| {
         finish(
             Status::EvaluationError,

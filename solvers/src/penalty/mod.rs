@@ -31,9 +31,7 @@ use crate::kkt;
 use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::{Deadline, SolveOptions};
-use crate::result::{
-    IterationRecord, Iterations, Multipliers, Phase, PhaseTimings, SolveResult, Status,
-};
+use crate::result::{IterationRecord, Iterations, Multipliers, SolveResult, Status};
 
 /// Buffers of the penalty function: `c`, `g` and the multipliers `ρc`,
 /// `ρ max(g, 0)` handed to the Lagrangian gradient.
@@ -159,20 +157,10 @@ pub fn solve(
     let mut rho = settings.initial_penalty;
     let mut iterations = Iterations::default();
     let mut history = Vec::new();
-    let finish = |status, message: String, w: &[f64], rho: f64, iterations, history| {
-        let mut t = PhaseTimings::default();
-        t.add(Phase::Total, t0.elapsed());
-        SolveResult {
-            status,
-            message,
-            w: w.to_vec(),
-            multipliers: estimates(nlp, w, rho)
-                .unwrap_or_else(|_| Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq)),
-            iterations,
-            evaluations: Default::default(),
-            timings: t,
-            history,
-        }
+    let finish = |status, message, w: &[f64], rho: f64, iterations, history| {
+        let m = estimates(nlp, w, rho)
+            .unwrap_or_else(|_| Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq));
+        SolveResult::finished(status, message, w.to_vec(), m, iterations, history, t0)
     };
     loop {
         // argmin's L-BFGS takes its first step along −∇P with a unit trial
@@ -215,30 +203,20 @@ pub fn solve(
             Err(e) => (0, format!("argmin stopped: {e}")),
         };
         iterations.inner += inner;
-        let m = match estimates(nlp, &w, rho) {
-            Ok(m) => m,
+        let evaluated =
+            estimates(nlp, &w, rho).and_then(|m| kkt::evaluate(nlp, &w, &m).map(|k| (m, k)));
+        let (m, k) = match evaluated {
+            Ok(v) => v,
             Err(e) => {
+                let msg = format!("evaluation failed: {e}");
                 return Ok(finish(
                     Status::EvaluationError,
-                    format!("evaluation failed: {e}"),
+                    msg,
                     &w,
                     rho,
                     iterations,
                     history,
-                ))
-            }
-        };
-        let k = match kkt::evaluate(nlp, &w, &m) {
-            Ok(k) => k,
-            Err(e) => {
-                return Ok(finish(
-                    Status::EvaluationError,
-                    format!("evaluation failed: {e}"),
-                    &w,
-                    rho,
-                    iterations,
-                    history,
-                ))
+                ));
             }
         };
         let record = IterationRecord {

@@ -20,9 +20,7 @@ use crate::kkt::{self, KktResiduals};
 use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::{Deadline, SolveOptions};
-use crate::result::{
-    IterationRecord, Iterations, Multipliers, Phase, PhaseTimings, SolveResult, Status,
-};
+use crate::result::{IterationRecord, Iterations, Multipliers, Phase, SolveResult, Status};
 
 /// `‖c‖₁ + ‖max(g, 0)‖₁`.
 fn infeasibility_l1(c: &[f64], g: &[f64]) -> f64 {
@@ -121,26 +119,10 @@ pub fn solve(
     let mut iterations = Iterations::default();
     let mut qp_time = std::time::Duration::ZERO;
 
-    let finish = |status: Status,
-                  message: String,
-                  w: &[f64],
-                  m: Multipliers,
-                  iterations,
-                  history,
-                  qp_time| {
-        let mut t = PhaseTimings::default();
-        t.add(Phase::Total, t0.elapsed());
-        t.add(Phase::QpSolve, qp_time);
-        SolveResult {
-            status,
-            message,
-            w: w.to_vec(),
-            multipliers: m,
-            iterations,
-            evaluations: Default::default(),
-            timings: t,
-            history,
-        }
+    let finish = |status, message, w: &[f64], m, iterations, history, qp_time| {
+        let mut r = SolveResult::finished(status, message, w.to_vec(), m, iterations, history, t0);
+        r.timings.add(Phase::QpSolve, qp_time);
+        r
     };
     // Every stop returns the current point with its record.
     macro_rules! stop {
