@@ -9,7 +9,9 @@
 pub mod metrics;
 pub mod ocp;
 pub mod problem;
+pub mod report;
 pub mod robot;
 pub mod solve;
+pub mod suite;
 pub mod trajectory;
 pub mod transcription;

@@ -40,8 +40,8 @@ pub struct PointSummary {
     pub peak_effort_ratio: Option<Vec<f64>>,
 }
 
-/// The energy of a trajectory under the problem's quadrature.
-pub fn energy(model: &StepModel<'_>, traj: &Trajectory) -> f64 {
+/// The energy of each step of a trajectory under the problem's quadrature.
+pub fn step_energies(model: &StepModel<'_>, traj: &Trajectory) -> Vec<f64> {
     (0..traj.h.len())
         .map(|k| {
             let e0 = model.energy_rate(&traj.qd[k], &traj.tau[k]);
@@ -52,7 +52,12 @@ pub fn energy(model: &StepModel<'_>, traj: &Trajectory) -> f64 {
                 Quadrature::Left => traj.h[k] * e0,
             }
         })
-        .sum()
+        .collect()
+}
+
+/// The energy of a trajectory under the problem's quadrature.
+pub fn energy(model: &StepModel<'_>, traj: &Trajectory) -> f64 {
+    step_energies(model, traj).iter().sum()
 }
 
 /// Summarizes the point `w` of `nlp`.

@@ -2,6 +2,7 @@
 //! 0 success, 1 a failure while computing, 2 a usage error (clap),
 //! 3 an invalid problem file.
 
+mod bench;
 mod check;
 mod solve;
 
@@ -53,6 +54,18 @@ pub enum Command {
     /// constraint family. Exit code 0 whenever the solve ran (whatever its
     /// status), 3 for an invalid problem file, 1 for a failure.
     Solve(solve::SolveArgs),
+    /// Run problem files × backends several times, save every run's full
+    /// JSON record under the output folder and write its `report.md`
+    /// (tables, a performance profile, the thesis's figures beside
+    /// trajbench's, SVG figures).
+    ///
+    /// Every problem file is validated before anything is solved (exit 3
+    /// if one is invalid). Runs go one at a time, so wall times compare.
+    /// Exit code 0 whenever the bench ran, whatever the statuses.
+    Bench(bench::BenchArgs),
+    /// Rebuild `report.md` and its figures from a bench folder's saved
+    /// JSON without solving anything (the same runs give the same bytes).
+    Report(bench::ReportArgs),
 }
 
 /// Runs the CLI and maps the outcome to an exit code.
@@ -60,5 +73,7 @@ pub fn run(cli: Cli) -> ExitCode {
     match cli.command {
         Command::Check { problem, json } => check::run(&problem, json),
         Command::Solve(args) => solve::run(&args),
+        Command::Bench(args) => bench::run_bench_cmd(&args),
+        Command::Report(args) => bench::run_report_cmd(&args),
     }
 }

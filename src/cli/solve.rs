@@ -6,23 +6,13 @@ use std::time::Duration;
 
 use clap::{Args, ValueEnum};
 use trajbench::solve::{solve, SolveReport};
+use trajbench::suite::SolverName;
 use trajbench_solvers::ald::{Preset, Variant};
 use trajbench_solvers::observer::{Silent, TablePrinter};
 use trajbench_solvers::{Backend, Observer, SolveOptions};
 
 use super::check::load;
 use super::EXIT_FAILURE;
-
-/// The backends the CLI can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SolverName {
-    /// The augmented Lagrangian with L-BFGS and gradient projection.
-    Ald,
-    /// Line-search SQP whose QPs Clarabel solves.
-    Sqp,
-    /// Quadratic penalty minimized by argmin's L-BFGS (the baseline).
-    Penalty,
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum VariantArg {
@@ -69,26 +59,22 @@ pub struct SolveArgs {
 }
 
 fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
-    match args.solver {
-        SolverName::Ald => {
-            let mut s = problem.solver.ald.clone();
-            if let Some(v) = args.variant {
-                s.variant = match v {
-                    VariantArg::Plain => Variant::Plain,
-                    VariantArg::Projected => Variant::Projected,
-                };
-            }
-            if let Some(p) = args.preset {
-                s.preset = match p {
-                    PresetArg::Robust => Preset::Robust,
-                    PresetArg::Thesis => Preset::Thesis,
-                };
-            }
-            Backend::Ald(s)
+    let mut backend = args.solver.backend(problem);
+    if let Backend::Ald(s) = &mut backend {
+        if let Some(v) = args.variant {
+            s.variant = match v {
+                VariantArg::Plain => Variant::Plain,
+                VariantArg::Projected => Variant::Projected,
+            };
         }
-        SolverName::Sqp => Backend::Sqp(problem.solver.sqp.clone()),
-        SolverName::Penalty => Backend::Penalty(problem.solver.penalty.clone()),
+        if let Some(p) = args.preset {
+            s.preset = match p {
+                PresetArg::Robust => Preset::Robust,
+                PresetArg::Thesis => Preset::Thesis,
+            };
+        }
     }
+    backend
 }
 
 pub(super) fn run(args: &SolveArgs) -> ExitCode {

@@ -1,0 +1,154 @@
+//! `trajbench bench` and `trajbench report`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use trajbench::report::write_report;
+use trajbench::suite::{
+    converged, outcome_status, run_bench, BenchError, BenchPlan, Progress, RunOutcome, SolverName,
+};
+
+use super::check::report_problem_error;
+use super::{EXIT_FAILURE, EXIT_INVALID_PROBLEM};
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Problem files, or folders whose `*.toml` files are all run.
+    #[arg(required = true)]
+    pub problems: Vec<PathBuf>,
+    /// The backends to run, comma-separated.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "ald,sqp,penalty"
+    )]
+    pub solvers: Vec<SolverName>,
+    /// Runs per problem × backend (wall times are reported as median and
+    /// min–max over them).
+    #[arg(long, default_value_t = 5)]
+    pub repeat: usize,
+    /// The bench folder: runs, problem copies, report and figures. A folder
+    /// of an earlier bench is replaced; any other non-empty folder is
+    /// refused.
+    #[arg(long, default_value = "bench")]
+    pub out: PathBuf,
+    /// Wall-time limit per run, in seconds (a run that reaches it ends with
+    /// status `max_time` and its best point).
+    #[arg(long)]
+    pub max_time: Option<f64>,
+    /// Print a JSON summary of every problem × backend on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// A bench folder written by `trajbench bench`.
+    pub dir: PathBuf,
+    /// Print the JSON summary on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A progress bar on stderr (hidden when stderr is not a terminal), and
+/// one line per finished run.
+struct Bar(ProgressBar);
+
+impl Progress for Bar {
+    fn run_started(&mut self, key: &str, solver: SolverName, run: usize) {
+        self.0.set_message(format!("{key} · {solver} · run {run}"));
+    }
+
+    fn run_finished(&mut self, key: &str, solver: SolverName, run: usize, outcome: &RunOutcome) {
+        let wall = outcome
+            .report()
+            .map_or(String::new(), |r| format!(" in {:.3} s", r.wall_time_s));
+        let mark = if converged(outcome) { "ok  " } else { "FAIL" };
+        let line = format!(
+            "{mark} {key} {solver} run {run}: {}{wall}",
+            outcome_status(outcome)
+        );
+        if self.0.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            self.0.println(line);
+        }
+        self.0.inc(1);
+    }
+}
+
+pub(super) fn run_bench_cmd(args: &BenchArgs) -> ExitCode {
+    let max_time = match args.max_time {
+        None => None,
+        Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
+        Some(t) => {
+            eprintln!("error: --max-time must be a positive number of seconds, got {t}");
+            return ExitCode::from(2);
+        }
+    };
+    let mut solvers = args.solvers.clone();
+    solvers.sort();
+    solvers.dedup();
+    let plan = match BenchPlan::from_paths(&args.problems, solvers, args.repeat, max_time) {
+        Ok(p) => p,
+        Err(BenchError::Invalid(errors)) => {
+            for e in &errors {
+                report_problem_error(e, args.json);
+            }
+            eprintln!(
+                "error: {} invalid problem file(s); nothing was run",
+                errors.len()
+            );
+            return ExitCode::from(EXIT_INVALID_PROBLEM);
+        }
+        Err(e @ (BenchError::NoRepeat | BenchError::NoSolver)) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    let bar = ProgressBar::new(plan.total_runs() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {pos}/{len} {msg}")
+            .expect("a valid template"),
+    );
+    let mut progress = Bar(bar);
+    if let Err(e) = run_bench(&plan, &args.out, &mut progress) {
+        progress.0.abandon();
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    progress.0.finish_and_clear();
+    report(&args.out, args.json)
+}
+
+fn report(dir: &std::path::Path, json: bool) -> ExitCode {
+    match write_report(dir) {
+        Ok(summary) => {
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&summary).expect("serializable")
+                );
+            } else {
+                eprintln!("wrote {}", dir.join(trajbench::report::REPORT).display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+    }
+}
+
+pub(super) fn run_report_cmd(args: &ReportArgs) -> ExitCode {
+    report(&args.dir, args.json)
+}

@@ -1,0 +1,238 @@
+//! The text of `report.md`.
+
+use std::fmt::Write;
+
+use crate::suite::{Manifest, SolverName};
+
+use super::format::{pct, sci, secs};
+use super::profile::Profile;
+use super::summary::{BackendSummary, ProblemSummary};
+
+/// The figure files a report references, relative to its folder.
+pub fn convergence_figure(key: &str) -> String {
+    format!("figures/{key}-convergence.svg")
+}
+pub fn trajectory_figure(key: &str) -> String {
+    format!("figures/{key}-trajectory.svg")
+}
+pub const PROFILE_FIGURE: &str = "figures/profile.svg";
+
+fn setting(out: &mut String, m: &Manifest) {
+    let _ = writeln!(out, "## How these numbers were obtained\n");
+    let _ = writeln!(out, "| | |\n|---|---|");
+    let mem = m
+        .machine
+        .memory_gib
+        .map_or(String::new(), |g| format!(", {g:.1} GiB"));
+    let _ = writeln!(
+        out,
+        "| machine | {}, {} logical cores{mem}, {} |",
+        m.machine.cpu, m.machine.cores, m.machine.os
+    );
+    let _ = writeln!(out, "| date | {} |", m.date);
+    let _ = writeln!(
+        out,
+        "| commit | `{}` (trajbench {}) |",
+        m.commit, m.trajbench_version
+    );
+    let _ = writeln!(
+        out,
+        "| runs | {} per problem × backend, one solve at a time |",
+        m.repeat
+    );
+    let _ = writeln!(
+        out,
+        "| wall-time limit | {} |",
+        m.max_time_s
+            .map_or("none".to_string(), |t| format!("{} s per run", secs(t)))
+    );
+    let _ = writeln!(
+        out,
+        "| backends | {} (each with the settings of the problem file's `[solver.*]` table) |\n",
+        m.solvers
+            .iter()
+            .map(|s| s.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        out,
+        "Statuses, objectives, violations and KKT residuals are those of the common KKT evaluator \
+         (FORMULATION §2.5) at each backend's final point; `converged` means scaled primal \
+         infeasibility and stationarity within the problem's tolerances. Figures other than wall \
+         time are the first run's; the column *same* says whether every run ended at the \
+         bit-identical point. Wall time is the median (min–max) over the runs.\n"
+    );
+}
+
+fn status_cell(b: &BackendSummary<'_>) -> String {
+    match (b.status, &b.error) {
+        (_, Some(_)) if b.first.is_none() => "error".to_string(),
+        (Some(s), _) if b.converged_runs == b.runs || b.converged_runs == 0 => format!("`{s}`"),
+        (Some(s), _) => format!("`{s}` ({} of {} converged)", b.converged_runs, b.runs),
+        (None, _) => "error".to_string(),
+    }
+}
+
+fn wall_cell(b: &BackendSummary<'_>) -> String {
+    b.wall_time_s.map_or("—".into(), |w| {
+        if w.min == w.max {
+            secs(w.median)
+        } else {
+            format!("{} ({}–{})", secs(w.median), secs(w.min), secs(w.max))
+        }
+    })
+}
+
+fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[SolverName]) {
+    let _ = writeln!(out, "## Summary\n");
+    let _ = write!(out, "| problem |");
+    for s in solvers {
+        let _ = write!(out, " {s} |");
+    }
+    let _ = write!(out, "\n|---|");
+    for _ in solvers {
+        let _ = write!(out, "---|");
+    }
+    let _ = writeln!(out);
+    for p in summaries {
+        let _ = write!(out, "| [{}](#{}) |", p.key, p.key);
+        for &s in solvers {
+            match p.backend(s) {
+                Some(b) => {
+                    let _ = write!(out, " {}, {} s |", status_cell(b), wall_cell(b));
+                }
+                None => {
+                    let _ = write!(out, " — |");
+                }
+            }
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(out);
+}
+
+fn profile_section(out: &mut String, profile: &Profile, solvers: &[SolverName]) {
+    let _ = writeln!(out, "## Performance profile\n");
+    let _ = writeln!(
+        out,
+        "Dolan–Moré profile of the median wall time over the {} problems: ρ(τ) is the fraction of \
+         problems a backend solves (status `converged`) within a factor τ of the fastest backend \
+         on that problem; a failure counts as an infinite ratio.\n",
+        profile.n_problems()
+    );
+    let _ = writeln!(out, "![performance profile]({PROFILE_FIGURE})\n");
+    let taus = [1.0, 2.0, 4.0, 10.0, 100.0, f64::INFINITY];
+    let _ = write!(out, "| backend |");
+    for t in taus {
+        if t.is_finite() {
+            let _ = write!(out, " ρ({t}) |");
+        } else {
+            let _ = write!(out, " ρ(∞) |");
+        }
+    }
+    let _ = writeln!(out, "\n|---|---|---|---|---|---|---|");
+    for (i, s) in solvers.iter().enumerate() {
+        let _ = write!(out, "| {s} |");
+        for t in taus {
+            let _ = write!(out, " {:.2} |", profile.fraction(i, t));
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(out);
+}
+
+fn problem_section(out: &mut String, p: &ProblemSummary<'_>) {
+    let _ = writeln!(out, "### {}\n", p.key);
+    if !p.problem.description.trim().is_empty() {
+        let _ = writeln!(out, "{}\n", p.problem.description.trim());
+    }
+    let _ = writeln!(
+        out,
+        "| backend | status | objective | gap | T (s) | energy | eq viol. | ineq viol. | bound viol. | stationarity | complementarity | outer / inner it. | f / ∇ evals | same | wall (s) |"
+    );
+    let _ = writeln!(
+        out,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for b in &p.backends {
+        let gap = b.relative_gap.map_or("—".into(), pct_or_sci);
+        match b.first {
+            Some(r) => {
+                let _ = writeln!(
+                    out,
+                    "| {} | {} | {:.8e} | {gap} | {:.4} | {:.4} | {} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {} |",
+                    b.solver,
+                    status_cell(b),
+                    r.objective,
+                    r.total_time,
+                    r.energy,
+                    sci(r.max_eq_violation),
+                    sci(r.max_ineq_violation),
+                    sci(r.max_bound_violation),
+                    sci(r.kkt_stationarity),
+                    sci(r.kkt_complementarity),
+                    r.iterations_outer,
+                    r.iterations_inner,
+                    r.function_evaluations,
+                    r.gradient_evaluations,
+                    if b.runs_identical { "yes" } else { "**no**" },
+                    wall_cell(b),
+                );
+            }
+            None => {
+                let _ = writeln!(out, "| {} | error | | | | | | | | | | | | | |", b.solver);
+            }
+        }
+    }
+    let _ = writeln!(out);
+    for b in &p.backends {
+        match (b.first, &b.error) {
+            (Some(r), _) => {
+                let _ = writeln!(out, "- {}: {}", b.solver, r.message.replace('|', "/"));
+            }
+            (None, Some(e)) => {
+                let _ = writeln!(out, "- {}: could not run: {e}", b.solver);
+            }
+            (None, None) => {}
+        }
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "![convergence of {}]({})\n\n![trajectories of {}]({})\n",
+        p.key,
+        convergence_figure(p.key),
+        p.key,
+        trajectory_figure(p.key)
+    );
+}
+
+/// A gap as a percentage, or in scientific notation when it is tiny.
+fn pct_or_sci(g: f64) -> String {
+    if g.abs() < 1e-3 {
+        sci(g)
+    } else {
+        pct(g)
+    }
+}
+
+/// The whole report.
+pub fn report(m: &Manifest, summaries: &[ProblemSummary<'_>], profile: &Profile) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "# trajbench report\n");
+    let _ = writeln!(
+        out,
+        "Generated by `trajbench report <this folder>` from the runs saved in it \
+         (`manifest.json`, `problems/`, `runs/`); the same runs give the same bytes.\n"
+    );
+    setting(&mut out, m);
+    summary_table(&mut out, summaries, &m.solvers);
+    profile_section(&mut out, profile, &m.solvers);
+    super::thesis::section(&mut out, summaries);
+    let _ = writeln!(out, "## Problems\n");
+    for p in summaries {
+        problem_section(&mut out, p);
+    }
+    out
+}

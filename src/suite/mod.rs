@@ -1,0 +1,81 @@
+//! The comparison suite: run problem files × backends a number of times,
+//! save every run's full record as JSON, and rebuild reports from the saved
+//! JSON alone (see [`crate::report`]).
+//!
+//! A bench folder holds
+//! - `manifest.json`: the machine, date, commit, number of runs, backends and
+//!   problems ([`Manifest`]);
+//! - `problems/<key>.toml`: a copy of each problem file as it was run, so
+//!   that the report needs nothing outside the folder;
+//! - `runs/<key>/<solver>-<r>.json`: run `r` (1-based) of one backend on one
+//!   problem, the record `trajbench solve --json` prints ([`RunOutcome`]).
+
+mod machine;
+mod run;
+mod store;
+
+pub use machine::{utc_timestamp, Machine};
+pub use run::{
+    converged, outcome_status, run_bench, BenchError, BenchPlan, PlannedProblem, Progress,
+};
+pub use store::{
+    load_bench, BenchData, LoadError, Manifest, ProblemEntry, ProblemRuns, RunOutcome, MANIFEST,
+};
+
+use serde::{Deserialize, Serialize};
+use trajbench_solvers::Backend;
+
+use crate::ocp::Problem;
+
+/// The backends of the suite.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverName {
+    /// The augmented Lagrangian with L-BFGS and gradient projection.
+    Ald,
+    /// Line-search SQP whose QPs Clarabel solves.
+    Sqp,
+    /// Quadratic penalty minimized by argmin's L-BFGS (the baseline).
+    Penalty,
+}
+
+impl SolverName {
+    /// Every backend, in the report's order.
+    pub const ALL: [SolverName; 3] = [SolverName::Ald, SolverName::Sqp, SolverName::Penalty];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolverName::Ald => "ald",
+            SolverName::Sqp => "sqp",
+            SolverName::Penalty => "penalty",
+        }
+    }
+
+    /// The backend with the settings of the problem file's
+    /// `[solver.<name>]` table.
+    pub fn backend(self, problem: &Problem) -> Backend {
+        match self {
+            SolverName::Ald => Backend::Ald(problem.solver.ald.clone()),
+            SolverName::Sqp => Backend::Sqp(problem.solver.sqp.clone()),
+            SolverName::Penalty => Backend::Penalty(problem.solver.penalty.clone()),
+        }
+    }
+}
+
+impl std::fmt::Display for SolverName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}

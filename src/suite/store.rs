@@ -1,0 +1,142 @@
+//! The bench folder on disk: what is saved and how it is read back.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::{Machine, SolverName};
+use crate::ocp::Problem;
+use crate::solve::SolveReport;
+
+/// The file that describes a bench folder.
+pub const MANIFEST: &str = "manifest.json";
+
+/// What a bench ran, where and when.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub trajbench_version: String,
+    /// `git describe`-style commit of the working tree (`+dirty` when it
+    /// had uncommitted changes), or `unknown`.
+    pub commit: String,
+    /// When the bench started.
+    pub date: String,
+    pub machine: Machine,
+    /// Runs per problem × backend.
+    pub repeat: usize,
+    pub solvers: Vec<SolverName>,
+    pub problems: Vec<ProblemEntry>,
+    /// The per-run wall-time limit (s), if one was set.
+    pub max_time_s: Option<f64>,
+}
+
+/// One problem of a bench.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProblemEntry {
+    /// The file stem: the key of the problem's folder and figures.
+    pub key: String,
+    /// The path the file was given by.
+    pub source: String,
+}
+
+/// One run: the solve's record, or why it could not run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RunOutcome {
+    Solved(Box<SolveReport>),
+    Failed { error: String },
+}
+
+impl RunOutcome {
+    pub fn report(&self) -> Option<&SolveReport> {
+        match self {
+            RunOutcome::Solved(r) => Some(r),
+            RunOutcome::Failed { .. } => None,
+        }
+    }
+}
+
+/// The path of a problem's copy inside the bench folder.
+pub fn problem_copy(dir: &Path, key: &str) -> PathBuf {
+    dir.join("problems").join(format!("{key}.toml"))
+}
+
+/// The path of run `r` (1-based) of `solver` on problem `key`.
+pub fn run_path(dir: &Path, key: &str, solver: SolverName, r: usize) -> PathBuf {
+    dir.join("runs")
+        .join(key)
+        .join(format!("{solver}-{r}.json"))
+}
+
+/// Everything saved about one problem.
+#[derive(Debug, Clone)]
+pub struct ProblemRuns {
+    pub entry: ProblemEntry,
+    pub problem: Problem,
+    /// Per backend, the runs in order.
+    pub runs: BTreeMap<SolverName, Vec<RunOutcome>>,
+}
+
+/// A bench folder read back.
+#[derive(Debug, Clone)]
+pub struct BenchData {
+    pub manifest: Manifest,
+    pub problems: Vec<ProblemRuns>,
+}
+
+/// Why a bench folder cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}: not a saved {what}: {source}")]
+    Json {
+        path: String,
+        what: &'static str,
+        source: serde_json::Error,
+    },
+    #[error(transparent)]
+    Problem(#[from] crate::problem::ProblemError),
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    what: &'static str,
+) -> Result<T, LoadError> {
+    let text = std::fs::read_to_string(path).map_err(|source| LoadError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| LoadError::Json {
+        path: path.display().to_string(),
+        what,
+        source,
+    })
+}
+
+/// Reads a bench folder: the manifest, every problem's copy and every run
+/// the manifest lists. A missing or malformed file is an error naming it.
+pub fn load_bench(dir: &Path) -> Result<BenchData, LoadError> {
+    let manifest: Manifest = read_json(&dir.join(MANIFEST), "bench manifest")?;
+    let mut problems = Vec::with_capacity(manifest.problems.len());
+    for entry in &manifest.problems {
+        let copy = problem_copy(dir, &entry.key);
+        let problem = crate::problem::load(&copy)?;
+        let mut runs = BTreeMap::new();
+        for &solver in &manifest.solvers {
+            let list = (1..=manifest.repeat)
+                .map(|r| read_json(&run_path(dir, &entry.key, solver, r), "run"))
+                .collect::<Result<Vec<RunOutcome>, _>>()?;
+            runs.insert(solver, list);
+        }
+        problems.push(ProblemRuns {
+            entry: entry.clone(),
+            problem,
+            runs,
+        });
+    }
+    Ok(BenchData { manifest, problems })
+}

@@ -1,0 +1,174 @@
+//! `trajbench bench` and `trajbench report` end to end: every problem ×
+//! backend gets a row, every referenced figure exists, the report is
+//! rebuilt byte for byte from the saved JSON, and bad folders or files get
+//! a named error before anything is solved.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn problem(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("problems")
+        .join(format!("{name}.toml"))
+}
+
+fn trajbench(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// The markdown image targets of a report.
+fn figures(report: &str) -> Vec<String> {
+    report
+        .split("](")
+        .skip(1)
+        .filter_map(|rest| rest.split(')').next())
+        .filter(|t| t.ends_with(".svg"))
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn a_bench_writes_a_complete_report_that_report_rebuilds_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bench");
+    let (a, b) = (problem("pkm-line-uniform"), problem("pkm-line-n10"));
+    let run = trajbench(&[
+        "bench",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--repeat",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(summary["problems"].as_array().unwrap().len(), 2);
+
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for key in ["pkm-line-uniform", "pkm-line-n10"] {
+        let section = report
+            .split(&format!("### {key}\n"))
+            .nth(1)
+            .unwrap_or_else(|| panic!("no section for {key}"));
+        let section = section.split("\n### ").next().unwrap();
+        for solver in ["ald", "sqp", "penalty"] {
+            assert!(
+                section.contains(&format!("\n| {solver} | ")),
+                "{key}: no row for {solver}"
+            );
+            for r in 1..=2 {
+                assert!(out.join(format!("runs/{key}/{solver}-{r}.json")).is_file());
+            }
+        }
+    }
+    let figs = figures(&report);
+    assert_eq!(figs.len(), 1 + 2 * 2, "{figs:?}");
+    for f in &figs {
+        let text = std::fs::read_to_string(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(text.starts_with("<svg"), "{f}");
+    }
+    // The ALD converges on both; the performance profile says so.
+    assert!(report.contains("| ald | 1.00 |"), "{report}");
+
+    let svg_before = std::fs::read(out.join(&figs[1])).unwrap();
+    std::fs::remove_file(out.join("report.md")).unwrap();
+    let again = trajbench(&["report", out.to_str().unwrap()]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("report.md")).unwrap(),
+        report
+    );
+    assert_eq!(std::fs::read(out.join(&figs[1])).unwrap(), svg_before);
+
+    // A damaged run is named, not skipped.
+    let damaged = out.join("runs/pkm-line-n10/sqp-2.json");
+    std::fs::write(&damaged, "{ not json").unwrap();
+    let bad = trajbench(&["report", out.to_str().unwrap()]);
+    assert_eq!(bad.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("sqp-2.json") && err.contains("not a saved run"),
+        "{err}"
+    );
+
+    // Benching again into the same folder replaces the earlier bench.
+    let rerun = trajbench(&[
+        "bench",
+        a.to_str().unwrap(),
+        "--solvers",
+        "ald",
+        "--repeat",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        rerun.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rerun.stderr)
+    );
+    assert!(!out.join("runs/pkm-line-n10").exists());
+}
+
+#[test]
+fn invalid_files_and_foreign_folders_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[robot]\nkind = \"serial\"\nlengths = [1.0, -2.0]\n").unwrap();
+    let out = dir.path().join("out");
+    let good = problem("pkm-line-uniform");
+    let r = trajbench(&[
+        "bench",
+        good.to_str().unwrap(),
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("bad.toml:") && err.contains("nothing was run"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing may be written for an invalid bench");
+
+    let foreign = dir.path().join("foreign");
+    std::fs::create_dir(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
+    let r = trajbench(&[
+        "bench",
+        good.to_str().unwrap(),
+        "--solvers",
+        "ald",
+        "--repeat",
+        "1",
+        "--out",
+        foreign.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("holds no bench"));
+    assert_eq!(
+        std::fs::read_to_string(foreign.join("notes.txt")).unwrap(),
+        "mine"
+    );
+
+    let r = trajbench(&["bench", "no/such/file.toml"]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("no such file or folder"));
+    let r = trajbench(&["report", dir.path().to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("manifest.json"));
+}
