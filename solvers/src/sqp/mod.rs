@@ -6,6 +6,7 @@
 //! Multipliers come from the QP duals; convergence is decided by the
 //! common KKT evaluator.
 
+mod convexify;
 mod qp;
 pub mod settings;
 
@@ -14,15 +15,22 @@ use std::time::Instant;
 pub use settings::{HessianKind, SqpSettings};
 
 use crate::ald::bound_multipliers;
-use crate::dense::cholesky_in_place;
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals};
 use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::{Deadline, SolveOptions};
 use crate::result::{IterationRecord, Iterations, Multipliers, Phase, SolveResult, Status};
+use convexify::{add_gram, convexify, Modification};
 
 /// `‖c‖₁ + ‖max(g, 0)‖₁`.
+/// Below this primal infeasibility, after a full step, `B` is made positive
+/// definite by augmentation on the active set rather than by a shift.
+const LOCAL_PHASE: f64 = 1e-4;
+
+/// Merits remembered by the non-monotone line search of the local phase.
+const NONMONOTONE_MEMORY: usize = 4;
+
 fn infeasibility_l1(c: &[f64], g: &[f64]) -> f64 {
     c.iter().map(|v| v.abs()).sum::<f64>() + g.iter().map(|v| v.max(0.0)).sum::<f64>()
 }
@@ -44,25 +52,6 @@ fn evaluate(nlp: &dyn Nlp, w: &[f64], e: &mut Eval) -> Result<(), EvalError> {
         });
     }
     Ok(())
-}
-
-/// `B = H + δI` positive definite, δ the first of 0, 1e-8, 1e-6, …
-/// relative to `max(1, max |H_ii|)`; returns δ (relative), or `None`.
-fn convexify(b: &mut [f64], n: usize, scratch: &mut [f64]) -> Option<f64> {
-    let s = (0..n).map(|i| b[i * n + i].abs()).fold(1.0, f64::max);
-    for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0, 1e2] {
-        scratch.copy_from_slice(b);
-        for i in 0..n {
-            scratch[i * n + i] += delta * s;
-        }
-        if cholesky_in_place(scratch, n) {
-            for i in 0..n {
-                b[i * n + i] += delta * s;
-            }
-            return Some(delta);
-        }
-    }
-    None
 }
 
 /// Solves `nlp` from `w0` (projected into the bounds).
@@ -90,6 +79,8 @@ pub fn solve(
     let mut hv = vec![0.0; hs.as_ref().map_or(0, |p| p.nnz())];
     let mut bmat = vec![0.0; n * n];
     let mut scratch = vec![0.0; n * n];
+    let mut gram = vec![0.0; if exact.is_some() { n * n } else { 0 }];
+    let mut gram_rows = Vec::new();
     if exact.is_none() {
         for i in 0..n {
             bmat[i * n + i] = 1.0;
@@ -146,6 +137,8 @@ pub fn solve(
     try_eval!(nlp.jacobian_values(&w, &mut jc, &mut jg));
     let mut last_step = None;
     let mut last_note = None;
+    let mut recent: Vec<f64> = Vec::with_capacity(NONMONOTONE_MEMORY + 1);
+    let mut local = false;
     loop {
         // Judge the current point with the common evaluator.
         try_eval!(nlp.lagrangian_gradient(&w, 1.0, &m.lambda, &m.mu, &mut r));
@@ -195,18 +188,38 @@ pub fn solve(
                     bmat[b * n + a] += v;
                 }
             }
-            match convexify(&mut bmat, n, &mut scratch) {
+            // Near a solution (full steps, nearly feasible), Aᵀ A over the
+            // equalities, the inequalities with positive multipliers and the
+            // active bounds (see `convexify`); farther away only a shift.
+            gram.fill(0.0);
+            local = last_step == Some(1.0) && k.primal_infeasibility <= LOCAL_PHASE;
+            if local {
+                add_gram(&js.eq, &jc, |_| true, n, &mut gram_rows, &mut gram);
+                let mu_now = &m.mu;
+                add_gram(
+                    &js.ineq,
+                    &jg,
+                    |i| mu_now[i] > 0.0,
+                    n,
+                    &mut gram_rows,
+                    &mut gram,
+                );
+                for j in 0..n {
+                    if m.z_lo[j] > 0.0 || m.z_hi[j] > 0.0 {
+                        gram[j * n + j] += 1.0;
+                    }
+                }
+            }
+            match convexify(&mut bmat, &gram, n, &mut scratch) {
                 None => {
                     let msg = format!(
                         "the Lagrangian Hessian could not be made positive definite: {summary}"
                     );
                     stop!(Status::NumericalError, msg);
                 }
-                Some(delta) if delta > 0.0 => {
-                    last_note = Some(format!(
-                        "Hessian shifted by {delta:.0e} of its largest diagonal"
-                    ))
-                }
+                Some(Modification::Shifted { rho, delta }) => last_note = Some(format!(
+                    "B = H + {rho:.0e}·AᵀA + {delta:.0e}·I (relative): the Newton step is modified"
+                )),
                 Some(_) => {}
             }
         }
@@ -251,6 +264,18 @@ pub fn solve(
         let slope = grad.iter().zip(&step.d).map(|(a, b)| a * b).sum::<f64>()
             + nu * (infeasibility_l1(&lc, &lg) - m0);
         let phi = cur.f + nu * m0;
+        // Non-monotone (watchdog) reference: the largest merit of the last
+        // few iterates at the current ν, so that a full Newton step that
+        // the ℓ1 merit would reject (the Maratos effect) can pass.
+        recent.push(phi);
+        if recent.len() > NONMONOTONE_MEMORY {
+            recent.remove(0);
+        }
+        let phi_ref = if local {
+            recent.iter().copied().fold(phi, f64::max)
+        } else {
+            phi
+        };
         let mut alpha = 1.0;
         let mut accepted = false;
         for _ in 0..settings.max_backtracks {
@@ -269,7 +294,7 @@ pub fn solve(
             }
             if evaluate(nlp, &wt, &mut trial).is_ok() {
                 let phit = trial.f + nu * infeasibility_l1(&trial.c, &trial.g);
-                if phit <= phi + settings.armijo * alpha * slope.min(0.0) {
+                if phit <= phi_ref + settings.armijo * alpha * slope.min(0.0) {
                     accepted = true;
                     break;
                 }
