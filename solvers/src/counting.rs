@@ -1,11 +1,13 @@
 //! An evaluation-counting wrapper (as argmin's `Problem`): every backend is
 //! handed a [`Counted`] so that backends are compared on the same counts and
-//! the same evaluation time, measured in one place.
+//! the same evaluation time, measured in one place. It is also the boundary
+//! where a non-finite value becomes a typed error
+//! ([`EvalError::NonFinite`]), whichever problem produced it.
 
 use std::cell::Cell;
 use std::time::{Duration, Instant};
 
-use crate::error::EvalError;
+use crate::error::{check_finite, EvalError, Quantity};
 use crate::nlp::{JacobianStructure, LagrangianHessian, Nlp, NlpDims};
 use crate::result::EvalCounts;
 use crate::sparse::SparsityPattern;
@@ -61,13 +63,18 @@ impl Nlp for Counted<'_> {
         self.inner.initial_point()
     }
     fn objective(&self, w: &[f64]) -> Result<f64, EvalError> {
-        self.timed(|c| c.objective += 1, || self.inner.objective(w))
+        let f = self.timed(|c| c.objective += 1, || self.inner.objective(w))?;
+        check_finite(Quantity::Objective, &[f])?;
+        Ok(f)
     }
     fn gradient(&self, w: &[f64], grad: &mut [f64]) -> Result<(), EvalError> {
-        self.timed(|c| c.gradient += 1, || self.inner.gradient(w, grad))
+        self.timed(|c| c.gradient += 1, || self.inner.gradient(w, grad))?;
+        check_finite(Quantity::Gradient, grad)
     }
     fn constraints(&self, w: &[f64], c: &mut [f64], g: &mut [f64]) -> Result<(), EvalError> {
-        self.timed(|k| k.constraints += 1, || self.inner.constraints(w, c, g))
+        self.timed(|k| k.constraints += 1, || self.inner.constraints(w, c, g))?;
+        check_finite(Quantity::Equalities, c)?;
+        check_finite(Quantity::Inequalities, g)
     }
     fn jacobian_structure(&self) -> JacobianStructure {
         self.inner.jacobian_structure()
@@ -76,7 +83,9 @@ impl Nlp for Counted<'_> {
         self.timed(
             |c| c.jacobian += 1,
             || self.inner.jacobian_values(w, jc, jg),
-        )
+        )?;
+        check_finite(Quantity::Jacobian, jc)?;
+        check_finite(Quantity::Jacobian, jg)
     }
     fn lagrangian_gradient(
         &self,
@@ -89,7 +98,8 @@ impl Nlp for Counted<'_> {
         self.timed(
             |c| c.lagrangian_gradient += 1,
             || self.inner.lagrangian_gradient(w, sigma, lambda, mu, out),
-        )
+        )?;
+        check_finite(Quantity::Gradient, out)
     }
     fn hessian(&self) -> Option<&dyn LagrangianHessian> {
         self.inner.hessian().map(|_| self as &dyn LagrangianHessian)
@@ -118,7 +128,8 @@ impl LagrangianHessian for Counted<'_> {
         self.timed(
             |c| c.hessian += 1,
             || h.hessian_values(w, sigma, lambda, mu, values),
-        )
+        )?;
+        check_finite(Quantity::Hessian, values)
     }
 }
 

@@ -217,9 +217,11 @@ pub fn solve(
                     );
                     stop!(Status::NumericalError, msg);
                 }
-                Some(Modification::Shifted { rho, delta }) => last_note = Some(format!(
+                Some(Modification::Shifted { rho, delta }) => {
+                    last_note = Some(format!(
                     "B = H + {rho:.0e}·AᵀA + {delta:.0e}·I (relative): the Newton step is modified"
-                )),
+                ))
+                }
                 Some(_) => {}
             }
         }
