@@ -24,6 +24,10 @@ impl Deadline {
     pub fn passed(&self) -> bool {
         self.0.is_some_and(|t| Instant::now() >= t)
     }
+    /// The time left, if there is a limit.
+    pub fn remaining(&self) -> Option<Duration> {
+        self.0.map(|t| t.saturating_duration_since(Instant::now()))
+    }
 }
 
 /// Checks what every backend checks before it starts: the tolerances and

@@ -17,10 +17,12 @@
 //! violation`.
 
 pub mod settings;
+mod trace;
 
 use std::cell::RefCell;
 use std::time::Instant;
 
+use argmin::core::observers::ObserverMode;
 use argmin::core::{CostFunction, Executor, Gradient, State, TerminationStatus};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
@@ -181,9 +183,15 @@ pub fn solve(
             Err(e) => return Err(format!("argmin line search: {e}")),
         };
         let start = w.clone();
-        let run = Executor::new(problem, solver)
+        let scale = problem.scale;
+        let trace = trace::InnerTrace::default();
+        let mut executor = Executor::new(problem, solver)
             .configure(|state| state.param(start).max_iters(settings.max_inner_iterations))
-            .run();
+            .add_observer(trace.clone(), ObserverMode::Always);
+        if let Some(left) = deadline.remaining() {
+            executor = executor.timeout(left);
+        }
+        let run = executor.run();
         // argmin's errors (a line search that finds no descent, a failed
         // evaluation) end the subproblem; the last good point is kept.
         let (inner, note) = match run {
@@ -200,8 +208,9 @@ pub fn solve(
                 };
                 (state.get_iter() as usize, note)
             }
-            Err(e) => (0, format!("argmin stopped: {e}")),
+            Err(e) => (trace.iterations(), format!("argmin stopped: {e}")),
         };
+        let note = format!("{}; {note}", trace.summary(scale));
         iterations.inner += inner;
         let evaluated =
             estimates(nlp, &w, rho).and_then(|m| kkt::evaluate(nlp, &w, &m).map(|k| (m, k)));
