@@ -32,7 +32,11 @@ fn bench(c: &mut Criterion) {
         w1[0] += 1e-9;
         let pts = [w0, w1];
         let mut g = c.benchmark_group(name);
-        g.sample_size(30);
+        // 12 problems × 5 evaluations: short windows keep `cargo bench`
+        // (with the solve benches) under 10 minutes.
+        g.sample_size(30)
+            .warm_up_time(std::time::Duration::from_millis(500))
+            .measurement_time(std::time::Duration::from_secs(2));
         let mut i = 0;
         g.bench_function("objective", |b| {
             b.iter(|| {

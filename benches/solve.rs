@@ -1,10 +1,16 @@
-//! Full solves per problem × backend. The ALD's target (issue 3) is well
-//! under 50 ms on pkm-line and serial3r-line; sample sizes are kept small
-//! so that `cargo bench` stays within minutes.
+//! Full solves per problem × backend on the four straight-line problems
+//! (both robots, variable and uniform grids), plus the ALD's projected
+//! variant where it converges. Ten samples each, a short warm-up: about
+//! six minutes in all on a 2-core machine, so that `cargo bench` stays
+//! under ten. Every bundled problem × backend is timed by the suite's own
+//! `trajbench bench problems/` (reports/seed).
+
+use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use trajbench::solve::solve;
-use trajbench_solvers::ald::{AldSettings, Variant};
+use trajbench::suite::SolverName;
+use trajbench_solvers::ald::Variant;
 use trajbench_solvers::observer::Silent;
 use trajbench_solvers::{Backend, SolveOptions};
 
@@ -22,21 +28,21 @@ fn bench(c: &mut Criterion) {
             max_time: None,
         };
         let mut g = c.benchmark_group(format!("solve/{name}"));
-        g.sample_size(10);
+        g.sample_size(10).warm_up_time(Duration::from_millis(100));
+        let mut backends: Vec<(String, Backend)> = SolverName::ALL
+            .iter()
+            .map(|s| (s.to_string(), s.backend(&p)))
+            .collect();
         // The projected variant takes over a minute on the arm and does not
         // converge on pkm-line; it is timed on pkm-line-uniform only.
-        let variants: &[Variant] = if name == "pkm-line-uniform" {
-            &[Variant::Plain, Variant::Projected]
-        } else {
-            &[Variant::Plain]
-        };
-        for &variant in variants {
-            let backend = Backend::Ald(AldSettings {
-                variant,
-                ..Default::default()
-            });
-            g.bench_function(format!("ald-{variant:?}").to_lowercase(), |b| {
-                b.iter(|| solve(&p, &backend, &options, &mut Silent).unwrap())
+        if name == "pkm-line-uniform" {
+            let mut s = p.solver.ald.clone();
+            s.variant = Variant::Projected;
+            backends.push(("ald-projected".into(), Backend::Ald(s)));
+        }
+        for (label, backend) in &backends {
+            g.bench_function(label.as_str(), |b| {
+                b.iter(|| solve(&p, backend, &options, &mut Silent).unwrap())
             });
         }
         g.finish();
