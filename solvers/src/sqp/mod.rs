@@ -28,6 +28,9 @@ use convexify::{add_gram, convexify, Modification};
 /// definite by augmentation on the active set rather than by a shift.
 const LOCAL_PHASE: f64 = 1e-4;
 
+/// A multiplier above this fraction of the largest counts as active.
+const ACTIVE_DUAL: f64 = 1e-6;
+
 /// Merits remembered by the non-monotone line search of the local phase.
 const NONMONOTONE_MEMORY: usize = 4;
 
@@ -194,18 +197,26 @@ pub fn solve(
             gram.fill(0.0);
             local = last_step == Some(1.0) && k.primal_infeasibility <= LOCAL_PHASE;
             if local {
+                // Clarabel's duals of inactive rows are tiny but positive:
+                // a row is active when its multiplier is not negligible.
+                let y_max =
+                    m.mu.iter()
+                        .chain(&m.z_lo)
+                        .chain(&m.z_hi)
+                        .fold(1.0f64, |a, v| a.max(*v));
+                let active = ACTIVE_DUAL * y_max;
                 add_gram(&js.eq, &jc, |_| true, n, &mut gram_rows, &mut gram);
                 let mu_now = &m.mu;
                 add_gram(
                     &js.ineq,
                     &jg,
-                    |i| mu_now[i] > 0.0,
+                    |i| mu_now[i] > active,
                     n,
                     &mut gram_rows,
                     &mut gram,
                 );
                 for j in 0..n {
-                    if m.z_lo[j] > 0.0 || m.z_hi[j] > 0.0 {
+                    if m.z_lo[j] > active || m.z_hi[j] > active {
                         gram[j * n + j] += 1.0;
                     }
                 }
