@@ -294,3 +294,24 @@ fn fuzz_nlp_evaluation() {
     eprintln!("NLP evaluation: {evaluated} gradients evaluated");
     assert!(evaluated > 0);
 }
+
+/// Regression (found by `fuzz_problem_files`): a valid file whose finite
+/// but absurd weight makes the objective overflow. `check` answers with a
+/// typed evaluation error naming the objective, never `Ok(inf)`.
+#[test]
+fn an_overflowing_objective_is_a_typed_error() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/regressions/weight-overflows-objective.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .arg("check")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("the objective f is not finite"), "{err}");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let problem = trajbench::problem::parse(&text, "regression", "regression").unwrap();
+    let nlp = SingleShooting::new(&problem).unwrap();
+    assert!(nlp.objective(&nlp.initial_point()).is_err());
+}

@@ -386,9 +386,12 @@ impl Nlp for SingleShooting {
     fn objective(&self, w: &[f64]) -> Result<f64, EvalError> {
         let ws = self.values(w)?;
         let m = self.outputs.len();
-        Ok((0..self.layout.steps)
+        let f: f64 = (0..self.layout.steps)
             .map(|k| ws.y[k * m + Outputs::COST])
-            .sum())
+            .sum();
+        // Finite stage costs can still sum to ∞ (absurd weights).
+        check_finite(Quantity::Objective, &[f])?;
+        Ok(f)
     }
 
     fn gradient(&self, w: &[f64], grad: &mut [f64]) -> Result<(), EvalError> {
@@ -401,13 +404,17 @@ impl Nlp for SingleShooting {
         let ws = self.values(w)?;
         let m = self.outputs.len();
         let total = self.total_time(w);
-        for (list, out) in [(&self.rows.eq, c), (&self.rows.ineq, g)] {
+        for (list, out, quantity) in [
+            (&self.rows.eq, c, Quantity::Equalities),
+            (&self.rows.ineq, g, Quantity::Inequalities),
+        ] {
             for (row, o) in list.iter().zip(out.iter_mut()) {
                 *o = match row.source {
                     Source::Local { step, output } => row.value(ws.y[step * m + output]),
                     Source::TotalTime => row.value(total),
                 };
             }
+            check_finite(quantity, out)?;
         }
         Ok(())
     }
