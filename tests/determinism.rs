@@ -5,6 +5,7 @@
 use trajbench::solve::solve;
 use trajbench_solvers::ald::AldSettings;
 use trajbench_solvers::observer::Silent;
+use trajbench_solvers::penalty::PenaltySettings;
 use trajbench_solvers::sqp::SqpSettings;
 use trajbench_solvers::{Backend, SolveOptions};
 
@@ -23,6 +24,7 @@ fn repeated_solves_are_bit_identical() {
             max_iterations: 30,
             ..Default::default()
         }),
+        Backend::Penalty(PenaltySettings::default()),
     ] {
         let a = solve(&p, &backend, &options, &mut Silent).unwrap();
         let b = solve(&p, &backend, &options, &mut Silent).unwrap();

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use trajbench::solve::solve;
 use trajbench_solvers::ald::AldSettings;
 use trajbench_solvers::observer::Silent;
+use trajbench_solvers::penalty::PenaltySettings;
 use trajbench_solvers::sqp::SqpSettings;
 use trajbench_solvers::{Backend, SolveOptions, Status};
 
@@ -22,6 +23,7 @@ fn wall_time_limits_stop_every_backend_with_max_time() {
     for backend in [
         Backend::Ald(AldSettings::default()),
         Backend::Sqp(SqpSettings::default()),
+        Backend::Penalty(PenaltySettings::default()),
     ] {
         let t0 = Instant::now();
         let r = solve(&p, &backend, &options, &mut Silent).unwrap();
@@ -57,6 +59,10 @@ fn iteration_limits_stop_every_backend_with_max_iterations() {
         }),
         Backend::Sqp(SqpSettings {
             max_iterations: 2,
+            ..Default::default()
+        }),
+        Backend::Penalty(PenaltySettings {
+            max_outer_iterations: 2,
             ..Default::default()
         }),
     ] {

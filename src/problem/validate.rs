@@ -766,6 +766,30 @@ fn feasibility(ck: &mut Checker, robot: &Robot, task: &Task, limits: &Limits, gr
             }
         }
     }
+    if let Some(lim) = &limits.effort {
+        // The task starts (and a joint target ends) at rest: the robot must
+        // be held there against gravity, τ = ID(q, 0, 0).
+        let mut postures = vec![("task.start", task.start.clone())];
+        if let Target::Joints(q) = &task.target {
+            postures.push(("task.target_joints", q.clone()));
+        }
+        let zeros = vec![0.0; task.start.len()];
+        for (field, q) in postures {
+            let mut tau = vec![0.0; robot.n_actuators()];
+            robot.inverse_dynamics(&q, &zeros, &zeros, &mut tau);
+            for (j, &t) in tau.iter().enumerate() {
+                if t > lim.max[j] || t < lim.min[j] {
+                    ck.fail(
+                        "limits.effort_max",
+                        format!(
+                            "the efforts cannot hold the robot at rest against gravity at {field}: actuator {} needs {t:.4}, outside [{}, {}]",
+                            j + 1, lim.min[j], lim.max[j]
+                        ),
+                    );
+                }
+            }
+        }
+    }
     if let Some(t_max) = limits.total_time_max {
         let t_min = grid.steps as f64 * limits.step.min;
         if t_min > t_max {

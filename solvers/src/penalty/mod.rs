@@ -271,6 +271,16 @@ pub fn solve(
                 history,
             ));
         }
+        if iterations.outer >= settings.max_outer_iterations {
+            return Ok(finish(
+                Status::MaxIterations,
+                format!("{} subproblems: {summary}", iterations.outer),
+                &w,
+                rho,
+                iterations,
+                history,
+            ));
+        }
         if rho >= settings.max_penalty {
             let status = if k.primal_infeasibility > tol.primal {
                 Status::Infeasible

@@ -16,6 +16,10 @@ pub struct PenaltySettings {
     pub lbfgs_memory: usize,
     /// argmin iterations per subproblem at most.
     pub max_inner_iterations: u64,
+    /// Subproblems (penalty values) at most; the default is above the
+    /// number that `ρ_0 → ρ_max` takes, so that `max_penalty` ends a
+    /// default solve.
+    pub max_outer_iterations: usize,
 }
 
 impl Default for PenaltySettings {
@@ -26,6 +30,7 @@ impl Default for PenaltySettings {
             max_penalty: 1e10,
             lbfgs_memory: 10,
             max_inner_iterations: 2_000,
+            max_outer_iterations: 100,
         }
     }
 }
@@ -49,6 +54,9 @@ impl PenaltySettings {
         }
         if self.lbfgs_memory == 0 {
             return Err("lbfgs_memory must be at least 1".into());
+        }
+        if self.max_outer_iterations == 0 {
+            return Err("max_outer_iterations must be at least 1".into());
         }
         if self.max_inner_iterations == 0 {
             return Err("max_inner_iterations must be at least 1".into());
