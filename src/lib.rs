@@ -8,6 +8,7 @@
 
 pub mod metrics;
 pub mod ocp;
+pub mod online;
 pub mod problem;
 pub mod report;
 pub mod robot;

@@ -4,6 +4,7 @@
 
 mod bench;
 mod check;
+mod dataset;
 mod solve;
 
 use std::path::PathBuf;
@@ -66,6 +67,12 @@ pub enum Command {
     /// Rebuild `report.md` and its figures from a bench folder's saved
     /// JSON without solving anything (the same runs give the same bytes).
     Report(bench::ReportArgs),
+    /// Generate a dataset of offline optima for the online planner: sample
+    /// start/target pairs around a base problem (deterministic for a
+    /// seed), solve each in parallel and write one CSV row per sample
+    /// `(p, ṗ, p_T) → (τ, h)`; failed tasks are listed in
+    /// `<stem>.failures.csv`. `dataset merge` joins `--shard` slices.
+    Dataset(dataset::DatasetArgs),
 }
 
 /// Runs the CLI and maps the outcome to an exit code.
@@ -75,5 +82,6 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Solve(args) => solve::run(&args),
         Command::Bench(args) => bench::run_bench_cmd(&args),
         Command::Report(args) => bench::run_report_cmd(&args),
+        Command::Dataset(args) => dataset::run(&args),
     }
 }

@@ -1,0 +1,164 @@
+//! `trajbench dataset` and `trajbench dataset merge`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use trajbench::online::dataset::{failures_path, merge, render, solve_tasks, Shard, TaskOutcome};
+use trajbench::online::tasks::sample;
+use trajbench::suite::SolverName;
+
+use super::check::load;
+use super::EXIT_FAILURE;
+
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct DatasetArgs {
+    #[command(subcommand)]
+    pub command: Option<DatasetCommand>,
+    #[command(flatten)]
+    pub generate: GenerateArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum DatasetCommand {
+    /// Join shard files (and their `.failures.csv` files) into the file one
+    /// run would have written: rows sorted by task and sample, every task
+    /// in exactly one shard.
+    Merge {
+        /// The shard files.
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// The merged dataset.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct GenerateArgs {
+    /// The base problem file: its robot, limits, grid, cost and solver
+    /// settings are kept, its start and target sampled.
+    #[arg(required = true)]
+    pub problem: Option<PathBuf>,
+    /// Number of tasks (start/target pairs).
+    #[arg(long, default_value_t = 100)]
+    pub tasks: usize,
+    /// Seed of the task sampler (the same seed draws the same tasks).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The backend that solves each task.
+    #[arg(long, value_enum, default_value = "ald")]
+    pub solver: SolverName,
+    /// Solve only slice I of M of the tasks (e.g. `--shard 3/8`), for a
+    /// batch scheduler; `dataset merge` joins the slices.
+    #[arg(long)]
+    pub shard: Option<Shard>,
+    /// Wall-time limit per task, in seconds.
+    #[arg(long)]
+    pub max_time: Option<f64>,
+    /// The dataset (CSV); failed tasks go to `<stem>.failures.csv` beside it.
+    #[arg(long, default_value = "data.csv")]
+    pub out: PathBuf,
+}
+
+pub(super) fn run(args: &DatasetArgs) -> ExitCode {
+    match &args.command {
+        Some(DatasetCommand::Merge { parts, out }) => match merge(parts, out) {
+            Ok((rows, failed)) => {
+                eprintln!(
+                    "wrote {} ({rows} rows, {failed} failed tasks)",
+                    out.display()
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(EXIT_FAILURE)
+            }
+        },
+        None => generate(&args.generate),
+    }
+}
+
+fn generate(args: &GenerateArgs) -> ExitCode {
+    let path = args.problem.as_ref().expect("clap requires it");
+    let base = match load(path, false) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    let max_time = match args.max_time {
+        None => None,
+        Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
+        Some(t) => {
+            eprintln!("error: --max-time must be a positive number of seconds, got {t}");
+            return ExitCode::from(2);
+        }
+    };
+    if args.tasks == 0 {
+        eprintln!("error: --tasks must be at least 1");
+        return ExitCode::from(2);
+    }
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {}: {e}", path.display());
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    let all = match sample(
+        &text,
+        &path.display().to_string(),
+        &base,
+        args.tasks,
+        args.seed,
+    ) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {}: {e}", path.display());
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    let range = args.shard.map_or(0..all.len(), |s| s.range(all.len()));
+    let tasks = &all[range.clone()];
+    let bar = ProgressBar::new(tasks.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {pos}/{len} tasks {msg}")
+            .expect("a valid template"),
+    );
+    let t0 = std::time::Instant::now();
+    let progress = |id: usize, o: &TaskOutcome| {
+        if let TaskOutcome::Failed { status, message } = o {
+            bar.println(format!("task {id} failed: {status}: {message}"));
+        }
+        bar.inc(1);
+    };
+    let outcomes = solve_tasks(tasks, args.solver, max_time, &progress);
+    bar.finish_and_clear();
+    let (data, failures) = render(&outcomes, base.robot.n_actuators());
+    let failed = outcomes
+        .iter()
+        .filter(|(_, o)| matches!(o, TaskOutcome::Failed { .. }))
+        .count();
+    let fpath = failures_path(&args.out);
+    for (p, t) in [(&args.out, &data), (&fpath, &failures)] {
+        if let Err(e) = std::fs::write(p, t) {
+            eprintln!("error: cannot write {}: {e}", p.display());
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    }
+    eprintln!(
+        "wrote {}: tasks {}..{} of {}, {} solved, {failed} failed (listed in {}), {:.2} s on {} threads",
+        args.out.display(),
+        range.start,
+        range.end,
+        all.len(),
+        tasks.len() - failed,
+        fpath.display(),
+        t0.elapsed().as_secs_f64(),
+        rayon::current_num_threads()
+    );
+    ExitCode::SUCCESS
+}

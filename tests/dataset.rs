@@ -1,0 +1,96 @@
+//! `trajbench dataset`: deterministic for a seed, the same bytes on one
+//! thread or two, and shards merged into the file one run writes.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn base() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line-n10.toml")
+}
+
+fn dataset(out: &Path, extra: &[&str], threads: &str) {
+    let o = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .env("RAYON_NUM_THREADS", threads)
+        .arg("dataset")
+        .arg(base())
+        .args(["--tasks", "6", "--seed", "42", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn datasets_are_deterministic_across_threads_and_shards_merge_to_the_same_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = dir.path().join("one.csv");
+    let two = dir.path().join("two.csv");
+    dataset(&one, &[], "1");
+    dataset(&two, &[], "2");
+    let text = std::fs::read_to_string(&one).unwrap();
+    assert_eq!(text, std::fs::read_to_string(&two).unwrap());
+
+    // Every task is either in the rows (N = 10 samples each) or listed.
+    let failures = std::fs::read_to_string(dir.path().join("one.failures.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "task,sample,px,py,vx,vy,target_x,target_y,tau1,tau2,h"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let failed: Vec<usize> = failures
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    for task in 0..6 {
+        let n = rows.iter().filter(|r| r[0] as usize == task).count();
+        assert!(n == 10 || failed.contains(&task), "task {task}: {n} rows");
+    }
+    assert!(rows.len() >= 40, "most tasks solve: {} rows", rows.len());
+    for r in rows.iter().filter(|r| r[1] == 0.0) {
+        assert_eq!((r[4], r[5]), (0.0, 0.0), "every task starts at rest");
+    }
+    // The targets differ between tasks: the tasks cover the workspace.
+    let mut targets: Vec<(u64, u64)> = rows
+        .iter()
+        .map(|r| (r[6].to_bits(), r[7].to_bits()))
+        .collect();
+    targets.dedup();
+    assert!(targets.len() >= 4);
+
+    let a = dir.path().join("a.csv");
+    let b = dir.path().join("b.csv");
+    dataset(&a, &["--shard", "1/2"], "2");
+    dataset(&b, &["--shard", "2/2"], "2");
+    let merged = dir.path().join("merged.csv");
+    let o = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .args(["dataset", "merge"])
+        .arg(&b)
+        .arg(&a)
+        .arg("--out")
+        .arg(&merged)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(&merged).unwrap(), text);
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("merged.failures.csv")).unwrap(),
+        failures
+    );
+
+    // A shard given twice is refused.
+    let o = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .args(["dataset", "merge"])
+        .arg(&a)
+        .arg(&a)
+        .arg("--out")
+        .arg(dir.path().join("twice.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("two shards"));
+}
