@@ -131,7 +131,12 @@ fn generate(args: &GenerateArgs) -> ExitCode {
     let t0 = std::time::Instant::now();
     let progress = |id: usize, o: &TaskOutcome| {
         if let TaskOutcome::Failed { status, message } = o {
-            bar.println(format!("task {id} failed: {status}: {message}"));
+            let line = format!("task {id} failed: {status}: {message}");
+            if bar.is_hidden() {
+                eprintln!("{line}");
+            } else {
+                bar.println(line);
+            }
         }
         bar.inc(1);
     };

@@ -5,6 +5,7 @@
 mod bench;
 mod check;
 mod dataset;
+mod nefumop;
 mod solve;
 
 use std::path::PathBuf;
@@ -73,6 +74,9 @@ pub enum Command {
     /// `(p, ṗ, p_T) → (τ, h)`; failed tasks are listed in
     /// `<stem>.failures.csv`. `dataset merge` joins `--shard` slices.
     Dataset(dataset::DatasetArgs),
+    /// The online planner NeFuMOP (FORMULATION §5): `train` a Tsukamoto
+    /// neuro-fuzzy network on a dataset, `plan` a motion with it.
+    Nefumop(nefumop::NefumopArgs),
 }
 
 /// Runs the CLI and maps the outcome to an exit code.
@@ -83,5 +87,6 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Bench(args) => bench::run_bench_cmd(&args),
         Command::Report(args) => bench::run_report_cmd(&args),
         Command::Dataset(args) => dataset::run(&args),
+        Command::Nefumop(args) => nefumop::run(&args),
     }
 }

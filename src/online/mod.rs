@@ -1,8 +1,13 @@
 //! The online planner of the thesis's second part (FORMULATION §5): datasets
-//! of offline optima that cover the workspace, and the subtractive
-//! clustering that seeds the neuro-fuzzy network's rules.
+//! of offline optima that cover the workspace, subtractive clustering, the
+//! Tsukamoto neuro-fuzzy network trained by the hybrid rule, and planning
+//! with it.
 
 pub mod clustering;
 pub mod dataset;
+pub mod evaluate;
+pub mod plan;
 pub mod rng;
 pub mod tasks;
+pub mod train;
+pub mod tsukamoto;

@@ -77,6 +77,45 @@ fn draw(base: &Problem, rng: &mut SplitMix64) -> (Vec<f64>, Target) {
     (start, target)
 }
 
+/// The base file `doc` with its start and target replaced, validated.
+pub fn with_task(
+    doc: &DocumentMut,
+    file: &str,
+    base: &Problem,
+    id: usize,
+    start: &[f64],
+    target: &Target,
+) -> Result<SampledTask, ProblemError> {
+    let mut d = doc.clone();
+    d["name"] = value(format!("{}-task-{id}", base.name));
+    d["task"]["start"] = value(array(start));
+    if let Some(t) = d["task"].as_table_mut() {
+        // Via points belong to the base task's path, not to a new one.
+        for key in [
+            "via_points",
+            "via_indices",
+            "target_position",
+            "target_joints",
+        ] {
+            t.remove(key);
+        }
+    }
+    match target {
+        Target::Position(p) => d["task"]["target_position"] = value(array(p)),
+        Target::Joints(q) => d["task"]["target_joints"] = value(array(q)),
+    }
+    let text = d.to_string();
+    let problem = crate::problem::parse(&text, &format!("{file} (task {id})"), &base.name)?;
+    Ok(SampledTask { id, problem, text })
+}
+
+/// The parsed base file.
+pub fn document(base_text: &str) -> Result<DocumentMut, TaskError> {
+    base_text
+        .parse()
+        .map_err(|e: toml_edit::TomlError| TaskError::Toml(e.to_string()))
+}
+
 /// Samples `count` tasks from `base` (its file text `base_text`, shown in
 /// errors as `file`), deterministically for `seed`. Task `i` depends only on
 /// the seed and `i`'s predecessors, so a shard draws the same tasks.
@@ -97,22 +136,9 @@ pub fn sample(
         let mut found = None;
         for _ in 0..MAX_DRAWS {
             let (start, target) = draw(base, &mut rng);
-            let mut d = doc.clone();
-            d["name"] = value(format!("{}-task-{id}", base.name));
-            d["task"]["start"] = value(array(&start));
-            match &target {
-                Target::Position(p) => d["task"]["target_position"] = value(array(p)),
-                Target::Joints(q) => d["task"]["target_joints"] = value(array(q)),
-            }
-            // Via points belong to the base task's path, not to a new one.
-            if let Some(t) = d["task"].as_table_mut() {
-                t.remove("via_points");
-                t.remove("via_indices");
-            }
-            let text = d.to_string();
-            match crate::problem::parse(&text, &format!("{file} (task {id})"), &base.name) {
-                Ok(problem) => {
-                    found = Some(SampledTask { id, problem, text });
+            match with_task(&doc, file, base, id, &start, &target) {
+                Ok(t) => {
+                    found = Some(t);
                     break;
                 }
                 Err(e) => last = Some(e),

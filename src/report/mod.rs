@@ -6,7 +6,7 @@
 mod figures;
 mod format;
 mod markdown;
-mod plot;
+pub(crate) mod plot;
 mod profile;
 mod summary;
 mod thesis;

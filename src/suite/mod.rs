@@ -16,7 +16,8 @@ mod store;
 
 pub use machine::{utc_timestamp, Machine};
 pub use run::{
-    converged, outcome_status, run_bench, BenchError, BenchPlan, PlannedProblem, Progress,
+    converged, current_commit, outcome_status, run_bench, BenchError, BenchPlan, PlannedProblem,
+    Progress,
 };
 pub use store::{
     load_bench, BenchData, LoadError, Manifest, ProblemEntry, ProblemRuns, RunOutcome, MANIFEST,

@@ -145,7 +145,7 @@ pub trait Progress {
 }
 
 /// The commit of the working tree, as `git describe --always --dirty`.
-fn current_commit() -> String {
+pub fn current_commit() -> String {
     std::process::Command::new("git")
         .args(["describe", "--always", "--dirty=+dirty", "--abbrev=12"])
         .output()

@@ -1,0 +1,343 @@
+//! `trajbench nefumop train` and `trajbench nefumop plan`.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Args, Subcommand};
+use trajbench::ocp::Target;
+use trajbench::online::clustering::ClusteringSettings;
+use trajbench::online::plan::plan;
+use trajbench::online::tasks::{document, with_task};
+use trajbench::online::train::{train, Dataset, Model, TrainSettings};
+use trajbench::robot::Robot;
+
+use super::check::{load, report_problem_error};
+use super::EXIT_FAILURE;
+
+#[derive(Debug, Args)]
+pub struct NefumopArgs {
+    #[command(subcommand)]
+    pub command: NefumopCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum NefumopCommand {
+    /// Train the neuro-fuzzy planner on a dataset (`trajbench dataset`):
+    /// every tenth task is held out for testing; subtractive clustering
+    /// makes the rules; the hybrid rule (least squares for the consequents,
+    /// Levenberg–Marquardt for the memberships) trains them. Prints the RMS
+    /// errors per epoch.
+    Train {
+        /// The dataset (CSV).
+        data: PathBuf,
+        /// Where to write the model (JSON).
+        #[arg(long, default_value = "model.json")]
+        out: PathBuf,
+        /// Training epochs.
+        #[arg(long, default_value_t = 20)]
+        epochs: usize,
+        /// Clustering radius r_a (unit hypercube).
+        #[arg(long, default_value_t = ClusteringSettings::default().radius)]
+        radius: f64,
+        /// The most rules kept (centres of highest potential).
+        #[arg(long, default_value_t = 30)]
+        max_rules: usize,
+    },
+    /// Plan a motion with a trained model from `--from` to `--to` (end
+    /// effector positions, m) under a problem's robot, grid and limits, and
+    /// print it in the JSON schema of a solve, with the final position
+    /// error, the worst violation, time and energy.
+    Plan {
+        /// The model (JSON) written by `nefumop train`.
+        model: PathBuf,
+        /// The base problem file (robot, grid, limits, cost).
+        #[arg(long)]
+        problem: PathBuf,
+        /// Start position `x,y` (m); the arm's start posture keeps the base
+        /// start's orientation and elbow.
+        #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+        from: [f64; 2],
+        /// Target position `x,y` (m).
+        #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+        to: [f64; 2],
+        /// Also write the JSON to this file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Write the evaluation report: RMS errors on the training, test and
+    /// 5 %-perturbed test rows beside the thesis's tables, training and
+    /// query times, and every held-out task (every tenth) planned online
+    /// and solved offline. Give the same base, `--tasks` and `--seed` as
+    /// the `dataset` run.
+    Evaluate {
+        /// The model (JSON).
+        model: PathBuf,
+        /// The dataset it was trained on.
+        #[arg(long)]
+        data: PathBuf,
+        /// The dataset's base problem file.
+        #[arg(long)]
+        problem: PathBuf,
+        /// The dataset's `--tasks`.
+        #[arg(long, default_value_t = 100)]
+        tasks: usize,
+        /// The dataset's `--seed`.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The backend that solves the held-out tasks offline.
+        #[arg(long, value_enum, default_value = "ald")]
+        solver: trajbench::suite::SolverName,
+        /// The report's folder (`report.md`, `rms.svg`, `evaluation.json`).
+        #[arg(long, default_value = "reports/online")]
+        out: PathBuf,
+    },
+}
+
+fn parse_point(s: &str) -> Result<[f64; 2], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("'{s}': expected x,y in metres"))
+        })
+        .collect::<Result<_, _>>()?;
+    match v.as_slice() {
+        [x, y] if x.is_finite() && y.is_finite() => Ok([*x, *y]),
+        _ => Err(format!("'{s}': expected two finite numbers x,y")),
+    }
+}
+
+pub(super) fn run(args: &NefumopArgs) -> ExitCode {
+    match &args.command {
+        NefumopCommand::Train {
+            data,
+            out,
+            epochs,
+            radius,
+            max_rules,
+        } => {
+            let settings = TrainSettings {
+                clustering: ClusteringSettings {
+                    radius: *radius,
+                    ..Default::default()
+                },
+                epochs: *epochs,
+                max_rules: (*max_rules).max(1),
+                ..Default::default()
+            };
+            let result = Dataset::read(data).and_then(|d| train(&d, &settings));
+            let model = match result {
+                Ok(m) => m,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(EXIT_FAILURE);
+                }
+            };
+            println!(
+                "{} rules ({} found by clustering), {} training rows, {} test rows, {:.3} s",
+                model.network.rules.len(),
+                model.clusters_found,
+                model.train_rows,
+                model.test_rows,
+                model.training_seconds
+            );
+            println!("epoch  train RMS   test RMS   (unit-hypercube outputs)");
+            for e in &model.history {
+                println!("{:>5}  {:.4e}  {:.4e}", e.epoch, e.train_rms, e.test_rms);
+            }
+            let json = serde_json::to_string_pretty(&model).expect("serializable");
+            if let Err(e) = std::fs::write(out, json) {
+                eprintln!("error: cannot write {}: {e}", out.display());
+                return ExitCode::from(EXIT_FAILURE);
+            }
+            ExitCode::SUCCESS
+        }
+        NefumopCommand::Plan {
+            model,
+            problem,
+            from,
+            to,
+            out,
+        } => plan_cmd(model, problem, *from, *to, out.as_ref()),
+        NefumopCommand::Evaluate {
+            model,
+            data,
+            problem,
+            tasks,
+            seed,
+            solver,
+            out,
+        } => evaluate_cmd(model, data, problem, *tasks, *seed, *solver, out),
+    }
+}
+
+fn read_model(path: &Path) -> Result<Model, String> {
+    std::fs::read_to_string(path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+        .map_err(|e| format!("{}: not a model: {e}", path.display()))
+}
+
+fn evaluate_cmd(
+    model: &Path,
+    data: &Path,
+    problem: &Path,
+    tasks: usize,
+    seed: u64,
+    solver: trajbench::suite::SolverName,
+    out: &Path,
+) -> ExitCode {
+    let fail = |msg: String| {
+        eprintln!("error: {msg}");
+        ExitCode::from(EXIT_FAILURE)
+    };
+    let model = match read_model(model) {
+        Ok(m) => m,
+        Err(e) => return fail(e),
+    };
+    let data_set = match Dataset::read(data) {
+        Ok(d) => d,
+        Err(e) => return fail(e),
+    };
+    let base = match load(problem, false) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    let text = match std::fs::read_to_string(problem) {
+        Ok(t) => t,
+        Err(e) => return fail(format!("{}: {e}", problem.display())),
+    };
+    let all = match trajbench::online::tasks::sample(
+        &text,
+        &problem.display().to_string(),
+        &base,
+        tasks,
+        seed,
+    ) {
+        Ok(t) => t,
+        Err(e) => return fail(e.to_string()),
+    };
+    // The held-out tasks, checked against the dataset's own rows.
+    let mut held = Vec::new();
+    for t in all.into_iter().filter(|t| Dataset::is_test_task(t.id)) {
+        let Some(i) = data_set.task.iter().position(|&k| k == t.id) else {
+            continue; // a failed task: listed in the dataset's failures file
+        };
+        let target = match &t.problem.task.target {
+            Target::Position(p) => *p,
+            Target::Joints(q) => t.problem.robot.end_effector(q),
+        };
+        if data_set.inputs[i][4..6] != target[..] {
+            return fail(format!(
+                "task {}: the dataset's target differs from the one --tasks {tasks} --seed {seed} draws from {}; give the dataset's own settings",
+                t.id,
+                problem.display()
+            ));
+        }
+        held.push(t);
+    }
+    let eval = match trajbench::online::evaluate::evaluate(&model, &data_set, &held, solver) {
+        Ok(e) => e,
+        Err(e) => return fail(e),
+    };
+    let command = format!(
+        "trajbench nefumop evaluate <model> --data <data> --problem {} --tasks {tasks} --seed {seed}",
+        problem.display()
+    );
+    let md = trajbench::online::evaluate::markdown(&eval, &model, &command);
+    let svg = trajbench::online::evaluate::rms_figure(&model);
+    let files = [
+        (out.join("report.md"), Ok(md)),
+        (out.join("rms.svg"), svg),
+        (
+            out.join("evaluation.json"),
+            Ok(serde_json::to_string_pretty(&eval).expect("serializable")),
+        ),
+    ];
+    if let Err(e) = std::fs::create_dir_all(out) {
+        return fail(format!("{}: {e}", out.display()));
+    }
+    for (path, content) in files {
+        let content = match content {
+            Ok(c) => c,
+            Err(e) => return fail(format!("{}: {e}", path.display())),
+        };
+        if let Err(e) = std::fs::write(&path, content) {
+            return fail(format!("cannot write {}: {e}", path.display()));
+        }
+    }
+    eprintln!("wrote {}", out.join("report.md").display());
+    ExitCode::SUCCESS
+}
+
+fn plan_cmd(
+    model: &Path,
+    problem: &Path,
+    from: [f64; 2],
+    to: [f64; 2],
+    out: Option<&PathBuf>,
+) -> ExitCode {
+    let fail = |msg: String| {
+        eprintln!("error: {msg}");
+        ExitCode::from(EXIT_FAILURE)
+    };
+    let model = match read_model(model) {
+        Ok(m) => m,
+        Err(e) => return fail(e),
+    };
+    let base = match load(problem, false) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    let start = match &base.robot {
+        Robot::Parallel(_) => Some(from.to_vec()),
+        Robot::Serial(arm) => {
+            let s = &base.task.start;
+            let elbow = if s.get(1).copied().unwrap_or(0.0) < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            arm.inverse_kinematics(from, s.iter().sum(), elbow)
+        }
+    };
+    let Some(start) = start else {
+        return fail(format!(
+            "--from ({}, {}) m is out of the arm's reach",
+            from[0], from[1]
+        ));
+    };
+    let text = match std::fs::read_to_string(problem) {
+        Ok(t) => t,
+        Err(e) => return fail(format!("{}: {e}", problem.display())),
+    };
+    let doc = match document(&text) {
+        Ok(d) => d,
+        Err(e) => return fail(e.to_string()),
+    };
+    let task = match with_task(
+        &doc,
+        &problem.display().to_string(),
+        &base,
+        0,
+        &start,
+        &Target::Position(to),
+    ) {
+        Ok(t) => t,
+        Err(e) => return report_problem_error(&e, false),
+    };
+    match plan(&model, &task.problem) {
+        Ok(r) => {
+            let json = serde_json::to_string_pretty(&r).expect("serializable");
+            if let Some(o) = out {
+                if let Err(e) = std::fs::write(o, &json) {
+                    return fail(format!("cannot write {}: {e}", o.display()));
+                }
+            }
+            println!("{json}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(e),
+    }
+}

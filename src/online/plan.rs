@@ -1,0 +1,156 @@
+//! Planning online with a trained model: from the start at rest, query the
+//! network for `(τ_k, h_k)` at each sample, turn the effort into the step's
+//! acceleration with the robot model (`τ = ID(q, q̇, v)` is affine in `v`),
+//! and step the double integrator of the transcription (T4.54). The plan is
+//! then judged like any point of the problem: the same summary, the same
+//! trajectory schema as a solve.
+
+use std::time::Instant;
+
+use num_dual::Dual64;
+use serde::Serialize;
+use trajbench_solvers::Nlp;
+
+use super::train::{Model, N_INPUTS};
+use crate::metrics::summarize;
+use crate::ocp::{Problem, Target};
+use crate::solve::SavedViolation;
+use crate::trajectory::Trajectory;
+use crate::transcription::{Family, SingleShooting};
+
+/// A planned trajectory and what it is worth.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanReport {
+    pub problem: String,
+    pub solver: &'static str,
+    pub objective: f64,
+    pub total_time: f64,
+    pub energy: f64,
+    /// `‖p(q_N) − p_T‖` (m).
+    pub final_position_error: f64,
+    /// Worst scaled violation of any row or bound.
+    pub max_violation: f64,
+    pub violations: Vec<SavedViolation>,
+    /// Mean wall time of one network query plus one step (s).
+    pub query_time_per_step_s: f64,
+    pub w: Vec<f64>,
+    pub trajectory: Trajectory,
+}
+
+/// Solves `a v = r` (small dense, partial pivoting); `None` if singular.
+fn solve_dense(mut a: Vec<f64>, mut r: Vec<f64>, n: usize) -> Option<Vec<f64>> {
+    for c in 0..n {
+        let p = (c..n).max_by(|&i, &j| a[i * n + c].abs().total_cmp(&a[j * n + c].abs()))?;
+        if a[p * n + c].abs() < 1e-14 {
+            return None;
+        }
+        for k in 0..n {
+            a.swap(c * n + k, p * n + k);
+        }
+        r.swap(c, p);
+        for i in c + 1..n {
+            let f = a[i * n + c] / a[c * n + c];
+            for k in c..n {
+                a[i * n + k] -= f * a[c * n + k];
+            }
+            r[i] -= f * r[c];
+        }
+    }
+    for c in (0..n).rev() {
+        let s: f64 = (c + 1..n).map(|k| a[c * n + k] * r[k]).sum();
+        r[c] = (r[c] - s) / a[c * n + c];
+    }
+    Some(r)
+}
+
+/// Plans `problem` (its start, target, grid and limits) with `model`.
+pub fn plan(model: &Model, problem: &Problem) -> Result<PlanReport, String> {
+    let robot = &problem.robot;
+    let n = robot.dof();
+    if model.n_actuators != robot.n_actuators() {
+        return Err(format!(
+            "the model has {} actuators, the problem's robot {}",
+            model.n_actuators,
+            robot.n_actuators()
+        ));
+    }
+    let nlp = SingleShooting::new(problem).map_err(|e| e.to_string())?;
+    let layout = nlp.layout();
+    let target = match &problem.task.target {
+        Target::Position(p) => *p,
+        Target::Joints(q) => robot.end_effector(q),
+    };
+    let (lo, hi) = (nlp.lower_bounds().to_vec(), nlp.upper_bounds().to_vec());
+    let mut w = nlp.initial_point();
+    let mut q = problem.task.start.clone();
+    let mut qd = vec![0.0; n];
+    let mut out = vec![0.0; n + 1];
+    let zeros = vec![0.0; n];
+    let t0 = Instant::now();
+    for k in 0..layout.steps {
+        let qq: Vec<Dual64> = q
+            .iter()
+            .zip(&qd)
+            .map(|(&a, &b)| Dual64::new(a, b))
+            .collect();
+        let p = robot.end_effector(&qq);
+        let x: [f64; N_INPUTS] = [p[0].re, p[1].re, p[0].eps, p[1].eps, target[0], target[1]];
+        model.query(&x, &mut out);
+        let mut tau = out[..n].to_vec();
+        if let Some(lim) = &problem.limits.effort {
+            for j in 0..n {
+                tau[j] = tau[j].clamp(lim.min[j], lim.max[j]);
+            }
+        }
+        let hc = layout.h_col(k);
+        let h = out[n].clamp(lo[hc], hi[hc]);
+        // τ = A v + b with b = ID(q, q̇, 0) and A's columns ID(q, q̇, e_i) − b.
+        let mut b = vec![0.0; n];
+        robot.inverse_dynamics(&q, &qd, &zeros, &mut b);
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            let mut e = zeros.clone();
+            e[i] = 1.0;
+            let mut col = vec![0.0; n];
+            robot.inverse_dynamics(&q, &qd, &e, &mut col);
+            for r in 0..n {
+                a[r * n + i] = col[r] - b[r];
+            }
+        }
+        let rhs: Vec<f64> = (0..n).map(|r| tau[r] - b[r]).collect();
+        let v = solve_dense(a, rhs, n)
+            .ok_or(format!("the robot's inertia is singular at sample {k}"))?;
+        for j in 0..n {
+            let c = layout.v_col(k, j);
+            let vj = v[j].clamp(lo[c], hi[c]);
+            w[c] = vj;
+            q[j] += h * qd[j] + 0.5 * h * h * vj;
+            qd[j] += h * vj;
+        }
+        w[hc] = h;
+    }
+    let per_step = t0.elapsed().as_secs_f64() / layout.steps as f64;
+    let summary = summarize(&nlp, &w).map_err(|e| format!("the plan cannot be evaluated: {e}"))?;
+    let trajectory = Trajectory::of(&nlp, &w).map_err(|e| e.to_string())?;
+    let end = trajectory.ee.last().copied().unwrap_or([f64::NAN; 2]);
+    let final_position_error = (end[0] - target[0]).hypot(end[1] - target[1]);
+    let violations = summary
+        .violations
+        .iter()
+        .filter(|v| v.family != Family::AccelerationBound || v.scaled > 0.0)
+        .map(SavedViolation::from)
+        .collect();
+    Ok(PlanReport {
+        problem: problem.name.clone(),
+        solver: "nefumop",
+        objective: summary.objective,
+        total_time: summary.total_time,
+        energy: summary.energy,
+        final_position_error,
+        max_violation: summary.max_violation,
+        violations,
+        query_time_per_step_s: per_step,
+        w,
+        trajectory,
+    })
+}

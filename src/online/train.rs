@@ -1,0 +1,236 @@
+//! Training the online planner: read a dataset, split it 90/10 by task,
+//! cluster, initialize the network and train it by the hybrid rule
+//! (FORMULATION §5), recording the RMS errors per epoch.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::clustering::{subtractive, ClusteringSettings};
+use super::rng::SplitMix64;
+use super::tsukamoto::{Network, Scaling};
+
+/// Columns of the inputs: `p, ṗ, p_T`.
+pub const N_INPUTS: usize = 6;
+
+/// A dataset read back: per row, task id, inputs and outputs `(τ, h)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    pub n_actuators: usize,
+    pub task: Vec<usize>,
+    pub inputs: Vec<Vec<f64>>,
+    pub outputs: Vec<Vec<f64>>,
+}
+
+impl Dataset {
+    /// Reads a file written by `trajbench dataset`; errors name the line.
+    pub fn read(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut lines = text.lines();
+        let head = lines
+            .next()
+            .ok_or(format!("{}: empty file", path.display()))?;
+        let cols: Vec<&str> = head.split(',').collect();
+        let n_actuators = cols.iter().filter(|c| c.starts_with("tau")).count();
+        if n_actuators == 0
+            || cols.len() != 2 + N_INPUTS + n_actuators + 1
+            || cols.last() != Some(&"h")
+        {
+            return Err(format!(
+                "{}:1: not a trajbench dataset header: {head}",
+                path.display()
+            ));
+        }
+        let mut d = Dataset {
+            n_actuators,
+            task: Vec::new(),
+            inputs: Vec::new(),
+            outputs: Vec::new(),
+        };
+        for (i, l) in lines.enumerate() {
+            let v: Result<Vec<f64>, _> = l.split(',').map(str::parse::<f64>).collect();
+            let v = v.map_err(|e| format!("{}:{}: {e}", path.display(), i + 2))?;
+            if v.len() != cols.len() || v.iter().any(|x| !x.is_finite()) {
+                return Err(format!(
+                    "{}:{}: expected {} finite numbers",
+                    path.display(),
+                    i + 2,
+                    cols.len()
+                ));
+            }
+            d.task.push(v[0] as usize);
+            d.inputs.push(v[2..2 + N_INPUTS].to_vec());
+            d.outputs.push(v[2 + N_INPUTS..].to_vec());
+        }
+        if d.task.is_empty() {
+            return Err(format!("{}: no rows", path.display()));
+        }
+        Ok(d)
+    }
+
+    /// Whether task `id` is held out for testing: every tenth task.
+    pub fn is_test_task(id: usize) -> bool {
+        id % 10 == 9
+    }
+}
+
+/// Settings of training.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainSettings {
+    pub clustering: ClusteringSettings,
+    /// Hybrid epochs (one LM step on the premises, then least squares).
+    pub epochs: usize,
+    /// Ridge of the consequents' least squares.
+    pub ridge: f64,
+    /// At most this many rules (the centres of highest potential).
+    pub max_rules: usize,
+}
+
+impl Default for TrainSettings {
+    fn default() -> Self {
+        Self {
+            clustering: ClusteringSettings::default(),
+            epochs: 20,
+            ridge: 1e-8,
+            max_rules: 30,
+        }
+    }
+}
+
+/// One epoch's errors (unit-hypercube outputs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Epoch {
+    pub epoch: usize,
+    pub train_rms: f64,
+    pub test_rms: f64,
+}
+
+/// A trained planner.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Model {
+    pub network: Network,
+    pub inputs: Scaling,
+    pub outputs: Scaling,
+    pub n_actuators: usize,
+    pub settings: TrainSettings,
+    pub train_rows: usize,
+    pub test_rows: usize,
+    /// Rules that clustering found before `max_rules` was applied.
+    pub clusters_found: usize,
+    pub history: Vec<Epoch>,
+    pub training_seconds: f64,
+}
+
+impl Model {
+    /// The outputs `(τ, h)` at the physical inputs `x`.
+    pub fn query(&self, x: &[f64], out: &mut [f64]) {
+        let z = self.inputs.to_unit(x);
+        let mut o = vec![0.0; out.len()];
+        self.network.eval(&z, &mut o);
+        out.copy_from_slice(&self.outputs.from_unit(&o));
+    }
+}
+
+/// RMS error of the network over rows already in unit coordinates.
+pub fn rms(net: &Network, xs: &[Vec<f64>], ys: &[Vec<f64>]) -> f64 {
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    let l = net.loss(xs, ys);
+    (2.0 * l / (xs.len() * net.n_outputs) as f64).sqrt()
+}
+
+/// The inputs (unit coordinates) moved by `U(−fraction, fraction)` each.
+pub fn perturbed(xs: &[Vec<f64>], fraction: f64, seed: u64) -> Vec<Vec<f64>> {
+    let mut r = SplitMix64::new(seed);
+    xs.iter()
+        .map(|x| x.iter().map(|v| v + r.range(-fraction, fraction)).collect())
+        .collect()
+}
+
+/// The rows of `d` split into training and test sets, in unit coordinates.
+pub struct Split {
+    pub train_x: Vec<Vec<f64>>,
+    pub train_y: Vec<Vec<f64>>,
+    pub test_x: Vec<Vec<f64>>,
+    pub test_y: Vec<Vec<f64>>,
+}
+
+/// Splits and scales with the training rows' ranges.
+pub fn split(d: &Dataset) -> (Split, Scaling, Scaling) {
+    let train: Vec<usize> = (0..d.task.len())
+        .filter(|&i| !Dataset::is_test_task(d.task[i]))
+        .collect();
+    let test: Vec<usize> = (0..d.task.len())
+        .filter(|&i| Dataset::is_test_task(d.task[i]))
+        .collect();
+    let pick =
+        |idx: &[usize], v: &[Vec<f64>]| idx.iter().map(|&i| v[i].clone()).collect::<Vec<_>>();
+    let (tx, ty) = (pick(&train, &d.inputs), pick(&train, &d.outputs));
+    let si = Scaling::fit(&tx);
+    let so = Scaling::fit(&ty);
+    let unit = |s: &Scaling, v: Vec<Vec<f64>>| v.iter().map(|r| s.to_unit(r)).collect::<Vec<_>>();
+    let split = Split {
+        train_x: unit(&si, tx),
+        train_y: unit(&so, ty),
+        test_x: unit(&si, pick(&test, &d.inputs)),
+        test_y: unit(&so, pick(&test, &d.outputs)),
+    };
+    (split, si, so)
+}
+
+/// Trains a model on `d`.
+pub fn train(d: &Dataset, settings: &TrainSettings) -> Result<Model, String> {
+    settings.clustering.validate()?;
+    let t0 = std::time::Instant::now();
+    let (s, si, so) = split(d);
+    if s.train_x.is_empty() {
+        return Err("no training rows (every task is a test task)".into());
+    }
+    // Clustering on joint input–output rows (FORMULATION §5).
+    let joint: Vec<Vec<f64>> = s
+        .train_x
+        .iter()
+        .zip(&s.train_y)
+        .map(|(x, y)| x.iter().chain(y).copied().collect())
+        .collect();
+    let centres = subtractive(&joint, &settings.clustering)?;
+    let found = centres.len();
+    let a: Vec<Vec<f64>> = centres
+        .iter()
+        .take(settings.max_rules)
+        .map(|&i| s.train_x[i].clone())
+        .collect();
+    // b = r_a (max − min)/√8 per input; the unit box has max − min = 1.
+    let width = settings.clustering.radius / 8f64.sqrt();
+    let n_out = d.n_actuators + 1;
+    let mut net = Network::new(a, vec![width; N_INPUTS], n_out);
+    net.fit_consequents(&s.train_x, &s.train_y, settings.ridge)?;
+    let mut history = vec![Epoch {
+        epoch: 0,
+        train_rms: rms(&net, &s.train_x, &s.train_y),
+        test_rms: rms(&net, &s.test_x, &s.test_y),
+    }];
+    let mut mu = 1e-2;
+    for epoch in 1..=settings.epochs {
+        mu = net.premise_step(&s.train_x, &s.train_y, mu).0;
+        net.fit_consequents(&s.train_x, &s.train_y, settings.ridge)?;
+        history.push(Epoch {
+            epoch,
+            train_rms: rms(&net, &s.train_x, &s.train_y),
+            test_rms: rms(&net, &s.test_x, &s.test_y),
+        });
+    }
+    Ok(Model {
+        network: net,
+        inputs: si,
+        outputs: so,
+        n_actuators: d.n_actuators,
+        settings: settings.clone(),
+        train_rows: s.train_x.len(),
+        test_rows: s.test_x.len(),
+        clusters_found: found,
+        history,
+        training_seconds: t0.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,134 @@
+//! The online planner end to end on the manipulator (fast solves): a
+//! dataset, training, a plan in the solve's trajectory schema, and the
+//! evaluation report.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn problem() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line-n10.toml")
+}
+
+fn run(args: &[&str]) -> std::process::Output {
+    let o = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+#[test]
+fn dataset_train_plan_and_evaluate_work_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data.csv");
+    let model = dir.path().join("model.json");
+    let p = problem();
+    let p = p.to_str().unwrap();
+    run(&[
+        "dataset",
+        p,
+        "--tasks",
+        "20",
+        "--seed",
+        "3",
+        "--out",
+        data.to_str().unwrap(),
+    ]);
+    let out = run(&[
+        "nefumop",
+        "train",
+        data.to_str().unwrap(),
+        "--out",
+        model.to_str().unwrap(),
+        "--epochs",
+        "5",
+    ]);
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("epoch"), "{table}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    let history = m["history"].as_array().unwrap();
+    assert_eq!(history.len(), 6);
+    let first = history[0]["train_rms"].as_f64().unwrap();
+    let last = history[5]["train_rms"].as_f64().unwrap();
+    assert!(
+        last <= first,
+        "training must not raise the training error: {first} → {last}"
+    );
+    assert!(last < 0.2, "the network fits the data: RMS {last}");
+
+    let plan = run(&[
+        "nefumop",
+        "plan",
+        model.to_str().unwrap(),
+        "--problem",
+        p,
+        "--from",
+        "-0.6,-1.0",
+        "--to",
+        "0.5,-1.5",
+    ]);
+    let r: serde_json::Value = serde_json::from_slice(&plan.stdout).unwrap();
+    let t = &r["trajectory"];
+    for key in ["t", "q", "qd", "v", "tau", "tau_end", "h", "ee"] {
+        assert!(t[key].is_array(), "trajectory field {key}");
+    }
+    assert_eq!(t["h"].as_array().unwrap().len(), 10);
+    let start = &t["ee"][0];
+    assert!(
+        (start[0].as_f64().unwrap() + 0.6).abs() < 1e-12
+            && (start[1].as_f64().unwrap() + 1.0).abs() < 1e-12
+    );
+    assert!(r["final_position_error"].as_f64().unwrap().is_finite());
+
+    let report = dir.path().join("report");
+    run(&[
+        "nefumop",
+        "evaluate",
+        model.to_str().unwrap(),
+        "--data",
+        data.to_str().unwrap(),
+        "--problem",
+        p,
+        "--tasks",
+        "20",
+        "--seed",
+        "3",
+        "--out",
+        report.to_str().unwrap(),
+    ]);
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(md.contains("Tables 5.3/5.4"), "{md}");
+    assert!(
+        md.contains("\n| 9 |") || md.contains("\n| 19 |"),
+        "a held-out task row: {md}"
+    );
+    assert!(report.join("rms.svg").is_file());
+
+    // A wrong seed is caught: its held-out targets differ from the data's.
+    let o = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .args([
+            "nefumop",
+            "evaluate",
+            model.to_str().unwrap(),
+            "--data",
+            data.to_str().unwrap(),
+            "--problem",
+            p,
+            "--tasks",
+            "20",
+            "--seed",
+            "4",
+            "--out",
+        ])
+        .arg(dir.path().join("wrong"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("give the dataset's own settings"));
+}
