@@ -144,17 +144,10 @@ pub trait Progress {
     fn run_finished(&mut self, key: &str, solver: SolverName, run: usize, outcome: &RunOutcome);
 }
 
-/// The commit of the working tree, as `git describe --always --dirty`.
+/// The commit the binary was built from (`git describe --always --dirty`
+/// at build time, see `build.rs`): the code that computes a report's numbers.
 pub fn current_commit() -> String {
-    std::process::Command::new("git")
-        .args(["describe", "--always", "--dirty=+dirty", "--abbrev=12"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .and_then(|o| String::from_utf8(o.stdout).ok())
-        .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
-        .unwrap_or_else(|| "unknown".to_string())
+    env!("TRAJBENCH_COMMIT").to_string()
 }
 
 /// Prepares `dir`: creates it, or empties what an earlier bench wrote in it.

@@ -16,8 +16,8 @@ pub const MANIFEST: &str = "manifest.json";
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
     pub trajbench_version: String,
-    /// `git describe`-style commit of the working tree (`+dirty` when it
-    /// had uncommitted changes), or `unknown`.
+    /// The commit the binary was built from (`git describe`, `+dirty` when
+    /// the tree had uncommitted changes), or `unknown`.
     pub commit: String,
     /// When the bench started.
     pub date: String,
