@@ -14,7 +14,14 @@ fn main() {
         .filter(|s| !s.is_empty())
         .unwrap_or_else(|| "unknown".to_string());
     println!("cargo:rustc-env=TRAJBENCH_COMMIT={commit}");
-    for path in [".git/HEAD", ".git/index", ".git/refs", "src", "solvers/src", "Cargo.toml"] {
+    for path in [
+        ".git/HEAD",
+        ".git/index",
+        ".git/refs",
+        "src",
+        "solvers/src",
+        "Cargo.toml",
+    ] {
         println!("cargo:rerun-if-changed={path}");
     }
 }

@@ -273,9 +273,21 @@ impl Network {
                 }
             }
         }
-        let g = jm.transpose() * &jm;
+        // Only the lower half of the symmetric JᵀJ: half the flops.
+        let mut g = faer::Mat::<f64>::zeros(p, p);
+        faer::linalg::matmul::triangular::matmul(
+            g.as_mut(),
+            faer::linalg::matmul::triangular::BlockStructure::TriangularLower,
+            faer::Accum::Replace,
+            jm.transpose(),
+            faer::linalg::matmul::triangular::BlockStructure::Rectangular,
+            jm.as_ref(),
+            faer::linalg::matmul::triangular::BlockStructure::Rectangular,
+            1.0,
+            faer::Par::rayon(0),
+        );
         let gr = jm.transpose() * &r;
-        let jtj = DMatrix::<f64>::from_fn(p, p, |i, j| g[(i, j)]);
+        let jtj = DMatrix::<f64>::from_fn(p, p, |i, j| if i >= j { g[(i, j)] } else { g[(j, i)] });
         let jtr = DVector::<f64>::from_fn(p, |i, _| gr[(i, 0)]);
         let before = self.loss(xs, ys);
         let mut mu = mu;
