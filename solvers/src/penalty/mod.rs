@@ -2,19 +2,24 @@
 //! argues against (its §4.3). Each subproblem
 //!
 //! ```text
-//!     min  f + (ρ/2) (‖c‖² + ‖max(g, 0)‖² + ‖max(lo − w, 0)‖² + ‖max(w − hi, 0)‖²)
+//!     min  f(P(w)) + (ρ/2) (‖c(P(w))‖² + ‖max(g(P(w)), 0)‖² + ‖w − P(w)‖²)
 //! ```
+//!
+//! with `P` the projection onto the simple bounds.
 //!
 //! is minimized by argmin's L-BFGS with a More–Thuente line search, warm
 //! started; `ρ` grows geometrically until the primal tolerance or `ρ_max`.
 //!
-//! The simple bounds are penalty terms too, not a reparametrization:
-//! argmin's L-BFGS has no bounds, and a smooth map such as
-//! `w = lo + (hi − lo)(1 + sin u)/2` would make every bound a flat point
-//! where the gradient vanishes, and change the conditioning the comparison
-//! is about. The multipliers for the common KKT evaluator are the
-//! first-order estimates `λ = ρc`, `μ = ρ max(g, 0)`, `z = ρ × bound
-//! violation`.
+//! The simple bounds are a penalty on the distance to the box, while the
+//! model is evaluated at the projected point: argmin's L-BFGS has no
+//! bounds; a plain penalty `‖max(lo − w, 0)‖²` lets the model see points
+//! outside its domain, where the transcription's objective is unbounded
+//! below (negative step lengths make the energy `∝ h·τ² ∝ 1/h³` fall
+//! without limit — the first version ended at negative total times); and a
+//! smooth map such as `w = lo + (hi − lo)(1 + sin u)/2` would make every
+//! bound a flat point where the gradient vanishes. The multipliers for the
+//! common KKT evaluator are the first-order estimates `λ = ρc`,
+//! `μ = ρ max(g, 0)`, `z = ρ(w − P(w))`.
 
 pub mod settings;
 mod trace;
@@ -42,6 +47,8 @@ struct Scratch {
     g: Vec<f64>,
     yc: Vec<f64>,
     yg: Vec<f64>,
+    /// The point projected into the bounds.
+    wp: Vec<f64>,
 }
 
 /// The penalty function of one subproblem, as argmin sees it.
@@ -65,6 +72,7 @@ impl PenaltyProblem<'_> {
                 g: vec![0.0; d.n_ineq],
                 yc: vec![0.0; d.n_eq],
                 yg: vec![0.0; d.n_ineq],
+                wp: vec![0.0; d.n_vars],
             }),
         }
     }
@@ -76,15 +84,17 @@ impl CostFunction for PenaltyProblem<'_> {
 
     fn cost(&self, w: &Self::Param) -> Result<f64, argmin::core::Error> {
         let mut s = self.scratch.borrow_mut();
-        let Scratch { c, g, .. } = &mut *s;
-        let f = self.nlp.objective(w)?;
-        self.nlp.constraints(w, c, g)?;
+        let Scratch { c, g, wp, .. } = &mut *s;
         let (lo, hi) = (self.nlp.lower_bounds(), self.nlp.upper_bounds());
-        let mut p: f64 = c.iter().map(|v| v * v).sum::<f64>()
-            + g.iter().map(|v| v.max(0.0).powi(2)).sum::<f64>();
+        let mut p = 0.0;
         for j in 0..w.len() {
-            p += (lo[j] - w[j]).max(0.0).powi(2) + (w[j] - hi[j]).max(0.0).powi(2);
+            wp[j] = w[j].clamp(lo[j], hi[j]);
+            p += (w[j] - wp[j]).powi(2);
         }
+        let f = self.nlp.objective(wp)?;
+        self.nlp.constraints(wp, c, g)?;
+        p += c.iter().map(|v| v * v).sum::<f64>()
+            + g.iter().map(|v| v.max(0.0).powi(2)).sum::<f64>();
         let v = (f + 0.5 * self.rho * p) / self.scale;
         if !v.is_finite() {
             return Err(argmin::core::Error::msg(
@@ -101,8 +111,12 @@ impl Gradient for PenaltyProblem<'_> {
 
     fn gradient(&self, w: &Self::Param) -> Result<Vec<f64>, argmin::core::Error> {
         let mut s = self.scratch.borrow_mut();
-        let Scratch { c, g, yc, yg } = &mut *s;
-        self.nlp.constraints(w, c, g)?;
+        let Scratch { c, g, yc, yg, wp } = &mut *s;
+        let (lo, hi) = (self.nlp.lower_bounds(), self.nlp.upper_bounds());
+        for j in 0..w.len() {
+            wp[j] = w[j].clamp(lo[j], hi[j]);
+        }
+        self.nlp.constraints(wp, c, g)?;
         for i in 0..c.len() {
             yc[i] = self.rho * c[i];
         }
@@ -110,38 +124,49 @@ impl Gradient for PenaltyProblem<'_> {
             yg[i] = self.rho * g[i].max(0.0);
         }
         let mut out = vec![0.0; w.len()];
-        self.nlp.lagrangian_gradient(w, 1.0, yc, yg, &mut out)?;
-        let (lo, hi) = (self.nlp.lower_bounds(), self.nlp.upper_bounds());
+        self.nlp.lagrangian_gradient(wp, 1.0, yc, yg, &mut out)?;
         for j in 0..w.len() {
-            out[j] += self.rho * ((w[j] - hi[j]).max(0.0) - (lo[j] - w[j]).max(0.0));
+            // Beyond a bound the model sees the bound: only the distance
+            // term moves the variable.
+            if w[j] != wp[j] {
+                out[j] = 0.0;
+            }
+            out[j] += self.rho * (w[j] - wp[j]);
             out[j] /= self.scale;
         }
         Ok(out)
     }
 }
 
-/// The first-order multiplier estimates at `w` for penalty `ρ`.
-fn estimates(nlp: &dyn Nlp, w: &[f64], rho: f64) -> Result<Multipliers, crate::EvalError> {
+/// The point the model sees, `P(w)` (`w` projected into the bounds), and
+/// the first-order multiplier estimates there for penalty `ρ`:
+/// `λ = ρc(P(w))`, `μ = ρ max(g(P(w)), 0)`, `z = ρ × (w − P(w))` split by sign.
+fn estimates(
+    nlp: &dyn Nlp,
+    w: &[f64],
+    rho: f64,
+) -> Result<(Vec<f64>, Multipliers), crate::EvalError> {
     let d = nlp.dims();
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    let wp: Vec<f64> = (0..d.n_vars).map(|j| w[j].clamp(lo[j], hi[j])).collect();
     let mut m = Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq);
     let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
-    nlp.constraints(w, &mut c, &mut g)?;
+    nlp.constraints(&wp, &mut c, &mut g)?;
     for i in 0..d.n_eq {
         m.lambda[i] = rho * c[i];
     }
     for i in 0..d.n_ineq {
         m.mu[i] = rho * g[i].max(0.0);
     }
-    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
     for j in 0..d.n_vars {
-        m.z_lo[j] = rho * (lo[j] - w[j]).max(0.0);
-        m.z_hi[j] = rho * (w[j] - hi[j]).max(0.0);
+        m.z_lo[j] = rho * (wp[j] - w[j]).max(0.0);
+        m.z_hi[j] = rho * (w[j] - wp[j]).max(0.0);
     }
-    Ok(m)
+    Ok((wp, m))
 }
 
-/// Solves `nlp` from `w0` by the quadratic penalty method (the point is not
-/// projected: the bounds are penalty terms).
+/// Solves `nlp` from `w0` by the quadratic penalty method; the point
+/// returned is the last iterate projected into the bounds.
 pub fn solve(
     nlp: &dyn Nlp,
     w0: &[f64],
@@ -159,11 +184,19 @@ pub fn solve(
     let mut rho = settings.initial_penalty;
     let mut iterations = Iterations::default();
     let mut history = Vec::new();
-    let finish = |status, message, w: &[f64], rho: f64, iterations, history| {
-        let m = estimates(nlp, w, rho)
-            .unwrap_or_else(|_| Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq));
-        SolveResult::finished(status, message, w.to_vec(), m, iterations, history, t0)
-    };
+    let finish =
+        |status, message, w: &[f64], rho: f64, iterations, history| match estimates(nlp, w, rho) {
+            Ok((wp, m)) => SolveResult::finished(status, message, wp, m, iterations, history, t0),
+            Err(_) => SolveResult::finished(
+                status,
+                message,
+                w.to_vec(),
+                Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq),
+                iterations,
+                history,
+                t0,
+            ),
+        };
     loop {
         // argmin's L-BFGS takes its first step along −∇P with a unit trial
         // step: with gradients of order 1e4 that leaves the model's domain.
@@ -213,7 +246,7 @@ pub fn solve(
         let note = format!("{}; {note}", trace.summary(scale));
         iterations.inner += inner;
         let evaluated =
-            estimates(nlp, &w, rho).and_then(|m| kkt::evaluate(nlp, &w, &m).map(|k| (m, k)));
+            estimates(nlp, &w, rho).and_then(|(wp, m)| kkt::evaluate(nlp, &wp, &m).map(|k| (m, k)));
         let (m, k) = match evaluated {
             Ok(v) => v,
             Err(e) => {
