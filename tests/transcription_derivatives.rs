@@ -4,14 +4,15 @@
 
 mod common;
 
-use common::{bundled, load, SplitMix};
+use common::{bundled, load};
 use trajbench::ocp::TimeGrid;
+use trajbench::online::rng::SplitMix64;
 use trajbench::transcription::SingleShooting;
 use trajbench_solvers::derivative_check::check_first_derivatives;
 use trajbench_solvers::Nlp;
 
 /// A random point near the initial guess, inside the bounds.
-fn random_point(nlp: &SingleShooting, rng: &mut SplitMix) -> Vec<f64> {
+fn random_point(nlp: &SingleShooting, rng: &mut SplitMix64) -> Vec<f64> {
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
     let layout = nlp.layout();
     let mut w = nlp.initial_point();
@@ -24,17 +25,17 @@ fn random_point(nlp: &SingleShooting, rng: &mut SplitMix) -> Vec<f64> {
             let c = layout.v_col(k, j);
             let span = if hi[c].is_finite() { hi[c] } else { 1.0 };
             let amp = (0.3 * span).min(0.05 / (h * total));
-            w[c] = (w[c] + amp * rng.signed()).clamp(lo[c], hi[c]);
+            w[c] = (w[c] + amp * rng.range(-1.0, 1.0)).clamp(lo[c], hi[c]);
         }
         let c = layout.h_col(k);
-        w[c] = (w[c] * (1.0 + 0.2 * rng.signed())).clamp(lo[c], hi[c]);
+        w[c] = (w[c] * (1.0 + 0.2 * rng.range(-1.0, 1.0))).clamp(lo[c], hi[c]);
     }
     w
 }
 
 #[test]
 fn every_bundled_problem_has_exact_first_derivatives() {
-    let mut rng = SplitMix(2007);
+    let mut rng = SplitMix64::new(2007);
     for path in bundled() {
         let problem = load(&path);
         let nlp = SingleShooting::new(&problem).unwrap();
@@ -129,13 +130,13 @@ fn jacobian_patterns_are_valid_and_uniform_grids_share_one_step() {
 #[test]
 fn every_bundled_problem_has_an_exact_lagrangian_hessian() {
     use trajbench_solvers::derivative_check::check_hessian;
-    let mut rng = SplitMix(71);
+    let mut rng = SplitMix64::new(71);
     for path in bundled() {
         let problem = load(&path);
         let nlp = SingleShooting::new(&problem).unwrap();
         let d = nlp.dims();
-        let lambda: Vec<f64> = (0..d.n_eq).map(|_| rng.signed()).collect();
-        let mu: Vec<f64> = (0..d.n_ineq).map(|_| rng.signed().abs()).collect();
+        let lambda: Vec<f64> = (0..d.n_eq).map(|_| rng.range(-1.0, 1.0)).collect();
+        let mu: Vec<f64> = (0..d.n_ineq).map(|_| rng.range(-1.0, 1.0).abs()).collect();
         for trial in 0..2 {
             let w = if trial == 0 {
                 nlp.initial_point()

@@ -79,6 +79,19 @@ pub enum Command {
     Nefumop(nefumop::NefumopArgs),
 }
 
+/// Reads `--max-time`: `None`, or a positive finite number of seconds;
+/// anything else is a usage error (exit 2) said on stderr.
+pub(crate) fn max_time(seconds: Option<f64>) -> Result<Option<std::time::Duration>, ExitCode> {
+    match seconds {
+        None => Ok(None),
+        Some(t) if t.is_finite() && t > 0.0 => Ok(Some(std::time::Duration::from_secs_f64(t))),
+        Some(t) => {
+            eprintln!("error: --max-time must be a positive number of seconds, got {t}");
+            Err(ExitCode::from(2))
+        }
+    }
+}
+
 /// Runs the CLI and maps the outcome to an exit code.
 pub fn run(cli: Cli) -> ExitCode {
     match cli.command {

@@ -172,6 +172,12 @@ pub(super) fn run(args: &NefumopArgs) -> ExitCode {
     }
 }
 
+/// Says `msg` on stderr; exit code 1.
+fn fail(msg: String) -> ExitCode {
+    eprintln!("error: {msg}");
+    ExitCode::from(EXIT_FAILURE)
+}
+
 fn read_model(path: &Path) -> Result<Model, String> {
     std::fs::read_to_string(path)
         .map_err(|e| e.to_string())
@@ -188,10 +194,6 @@ fn evaluate_cmd(
     solver: trajbench::suite::SolverName,
     out: &Path,
 ) -> ExitCode {
-    let fail = |msg: String| {
-        eprintln!("error: {msg}");
-        ExitCode::from(EXIT_FAILURE)
-    };
     let model = match read_model(model) {
         Ok(m) => m,
         Err(e) => return fail(e),
@@ -278,10 +280,6 @@ fn plan_cmd(
     to: [f64; 2],
     out: Option<&PathBuf>,
 ) -> ExitCode {
-    let fail = |msg: String| {
-        eprintln!("error: {msg}");
-        ExitCode::from(EXIT_FAILURE)
-    };
     let model = match read_model(model) {
         Ok(m) => m,
         Err(e) => return fail(e),

@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Duration;
 
 use clap::{Args, ValueEnum};
 use trajbench::solve::{solve, SolveReport};
@@ -82,13 +81,9 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
         Ok(p) => p,
         Err(code) => return code,
     };
-    let max_time = match args.max_time {
-        None => None,
-        Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
-        Some(t) => {
-            eprintln!("error: --max-time must be a positive number of seconds, got {t}");
-            return ExitCode::from(2);
-        }
+    let max_time = match super::max_time(args.max_time) {
+        Ok(t) => t,
+        Err(code) => return code,
     };
     let options = SolveOptions {
         tolerances: problem.tolerances,

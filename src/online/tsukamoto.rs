@@ -329,6 +329,27 @@ mod tests {
         n
     }
 
+    /// The outputs of `net` on a `nx × ny` grid of the unit square.
+    fn grid_data(net: &Network, nx: usize, ny: usize) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+        let xs: Vec<Vec<f64>> = (0..nx * ny)
+            .map(|i| {
+                vec![
+                    (i % nx) as f64 / (nx - 1) as f64,
+                    (i / nx) as f64 / (ny - 1) as f64,
+                ]
+            })
+            .collect();
+        let ys = xs
+            .iter()
+            .map(|x| {
+                let mut o = vec![0.0; net.n_outputs];
+                net.eval(x, &mut o);
+                o
+            })
+            .collect();
+        (xs, ys)
+    }
+
     #[test]
     fn the_premise_jacobian_agrees_with_central_differences() {
         let n = toy();
@@ -361,17 +382,7 @@ mod tests {
     #[test]
     fn least_squares_recovers_consequents_that_generated_the_data() {
         let truth = toy();
-        let xs: Vec<Vec<f64>> = (0..200)
-            .map(|i| vec![(i % 20) as f64 / 19.0, (i / 20) as f64 / 9.0])
-            .collect();
-        let ys: Vec<Vec<f64>> = xs
-            .iter()
-            .map(|x| {
-                let mut o = vec![0.0; 2];
-                truth.eval(x, &mut o);
-                o
-            })
-            .collect();
+        let (xs, ys) = grid_data(&truth, 20, 10);
         let mut fit = truth.clone();
         for r in &mut fit.rules {
             r.sigma = vec![0.0; 2];
@@ -384,17 +395,7 @@ mod tests {
     #[test]
     fn levenberg_marquardt_lowers_the_loss_of_misplaced_premises() {
         let truth = toy();
-        let xs: Vec<Vec<f64>> = (0..150)
-            .map(|i| vec![(i % 15) as f64 / 14.0, (i / 15) as f64 / 9.0])
-            .collect();
-        let ys: Vec<Vec<f64>> = xs
-            .iter()
-            .map(|x| {
-                let mut o = vec![0.0; 2];
-                truth.eval(x, &mut o);
-                o
-            })
-            .collect();
+        let (xs, ys) = grid_data(&truth, 15, 10);
         let mut fit = truth.clone();
         for r in &mut fit.rules {
             r.centre[0] += 0.08;
