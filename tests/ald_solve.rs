@@ -300,7 +300,11 @@ fn an_infeasible_problem_ends_non_converged_naming_the_violated_family() {
 #[test]
 fn the_projected_variant_and_the_thesis_preset_run_end_to_end() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line-uniform.toml");
-    for extra in [["--variant", "projected"], ["--preset", "thesis"]] {
+    for extra in [
+        ["--variant", "projected"],
+        ["--preset", "thesis"],
+        ["--inner", "newton"],
+    ] {
         let r = solve_to_file(&path, &extra);
         let p = common::load(&path);
         let (worst, _) = independent_violation(&p, &r["trajectory"]);

@@ -154,6 +154,10 @@ mod tests {
             (k.objective, k.gradient, k.lagrangian_gradient, k.jacobian),
             (2, 1, 1, 0)
         );
-        assert!(c.hessian().is_none());
+        // The Hessian is passed through, and counted.
+        let h = c.hessian().expect("HS071 provides its Hessian");
+        let mut v = vec![0.0; h.hessian_structure().nnz()];
+        h.hessian_values(&w, 1.0, &[0.0], &[0.0], &mut v).unwrap();
+        assert_eq!(c.counts().hessian, 1);
     }
 }

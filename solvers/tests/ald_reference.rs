@@ -1,6 +1,6 @@
 //! The ALD on the bank of reference NLPs: each reaches its known optimum.
 
-use trajbench_solvers::ald::{AldSettings, Preset, Variant};
+use trajbench_solvers::ald::{AldSettings, InnerDirection, Preset, Variant};
 use trajbench_solvers::testproblems::{all, Reference};
 use trajbench_solvers::{Backend, History, SolveOptions, Status};
 
@@ -17,20 +17,25 @@ fn run(p: &dyn Reference, settings: AldSettings) -> trajbench_solvers::SolveResu
 }
 
 #[test]
-fn every_reference_problem_reaches_its_optimum_with_both_variants() {
-    for variant in [Variant::Plain, Variant::Projected] {
+fn every_reference_problem_reaches_its_optimum_with_both_variants_and_both_inner_directions() {
+    for (variant, inner) in [
+        (Variant::Plain, InnerDirection::Lbfgs),
+        (Variant::Projected, InnerDirection::Lbfgs),
+        (Variant::Plain, InnerDirection::Newton),
+    ] {
         for p in all() {
             let r = run(
                 p.as_ref(),
                 AldSettings {
                     variant,
+                    inner,
                     ..Default::default()
                 },
             );
             assert_eq!(
                 r.status,
                 Status::Converged,
-                "{} {variant:?}: {}",
+                "{} {variant:?} {inner:?}: {}",
                 p.name(),
                 r.message
             );

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::{Args, ValueEnum};
 use trajbench::solve::{solve, SolveReport};
 use trajbench::suite::SolverName;
-use trajbench_solvers::ald::{Preset, Variant};
+use trajbench_solvers::ald::{InnerDirection, Preset, Variant};
 use trajbench_solvers::observer::{Silent, TablePrinter};
 use trajbench_solvers::{Backend, Observer, SolveOptions};
 
@@ -29,6 +29,14 @@ pub enum PresetArg {
     Thesis,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum InnerArg {
+    /// L-BFGS with gradient projection (the thesis's method).
+    Lbfgs,
+    /// Newton directions with the augmented Lagrangian's Hessian.
+    Newton,
+}
+
 #[derive(Debug, Args)]
 pub struct SolveArgs {
     /// The problem file (TOML).
@@ -42,6 +50,9 @@ pub struct SolveArgs {
     /// ALD schedule preset (overrides `[solver.ald] preset`).
     #[arg(long, value_enum)]
     pub preset: Option<PresetArg>,
+    /// ALD inner direction (overrides `[solver.ald] inner`).
+    #[arg(long, value_enum)]
+    pub inner: Option<InnerArg>,
     /// Wall-time limit in seconds.
     #[arg(long)]
     pub max_time: Option<f64>,
@@ -64,6 +75,12 @@ fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
             s.variant = match v {
                 VariantArg::Plain => Variant::Plain,
                 VariantArg::Projected => Variant::Projected,
+            };
+        }
+        if let Some(i) = args.inner {
+            s.inner = match i {
+                InnerArg::Lbfgs => InnerDirection::Lbfgs,
+                InnerArg::Newton => InnerDirection::Newton,
             };
         }
         if let Some(p) = args.preset {
@@ -121,7 +138,11 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
 
 fn print_summary(r: &SolveReport, backend: &Backend) {
     let variant = match backend {
-        Backend::Ald(s) => format!(" ({:?}, {:?} schedule)", s.variant, s.preset).to_lowercase(),
+        Backend::Ald(s) => format!(
+            " ({:?}, {:?} schedule, {:?} inner)",
+            s.variant, s.preset, s.inner
+        )
+        .to_lowercase(),
         Backend::Sqp(s) => format!(" ({:?} Hessian)", s.hessian).to_lowercase(),
         Backend::Penalty(_) => " (argmin L-BFGS, More–Thuente)".to_string(),
     };

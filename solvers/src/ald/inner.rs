@@ -8,7 +8,9 @@
 
 use super::lbfgs::Lbfgs;
 use super::merit::{Merit, Point};
+use super::newton::Newton;
 use super::settings::AldSettings;
+use super::settings::InnerDirection;
 use super::tangent::Tangent;
 use crate::error::EvalError;
 use crate::nlp::Nlp;
@@ -42,6 +44,8 @@ pub struct Inner {
     y: Vec<f64>,
     pub free: Vec<bool>,
     trial: Point,
+    /// The Newton direction's workspace, when it is used.
+    newton: Option<Newton>,
 }
 
 impl Inner {
@@ -57,7 +61,13 @@ impl Inner {
             y: vec![0.0; n],
             free: vec![true; n],
             trial: Point::new(n, n_eq, n_ineq),
+            newton: None,
         }
+    }
+
+    /// Uses Newton directions (where `nlp` provides a Hessian).
+    pub fn enable_newton(&mut self, nlp: &dyn Nlp) {
+        self.newton = Newton::new(nlp);
     }
 
     /// Sets the variable scales of L-BFGS's initial matrix.
@@ -162,9 +172,19 @@ impl Inner {
                 t.project(&mut self.q, &self.free);
             }
             let gamma0 = 1e-2 / qmax.max(1e-12) / self.lbfgs.mean_diag();
-            self.lbfgs.apply(&self.q, &mut self.d, gamma0);
-            for j in 0..n {
-                self.d[j] = if self.free[j] { -self.d[j] } else { 0.0 };
+            let newton_ok = match (&mut self.newton, tangent.is_none(), settings.inner) {
+                (Some(nw), true, InnerDirection::Newton) => {
+                    nw.assemble(nlp, p, merit)?;
+                    self.d.fill(0.0);
+                    nw.direction(&p.grad, &self.free, &mut self.d)
+                }
+                _ => false,
+            };
+            if !newton_ok {
+                self.lbfgs.apply(&self.q, &mut self.d, gamma0);
+                for j in 0..n {
+                    self.d[j] = if self.free[j] { -self.d[j] } else { 0.0 };
+                }
             }
             if let Some(t) = tangent.as_deref_mut() {
                 t.project(&mut self.d, &self.free);

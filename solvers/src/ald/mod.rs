@@ -17,13 +17,14 @@
 mod inner;
 mod lbfgs;
 mod merit;
+mod newton;
 mod polish;
 pub mod settings;
 mod tangent;
 
 use std::time::Instant;
 
-pub use settings::{AldSettings, Preset, Schedule, Variant};
+pub use settings::{AldSettings, InnerDirection, Preset, Schedule, Variant};
 
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals};
@@ -174,6 +175,9 @@ pub fn solve(
         })
         .collect();
     let mut inner = Inner::new(d.n_vars, d.n_eq, d.n_ineq, settings.lbfgs_memory, &scale);
+    if settings.inner == settings::InnerDirection::Newton {
+        inner.enable_newton(nlp);
+    }
     let mut tangent = projected.then(|| Tangent::new(nlp));
     let mut p = Point::new(d.n_vars, d.n_eq, d.n_ineq);
     for j in 0..d.n_vars {

@@ -17,6 +17,19 @@ pub enum Variant {
     Projected,
 }
 
+/// The inner solver's direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InnerDirection {
+    /// L-BFGS (the thesis's method).
+    #[default]
+    Lbfgs,
+    /// Newton on the free variables with the generalized Hessian of the
+    /// augmented Lagrangian (when the problem provides a Hessian; plain
+    /// variant only), L-BFGS where it fails.
+    Newton,
+}
+
 /// The preset an outer-loop [`Schedule`] starts from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -140,6 +153,8 @@ pub struct AldSettings {
     /// A full schedule that replaces the preset's (fields it omits take the
     /// robust values).
     pub schedule: Option<Schedule>,
+    /// The inner solver's direction.
+    pub inner: InnerDirection,
     /// L-BFGS memory `m`.
     pub lbfgs_memory: usize,
     /// Outer iterations (multiplier or penalty updates) at most.
@@ -171,6 +186,7 @@ impl Default for AldSettings {
             variant: Variant::Plain,
             preset: Preset::Robust,
             schedule: None,
+            inner: InnerDirection::Lbfgs,
             lbfgs_memory: 10,
             max_outer_iterations: 60,
             max_inner_iterations: 5_000,

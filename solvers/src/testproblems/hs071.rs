@@ -9,7 +9,7 @@
 //! `g = 25 − x1x2x3x4 ≤ 0`.
 
 use crate::error::EvalError;
-use crate::nlp::{JacobianStructure, Nlp, NlpDims};
+use crate::nlp::{JacobianStructure, LagrangianHessian, Nlp, NlpDims};
 use crate::result::Multipliers;
 use crate::sparse::SparsityPattern;
 
@@ -78,6 +78,58 @@ impl Nlp for Hs071 {
         for j in 0..4 {
             jc[j] = 2.0 * x[j];
             jg[j] = -(0..4).filter(|&i| i != j).map(|i| x[i]).product::<f64>();
+        }
+        Ok(())
+    }
+    fn hessian(&self) -> Option<&dyn LagrangianHessian> {
+        Some(self)
+    }
+}
+
+/// `σ∇²f + λ∇²c + μ∇²g`, lower triangle, row-major.
+impl LagrangianHessian for Hs071 {
+    fn hessian_structure(&self) -> SparsityPattern {
+        let mut p = SparsityPattern::new(4, 4);
+        for i in 0..4 {
+            for j in 0..=i {
+                p.rows.push(i);
+                p.cols.push(j);
+            }
+        }
+        p
+    }
+    fn hessian_values(
+        &self,
+        x: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        mu: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), EvalError> {
+        // f = x1 x4 (x1 + x2 + x3) + x3.
+        let mut hf = [[0.0; 4]; 4];
+        hf[0][0] = 2.0 * x[3];
+        hf[1][0] = x[3];
+        hf[2][0] = x[3];
+        hf[3][0] = 2.0 * x[0] + x[1] + x[2];
+        hf[3][1] = x[0];
+        hf[3][2] = x[0];
+        let mut k = 0;
+        for i in 0..4 {
+            for j in 0..=i {
+                // c = Σ x² − 40: ∇²c = 2I. g = 25 − Π x: ∂²g/∂xi∂xj = −Π_{l≠i,j} x_l.
+                let c = if i == j { 2.0 } else { 0.0 };
+                let g = if i == j {
+                    0.0
+                } else {
+                    -(0..4)
+                        .filter(|&l| l != i && l != j)
+                        .map(|l| x[l])
+                        .product::<f64>()
+                };
+                values[k] = sigma * hf[i][j] + lambda[0] * c + mu[0] * g;
+                k += 1;
+            }
         }
         Ok(())
     }

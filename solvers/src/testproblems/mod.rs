@@ -38,7 +38,7 @@ pub fn all() -> Vec<Box<dyn Reference>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::derivative_check::check_first_derivatives;
+    use crate::derivative_check::{check_first_derivatives, check_hessian};
 
     #[test]
     fn reference_derivatives_agree_with_finite_differences() {
@@ -46,6 +46,19 @@ mod tests {
             for w in [p.initial_point(), p.solution()] {
                 let r = check_first_derivatives(p.nlp(), &w, 1e-6).unwrap();
                 assert!(r.max_rel_error() < 1e-6, "{}: {r:?}", p.name());
+            }
+        }
+    }
+
+    #[test]
+    fn reference_hessians_agree_with_differences_of_the_gradient() {
+        for p in all() {
+            if p.nlp().hessian().is_none() {
+                continue;
+            }
+            for w in [p.initial_point(), p.solution()] {
+                let (e, at) = check_hessian(p.nlp(), &w, 1.3, &[0.7], &[0.4], 1e-6).unwrap();
+                assert!(e < 1e-6, "{}: {e:.2e} at {at:?}", p.name());
             }
         }
     }

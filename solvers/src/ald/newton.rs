@@ -1,0 +1,214 @@
+//! A Newton direction for the inner solver: the generalized Hessian of the
+//! PHR function (merit.rs),
+//!
+//! ```text
+//! ∇²Φ = ∇²f + Σ (λ + ρc)_i ∇²c_i + Σ max(0, μ + ρg)_i ∇²g_i
+//!       + ρ J_cᵀ J_c + ρ Σ_{μ_i + ρg_i > 0} ∇g_i ∇g_iᵀ,
+//! ```
+//!
+//! restricted to the free variables of the two-metric projection and made
+//! positive definite by the smallest shift `δ·max|H_ii|` of a sequence when
+//! it is not. Quadratically convergent where L-BFGS takes thousands of
+//! steps on the ill-conditioned subproblems; one dense `n × n` factorization
+//! per step.
+
+use super::merit::{Merit, Point};
+use crate::dense::{cholesky_in_place, cholesky_solve};
+use crate::error::EvalError;
+use crate::nlp::{JacobianStructure, Nlp};
+use crate::sparse::SparsityPattern;
+
+/// Workspace of the Newton direction, allocated once per solve.
+pub struct Newton {
+    hs: SparsityPattern,
+    js: JacobianStructure,
+    hv: Vec<f64>,
+    jc: Vec<f64>,
+    jg: Vec<f64>,
+    /// `∇²Φ` (dense, row-major).
+    h: Vec<f64>,
+    /// The free block, factorized.
+    l: Vec<f64>,
+    rows: Vec<Vec<(usize, f64)>>,
+    active: Vec<bool>,
+    index: Vec<usize>,
+    rhs: Vec<f64>,
+}
+
+/// Adds `ρ aᵀa` for every row `a` (pattern `p`, values `v`) that `keep` passes.
+fn add_gram(
+    p: &SparsityPattern,
+    v: &[f64],
+    keep: impl Fn(usize) -> bool,
+    rho: f64,
+    n: usize,
+    rows: &mut Vec<Vec<(usize, f64)>>,
+    h: &mut [f64],
+) {
+    rows.iter_mut().for_each(Vec::clear);
+    rows.resize(p.n_rows, Vec::new());
+    for ((&r, &c), &x) in p.rows.iter().zip(&p.cols).zip(v) {
+        if keep(r) {
+            rows[r].push((c, x));
+        }
+    }
+    for row in rows.iter() {
+        for &(a, va) in row {
+            for &(b, vb) in row {
+                h[a * n + b] += rho * va * vb;
+            }
+        }
+    }
+}
+
+impl Newton {
+    /// `None` when the problem provides no Hessian.
+    pub fn new(nlp: &dyn Nlp) -> Option<Self> {
+        let hs = nlp.hessian()?.hessian_structure();
+        let js = nlp.jacobian_structure();
+        let n = nlp.dims().n_vars;
+        Some(Self {
+            hv: vec![0.0; hs.nnz()],
+            jc: vec![0.0; js.eq.nnz()],
+            jg: vec![0.0; js.ineq.nnz()],
+            hs,
+            js,
+            h: vec![0.0; n * n],
+            l: vec![0.0; n * n],
+            rows: Vec::new(),
+            active: vec![false; nlp.dims().n_ineq],
+            index: Vec::with_capacity(n),
+            rhs: vec![0.0; n],
+        })
+    }
+
+    /// Assembles `∇²Φ` at `p` (with `p.c`, `p.g` evaluated there).
+    pub fn assemble(
+        &mut self,
+        nlp: &dyn Nlp,
+        p: &Point,
+        merit: &mut Merit,
+    ) -> Result<(), EvalError> {
+        let n = p.w.len();
+        let rho = merit.rho;
+        let equalities = merit.equalities;
+        let (ye, yi) = merit.first_order_multipliers(&p.c, &p.g);
+        let hess = nlp
+            .hessian()
+            .ok_or(EvalError::NotProvided(crate::Quantity::Hessian))?;
+        hess.hessian_values(&p.w, 1.0, ye, yi, &mut self.hv)?;
+        for (a, &m) in self.active.iter_mut().zip(yi) {
+            *a = m > 0.0;
+        }
+        self.h.fill(0.0);
+        for ((&a, &b), &v) in self.hs.rows.iter().zip(&self.hs.cols).zip(&self.hv) {
+            self.h[a * n + b] += v;
+            if a != b {
+                self.h[b * n + a] += v;
+            }
+        }
+        nlp.jacobian_values(&p.w, &mut self.jc, &mut self.jg)?;
+        if equalities {
+            add_gram(
+                &self.js.eq,
+                &self.jc,
+                |_| true,
+                rho,
+                n,
+                &mut self.rows,
+                &mut self.h,
+            );
+        }
+        let active = &self.active;
+        add_gram(
+            &self.js.ineq,
+            &self.jg,
+            |i| active[i],
+            rho,
+            n,
+            &mut self.rows,
+            &mut self.h,
+        );
+        Ok(())
+    }
+
+    /// `d_F = −(H_FF + δI)⁻¹ g_F` on the free variables (`d` untouched
+    /// elsewhere); `false` if no shift of the sequence makes `H_FF` positive
+    /// definite (a non-finite Hessian).
+    pub fn direction(&mut self, grad: &[f64], free: &[bool], d: &mut [f64]) -> bool {
+        let n = grad.len();
+        self.index.clear();
+        self.index.extend((0..n).filter(|&j| free[j]));
+        let m = self.index.len();
+        if m == 0 {
+            return true;
+        }
+        let scale = self
+            .index
+            .iter()
+            .map(|&j| self.h[j * n + j].abs())
+            .fold(1e-300, f64::max);
+        for delta in [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
+            for (a, &i) in self.index.iter().enumerate() {
+                for (b, &j) in self.index.iter().enumerate() {
+                    self.l[a * m + b] = self.h[i * n + j];
+                }
+                self.l[a * m + a] += delta * scale;
+            }
+            if cholesky_in_place(&mut self.l[..m * m], m) {
+                for (a, &j) in self.index.iter().enumerate() {
+                    self.rhs[a] = -grad[j];
+                }
+                cholesky_solve(&self.l[..m * m], m, &mut self.rhs[..m]);
+                for (a, &j) in self.index.iter().enumerate() {
+                    d[j] = self.rhs[a];
+                }
+                return d.iter().all(|x| x.is_finite());
+            }
+        }
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testproblems::Hs071;
+
+    /// The generalized Hessian of Φ against central differences of ∇Φ, at a
+    /// point where no max(0, ·) term changes within the step.
+    #[test]
+    fn the_augmented_lagrangian_hessian_agrees_with_differences_of_its_gradient() {
+        let nlp = Hs071::new();
+        for (mu, label) in [(0.8, "active"), (0.0, "inactive")] {
+            let mut merit = Merit::new(1, 1, 7.0, true);
+            merit.lambda[0] = 0.3;
+            merit.mu[0] = mu;
+            let mut p = Point::new(4, 1, 1);
+            p.w = vec![1.2, 4.5, 3.9, 1.4];
+            merit.value(&nlp, &mut p).unwrap();
+            let mut nw = Newton::new(&nlp).unwrap();
+            nw.assemble(&nlp, &p, &mut merit).unwrap();
+            let h = 1e-6;
+            for j in 0..4 {
+                let mut grad = |x: f64| {
+                    let mut q = Point::new(4, 1, 1);
+                    q.w = p.w.clone();
+                    q.w[j] += x;
+                    merit.value(&nlp, &mut q).unwrap();
+                    merit.gradient(&nlp, &mut q).unwrap();
+                    q.grad
+                };
+                let (gp, gm) = (grad(h), grad(-h));
+                for i in 0..4 {
+                    let fd = (gp[i] - gm[i]) / (2.0 * h);
+                    let an = nw.h[i * 4 + j];
+                    assert!(
+                        (fd - an).abs() <= 1e-5 * (1.0 + fd.abs()),
+                        "{label} ({i},{j}): {an} vs {fd}"
+                    );
+                }
+            }
+        }
+    }
+}
