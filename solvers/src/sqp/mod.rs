@@ -112,6 +112,7 @@ pub fn solve(
     let mut history = Vec::new();
     let mut iterations = Iterations::default();
     let mut qp_time = std::time::Duration::ZERO;
+    let mut qps = qp::QpWorkspace::default();
 
     let finish = |status, message, w: &[f64], m, iterations, history, qp_time| {
         let mut r = SolveResult::finished(status, message, w.to_vec(), m, iterations, history, t0);
@@ -249,7 +250,7 @@ pub fn solve(
             hi,
         };
         let tq = Instant::now();
-        let step = qp::solve(&lin, settings.elastic_penalty, settings.qp_max_iterations);
+        let step = qps.solve(&lin, settings.elastic_penalty, settings.qp_max_iterations);
         qp_time += tq.elapsed();
         iterations.inner += 1;
         let Some(step) = step else {

@@ -45,32 +45,63 @@ pub struct QpStep {
     pub elastic: bool,
 }
 
-/// Solves the QP; falls back to the elastic QP when Clarabel does not
-/// return `Solved` (e.g. `PrimalInfeasible`, `AlmostSolved`,
-/// `InsufficientProgress`, `NumericalError`). `None` if even that fails.
-pub fn solve(lin: &Linearization<'_>, elastic_penalty: f64, max_iter: u32) -> Option<QpStep> {
-    match solve_one(lin, None, max_iter) {
-        Some(s) if s.status == SolverStatus::Solved => Some(s),
-        _ => solve_one(lin, Some(elastic_penalty), max_iter)
+/// The QP solvers of a solve: built at the first iteration (one for the
+/// QP, one for its elastic relaxation, when needed), then given the new
+/// values through Clarabel's `update_*` (the sparsity patterns never
+/// change: `P` is the full upper triangle of `B`, `A` the Jacobians'
+/// patterns and the bound rows; presolve and zero dropping are off, as the
+/// updates require).
+#[derive(Default)]
+pub struct QpWorkspace {
+    plain: Option<DefaultSolver<f64>>,
+    elastic: Option<DefaultSolver<f64>>,
+    /// How many times a solver was built (setup) rather than updated.
+    pub builds: usize,
+}
+
+impl QpWorkspace {
+    /// Solves the QP; falls back to the elastic QP when Clarabel does not
+    /// return `Solved` (e.g. `PrimalInfeasible`, `AlmostSolved`,
+    /// `InsufficientProgress`, `NumericalError`). `None` if even that fails.
+    pub fn solve(
+        &mut self,
+        lin: &Linearization<'_>,
+        elastic_penalty: f64,
+        max_iter: u32,
+    ) -> Option<QpStep> {
+        match solve_one(&mut self.plain, &mut self.builds, lin, None, max_iter) {
+            Some(s) if s.status == SolverStatus::Solved => Some(s),
+            _ => solve_one(
+                &mut self.elastic,
+                &mut self.builds,
+                lin,
+                Some(elastic_penalty),
+                max_iter,
+            )
             .filter(|s| matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved)),
+        }
     }
 }
 
-fn solve_one(lin: &Linearization<'_>, elastic: Option<f64>, max_iter: u32) -> Option<QpStep> {
+fn solve_one(
+    cached: &mut Option<DefaultSolver<f64>>,
+    builds: &mut usize,
+    lin: &Linearization<'_>,
+    elastic: Option<f64>,
+    max_iter: u32,
+) -> Option<QpStep> {
     let n = lin.w.len();
     let (ne, ni) = (lin.c.len(), lin.g.len());
     let extra = if elastic.is_some() { 2 * ne + ni } else { 0 };
     let nx = n + extra;
-    // P: the upper triangle of B (the slacks carry no curvature).
+    // P: the full upper triangle of B, zeros included, so that its pattern
+    // never changes (the slacks carry no curvature).
     let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
     for r in 0..n {
         for c in r..n {
-            let v = lin.b[r * n + c];
-            if v != 0.0 || r == c {
-                pi.push(r);
-                pj.push(c);
-                pv.push(v);
-            }
+            pi.push(r);
+            pj.push(c);
+            pv.push(lin.b[r * n + c]);
         }
     }
     let p = CscMatrix::new_from_triplets(nx, nx, pi, pj, pv);
@@ -140,12 +171,27 @@ fn solve_one(lin: &Linearization<'_>, elastic: Option<f64>, max_iter: u32) -> Op
     if row > ne {
         cones.push(SupportedConeT::NonnegativeConeT(row - ne));
     }
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .max_iter(max_iter)
-        .build()
-        .ok()?;
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
+    let updated = match cached.as_mut() {
+        Some(solver) => {
+            solver.update_P(&p).is_ok()
+                && solver.update_A(&a).is_ok()
+                && solver.update_q(&q).is_ok()
+                && solver.update_b(&b).is_ok()
+        }
+        None => false,
+    };
+    if !updated {
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(max_iter)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .build()
+            .ok()?;
+        *cached = Some(DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?);
+        *builds += 1;
+    }
+    let solver = cached.as_mut()?;
     solver.solve();
     let sol = &solver.solution;
     if sol.x.iter().chain(&sol.z).any(|v| !v.is_finite()) {
@@ -158,4 +204,85 @@ fn solve_one(lin: &Linearization<'_>, elastic: Option<f64>, max_iter: u32) -> Op
         status: sol.status,
         elastic: elastic.is_some(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sparse::SparsityPattern;
+
+    /// `min ½dᵀBd + gᵀd` s.t. `d1 + d2 = −c`, `d1 ≤ −g0`, `−1 ≤ d ≤ 1`.
+    fn qp<'a>(
+        b: &'a [f64],
+        grad: &'a [f64],
+        c: &'a [f64],
+        g: &'a [f64],
+        s: &'a JacobianStructure,
+        w: &'a [f64],
+        lo: &'a [f64],
+        hi: &'a [f64],
+    ) -> Linearization<'a> {
+        Linearization {
+            b,
+            grad,
+            c,
+            g,
+            structure: s,
+            jc: &[1.0, 1.0],
+            jg: &[1.0, 0.0],
+            w,
+            lo,
+            hi,
+        }
+    }
+
+    #[test]
+    fn the_second_qp_updates_the_first_solver_and_matches_a_fresh_solve() {
+        let s = JacobianStructure {
+            eq: SparsityPattern::dense(1, 2),
+            ineq: SparsityPattern::dense(1, 2),
+        };
+        let (w, lo, hi) = ([0.0, 0.0], [-1.0, -1.0], [1.0, 1.0]);
+        let mut ws = QpWorkspace::default();
+        let first = ws
+            .solve(
+                &qp(
+                    &[2.0, 0.0, 0.0, 1.0],
+                    &[1.0, -1.0],
+                    &[0.2],
+                    &[-0.5],
+                    &s,
+                    &w,
+                    &lo,
+                    &hi,
+                ),
+                1e4,
+                100,
+            )
+            .unwrap();
+        assert_eq!(first.status, SolverStatus::Solved);
+        // New values, same patterns (a zero off-diagonal of B included).
+        let lin2 = qp(
+            &[1.0, 0.5, 0.5, 3.0],
+            &[-0.3, 0.4],
+            &[-0.1],
+            &[0.2],
+            &s,
+            &w,
+            &lo,
+            &hi,
+        );
+        let updated = ws.solve(&lin2, 1e4, 100).unwrap();
+        assert_eq!(ws.builds, 1, "the second QP reuses the first solver");
+        let fresh = QpWorkspace::default().solve(&lin2, 1e4, 100).unwrap();
+        for (a, b) in updated.d.iter().zip(&fresh.d) {
+            assert!((a - b).abs() < 1e-8, "{:?} vs {:?}", updated.d, fresh.d);
+        }
+        // J_c d = −c holds at the updated data.
+        assert!(
+            (updated.d[0] + updated.d[1] - 0.1).abs() < 1e-7,
+            "{:?}",
+            updated.d
+        );
+    }
 }
