@@ -358,3 +358,27 @@ fn sqp_and_ald_agree_on_the_uniform_grid_manipulator() {
     let to = stationarity.iter().position(|&s| s <= 1e-8).unwrap();
     assert!(to - from <= 3, "{stationarity:?}");
 }
+
+/// On a variable-grid problem too (FORMULATION §2.2: several local optima)
+/// the SQP reaches a KKT point: pkm-line-n10, where it ends at the ALD's.
+#[test]
+fn sqp_reaches_a_kkt_point_of_the_variable_grid_manipulator_n10() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line-n10.toml");
+    let ald = solve_to_file(&path, &[]);
+    let out = std::env::temp_dir().join(format!("trajbench-sqp-n10-{}.json", std::process::id()));
+    let run = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .arg("solve")
+        .arg(&path)
+        .args(["--solver", "sqp", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let sqp: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(sqp["status"], "converged", "{}", sqp["message"]);
+    let (fa, fs) = (
+        ald["objective"].as_f64().unwrap(),
+        sqp["objective"].as_f64().unwrap(),
+    );
+    assert!((fa - fs).abs() <= 1e-6 * fa.abs(), "ALD {fa} vs SQP {fs}");
+}

@@ -24,8 +24,11 @@ use crate::result::{IterationRecord, Iterations, Multipliers, Phase, SolveResult
 use convexify::{add_gram, convexify, Modification};
 
 /// `‖c‖₁ + ‖max(g, 0)‖₁`.
-/// Below this primal infeasibility, after a full step, `B` is made positive
-/// definite by augmentation on the active set rather than by a shift.
+/// Below this primal infeasibility (near a solution, where the duals tell
+/// the active set), `B` is made positive definite by augmentation on the
+/// active set rather than by a shift, and the merit is non-monotone. (Also
+/// requiring a full last step, or stationarity ≤ 1e-3, was tried: either
+/// keeps pkm-line-n10 from converging.)
 const LOCAL_PHASE: f64 = 1e-4;
 
 /// A multiplier above this fraction of the largest counts as active.
@@ -196,7 +199,7 @@ pub fn solve(
             // equalities, the inequalities with positive multipliers and the
             // active bounds (see `convexify`); farther away only a shift.
             gram.fill(0.0);
-            local = last_step == Some(1.0) && k.primal_infeasibility <= LOCAL_PHASE;
+            local = k.primal_infeasibility <= LOCAL_PHASE;
             if local {
                 // Clarabel's duals of inactive rows are tiny but positive:
                 // a row is active when its multiplier is not negligible.
