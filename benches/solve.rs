@@ -1,9 +1,10 @@
 //! Full solves per problem × backend on the four straight-line problems
-//! (both robots, variable and uniform grids), plus the ALD's projected
-//! variant where it converges. Ten samples each, a short warm-up: about
-//! six minutes in all on a 2-core machine, so that `cargo bench` stays
-//! under ten. Every bundled problem × backend is timed by the suite's own
-//! `trajbench bench problems/` (reports/seed).
+//! (both robots, variable and uniform grids; not the SQP on serial3r-line),
+//! plus the ALD's projected variant where it converges. Ten samples each,
+//! a short warm-up: about five minutes on this 2-core machine, so that the
+//! whole `cargo bench` takes about eight (measured 9 min 50 s with the SQP
+//! on serial3r-line). Every bundled problem × backend is timed by the
+//! suite's own `trajbench bench problems/` (reports/seed).
 
 use std::time::Duration;
 
@@ -29,8 +30,11 @@ fn bench(c: &mut Criterion) {
         };
         let mut g = c.benchmark_group(format!("solve/{name}"));
         g.sample_size(10).warm_up_time(Duration::from_millis(100));
+        // The SQP on serial3r-line (200 iterations, 10 s a solve) alone
+        // would take two minutes of the ten; reports/seed times it.
         let mut backends: Vec<(String, Backend)> = SolverName::ALL
             .iter()
+            .filter(|&&s| !(name == "serial3r-line" && s == SolverName::Sqp))
             .map(|s| (s.to_string(), s.backend(&p)))
             .collect();
         // The projected variant takes over a minute on the arm and does not
