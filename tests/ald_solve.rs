@@ -13,6 +13,26 @@ use serde_json::Value;
 use trajbench::ocp::{Problem, Target};
 use trajbench::robot::Robot;
 
+/// Solves `problem` with the SQP into its own temporary file.
+fn sqp_to_file(problem: &Path) -> Value {
+    let stem = problem.file_stem().unwrap().to_str().unwrap();
+    let out =
+        std::env::temp_dir().join(format!("trajbench-sqp-{stem}-{}.json", std::process::id()));
+    let run = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .arg("solve")
+        .arg(problem)
+        .args(["--solver", "sqp", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+}
+
 fn solve_to_file(problem: &Path, extra: &[&str]) -> Value {
     let dir = std::env::temp_dir().join(format!("trajbench-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -325,16 +345,7 @@ fn the_projected_variant_and_the_thesis_preset_run_end_to_end() {
 fn sqp_and_ald_agree_on_the_uniform_grid_manipulator() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line-uniform.toml");
     let ald = solve_to_file(&path, &[]);
-    let out = std::env::temp_dir().join(format!("trajbench-sqp-{}.json", std::process::id()));
-    let run = Command::new(env!("CARGO_BIN_EXE_trajbench"))
-        .arg("solve")
-        .arg(&path)
-        .args(["--solver", "sqp", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(run.status.success());
-    let sqp: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let sqp = sqp_to_file(&path);
     assert_eq!(ald["status"], "converged");
     assert_eq!(sqp["status"], "converged", "{}", sqp["message"]);
     let (fa, fs) = (
@@ -365,16 +376,7 @@ fn sqp_and_ald_agree_on_the_uniform_grid_manipulator() {
 fn sqp_reaches_a_kkt_point_of_the_variable_grid_manipulator_n10() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line-n10.toml");
     let ald = solve_to_file(&path, &[]);
-    let out = std::env::temp_dir().join(format!("trajbench-sqp-n10-{}.json", std::process::id()));
-    let run = Command::new(env!("CARGO_BIN_EXE_trajbench"))
-        .arg("solve")
-        .arg(&path)
-        .args(["--solver", "sqp", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(run.status.success());
-    let sqp: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let sqp = sqp_to_file(&path);
     assert_eq!(sqp["status"], "converged", "{}", sqp["message"]);
     let (fa, fs) = (
         ald["objective"].as_f64().unwrap(),

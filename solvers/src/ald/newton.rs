@@ -16,7 +16,7 @@ use super::merit::{Merit, Point};
 use crate::dense::{cholesky_in_place, cholesky_solve};
 use crate::error::EvalError;
 use crate::nlp::{JacobianStructure, Nlp};
-use crate::sparse::SparsityPattern;
+use crate::sparse::{add_gram, SparsityPattern};
 
 /// Workspace of the Newton direction, allocated once per solve.
 pub struct Newton {
@@ -33,32 +33,6 @@ pub struct Newton {
     active: Vec<bool>,
     index: Vec<usize>,
     rhs: Vec<f64>,
-}
-
-/// Adds `ρ aᵀa` for every row `a` (pattern `p`, values `v`) that `keep` passes.
-fn add_gram(
-    p: &SparsityPattern,
-    v: &[f64],
-    keep: impl Fn(usize) -> bool,
-    rho: f64,
-    n: usize,
-    rows: &mut Vec<Vec<(usize, f64)>>,
-    h: &mut [f64],
-) {
-    rows.iter_mut().for_each(Vec::clear);
-    rows.resize(p.n_rows, Vec::new());
-    for ((&r, &c), &x) in p.rows.iter().zip(&p.cols).zip(v) {
-        if keep(r) {
-            rows[r].push((c, x));
-        }
-    }
-    for row in rows.iter() {
-        for &(a, va) in row {
-            for &(b, vb) in row {
-                h[a * n + b] += rho * va * vb;
-            }
-        }
-    }
 }
 
 impl Newton {

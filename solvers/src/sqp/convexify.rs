@@ -13,7 +13,6 @@
 //! wrong active-set guess).
 
 use crate::dense::cholesky_in_place;
-use crate::sparse::SparsityPattern;
 
 /// What [`convexify`] did to `B`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,32 +23,6 @@ pub enum Modification {
     Augmented { rho: f64 },
     /// `H + ρAᵀA + δI` (δ relative to `max|H_ii|`).
     Shifted { rho: f64, delta: f64 },
-}
-
-/// Adds `weight · aᵀa` for every row `a` of `values` (pattern `p`) whose
-/// index passes `keep` to the dense `n × n` matrix `out`.
-pub fn add_gram(
-    p: &SparsityPattern,
-    values: &[f64],
-    keep: impl Fn(usize) -> bool,
-    n: usize,
-    rows: &mut Vec<Vec<(usize, f64)>>,
-    out: &mut [f64],
-) {
-    rows.iter_mut().for_each(Vec::clear);
-    rows.resize(p.n_rows, Vec::new());
-    for ((&r, &c), &v) in p.rows.iter().zip(&p.cols).zip(values) {
-        if keep(r) {
-            rows[r].push((c, v));
-        }
-    }
-    for row in rows.iter() {
-        for &(a, va) in row {
-            for &(b, vb) in row {
-                out[a * n + b] += va * vb;
-            }
-        }
-    }
 }
 
 /// Makes `b = H` positive definite as `H + ρG + δI` with `g = G = AᵀA`

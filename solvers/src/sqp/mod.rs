@@ -21,7 +21,8 @@ use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::{Deadline, SolveOptions};
 use crate::result::{IterationRecord, Iterations, Multipliers, Phase, SolveResult, Status};
-use convexify::{add_gram, convexify, Modification};
+use crate::sparse::add_gram;
+use convexify::{convexify, Modification};
 
 /// `‖c‖₁ + ‖max(g, 0)‖₁`.
 /// Below this primal infeasibility (near a solution, where the duals tell
@@ -209,12 +210,13 @@ pub fn solve(
                         .chain(&m.z_hi)
                         .fold(1.0f64, |a, v| a.max(*v));
                 let active = ACTIVE_DUAL * y_max;
-                add_gram(&js.eq, &jc, |_| true, n, &mut gram_rows, &mut gram);
+                add_gram(&js.eq, &jc, |_| true, 1.0, n, &mut gram_rows, &mut gram);
                 let mu_now = &m.mu;
                 add_gram(
                     &js.ineq,
                     &jg,
                     |i| mu_now[i] > active,
+                    1.0,
                     n,
                     &mut gram_rows,
                     &mut gram,
