@@ -68,7 +68,10 @@ pub fn convexify(b: &mut [f64], g: &[f64], n: usize, scratch: &mut [f64]) -> Opt
         }
     }
     let rho = rhos.last().copied().unwrap_or(0.0);
-    for delta in [1e-8, 1e-6, 1e-4, 1e-2, 1.0, 1e2] {
+    // The smallest shift of a grid three per decade apart (a shift larger
+    // than needed slows the convergence; the attempts are cheap).
+    for k in -24..=6 {
+        let delta = 10f64.powf(k as f64 / 3.0);
         if try_with(rho, delta, scratch) {
             apply(rho, delta, b);
             return Some(Modification::Shifted { rho, delta });
