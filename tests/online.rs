@@ -87,21 +87,19 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     assert!(r["final_position_error"].as_f64().unwrap().is_finite());
 
     let report = dir.path().join("report");
-    run(&[
-        "nefumop",
-        "evaluate",
-        model.to_str().unwrap(),
-        "--data",
-        data.to_str().unwrap(),
-        "--problem",
-        p,
-        "--tasks",
-        "20",
-        "--seed",
-        "3",
-        "--out",
-        report.to_str().unwrap(),
-    ]);
+    let wrong = dir.path().join("wrong");
+    // `nefumop evaluate` of this model and dataset with `seed` into `out`.
+    let evaluate = |seed: &str, out: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_trajbench"))
+            .args(["nefumop", "evaluate", model.to_str().unwrap(), "--data"])
+            .arg(&data)
+            .args(["--problem", p, "--tasks", "20", "--seed", seed, "--out"])
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let o = evaluate("3", &report);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
     assert!(md.contains("Tables 5.3/5.4"), "{md}");
     assert!(
@@ -111,24 +109,7 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     assert!(report.join("rms.svg").is_file());
 
     // A wrong seed is caught: its held-out targets differ from the data's.
-    let o = Command::new(env!("CARGO_BIN_EXE_trajbench"))
-        .args([
-            "nefumop",
-            "evaluate",
-            model.to_str().unwrap(),
-            "--data",
-            data.to_str().unwrap(),
-            "--problem",
-            p,
-            "--tasks",
-            "20",
-            "--seed",
-            "4",
-            "--out",
-        ])
-        .arg(dir.path().join("wrong"))
-        .output()
-        .unwrap();
+    let o = evaluate("4", &wrong);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("give the dataset's own settings"));
 }
