@@ -10,7 +10,7 @@ use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::SolveOptions;
 use crate::penalty::PenaltySettings;
-use crate::result::{Phase, SolveResult};
+use crate::result::{Multipliers, Phase, SolveResult};
 use crate::sqp::SqpSettings;
 
 /// Which backend to run, with its settings.
@@ -35,6 +35,19 @@ impl Backend {
         }
     }
 
+    /// These settings with every choice left to the problem made for
+    /// `nlp` (the ALD's `inner = "auto"`), so that a record says what ran.
+    pub fn resolved(&self, nlp: &dyn Nlp) -> Backend {
+        match self {
+            Backend::Ald(s) => {
+                let mut s = s.clone();
+                s.inner = s.inner.resolve(nlp);
+                Backend::Ald(s)
+            }
+            other => other.clone(),
+        }
+    }
+
     /// Solves `nlp` from `w0`. `Err` only for invalid settings or inputs;
     /// how the solve ended is the result's status.
     pub fn solve(
@@ -44,10 +57,26 @@ impl Backend {
         options: &SolveOptions,
         observer: &mut dyn Observer,
     ) -> Result<SolveResult, String> {
+        self.solve_warm(nlp, w0, None, options, observer)
+    }
+
+    /// Solves `nlp` from `w0` and, when given, the multipliers `warm` (a warm
+    /// start at or near a KKT point: the ALD starts its augmented Lagrangian
+    /// and the SQP its Hessian and merit weights from them; the penalty
+    /// method, which has no multipliers of its own, ignores them).
+    pub fn solve_warm(
+        &self,
+        nlp: &dyn Nlp,
+        w0: &[f64],
+        warm: Option<&Multipliers>,
+        options: &SolveOptions,
+        observer: &mut dyn Observer,
+    ) -> Result<SolveResult, String> {
+        crate::options::check_warm(nlp, warm)?;
         let counted = Counted::new(nlp);
         let mut result = match self {
-            Backend::Ald(s) => crate::ald::solve(&counted, w0, s, options, observer)?,
-            Backend::Sqp(s) => crate::sqp::solve(&counted, w0, s, options, observer)?,
+            Backend::Ald(s) => crate::ald::solve(&counted, w0, warm, s, options, observer)?,
+            Backend::Sqp(s) => crate::sqp::solve(&counted, w0, warm, s, options, observer)?,
             Backend::Penalty(s) => crate::penalty::solve(&counted, w0, s, options, observer)?,
         };
         result.evaluations = counted.counts();

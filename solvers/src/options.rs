@@ -47,3 +47,29 @@ pub(crate) fn check_start(
     }
     Ok(())
 }
+
+/// Checks warm-start multipliers: the problem's sizes, finite values.
+pub(crate) fn check_warm(
+    nlp: &dyn crate::nlp::Nlp,
+    warm: Option<&crate::result::Multipliers>,
+) -> Result<(), String> {
+    let Some(m) = warm else { return Ok(()) };
+    let d = nlp.dims();
+    for (what, len, want) in [
+        ("λ", m.lambda.len(), d.n_eq),
+        ("μ", m.mu.len(), d.n_ineq),
+        ("z_lo", m.z_lo.len(), d.n_vars),
+        ("z_hi", m.z_hi.len(), d.n_vars),
+    ] {
+        if len != want {
+            return Err(format!(
+                "the warm-start multipliers {what} have {len} entries, the problem needs {want}"
+            ));
+        }
+    }
+    let all = m.lambda.iter().chain(&m.mu).chain(&m.z_lo).chain(&m.z_hi);
+    if all.into_iter().any(|v| !v.is_finite()) {
+        return Err("the warm-start multipliers are not all finite".into());
+    }
+    Ok(())
+}

@@ -10,7 +10,6 @@ use super::lbfgs::Lbfgs;
 use super::merit::{Merit, Point};
 use super::newton::Newton;
 use super::settings::AldSettings;
-use super::settings::InnerDirection;
 use super::tangent::Tangent;
 use crate::error::EvalError;
 use crate::nlp::Nlp;
@@ -172,8 +171,9 @@ impl Inner {
                 t.project(&mut self.q, &self.free);
             }
             let gamma0 = 1e-2 / qmax.max(1e-12) / self.lbfgs.mean_diag();
-            let newton_ok = match (&mut self.newton, tangent.is_none(), settings.inner) {
-                (Some(nw), true, InnerDirection::Newton) => {
+            // Newton directions when enabled (`enable_newton`).
+            let newton_ok = match (&mut self.newton, tangent.is_none()) {
+                (Some(nw), true) => {
                     nw.assemble(nlp, p, merit)?;
                     self.d.fill(0.0);
                     nw.direction(&p.grad, &self.free, &mut self.d)

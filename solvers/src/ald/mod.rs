@@ -132,10 +132,12 @@ fn estimate(
     })
 }
 
-/// Solves `nlp` from `w0` (projected into the bounds).
+/// Solves `nlp` from `w0` (projected into the bounds), the augmented
+/// Lagrangian's multipliers starting at `warm` when given (else zero).
 pub fn solve(
     nlp: &dyn Nlp,
     w0: &[f64],
+    warm: Option<&Multipliers>,
     settings: &AldSettings,
     options: &SolveOptions,
     observer: &mut dyn Observer,
@@ -162,6 +164,14 @@ pub fn solve(
         .unwrap_or(sched.eta_s * rho.powf(-sched.alpha_eta))
         .max(eta_star);
     let mut merit = Merit::new(d.n_eq, d.n_ineq, rho, !projected);
+    if let Some(m) = warm {
+        merit.lambda.copy_from_slice(&m.lambda);
+        merit
+            .mu
+            .iter_mut()
+            .zip(&m.mu)
+            .for_each(|(a, b)| *a = b.max(0.0));
+    }
     // Variable scales for L-BFGS's initial matrix: the width of finite
     // bounds (step lengths and accelerations differ by orders of magnitude).
     let scale: Vec<f64> = (0..d.n_vars)
@@ -175,7 +185,7 @@ pub fn solve(
         })
         .collect();
     let mut inner = Inner::new(d.n_vars, d.n_eq, d.n_ineq, settings.lbfgs_memory, &scale);
-    if settings.inner == settings::InnerDirection::Newton {
+    if settings.inner.resolve(nlp) == settings::InnerDirection::Newton {
         inner.enable_newton(nlp);
     }
     let mut tangent = projected.then(|| Tangent::new(nlp));

@@ -21,13 +21,42 @@ pub enum Variant {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InnerDirection {
-    /// L-BFGS (the thesis's method).
+    /// Newton when the problem provides a sparse Lagrangian Hessian (at
+    /// most a tenth of its lower triangle structurally nonzero), L-BFGS
+    /// otherwise. The default: with a dense Hessian (single shooting) a
+    /// Newton iteration costs O(n³) and L-BFGS wins on time; with a sparse
+    /// one (multiple shooting, whose augmented Lagrangian couples the
+    /// states through the defects and is badly conditioned for L-BFGS)
+    /// Newton converges where L-BFGS stalls.
     #[default]
+    Auto,
+    /// L-BFGS (the thesis's method).
     Lbfgs,
     /// Newton on the free variables with the generalized Hessian of the
     /// augmented Lagrangian (when the problem provides a Hessian; plain
     /// variant only), L-BFGS where it fails.
     Newton,
+}
+
+impl InnerDirection {
+    /// The direction `Auto` stands for on `nlp` (the others stand for
+    /// themselves).
+    pub fn resolve(self, nlp: &dyn crate::nlp::Nlp) -> InnerDirection {
+        match self {
+            InnerDirection::Auto => {
+                let n = nlp.dims().n_vars;
+                let sparse = nlp
+                    .hessian()
+                    .is_some_and(|h| 10 * h.hessian_structure().nnz() <= n * (n + 1) / 2);
+                if sparse {
+                    InnerDirection::Newton
+                } else {
+                    InnerDirection::Lbfgs
+                }
+            }
+            other => other,
+        }
+    }
 }
 
 /// The preset an outer-loop [`Schedule`] starts from.
@@ -186,7 +215,7 @@ impl Default for AldSettings {
             variant: Variant::Plain,
             preset: Preset::Robust,
             schedule: None,
-            inner: InnerDirection::Lbfgs,
+            inner: InnerDirection::Auto,
             lbfgs_memory: 10,
             max_outer_iterations: 60,
             max_inner_iterations: 5_000,

@@ -61,10 +61,12 @@ fn evaluate(nlp: &dyn Nlp, w: &[f64], e: &mut Eval) -> Result<(), EvalError> {
     Ok(())
 }
 
-/// Solves `nlp` from `w0` (projected into the bounds).
+/// Solves `nlp` from `w0` (projected into the bounds), the multipliers
+/// starting at `warm` when given (else zero).
 pub fn solve(
     nlp: &dyn Nlp,
     w0: &[f64],
+    warm: Option<&Multipliers>,
     settings: &SqpSettings,
     options: &SolveOptions,
     observer: &mut dyn Observer,
@@ -94,7 +96,10 @@ pub fn solve(
         }
     }
     let mut w: Vec<f64> = (0..n).map(|j| w0[j].clamp(lo[j], hi[j])).collect();
-    let mut m = Multipliers::zeros(n, ne, ni);
+    let mut m = warm
+        .cloned()
+        .unwrap_or_else(|| Multipliers::zeros(n, ne, ni));
+    m.mu.iter_mut().for_each(|u| *u = u.max(0.0));
     let mut cur = Eval {
         f: 0.0,
         c: vec![0.0; ne],
