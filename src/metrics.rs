@@ -3,11 +3,11 @@
 //! physical) and the peak effort ratio per actuator.
 
 use serde::Serialize;
-use trajbench_solvers::{EvalError, Nlp};
+use trajbench_solvers::EvalError;
 
 use crate::ocp::Quadrature;
 use crate::trajectory::Trajectory;
-use crate::transcription::{Family, SingleShooting, StepModel};
+use crate::transcription::{Family, StepModel, Transcription};
 
 /// The worst violation of one constraint family.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -61,7 +61,7 @@ pub fn energy(model: &StepModel<'_>, traj: &Trajectory) -> f64 {
 }
 
 /// Summarizes the point `w` of `nlp`.
-pub fn summarize(nlp: &SingleShooting, w: &[f64]) -> Result<PointSummary, EvalError> {
+pub fn summarize(nlp: &dyn Transcription, w: &[f64]) -> Result<PointSummary, EvalError> {
     let problem = nlp.problem();
     let traj = Trajectory::of(nlp, w)?;
     let model = StepModel {
@@ -103,19 +103,10 @@ pub fn summarize(nlp: &SingleShooting, w: &[f64]) -> Result<PointSummary, EvalEr
     for (row, v) in rows.ineq.iter().zip(&g) {
         note(row.family, v.max(0.0), v.max(0.0) * row.scale, row.sample);
     }
-    let layout = nlp.layout();
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
-    for k in 0..layout.steps {
-        for j in 0..layout.n {
-            let col = layout.v_col(k, j);
-            if hi[col].is_finite() {
-                let viol = (lo[col] - w[col]).max(w[col] - hi[col]).max(0.0);
-                note(Family::AccelerationBound, viol / hi[col], viol, k);
-            }
-        }
-        let col = layout.h_col(k);
-        let viol = (lo[col] - w[col]).max(w[col] - hi[col]).max(0.0);
-        note(Family::StepBound, viol / lo[col], viol, k);
+    for b in nlp.bound_roles() {
+        let viol = (lo[b.col] - w[b.col]).max(w[b.col] - hi[b.col]).max(0.0);
+        note(b.family, viol / b.scale, viol, b.sample);
     }
     let max_violation = violations.iter().map(|v| v.scaled).fold(0.0, f64::max);
 

@@ -12,8 +12,9 @@ use trajbench_solvers::{
 
 use crate::metrics::{summarize, FamilyViolation};
 use crate::ocp::Problem;
+use crate::ocp::TranscriptionKind;
 use crate::trajectory::Trajectory;
-use crate::transcription::SingleShooting;
+use crate::transcription::{transcribe, Transcription};
 
 /// The worst violation of one family, as saved.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -42,6 +43,10 @@ impl From<&FamilyViolation> for SavedViolation {
 pub struct SolveReport {
     pub problem: String,
     pub solver: String,
+    /// The transcription solved (saved runs from before multiple shooting
+    /// were single shooting).
+    #[serde(default)]
+    pub transcription: TranscriptionKind,
     /// The backend's settings, as run.
     pub settings: Backend,
     /// The status after the common KKT evaluation: `converged` only when
@@ -86,32 +91,49 @@ pub enum SolveError {
     Evaluation(#[from] trajbench_solvers::EvalError),
 }
 
-/// Solves `problem` with `backend` from the problem's initial guess.
+/// Solves `problem` with `backend` from the problem's initial guess, in
+/// the transcription its grid names.
 pub fn solve(
     problem: &Problem,
     backend: &Backend,
     options: &SolveOptions,
     observer: &mut dyn Observer,
 ) -> Result<SolveReport, SolveError> {
-    let nlp = SingleShooting::new(problem)?;
-    let w0 = trajbench_solvers::Nlp::initial_point(&nlp);
+    let nlp = transcribe(problem)?;
+    let w0 = nlp.initial_point();
+    solve_from(nlp.as_ref(), &w0, None, backend, options, observer)
+}
+
+/// Solves the transcribed problem `nlp` with `backend` from `w0` and, when
+/// given, the multipliers `warm` (a warm start: e.g. another solve's point
+/// and multipliers through [`crate::transcription::convert`] and
+/// [`crate::transcription::convert_multipliers`]).
+pub fn solve_from(
+    nlp: &dyn Transcription,
+    w0: &[f64],
+    warm: Option<&Multipliers>,
+    backend: &Backend,
+    options: &SolveOptions,
+    observer: &mut dyn Observer,
+) -> Result<SolveReport, SolveError> {
+    let backend = &backend.resolved(nlp);
     let t0 = std::time::Instant::now();
     let result = backend
-        .solve(&nlp, &w0, options, observer)
+        .solve_warm(nlp, w0, warm, options, observer)
         .map_err(SolveError::Settings)?;
     let wall_time_s = t0.elapsed().as_secs_f64();
-    report(problem, &nlp, backend, result, wall_time_s, options)
+    report(nlp, backend, result, wall_time_s, options)
 }
 
 /// The record of a finished solve, judged by the common evaluator.
 pub fn report(
-    problem: &Problem,
-    nlp: &SingleShooting,
+    nlp: &dyn Transcription,
     backend: &Backend,
     result: trajbench_solvers::SolveResult,
     wall_time_s: f64,
     options: &SolveOptions,
 ) -> Result<SolveReport, SolveError> {
+    let problem = nlp.problem();
     let kkt = kkt::evaluate(nlp, &result.w, &result.multipliers)?;
     let summary = summarize(nlp, &result.w)?;
     let converged = kkt.is_converged(&options.tolerances);
@@ -141,6 +163,7 @@ pub fn report(
     Ok(SolveReport {
         problem: problem.name.clone(),
         solver: backend.name().to_string(),
+        transcription: nlp.kind(),
         settings: backend.clone(),
         status,
         backend_status: result.status,

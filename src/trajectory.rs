@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 use trajbench_solvers::EvalError;
 
-use crate::transcription::{Outputs, SingleShooting};
+use crate::transcription::{Outputs, Transcription};
 
 /// A sampled trajectory.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,15 +29,17 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
-    /// The trajectory of `w` under the transcription's rollout.
-    pub fn of(nlp: &SingleShooting, w: &[f64]) -> Result<Self, EvalError> {
-        let (x, y) = nlp.rollout(w)?;
-        let layout = nlp.layout();
-        let robot = &nlp.problem().robot;
-        let (n, steps) = (layout.n, layout.steps);
+    /// The trajectory of `w`: the states the transcription has at `w`
+    /// (single shooting: its rollout; multiple shooting: its state
+    /// variables) and the efforts of every step.
+    pub fn of(nlp: &dyn Transcription, w: &[f64]) -> Result<Self, EvalError> {
+        let (x, y) = nlp.samples(w)?;
+        let problem = nlp.problem();
+        let robot = &problem.robot;
+        let (n, steps) = (robot.dof(), problem.grid.steps);
         let o = Outputs { n };
         let m = o.len();
-        let controls = layout.controls(w);
+        let controls = nlp.controls(w);
         let mut t = vec![0.0; steps + 1];
         for k in 0..steps {
             t[k + 1] = t[k] + controls.h[k];

@@ -1,18 +1,31 @@
-//! Every gradient and Jacobian of every bundled problem agrees with central
-//! finite differences at random points (FORMULATION §2.4; issue: relative
-//! error ≤ 1e-6).
+//! Every gradient, Jacobian and Lagrangian Hessian of every bundled problem,
+//! in both transcriptions, agrees with central finite differences at random
+//! points (FORMULATION §2.4; issue: relative error ≤ 1e-6).
 
 mod common;
 
 use common::{bundled, load};
+use trajbench::ocp::Problem;
 use trajbench::ocp::TimeGrid;
 use trajbench::online::rng::SplitMix64;
-use trajbench::transcription::SingleShooting;
+use trajbench::transcription::{convert, MultipleShooting, SingleShooting, Transcription};
 use trajbench_solvers::derivative_check::check_first_derivatives;
 use trajbench_solvers::Nlp;
 
-/// A random point near the initial guess, inside the bounds.
+/// A random point near the initial guess, inside the bounds, where the
+/// model can be evaluated (the manipulator assemblable), drawn again until
+/// it is.
 fn random_point(nlp: &SingleShooting, rng: &mut SplitMix64) -> Vec<f64> {
+    for _ in 0..100 {
+        let w = draw_point(nlp, rng);
+        if nlp.objective(&w).is_ok() {
+            return w;
+        }
+    }
+    panic!("no evaluable random point in 100 draws");
+}
+
+fn draw_point(nlp: &SingleShooting, rng: &mut SplitMix64) -> Vec<f64> {
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
     let layout = nlp.layout();
     let mut w = nlp.initial_point();
@@ -33,23 +46,51 @@ fn random_point(nlp: &SingleShooting, rng: &mut SplitMix64) -> Vec<f64> {
     w
 }
 
+/// The multiple-shooting point of a random single-shooting point, its
+/// states moved off the rollout (so that the defects are not zero).
+fn random_ms_point(ss: &SingleShooting, ms: &MultipleShooting, rng: &mut SplitMix64) -> Vec<f64> {
+    let mut w = convert(ss, &random_point(ss, rng), ms).unwrap();
+    let l = ms.layout();
+    for k in 1..=l.steps {
+        for i in 0..2 * l.n {
+            if let Some(c) = l.x_col(k, i) {
+                w[c] += 1e-3 * rng.range(-1.0, 1.0);
+            }
+        }
+    }
+    w
+}
+
+/// Both transcriptions of `problem` and three points of each: the initial
+/// guess and two random points.
+fn points(problem: &Problem, rng: &mut SplitMix64) -> Vec<(Box<dyn Transcription>, Vec<f64>)> {
+    let ss = SingleShooting::new(problem).unwrap();
+    let ms = MultipleShooting::new(problem).unwrap();
+    let mut out: Vec<(Box<dyn Transcription>, Vec<f64>)> = Vec::new();
+    for trial in 0..3 {
+        let (a, b) = if trial == 0 {
+            (ss.initial_point(), ms.initial_point())
+        } else {
+            (random_point(&ss, rng), random_ms_point(&ss, &ms, rng))
+        };
+        out.push((Box::new(SingleShooting::new(problem).unwrap()), a));
+        out.push((Box::new(MultipleShooting::new(problem).unwrap()), b));
+    }
+    out
+}
+
 #[test]
 fn every_bundled_problem_has_exact_first_derivatives() {
     let mut rng = SplitMix64::new(2007);
     for path in bundled() {
         let problem = load(&path);
-        let nlp = SingleShooting::new(&problem).unwrap();
-        for trial in 0..3 {
-            let w = if trial == 0 {
-                nlp.initial_point()
-            } else {
-                random_point(&nlp, &mut rng)
-            };
-            let r = check_first_derivatives(&nlp, &w, 1e-6).unwrap();
+        for (nlp, w) in points(&problem, &mut rng) {
+            let r = check_first_derivatives(nlp.as_ref(), &w, 1e-6).unwrap();
             assert!(
                 r.max_rel_error() <= 1e-6,
-                "{} (trial {trial}): {r:?}",
-                problem.name
+                "{} ({}): {r:?}",
+                problem.name,
+                nlp.kind().label()
             );
         }
     }
@@ -110,6 +151,15 @@ fn derivative_check_detects_a_wrong_derivative() {
 fn jacobian_patterns_are_valid_and_uniform_grids_share_one_step() {
     for path in bundled() {
         let problem = load(&path);
+        let ms = MultipleShooting::new(&problem).unwrap();
+        let s = ms.jacobian_structure();
+        s.eq.validate().unwrap();
+        s.ineq.validate().unwrap();
+        let h = trajbench_solvers::Nlp::hessian(&ms)
+            .unwrap()
+            .hessian_structure();
+        h.validate().unwrap();
+        assert!(h.rows.iter().zip(&h.cols).all(|(r, c)| r >= c));
         let nlp = SingleShooting::new(&problem).unwrap();
         let s = nlp.jacobian_structure();
         s.eq.validate().unwrap();
@@ -133,21 +183,16 @@ fn every_bundled_problem_has_an_exact_lagrangian_hessian() {
     let mut rng = SplitMix64::new(71);
     for path in bundled() {
         let problem = load(&path);
-        let nlp = SingleShooting::new(&problem).unwrap();
-        let d = nlp.dims();
-        let lambda: Vec<f64> = (0..d.n_eq).map(|_| rng.range(-1.0, 1.0)).collect();
-        let mu: Vec<f64> = (0..d.n_ineq).map(|_| rng.range(-1.0, 1.0).abs()).collect();
-        for trial in 0..2 {
-            let w = if trial == 0 {
-                nlp.initial_point()
-            } else {
-                random_point(&nlp, &mut rng)
-            };
-            let (err, at) = check_hessian(&nlp, &w, 0.8, &lambda, &mu, 1e-6).unwrap();
+        for (nlp, w) in points(&problem, &mut rng).into_iter().take(4) {
+            let d = nlp.dims();
+            let lambda: Vec<f64> = (0..d.n_eq).map(|_| rng.range(-1.0, 1.0)).collect();
+            let mu: Vec<f64> = (0..d.n_ineq).map(|_| rng.range(-1.0, 1.0).abs()).collect();
+            let (err, at) = check_hessian(nlp.as_ref(), &w, 0.8, &lambda, &mu, 1e-6).unwrap();
             assert!(
                 err <= 1e-5,
-                "{} (trial {trial}): error {err:.2e} at {at:?}",
-                problem.name
+                "{} ({}): error {err:.2e} at {at:?}",
+                problem.name,
+                nlp.kind().label()
             );
         }
     }

@@ -8,8 +8,7 @@ use trajbench::metrics::{summarize, PointSummary};
 use trajbench::ocp::{Problem, TimeGrid};
 use trajbench::problem::{self, ProblemError};
 use trajbench::robot::Robot;
-use trajbench::transcription::SingleShooting;
-use trajbench_solvers::Nlp;
+use trajbench::transcription::transcribe;
 
 use super::{EXIT_FAILURE, EXIT_INVALID_PROBLEM};
 
@@ -22,6 +21,7 @@ struct CheckReport<'a> {
     steps: usize,
     time_grid: TimeGrid,
     quadrature: trajbench::ocp::Quadrature,
+    transcription: trajbench::ocp::TranscriptionKind,
     n_variables: usize,
     n_equalities: usize,
     n_inequalities: usize,
@@ -66,12 +66,12 @@ pub(super) fn run(path: &Path, json: bool) -> ExitCode {
         Ok(p) => p,
         Err(code) => return code,
     };
-    let nlp = match SingleShooting::new(&problem) {
+    let nlp = match transcribe(&problem) {
         Ok(nlp) => nlp,
         Err(e) => return failure(format!("{}: {e}", path.display()), json),
     };
     let w0 = nlp.initial_point();
-    let summary = match summarize(&nlp, &w0) {
+    let summary = match summarize(nlp.as_ref(), &w0) {
         Ok(s) => s,
         Err(e) => {
             return failure(
@@ -96,6 +96,7 @@ pub(super) fn run(path: &Path, json: bool) -> ExitCode {
         steps: problem.grid.steps,
         time_grid: problem.grid.time_grid,
         quadrature: problem.grid.quadrature,
+        transcription: problem.grid.transcription,
         n_variables: d.n_vars,
         n_equalities: d.n_eq,
         n_inequalities: d.n_ineq,
@@ -136,8 +137,12 @@ fn print_table(r: &CheckReport<'_>) {
             .unwrap_or("?")
     );
     println!(
-        "NLP         {} variables, {} equalities, {} inequalities, {} Jacobian nonzeros",
-        r.n_variables, r.n_equalities, r.n_inequalities, r.jacobian_nonzeros
+        "NLP         {}: {} variables, {} equalities, {} inequalities, {} Jacobian nonzeros",
+        r.transcription.label(),
+        r.n_variables,
+        r.n_equalities,
+        r.n_inequalities,
+        r.jacobian_nonzeros
     );
     println!(
         "initial guess: {} profile of {:.4} s",

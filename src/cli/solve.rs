@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
+use trajbench::ocp::TranscriptionKind;
 use trajbench::solve::{solve, SolveReport};
 use trajbench::suite::SolverName;
 use trajbench_solvers::ald::{InnerDirection, Preset, Variant};
@@ -31,6 +32,8 @@ pub enum PresetArg {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum InnerArg {
+    /// Newton with a sparse Hessian (multiple shooting), else L-BFGS.
+    Auto,
     /// L-BFGS with gradient projection (the thesis's method).
     Lbfgs,
     /// Newton directions with the augmented Lagrangian's Hessian.
@@ -53,6 +56,10 @@ pub struct SolveArgs {
     /// ALD inner direction (overrides `[solver.ald] inner`).
     #[arg(long, value_enum)]
     pub inner: Option<InnerArg>,
+    /// Transcription (overrides `[grid] transcription`): the controls only,
+    /// or the states too with the rollout as defect constraints.
+    #[arg(long, value_enum)]
+    pub transcription: Option<TranscriptionKind>,
     /// Wall-time limit in seconds.
     #[arg(long)]
     pub max_time: Option<f64>,
@@ -79,6 +86,7 @@ fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
         }
         if let Some(i) = args.inner {
             s.inner = match i {
+                InnerArg::Auto => InnerDirection::Auto,
                 InnerArg::Lbfgs => InnerDirection::Lbfgs,
                 InnerArg::Newton => InnerDirection::Newton,
             };
@@ -94,10 +102,13 @@ fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
 }
 
 pub(super) fn run(args: &SolveArgs) -> ExitCode {
-    let problem = match load(&args.problem, args.json) {
+    let mut problem = match load(&args.problem, args.json) {
         Ok(p) => p,
         Err(code) => return code,
     };
+    if let Some(t) = args.transcription {
+        problem.grid.transcription = t;
+    }
     let max_time = match super::max_time(args.max_time) {
         Ok(t) => t,
         Err(code) => return code,
@@ -131,7 +142,7 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
     if args.json {
         println!("{json}");
     } else {
-        print_summary(&report, &backend);
+        print_summary(&report, &report.settings);
     }
     ExitCode::SUCCESS
 }
@@ -146,7 +157,12 @@ fn print_summary(r: &SolveReport, backend: &Backend) {
         Backend::Sqp(s) => format!(" ({:?} Hessian)", s.hessian).to_lowercase(),
         Backend::Penalty(_) => " (argmin L-BFGS, More–Thuente)".to_string(),
     };
-    println!("{} solved by {}{variant}", r.problem, r.solver);
+    println!(
+        "{} solved by {}{variant}, {}",
+        r.problem,
+        r.solver,
+        r.transcription.label()
+    );
     println!("status       {}: {}", r.status, r.message);
     println!("objective    {:.10e}", r.objective);
     println!("total time   {:.6} s", r.total_time);

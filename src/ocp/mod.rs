@@ -5,5 +5,5 @@ mod problem;
 
 pub use problem::{
     Cost, Elbow, Grid, GuessProfile, GuessSpec, Interval, Limits, Problem, Quadrature,
-    SolverSettings, Target, Task, TimeGrid, ViaPoint,
+    SolverSettings, Target, Task, TimeGrid, TranscriptionKind, ViaPoint,
 };

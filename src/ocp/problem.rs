@@ -29,6 +29,28 @@ pub enum Quadrature {
     Left,
 }
 
+/// How the problem becomes an NLP (FORMULATION §2.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum TranscriptionKind {
+    /// The controls are the variables; the states come from the rollout.
+    #[default]
+    SingleShooting,
+    /// The states `x_1..x_N` are variables too, the rollout is a set of
+    /// equality constraints (defects), and the fixed end state is bounds.
+    MultipleShooting,
+}
+
+impl TranscriptionKind {
+    /// The name of the problem files and the CLI.
+    pub fn label(self) -> &'static str {
+        match self {
+            TranscriptionKind::SingleShooting => "single-shooting",
+            TranscriptionKind::MultipleShooting => "multiple-shooting",
+        }
+    }
+}
+
 /// The profile of the initial guess (FORMULATION §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -89,6 +111,7 @@ pub struct Grid {
     pub steps: usize,
     pub time_grid: TimeGrid,
     pub quadrature: Quadrature,
+    pub transcription: TranscriptionKind,
 }
 
 /// A closed interval `[min, max]` per component.

@@ -157,6 +157,8 @@ pub struct GridFile {
     pub time_grid: crate::ocp::TimeGrid,
     /// `"trapezoid"` (default) or `"left"`.
     pub quadrature: crate::ocp::Quadrature,
+    /// `"single-shooting"` (default) or `"multiple-shooting"`.
+    pub transcription: crate::ocp::TranscriptionKind,
 }
 
 impl Default for GridFile {
@@ -165,6 +167,7 @@ impl Default for GridFile {
             steps: 30,
             time_grid: Default::default(),
             quadrature: Default::default(),
+            transcription: Default::default(),
         }
     }
 }

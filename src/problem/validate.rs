@@ -232,6 +232,7 @@ fn grid(ck: &mut Checker, g: &GridFile) -> Grid {
         steps: g.steps,
         time_grid: g.time_grid,
         quadrature: g.quadrature,
+        transcription: g.transcription,
     }
 }
 

@@ -34,6 +34,8 @@ pub enum Family {
     LegMargin,
     /// `det(J)² ≥ ε_2` (T4.74).
     JacobianMargin,
+    /// Multiple shooting: `x_{k+1} − F(x_k, v_k, h_k) = 0` (FORMULATION §2.1).
+    Defect,
     /// `|v_k| ≤ a_max`: simple bounds, not rows (reported in summaries).
     AccelerationBound,
     /// `h_min ≤ h_k ≤ h_max`: simple bounds, not rows (reported in summaries).
@@ -54,6 +56,7 @@ impl Family {
             Family::TotalTime => "total time limit",
             Family::LegMargin => "leg singularity margin",
             Family::JacobianMargin => "Jacobian singularity margin",
+            Family::Defect => "shooting defects",
             Family::AccelerationBound => "acceleration bounds",
             Family::StepBound => "step-length bounds",
         }
@@ -71,6 +74,13 @@ impl Family {
                 }
             }
             Family::ViaPoint | Family::Workspace => "m",
+            Family::Defect => {
+                if serial {
+                    "rad or rad/s"
+                } else {
+                    "m or m/s"
+                }
+            }
             Family::TerminalVelocity | Family::Rate => {
                 if serial {
                     "rad/s"

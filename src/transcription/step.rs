@@ -4,8 +4,14 @@
 //! all of them, generically in the scalar so that their derivatives with
 //! respect to `z_k` are exact.
 
+use num_dual::{DualSVec64, HyperDual64};
+
 use crate::ocp::{Cost, Quadrature};
 use crate::robot::{Real, Robot};
+
+/// Directions per forward-mode pass of [`StepModel::jacobian`].
+pub(crate) const CHUNK: usize = 8;
+pub(crate) type Chunk = DualSVec64<CHUNK>;
 
 /// The positions of the local outputs `y_k` (physical units).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -138,6 +144,69 @@ impl StepModel<'_> {
             }
             Quadrature::Left => h * l0,
         };
+    }
+}
+
+impl StepModel<'_> {
+    /// The local Jacobian `∂y/∂z` at `z` into `dy` (row-major, one row of
+    /// `z.len()` per output), by forward-mode dual numbers, [`CHUNK`]
+    /// input directions per pass. `zd` and `yd` are scratch of the lengths
+    /// of `z` and of the outputs.
+    pub fn jacobian(&self, z: &[f64], zd: &mut [Chunk], yd: &mut [Chunk], dy: &mut [f64]) {
+        let ni = z.len();
+        for c0 in (0..ni).step_by(CHUNK) {
+            for (i, d) in zd.iter_mut().enumerate() {
+                let re = Chunk::from_re(z[i]);
+                *d = if (c0..c0 + CHUNK).contains(&i) {
+                    re.derivative(i - c0)
+                } else {
+                    re
+                };
+            }
+            self.eval(zd, yd);
+            let width = CHUNK.min(ni - c0);
+            for (o, yo) in yd.iter().enumerate() {
+                let row = &mut dy[o * ni + c0..o * ni + c0 + width];
+                match &yo.eps.0 {
+                    Some(e) => row.iter_mut().enumerate().for_each(|(l, r)| *r = e[l]),
+                    None => row.fill(0.0),
+                }
+            }
+        }
+    }
+
+    /// The local Hessian `∇²_z (ωᵀy)` at `z` into `hk` (row-major, `ni × ni`),
+    /// by hyper-dual numbers, one pair of input directions per evaluation.
+    /// `hz` and `hy` are scratch of the lengths of `z` and of the outputs.
+    pub fn weighted_hessian(
+        &self,
+        z: &[f64],
+        omega: &[f64],
+        hz: &mut [HyperDual64],
+        hy: &mut [HyperDual64],
+        hk: &mut [f64],
+    ) {
+        let ni = z.len();
+        for a in 0..ni {
+            for b in a..ni {
+                for (i, d) in hz.iter_mut().enumerate() {
+                    *d = HyperDual64::new(
+                        z[i],
+                        f64::from(u8::from(i == a)),
+                        f64::from(u8::from(i == b)),
+                        0.0,
+                    );
+                }
+                self.eval(hz, hy);
+                let h: f64 = omega
+                    .iter()
+                    .zip(hy.iter())
+                    .map(|(w, y)| w * y.eps1eps2)
+                    .sum();
+                hk[a * ni + b] = h;
+                hk[b * ni + a] = h;
+            }
+        }
     }
 }
 

@@ -104,26 +104,7 @@ impl LagrangianHessian for SingleShooting {
         for k in 0..l.steps {
             self.fill_z(&mut ws.z, &ws.x, w, k);
             let omega = &hs.omega[k * m..(k + 1) * m];
-            for a in 0..ni {
-                for b in a..ni {
-                    for (i, hz) in hs.hz.iter_mut().enumerate() {
-                        *hz = HyperDual64::new(
-                            ws.z[i],
-                            f64::from(u8::from(i == a)),
-                            f64::from(u8::from(i == b)),
-                            0.0,
-                        );
-                    }
-                    model.eval(&hs.hz, &mut hs.hy);
-                    let h: f64 = omega
-                        .iter()
-                        .zip(&hs.hy)
-                        .map(|(wo, y)| wo * y.eps1eps2)
-                        .sum();
-                    hs.hk[a * ni + b] = h;
-                    hs.hk[b * ni + a] = h;
-                }
-            }
+            model.weighted_hessian(&ws.z, omega, &mut hs.hz, &mut hs.hy, &mut hs.hk);
             // Columns of S̃_k: the steps 0..=k (and the shared h).
             let cols = l.prefix_end(k + 1);
             let shared = l.shared_h();

@@ -13,7 +13,6 @@
 
 use std::cell::{RefCell, RefMut};
 
-use num_dual::DualSVec64;
 use trajbench_solvers::error::{check_finite, check_len};
 use trajbench_solvers::{EvalError, JacobianStructure, Nlp, NlpDims, Quantity, SparsityPattern};
 
@@ -21,14 +20,15 @@ mod hessian;
 
 use super::layout::Layout;
 use super::rows::{self, Rows, Source};
-use super::step::{Outputs, StepModel};
-use super::TranscriptionError;
+use super::step::{Chunk, Outputs, StepModel};
+use super::{
+    control_bounds, control_columns, BoundRole, SharedMultipliers, Transcription,
+    TranscriptionError,
+};
 use crate::ocp::guess::initial_controls;
-use crate::ocp::Problem;
-
-/// Directions per forward-mode pass.
-const CHUNK: usize = 8;
-type Chunk = DualSVec64<CHUNK>;
+use crate::ocp::guess::Controls;
+use crate::ocp::{Problem, TranscriptionKind};
+use trajbench_solvers::Multipliers;
 
 /// The largest Jacobian (structural nonzeros) a transcription may declare.
 pub const MAX_JACOBIAN_NNZ: usize = 200_000_000;
@@ -64,6 +64,9 @@ pub struct SingleShooting {
     rows: Rows,
     lo: Vec<f64>,
     hi: Vec<f64>,
+    bound_roles: Vec<BoundRole>,
+    /// The control columns in the shared order ([`control_columns`]).
+    control_cols: Vec<usize>,
     structure: JacobianStructure,
     /// Start of each row's entries in the Jacobian values.
     eq_offsets: Vec<usize>,
@@ -152,16 +155,13 @@ impl SingleShooting {
 
         let mut lo = vec![f64::NEG_INFINITY; nv];
         let mut hi = vec![f64::INFINITY; nv];
-        for k in 0..steps {
-            if let Some(a) = &problem.limits.acceleration_max {
-                for j in 0..n {
-                    lo[layout.v_col(k, j)] = -a[j];
-                    hi[layout.v_col(k, j)] = a[j];
-                }
-            }
-            lo[layout.h_col(k)] = problem.limits.step.min;
-            hi[layout.h_col(k)] = problem.limits.step.max;
-        }
+        let bound_roles = control_bounds(
+            problem,
+            |k, j| layout.v_col(k, j),
+            |k| layout.h_col(k),
+            &mut lo,
+            &mut hi,
+        );
 
         let (m, ni) = (outputs.len(), outputs.n_inputs());
         let ws = Workspace {
@@ -189,6 +189,8 @@ impl SingleShooting {
             rows,
             lo,
             hi,
+            bound_roles,
+            control_cols: control_columns(problem, |k, j| layout.v_col(k, j), |k| layout.h_col(k)),
             structure,
             eq_offsets,
             ineq_offsets,
@@ -198,16 +200,9 @@ impl SingleShooting {
         })
     }
 
-    pub fn problem(&self) -> &Problem {
-        &self.problem
-    }
     pub fn layout(&self) -> Layout {
         self.layout
     }
-    pub fn rows(&self) -> &Rows {
-        &self.rows
-    }
-
     pub(super) fn model(&self) -> StepModel<'_> {
         StepModel {
             robot: &self.problem.robot,
@@ -279,25 +274,7 @@ impl SingleShooting {
         for k in 0..self.layout.steps {
             self.fill_z(&mut ws.z, &ws.x, w, k);
             let dyk = &mut ws.dy[k * m * ni..(k + 1) * m * ni];
-            for c0 in (0..ni).step_by(CHUNK) {
-                for (i, zd) in ws.zd.iter_mut().enumerate() {
-                    let d = Chunk::from_re(ws.z[i]);
-                    *zd = if (c0..c0 + CHUNK).contains(&i) {
-                        d.derivative(i - c0)
-                    } else {
-                        d
-                    };
-                }
-                model.eval(&ws.zd, &mut ws.yd);
-                let width = CHUNK.min(ni - c0);
-                for (o, yo) in ws.yd.iter().enumerate() {
-                    let row = &mut dyk[o * ni + c0..o * ni + c0 + width];
-                    match &yo.eps.0 {
-                        Some(e) => row.iter_mut().enumerate().for_each(|(l, r)| *r = e[l]),
-                        None => row.fill(0.0),
-                    }
-                }
-            }
+            model.jacobian(&ws.z, &mut ws.zd, &mut ws.yd, dyk);
         }
         check_finite(Quantity::Jacobian, &ws.dy)?;
         ws.have_derivatives = true;
@@ -353,6 +330,57 @@ impl SingleShooting {
                 None => d[3 * n],
             };
         }
+    }
+
+    /// The gradient `σ∇f + J_cᵀλ + J_gᵀμ` by the adjoint recursion, and,
+    /// when asked, the adjoints `a_{k+1}` (into `adjoints[k]`, `2n` each).
+    fn backward(
+        &self,
+        w: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        mu: &[f64],
+        out: &mut [f64],
+        mut adjoints: Option<&mut [f64]>,
+    ) -> Result<(), EvalError> {
+        check_len(Quantity::Multipliers, self.rows.eq.len(), lambda.len())?;
+        check_len(Quantity::Multipliers, self.rows.ineq.len(), mu.len())?;
+        check_len(Quantity::Gradient, self.layout.n_vars(), out.len())?;
+        let mut guard = self.derivatives(w)?;
+        let ws = &mut *guard;
+        let l = self.layout;
+        let (n, nx) = (l.n, 2 * l.n);
+        let (m, ni) = (self.outputs.len(), self.outputs.n_inputs());
+        out.fill(0.0);
+        ws.adj.fill(0.0);
+        for k in (0..l.steps).rev() {
+            if let Some(a) = adjoints.as_deref_mut() {
+                a[k * nx..(k + 1) * nx].copy_from_slice(&ws.adj);
+            }
+            self.step_weights(k, sigma, lambda, mu, &ws.adj, &mut ws.omega);
+            let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
+            ws.gz.fill(0.0);
+            for (o, &wo) in ws.omega.iter().enumerate() {
+                if wo != 0.0 {
+                    for (g, d) in ws.gz.iter_mut().zip(&dyk[o * ni..(o + 1) * ni]) {
+                        *g += wo * d;
+                    }
+                }
+            }
+            for j in 0..n {
+                out[l.v_col(k, j)] += ws.gz[nx + j];
+            }
+            out[l.h_col(k)] += ws.gz[3 * n];
+            ws.adj.copy_from_slice(&ws.gz[..nx]);
+        }
+        for (r, row) in self.rows.ineq.iter().enumerate() {
+            if row.source == Source::TotalTime {
+                for k in 0..l.steps {
+                    out[l.h_col(k)] += mu[r] * row.slope();
+                }
+            }
+        }
+        check_finite(Quantity::Gradient, out)
     }
 
     fn total_time(&self, w: &[f64]) -> f64 {
@@ -488,44 +516,55 @@ impl Nlp for SingleShooting {
         mu: &[f64],
         out: &mut [f64],
     ) -> Result<(), EvalError> {
-        check_len(Quantity::Multipliers, self.rows.eq.len(), lambda.len())?;
-        check_len(Quantity::Multipliers, self.rows.ineq.len(), mu.len())?;
-        check_len(Quantity::Gradient, self.layout.n_vars(), out.len())?;
-        let mut guard = self.derivatives(w)?;
-        let ws = &mut *guard;
-        let l = self.layout;
-        let (n, nx) = (l.n, 2 * l.n);
-        let (m, ni) = (self.outputs.len(), self.outputs.n_inputs());
-        out.fill(0.0);
-        ws.adj.fill(0.0);
-        for k in (0..l.steps).rev() {
-            self.step_weights(k, sigma, lambda, mu, &ws.adj, &mut ws.omega);
-            let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
-            ws.gz.fill(0.0);
-            for (o, &wo) in ws.omega.iter().enumerate() {
-                if wo != 0.0 {
-                    for (g, d) in ws.gz.iter_mut().zip(&dyk[o * ni..(o + 1) * ni]) {
-                        *g += wo * d;
-                    }
-                }
-            }
-            for j in 0..n {
-                out[l.v_col(k, j)] += ws.gz[nx + j];
-            }
-            out[l.h_col(k)] += ws.gz[3 * n];
-            ws.adj.copy_from_slice(&ws.gz[..nx]);
-        }
-        for (r, row) in self.rows.ineq.iter().enumerate() {
-            if row.source == Source::TotalTime {
-                for k in 0..l.steps {
-                    out[l.h_col(k)] += mu[r] * row.slope();
-                }
-            }
-        }
-        check_finite(Quantity::Gradient, out)
+        self.backward(w, sigma, lambda, mu, out, None)
     }
 
     fn hessian(&self) -> Option<&dyn trajbench_solvers::LagrangianHessian> {
         Some(self)
+    }
+}
+
+impl Transcription for SingleShooting {
+    fn kind(&self) -> TranscriptionKind {
+        TranscriptionKind::SingleShooting
+    }
+    fn problem(&self) -> &Problem {
+        &self.problem
+    }
+    fn rows(&self) -> &Rows {
+        &self.rows
+    }
+    fn controls(&self, w: &[f64]) -> Controls {
+        self.layout.controls(w)
+    }
+    fn samples(&self, w: &[f64]) -> Result<(Vec<f64>, Vec<f64>), EvalError> {
+        self.rollout(w)
+    }
+    fn point(&self, controls: &Controls, _states: &[f64]) -> Vec<f64> {
+        self.layout.to_w(controls)
+    }
+    fn bound_roles(&self) -> Vec<BoundRole> {
+        self.bound_roles.clone()
+    }
+    fn shared_multipliers(
+        &self,
+        w: &[f64],
+        m: &Multipliers,
+    ) -> Result<SharedMultipliers, EvalError> {
+        let nx = 2 * self.layout.n;
+        let mut adjoints = vec![0.0; self.layout.steps * nx];
+        let mut grad = vec![0.0; self.layout.n_vars()];
+        self.backward(w, 1.0, &m.lambda, &m.mu, &mut grad, Some(&mut adjoints))?;
+        let (z_lo, z_hi) = SharedMultipliers::gather(&self.control_cols, m);
+        Ok(SharedMultipliers {
+            lambda: m.lambda.clone(),
+            mu: m.mu.clone(),
+            z_lo,
+            z_hi,
+            adjoints,
+        })
+    }
+    fn multipliers_from(&self, shared: &SharedMultipliers) -> Multipliers {
+        shared.scatter(&self.control_cols, self.layout.n_vars(), Vec::new())
     }
 }
