@@ -27,6 +27,7 @@ pub mod penalty;
 pub mod result;
 pub mod sparse;
 pub mod sqp;
+pub mod symmetric;
 pub mod testproblems;
 
 pub use backend::Backend;

@@ -89,34 +89,6 @@ impl SparsityPattern {
     }
 }
 
-/// Adds `weight · aᵀa` to the dense `n × n` row-major `out` for every row
-/// `a` of the sparse matrix (`pattern`, `values`) whose index passes
-/// `keep`. `rows` is scratch (the rows gathered), reused between calls.
-pub fn add_gram(
-    pattern: &SparsityPattern,
-    values: &[f64],
-    keep: impl Fn(usize) -> bool,
-    weight: f64,
-    n: usize,
-    rows: &mut Vec<Vec<(usize, f64)>>,
-    out: &mut [f64],
-) {
-    rows.iter_mut().for_each(Vec::clear);
-    rows.resize(pattern.n_rows, Vec::new());
-    for ((&r, &c), &v) in pattern.rows.iter().zip(&pattern.cols).zip(values) {
-        if keep(r) {
-            rows[r].push((c, v));
-        }
-    }
-    for row in rows.iter() {
-        for &(a, va) in row {
-            for &(b, vb) in row {
-                out[a * n + b] += weight * va * vb;
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

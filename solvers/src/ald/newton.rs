@@ -9,14 +9,14 @@
 //! restricted to the free variables of the two-metric projection and made
 //! positive definite by the smallest shift `δ·max|H_ii|` of a sequence when
 //! it is not. Quadratically convergent where L-BFGS takes thousands of
-//! steps on the ill-conditioned subproblems; one dense `n × n` factorization
-//! per step.
+//! steps on the ill-conditioned subproblems; one factorization per step,
+//! dense or sparse as the Hessian is ([`Symmetric::for_problem`]).
 
 use super::merit::{Merit, Point};
-use crate::dense::{cholesky_in_place, cholesky_solve};
 use crate::error::EvalError;
 use crate::nlp::{JacobianStructure, Nlp};
-use crate::sparse::{add_gram, SparsityPattern};
+use crate::sparse::SparsityPattern;
+use crate::symmetric::Symmetric;
 
 /// Workspace of the Newton direction, allocated once per solve.
 pub struct Newton {
@@ -25,33 +25,33 @@ pub struct Newton {
     hv: Vec<f64>,
     jc: Vec<f64>,
     jg: Vec<f64>,
-    /// `∇²Φ` (dense, row-major).
-    h: Vec<f64>,
-    /// The free block, factorized.
-    l: Vec<f64>,
+    /// `∇²Φ`.
+    h: Symmetric,
+    /// `∇²Φ + δI` on the free variables, factorized.
+    l: Symmetric,
     rows: Vec<Vec<(usize, f64)>>,
     active: Vec<bool>,
-    index: Vec<usize>,
     rhs: Vec<f64>,
 }
 
 impl Newton {
-    /// `None` when the problem provides no Hessian.
+    /// `None` when the problem provides no Hessian (or its patterns are
+    /// unusable).
     pub fn new(nlp: &dyn Nlp) -> Option<Self> {
         let hs = nlp.hessian()?.hessian_structure();
         let js = nlp.jacobian_structure();
         let n = nlp.dims().n_vars;
+        let h = Symmetric::for_problem(n, &hs, &js).ok()?;
         Some(Self {
             hv: vec![0.0; hs.nnz()],
             jc: vec![0.0; js.eq.nnz()],
             jg: vec![0.0; js.ineq.nnz()],
             hs,
             js,
-            h: vec![0.0; n * n],
-            l: vec![0.0; n * n],
+            l: h.clone(),
+            h,
             rows: Vec::new(),
             active: vec![false; nlp.dims().n_ineq],
-            index: Vec::with_capacity(n),
             rhs: vec![0.0; n],
         })
     }
@@ -63,7 +63,6 @@ impl Newton {
         p: &Point,
         merit: &mut Merit,
     ) -> Result<(), EvalError> {
-        let n = p.w.len();
         let rho = merit.rho;
         let equalities = merit.equalities;
         let (ye, yi) = merit.first_order_multipliers(&p.c, &p.g);
@@ -74,35 +73,19 @@ impl Newton {
         for (a, &m) in self.active.iter_mut().zip(yi) {
             *a = m > 0.0;
         }
-        self.h.fill(0.0);
-        for ((&a, &b), &v) in self.hs.rows.iter().zip(&self.hs.cols).zip(&self.hv) {
-            self.h[a * n + b] += v;
-            if a != b {
-                self.h[b * n + a] += v;
-            }
-        }
+        let pattern = |e: String| EvalError::Model(format!("inconsistent sparsity patterns: {e}"));
+        self.h.fill_zero();
+        self.h.add_lower(&self.hs, &self.hv).map_err(pattern)?;
         nlp.jacobian_values(&p.w, &mut self.jc, &mut self.jg)?;
         if equalities {
-            add_gram(
-                &self.js.eq,
-                &self.jc,
-                |_| true,
-                rho,
-                n,
-                &mut self.rows,
-                &mut self.h,
-            );
+            self.h
+                .add_gram(&self.js.eq, &self.jc, |_| true, rho, &mut self.rows)
+                .map_err(pattern)?;
         }
         let active = &self.active;
-        add_gram(
-            &self.js.ineq,
-            &self.jg,
-            |i| active[i],
-            rho,
-            n,
-            &mut self.rows,
-            &mut self.h,
-        );
+        self.h
+            .add_gram(&self.js.ineq, &self.jg, |i| active[i], rho, &mut self.rows)
+            .map_err(pattern)?;
         Ok(())
     }
 
@@ -110,32 +93,24 @@ impl Newton {
     /// elsewhere); `false` if no shift of the sequence makes `H_FF` positive
     /// definite (a non-finite Hessian).
     pub fn direction(&mut self, grad: &[f64], free: &[bool], d: &mut [f64]) -> bool {
-        let n = grad.len();
-        self.index.clear();
-        self.index.extend((0..n).filter(|&j| free[j]));
-        let m = self.index.len();
-        if m == 0 {
+        if !free.iter().any(|&f| f) {
             return true;
         }
-        let scale = self
-            .index
-            .iter()
-            .map(|&j| self.h[j * n + j].abs())
-            .fold(1e-300, f64::max);
+        let scale = self.h.max_diagonal(|j| free[j], 1e-300);
         for delta in [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
-            for (a, &i) in self.index.iter().enumerate() {
-                for (b, &j) in self.index.iter().enumerate() {
-                    self.l[a * m + b] = self.h[i * n + j];
+            self.l.combine(&self.h, 0.0, &self.h, delta * scale);
+            self.l.restrict(free);
+            if self.l.factor() {
+                for (r, (&g, &f)) in self.rhs.iter_mut().zip(grad.iter().zip(free)) {
+                    *r = if f { -g } else { 0.0 };
                 }
-                self.l[a * m + a] += delta * scale;
-            }
-            if cholesky_in_place(&mut self.l[..m * m], m) {
-                for (a, &j) in self.index.iter().enumerate() {
-                    self.rhs[a] = -grad[j];
+                if !self.l.solve(&mut self.rhs) {
+                    return false;
                 }
-                cholesky_solve(&self.l[..m * m], m, &mut self.rhs[..m]);
-                for (a, &j) in self.index.iter().enumerate() {
-                    d[j] = self.rhs[a];
+                for (j, &f) in free.iter().enumerate() {
+                    if f {
+                        d[j] = self.rhs[j];
+                    }
                 }
                 return d.iter().all(|x| x.is_finite());
             }
@@ -176,7 +151,7 @@ mod tests {
                 let (gp, gm) = (grad(h), grad(-h));
                 for i in 0..4 {
                     let fd = (gp[i] - gm[i]) / (2.0 * h);
-                    let an = nw.h[i * 4 + j];
+                    let an = nw.h.values[i * 4 + j];
                     assert!(
                         (fd - an).abs() <= 1e-5 * (1.0 + fd.abs()),
                         "{label} ({i},{j}): {an} vs {fd}"

@@ -12,7 +12,7 @@
 //! fallback when no `ρ` of the sequence works (far from a solution, or a
 //! wrong active-set guess).
 
-use crate::dense::cholesky_in_place;
+use crate::symmetric::Symmetric;
 
 /// What [`convexify`] did to `B`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,34 +26,25 @@ pub enum Modification {
 }
 
 /// Makes `b = H` positive definite as `H + ρG + δI` with `g = G = AᵀA`
-/// (dense, `n × n`), trying `ρ` before `δ`. `None` if even the largest
-/// shift fails (a non-finite `H`).
-pub fn convexify(b: &mut [f64], g: &[f64], n: usize, scratch: &mut [f64]) -> Option<Modification> {
-    let h_scale = (0..n).map(|i| b[i * n + i].abs()).fold(1.0, f64::max);
-    let g_scale = (0..n).map(|i| g[i * n + i]).fold(0.0, f64::max);
+/// (the same storage as `b`), trying `ρ` before `δ`; `trial` is scratch of
+/// that storage. `None` if even the largest shift fails (a non-finite `H`).
+pub fn convexify(b: &mut Symmetric, g: &Symmetric, trial: &mut Symmetric) -> Option<Modification> {
+    let h_scale = b.max_diagonal(|_| true, 1.0);
+    let g_scale = g.max_diagonal(|_| true, 0.0);
     let ratio = if g_scale > 0.0 {
         h_scale / g_scale
     } else {
         0.0
     };
-    let try_with = |rho: f64, delta: f64, scratch: &mut [f64]| {
-        for i in 0..n * n {
-            scratch[i] = b[i] + rho * ratio * g[i];
+    let mut try_with = |rho: f64, delta: f64, b: &mut Symmetric| {
+        trial.combine(b, rho * ratio, g, delta * h_scale);
+        let ok = trial.factor();
+        if ok {
+            b.values.copy_from_slice(&trial.values);
         }
-        for i in 0..n {
-            scratch[i * n + i] += delta * h_scale;
-        }
-        cholesky_in_place(scratch, n)
+        ok
     };
-    let apply = |rho: f64, delta: f64, b: &mut [f64]| {
-        for i in 0..n * n {
-            b[i] += rho * ratio * g[i];
-        }
-        for i in 0..n {
-            b[i * n + i] += delta * h_scale;
-        }
-    };
-    if try_with(0.0, 0.0, scratch) {
+    if try_with(0.0, 0.0, b) {
         return Some(Modification::None);
     }
     let rhos: &[f64] = if ratio > 0.0 {
@@ -62,8 +53,7 @@ pub fn convexify(b: &mut [f64], g: &[f64], n: usize, scratch: &mut [f64]) -> Opt
         &[]
     };
     for &rho in rhos {
-        if try_with(rho, 0.0, scratch) {
-            apply(rho, 0.0, b);
+        if try_with(rho, 0.0, b) {
             return Some(Modification::Augmented { rho });
         }
     }
@@ -72,8 +62,7 @@ pub fn convexify(b: &mut [f64], g: &[f64], n: usize, scratch: &mut [f64]) -> Opt
     // than needed slows the convergence; the attempts are cheap).
     for k in -24..=6 {
         let delta = 10f64.powf(k as f64 / 3.0);
-        if try_with(rho, delta, scratch) {
-            apply(rho, delta, b);
+        if try_with(rho, delta, b) {
             return Some(Modification::Shifted { rho, delta });
         }
     }
@@ -88,17 +77,29 @@ mod tests {
     fn a_hessian_indefinite_off_the_constraint_null_space_is_augmented_not_shifted() {
         // H = diag(1, −1), the constraint x₂ = 0: A = (0 1). H is positive
         // on the null space (x₁ axis); H + ρAᵀA is positive definite for ρ > 1.
-        let mut b = vec![1.0, 0.0, 0.0, -1.0];
-        let g = vec![0.0, 0.0, 0.0, 1.0];
-        let mut s = vec![0.0; 4];
-        let m = convexify(&mut b, &g, 2, &mut s).unwrap();
-        assert_eq!(m, Modification::Augmented { rho: 1e2 });
-        assert_eq!(b[0], 1.0, "the null-space curvature is untouched");
-        // Indefinite on the null space: only a shift helps.
-        let mut b = vec![-1.0, 0.0, 0.0, 1.0];
-        let m = convexify(&mut b, &g, 2, &mut s).unwrap();
-        assert!(matches!(m, Modification::Shifted { .. }), "{m:?}");
-        let mut b = vec![2.0, 0.0, 0.0, 3.0];
-        assert_eq!(convexify(&mut b, &g, 2, &mut s), Some(Modification::None));
+        for sparse in [false, true] {
+            let make = |d0: f64, d1: f64| {
+                let mut m = if sparse {
+                    Symmetric::sparse(2, []).unwrap()
+                } else {
+                    Symmetric::dense(2)
+                };
+                m.add(0, 0, d0).unwrap();
+                m.add(1, 1, d1).unwrap();
+                m
+            };
+            let g = make(0.0, 1.0);
+            let mut s = make(0.0, 0.0);
+            let mut b = make(1.0, -1.0);
+            let m = convexify(&mut b, &g, &mut s).unwrap();
+            assert_eq!(m, Modification::Augmented { rho: 1e2 });
+            assert_eq!(b.diagonal(0), 1.0, "the null-space curvature is untouched");
+            // Indefinite on the null space: only a shift helps.
+            let mut b = make(-1.0, 1.0);
+            let m = convexify(&mut b, &g, &mut s).unwrap();
+            assert!(matches!(m, Modification::Shifted { .. }), "{m:?}");
+            let mut b = make(2.0, 3.0);
+            assert_eq!(convexify(&mut b, &g, &mut s), Some(Modification::None));
+        }
     }
 }

@@ -21,7 +21,7 @@ use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::{Deadline, SolveOptions};
 use crate::result::{IterationRecord, Iterations, Multipliers, Phase, SolveResult, Status};
-use crate::sparse::add_gram;
+use crate::symmetric::Symmetric;
 use convexify::{convexify, Modification};
 
 /// `‖c‖₁ + ‖max(g, 0)‖₁`.
@@ -86,13 +86,18 @@ pub fn solve(
     };
     let hs = exact.map(|h| h.hessian_structure());
     let mut hv = vec![0.0; hs.as_ref().map_or(0, |p| p.nnz())];
-    let mut bmat = vec![0.0; n * n];
-    let mut scratch = vec![0.0; n * n];
-    let mut gram = vec![0.0; if exact.is_some() { n * n } else { 0 }];
+    // B: sparse when the exact Hessian is (multiple shooting), else dense;
+    // the Gram matrix and the convexification's trial share its storage.
+    let mut bmat = match &hs {
+        Some(p) => Symmetric::for_problem(n, p, &js)?,
+        None => Symmetric::dense(n),
+    };
+    let mut scratch = bmat.clone();
+    let mut gram = bmat.clone();
     let mut gram_rows = Vec::new();
     if exact.is_none() {
         for i in 0..n {
-            bmat[i * n + i] = 1.0;
+            bmat.values[i * n + i] = 1.0;
         }
     }
     let mut w: Vec<f64> = (0..n).map(|j| w0[j].clamp(lo[j], hi[j])).collect();
@@ -132,6 +137,15 @@ pub fn solve(
     macro_rules! stop {
         ($status:expr, $msg:expr) => {
             return Ok(finish($status, $msg, &w, m, iterations, history, qp_time))
+        };
+    }
+    // A Hessian or Jacobian entry outside the pattern they declared.
+    macro_rules! try_pattern {
+        ($e:expr) => {
+            if let Err(e) = $e {
+                let msg = format!("the problem's sparsity patterns are inconsistent: {e}");
+                stop!(Status::EvaluationError, msg);
+            }
         };
     }
     macro_rules! try_eval {
@@ -194,17 +208,12 @@ pub fn solve(
         // B: the exact Hessian, convexified; or the BFGS matrix.
         if let (Some(h), Some(p)) = (exact, &hs) {
             try_eval!(h.hessian_values(&w, 1.0, &m.lambda, &m.mu, &mut hv));
-            bmat.fill(0.0);
-            for ((&a, &b), &v) in p.rows.iter().zip(&p.cols).zip(&hv) {
-                bmat[a * n + b] += v;
-                if a != b {
-                    bmat[b * n + a] += v;
-                }
-            }
+            bmat.fill_zero();
+            try_pattern!(bmat.add_lower(p, &hv));
             // Near a solution (full steps, nearly feasible), Aᵀ A over the
             // equalities, the inequalities with positive multipliers and the
             // active bounds (see `convexify`); farther away only a shift.
-            gram.fill(0.0);
+            gram.fill_zero();
             local = k.primal_infeasibility <= LOCAL_PHASE;
             if local {
                 // Clarabel's duals of inactive rows are tiny but positive:
@@ -215,24 +224,22 @@ pub fn solve(
                         .chain(&m.z_hi)
                         .fold(1.0f64, |a, v| a.max(*v));
                 let active = ACTIVE_DUAL * y_max;
-                add_gram(&js.eq, &jc, |_| true, 1.0, n, &mut gram_rows, &mut gram);
+                try_pattern!(gram.add_gram(&js.eq, &jc, |_| true, 1.0, &mut gram_rows));
                 let mu_now = &m.mu;
-                add_gram(
+                try_pattern!(gram.add_gram(
                     &js.ineq,
                     &jg,
                     |i| mu_now[i] > active,
                     1.0,
-                    n,
                     &mut gram_rows,
-                    &mut gram,
-                );
+                ));
                 for j in 0..n {
                     if m.z_lo[j] > active || m.z_hi[j] > active {
-                        gram[j * n + j] += 1.0;
+                        try_pattern!(gram.add(j, j, 1.0));
                     }
                 }
             }
-            match convexify(&mut bmat, &gram, n, &mut scratch) {
+            match convexify(&mut bmat, &gram, &mut scratch) {
                 None => {
                     let msg = format!(
                         "the Lagrangian Hessian could not be made positive definite: {summary}"
@@ -347,7 +354,7 @@ pub fn solve(
             try_eval!(nlp.lagrangian_gradient(&old_w, 1.0, &m.lambda, &m.mu, &mut y_old));
             let s: Vec<f64> = (0..n).map(|j| w[j] - old_w[j]).collect();
             let y: Vec<f64> = (0..n).map(|j| y_new[j] - y_old[j]).collect();
-            damped_bfgs(&mut bmat, n, &s, &y);
+            damped_bfgs(&mut bmat.values, n, &s, &y);
         }
         last_step = Some(alpha);
         iterations.outer += 1;

@@ -20,11 +20,12 @@ use clarabel::solver::{
 };
 
 use crate::nlp::JacobianStructure;
+use crate::symmetric::Symmetric;
 
 /// The data of one linearization.
 pub struct Linearization<'a> {
-    /// Dense symmetric `B` (row-major `n × n`), positive definite.
-    pub b: &'a [f64],
+    /// `B`, positive definite (dense or sparse).
+    pub b: &'a Symmetric,
     pub grad: &'a [f64],
     pub c: &'a [f64],
     pub g: &'a [f64],
@@ -94,16 +95,9 @@ fn solve_one(
     let (ne, ni) = (lin.c.len(), lin.g.len());
     let extra = if elastic.is_some() { 2 * ne + ni } else { 0 };
     let nx = n + extra;
-    // P: the full upper triangle of B, zeros included, so that its pattern
-    // never changes (the slacks carry no curvature).
-    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
-    for r in 0..n {
-        for c in r..n {
-            pi.push(r);
-            pj.push(c);
-            pv.push(lin.b[r * n + c]);
-        }
-    }
+    // P: the upper triangle of B on its whole pattern, zeros included, so
+    // that the pattern never changes (the slacks carry no curvature).
+    let (pi, pj, pv) = lin.b.upper_triplets();
     let p = CscMatrix::new_from_triplets(nx, nx, pi, pj, pv);
     let mut q = lin.grad.to_vec();
     if let Some(rho) = elastic {
@@ -212,8 +206,14 @@ mod tests {
     use crate::sparse::SparsityPattern;
 
     /// `min ½dᵀBd + gᵀd` s.t. `d1 + d2 = −c`, `d1 ≤ −g0`, `−1 ≤ d ≤ 1`.
+    fn dense(v: [f64; 4]) -> Symmetric {
+        let mut m = Symmetric::dense(2);
+        m.values.copy_from_slice(&v);
+        m
+    }
+
     fn qp<'a>(
-        b: &'a [f64],
+        b: &'a Symmetric,
         grad: &'a [f64],
         c: &'a [f64],
         g: &'a [f64],
@@ -244,34 +244,17 @@ mod tests {
         };
         let (w, lo, hi) = ([0.0, 0.0], [-1.0, -1.0], [1.0, 1.0]);
         let mut ws = QpWorkspace::default();
+        let (b1, b2) = (dense([2.0, 0.0, 0.0, 1.0]), dense([1.0, 0.5, 0.5, 3.0]));
         let first = ws
             .solve(
-                &qp(
-                    &[2.0, 0.0, 0.0, 1.0],
-                    &[1.0, -1.0],
-                    &[0.2],
-                    &[-0.5],
-                    &s,
-                    &w,
-                    &lo,
-                    &hi,
-                ),
+                &qp(&b1, &[1.0, -1.0], &[0.2], &[-0.5], &s, &w, &lo, &hi),
                 1e4,
                 100,
             )
             .unwrap();
         assert_eq!(first.status, SolverStatus::Solved);
         // New values, same patterns (a zero off-diagonal of B included).
-        let lin2 = qp(
-            &[1.0, 0.5, 0.5, 3.0],
-            &[-0.3, 0.4],
-            &[-0.1],
-            &[0.2],
-            &s,
-            &w,
-            &lo,
-            &hi,
-        );
+        let lin2 = qp(&b2, &[-0.3, 0.4], &[-0.1], &[0.2], &s, &w, &lo, &hi);
         let updated = ws.solve(&lin2, 1e4, 100).unwrap();
         assert_eq!(ws.builds, 1, "the second QP reuses the first solver");
         let fresh = QpWorkspace::default().solve(&lin2, 1e4, 100).unwrap();

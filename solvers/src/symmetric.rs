@@ -1,0 +1,463 @@
+//! Symmetric matrices that the second-order steps assemble, modify and
+//! factorize: the SQP's `B = H + ρAᵀA + δI` and the ALD's Newton matrix.
+//! Dense (row-major, full) for the dense Hessians of single shooting;
+//! sparse (the lower triangle in compressed columns, a pattern fixed at
+//! construction, factorized by faer's sparse Cholesky with its symbolic
+//! analysis done once) for the sparse Hessians of multiple shooting, where
+//! a dense `n × n` matrix and its O(n³) factorization would not scale.
+//!
+//! The two storages differ only in where an entry lives; every operation
+//! works on whole value arrays, so the convexification logic is written once.
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::Side;
+
+use crate::dense::{cholesky_in_place, cholesky_solve};
+use crate::nlp::JacobianStructure;
+use crate::sparse::SparsityPattern;
+
+/// Where the lower triangle lives.
+#[derive(Clone)]
+enum Storage {
+    Dense,
+    Sparse {
+        /// Column pointers and (sorted) row indices of the lower triangle.
+        pattern: SymbolicSparseColMat<usize>,
+        symbolic: SymbolicLlt<usize>,
+    },
+}
+
+/// A symmetric `n × n` matrix.
+#[derive(Clone)]
+pub struct Symmetric {
+    n: usize,
+    storage: Storage,
+    /// Dense: `n × n` row-major, both triangles. Sparse: the lower
+    /// triangle in the pattern's order.
+    pub values: Vec<f64>,
+    /// Positions of the diagonal entries in `values`.
+    diag: Vec<usize>,
+    factor: Factor,
+}
+
+#[derive(Clone)]
+enum Factor {
+    None,
+    Dense(Vec<f64>),
+    Sparse(Llt<usize, f64>),
+}
+
+/// Whether a Hessian pattern of `nnz` lower-triangle entries on `n`
+/// variables is sparse enough for the sparse storage: at most a tenth of
+/// the lower triangle.
+pub fn is_sparse(nnz: usize, n: usize) -> bool {
+    10 * nnz <= n * (n + 1) / 2
+}
+
+impl Symmetric {
+    /// A dense zero matrix.
+    pub fn dense(n: usize) -> Self {
+        Self {
+            n,
+            storage: Storage::Dense,
+            values: vec![0.0; n * n],
+            diag: (0..n).map(|i| i * n + i).collect(),
+            factor: Factor::None,
+        }
+    }
+
+    /// A sparse zero matrix whose pattern holds the diagonal and every
+    /// `(r, c)` of `entries` (either triangle; repeats allowed).
+    pub fn sparse(
+        n: usize,
+        entries: impl IntoIterator<Item = (usize, usize)>,
+    ) -> Result<Self, String> {
+        let mut cols: Vec<Vec<usize>> = (0..n).map(|j| vec![j]).collect();
+        for (r, c) in entries {
+            let (r, c) = if r >= c { (r, c) } else { (c, r) };
+            if r >= n {
+                return Err(format!("entry ({r}, {c}) outside {n}×{n}"));
+            }
+            cols[c].push(r);
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        let mut diag = Vec::with_capacity(n);
+        for (j, col) in cols.iter_mut().enumerate() {
+            col.sort_unstable();
+            col.dedup();
+            diag.push(row_idx.len() + col.iter().position(|&r| r == j).unwrap_or(0));
+            row_idx.extend_from_slice(col);
+            col_ptr.push(row_idx.len());
+        }
+        let nnz = row_idx.len();
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let symbolic = SymbolicLlt::try_new(pattern.as_ref(), Side::Lower)
+            .map_err(|e| format!("the symbolic Cholesky analysis failed: {e:?}"))?;
+        Ok(Self {
+            n,
+            storage: Storage::Sparse { pattern, symbolic },
+            values: vec![0.0; nnz],
+            diag,
+            factor: Factor::None,
+        })
+    }
+
+    /// The storage a second-order method should use for `n` variables whose
+    /// Hessian has the lower-triangle pattern `hessian`, with room for the
+    /// Gram products `JᵀJ` of the constraint rows (`jacobian`).
+    pub fn for_problem(
+        n: usize,
+        hessian: &SparsityPattern,
+        jacobian: &JacobianStructure,
+    ) -> Result<Self, String> {
+        if !is_sparse(hessian.nnz(), n) {
+            return Ok(Self::dense(n));
+        }
+        let mut entries: Vec<(usize, usize)> = hessian
+            .rows
+            .iter()
+            .copied()
+            .zip(hessian.cols.iter().copied())
+            .collect();
+        for p in [&jacobian.eq, &jacobian.ineq] {
+            for row in rows_of(p) {
+                for &a in &row {
+                    for &b in &row {
+                        if a > b {
+                            entries.push((a, b));
+                        }
+                    }
+                }
+            }
+        }
+        Self::sparse(n, entries)
+    }
+
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    pub fn is_sparse(&self) -> bool {
+        matches!(self.storage, Storage::Sparse { .. })
+    }
+
+    /// The position of `(r, c)` in `values` (either triangle); `None` if
+    /// the sparse pattern lacks it.
+    pub fn position(&self, r: usize, c: usize) -> Option<usize> {
+        match &self.storage {
+            Storage::Dense => Some(r * self.n + c),
+            Storage::Sparse { pattern, .. } => {
+                let (r, c) = if r >= c { (r, c) } else { (c, r) };
+                let ptr = pattern.col_ptr();
+                let rows = &pattern.row_idx()[ptr[c]..ptr[c + 1]];
+                rows.binary_search(&r).ok().map(|i| ptr[c] + i)
+            }
+        }
+    }
+
+    pub fn fill_zero(&mut self) {
+        self.values.fill(0.0);
+    }
+
+    /// Adds `v` at `(r, c)` and, off the diagonal, at `(c, r)`; an entry
+    /// outside a sparse pattern is an error of the caller's pattern.
+    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), String> {
+        match self.storage {
+            Storage::Dense => {
+                let n = self.n;
+                self.values[r * n + c] += v;
+                if r != c {
+                    self.values[c * n + r] += v;
+                }
+            }
+            Storage::Sparse { .. } => {
+                let p = self
+                    .position(r, c)
+                    .ok_or_else(|| format!("entry ({r}, {c}) is outside the sparse pattern"))?;
+                self.values[p] += v;
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds the lower-triangle entries `(pattern, values)` as a symmetric
+    /// matrix (a Hessian in the NLP's form).
+    pub fn add_lower(&mut self, pattern: &SparsityPattern, values: &[f64]) -> Result<(), String> {
+        for ((&r, &c), &v) in pattern.rows.iter().zip(&pattern.cols).zip(values) {
+            self.add(r, c, v)?;
+        }
+        Ok(())
+    }
+
+    /// Adds `weight · aᵀa` for every row `a` of (`pattern`, `values`) that
+    /// passes `keep`; `scratch` holds the gathered rows between calls.
+    pub fn add_gram(
+        &mut self,
+        pattern: &SparsityPattern,
+        values: &[f64],
+        keep: impl Fn(usize) -> bool,
+        weight: f64,
+        scratch: &mut Vec<Vec<(usize, f64)>>,
+    ) -> Result<(), String> {
+        scratch.iter_mut().for_each(Vec::clear);
+        scratch.resize(pattern.n_rows, Vec::new());
+        for ((&r, &c), &v) in pattern.rows.iter().zip(&pattern.cols).zip(values) {
+            if keep(r) {
+                scratch[r].push((c, v));
+            }
+        }
+        for row in scratch.iter() {
+            for &(a, va) in row {
+                for &(b, vb) in row {
+                    // `add` mirrors an off-diagonal entry itself.
+                    if a >= b {
+                        self.add(a, b, weight * va * vb)?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `(i, i)`.
+    pub fn diagonal(&self, i: usize) -> f64 {
+        self.values[self.diag[i]]
+    }
+
+    /// The largest `|A_ii|` over the indices that pass `keep` (at least `floor`).
+    pub fn max_diagonal(&self, keep: impl Fn(usize) -> bool, floor: f64) -> f64 {
+        (0..self.n)
+            .filter(|&i| keep(i))
+            .map(|i| self.diagonal(i).abs())
+            .fold(floor, f64::max)
+    }
+
+    /// `self = a + rho · b + delta · I` (all three of one storage and pattern).
+    pub fn combine(&mut self, a: &Symmetric, rho: f64, b: &Symmetric, delta: f64) {
+        for ((s, &x), &y) in self.values.iter_mut().zip(&a.values).zip(&b.values) {
+            *s = x + rho * y;
+        }
+        for &d in &self.diag {
+            self.values[d] += delta;
+        }
+    }
+
+    /// Restricts the matrix to the variables that pass `free`: the others'
+    /// rows and columns become those of the identity (a solve then leaves
+    /// them at the right-hand side's value, zero for a zero right-hand side).
+    pub fn restrict(&mut self, free: &[bool]) {
+        let n = self.n;
+        match &self.storage {
+            Storage::Dense => {
+                for i in 0..n {
+                    for j in 0..n {
+                        if !free[i] || !free[j] {
+                            self.values[i * n + j] = f64::from(u8::from(i == j));
+                        }
+                    }
+                }
+            }
+            Storage::Sparse { pattern, .. } => {
+                let ptr = pattern.col_ptr();
+                let rows = pattern.row_idx();
+                for c in 0..n {
+                    for p in ptr[c]..ptr[c + 1] {
+                        let r = rows[p];
+                        if !free[r] || !free[c] {
+                            self.values[p] = f64::from(u8::from(r == c));
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Factorizes `A = LLᵀ`; `false` if `A` is not numerically positive
+    /// definite (or not finite).
+    pub fn factor(&mut self) -> bool {
+        if self.values.iter().any(|v| !v.is_finite()) {
+            self.factor = Factor::None;
+            return false;
+        }
+        self.factor = match &self.storage {
+            Storage::Dense => {
+                let mut l = self.values.clone();
+                if cholesky_in_place(&mut l, self.n) {
+                    Factor::Dense(l)
+                } else {
+                    Factor::None
+                }
+            }
+            Storage::Sparse { pattern, symbolic } => {
+                let mat = SparseColMatRef::new(pattern.as_ref(), &self.values);
+                match Llt::try_new_with_symbolic(symbolic.clone(), mat, Side::Lower) {
+                    Ok(f) => Factor::Sparse(f),
+                    Err(_) => Factor::None,
+                }
+            }
+        };
+        !matches!(self.factor, Factor::None)
+    }
+
+    /// Solves `A x = b` in place with the last successful [`Symmetric::factor`];
+    /// `false` if there is none.
+    pub fn solve(&self, b: &mut [f64]) -> bool {
+        match &self.factor {
+            Factor::None => false,
+            Factor::Dense(l) => {
+                cholesky_solve(l, self.n, b);
+                true
+            }
+            Factor::Sparse(f) => {
+                let mut rhs = faer::Mat::<f64>::from_fn(self.n, 1, |i, _| b[i]);
+                f.solve_in_place(rhs.as_mut());
+                for (i, x) in b.iter_mut().enumerate() {
+                    *x = rhs[(i, 0)];
+                }
+                true
+            }
+        }
+    }
+
+    /// The upper triangle as triplets `(row, col, value)`, in an order that
+    /// depends on the pattern only (Clarabel's `P`).
+    pub fn upper_triplets(&self) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+        let n = self.n;
+        let (mut ri, mut ci, mut vi) = (Vec::new(), Vec::new(), Vec::new());
+        match &self.storage {
+            Storage::Dense => {
+                for r in 0..n {
+                    for c in r..n {
+                        ri.push(r);
+                        ci.push(c);
+                        vi.push(self.values[r * n + c]);
+                    }
+                }
+            }
+            Storage::Sparse { pattern, .. } => {
+                let ptr = pattern.col_ptr();
+                let rows = pattern.row_idx();
+                for c in 0..n {
+                    for p in ptr[c]..ptr[c + 1] {
+                        // Lower (r, c) is upper (c, r).
+                        ri.push(c);
+                        ci.push(rows[p]);
+                        vi.push(self.values[p]);
+                    }
+                }
+            }
+        }
+        (ri, ci, vi)
+    }
+
+    /// `y = A x`.
+    pub fn mul(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.n;
+        y.fill(0.0);
+        match &self.storage {
+            Storage::Dense => {
+                for i in 0..n {
+                    y[i] = (0..n).map(|j| self.values[i * n + j] * x[j]).sum();
+                }
+            }
+            Storage::Sparse { pattern, .. } => {
+                let ptr = pattern.col_ptr();
+                let rows = pattern.row_idx();
+                for c in 0..n {
+                    for p in ptr[c]..ptr[c + 1] {
+                        let (r, v) = (rows[p], self.values[p]);
+                        y[r] += v * x[c];
+                        if r != c {
+                            y[c] += v * x[r];
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The column indices of each row of a pattern.
+fn rows_of(p: &SparsityPattern) -> Vec<Vec<usize>> {
+    let mut rows = vec![Vec::new(); p.n_rows];
+    for (&r, &c) in p.rows.iter().zip(&p.cols) {
+        rows[r].push(c);
+    }
+    rows
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The same operations on both storages give the same matrix, factor
+    /// and solution.
+    #[test]
+    fn dense_and_sparse_storages_agree() {
+        let n = 5;
+        let entries = [(1, 0), (2, 1), (3, 2), (4, 3), (4, 0)];
+        let mut d = Symmetric::dense(n);
+        let mut s = Symmetric::sparse(n, entries).unwrap();
+        for m in [&mut d, &mut s] {
+            for i in 0..n {
+                m.add(i, i, 4.0 + i as f64).unwrap();
+            }
+            for &(r, c) in &entries {
+                m.add(r, c, -1.0).unwrap();
+            }
+        }
+        assert!(s.add(3, 0, 1.0).is_err(), "outside the pattern");
+        let mut jac = SparsityPattern::new(1, n);
+        jac.push(0, 1);
+        jac.push(0, 2);
+        let mut scratch = Vec::new();
+        d.add_gram(&jac, &[2.0, 3.0], |_| true, 0.5, &mut scratch)
+            .unwrap();
+        s.add_gram(&jac, &[2.0, 3.0], |_| true, 0.5, &mut scratch)
+            .unwrap();
+        let x = [1.0, -2.0, 0.5, 3.0, -1.0];
+        let (mut yd, mut ys) = (vec![0.0; n], vec![0.0; n]);
+        d.mul(&x, &mut yd);
+        s.mul(&x, &mut ys);
+        for (a, b) in yd.iter().zip(&ys) {
+            assert!((a - b).abs() < 1e-14, "{yd:?} {ys:?}");
+        }
+        assert!(d.factor() && s.factor());
+        let (mut bd, mut bs) = (yd.clone(), ys.clone());
+        assert!(d.solve(&mut bd) && s.solve(&mut bs));
+        for i in 0..n {
+            assert!((bd[i] - x[i]).abs() < 1e-12 && (bs[i] - x[i]).abs() < 1e-12);
+        }
+        // An indefinite matrix does not factor.
+        s.values[s.diag[2]] = -10.0;
+        assert!(!s.factor());
+        assert!(!s.solve(&mut bs));
+    }
+
+    #[test]
+    fn restriction_leaves_fixed_variables_at_zero() {
+        let mut s = Symmetric::sparse(3, [(1, 0), (2, 1)]).unwrap();
+        for (r, c, v) in [
+            (0, 0, 2.0),
+            (1, 1, 2.0),
+            (2, 2, 2.0),
+            (1, 0, 1.0),
+            (2, 1, 1.0),
+        ] {
+            s.add(r, c, v).unwrap();
+        }
+        s.restrict(&[true, false, true]);
+        assert!(s.factor());
+        let mut b = [2.0, 0.0, 4.0];
+        assert!(s.solve(&mut b));
+        assert_eq!(b[1], 0.0);
+        assert!(
+            (b[0] - 1.0).abs() < 1e-14 && (b[2] - 2.0).abs() < 1e-14,
+            "{b:?}"
+        );
+    }
+}
