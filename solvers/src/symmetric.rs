@@ -241,6 +241,11 @@ impl Symmetric {
         for ((s, &x), &y) in self.values.iter_mut().zip(&a.values).zip(&b.values) {
             *s = x + rho * y;
         }
+        self.shift(delta);
+    }
+
+    /// `self += delta · I`.
+    pub fn shift(&mut self, delta: f64) {
         for &d in &self.diag {
             self.values[d] += delta;
         }

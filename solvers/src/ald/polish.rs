@@ -13,11 +13,16 @@
 //! multiplier turns negative leaves it, a violated one enters. A step is
 //! kept only if the common KKT error decreases; the best point is returned.
 
-use crate::dense::{lu_in_place, lu_solve};
+use std::collections::BTreeMap;
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals, Tolerances};
 use crate::nlp::Nlp;
 use crate::result::Multipliers;
+use crate::symmetric::Symmetric;
 
 use super::bound_multipliers;
 
@@ -62,7 +67,7 @@ fn trial(
     let mut m = Multipliers::zeros(d.n_vars, ne, ni);
     nlp.gradient(w, r).ok()?;
     nlp.jacobian_values(w, jc, jg).ok()?;
-    // Working-set rows as dense rows over the free variables.
+    // The working-set rows over the free variables, gathered by column.
     let mut is_free = vec![false; d.n_vars];
     for &j in free {
         is_free[j] = true;
@@ -73,37 +78,39 @@ fn trial(
     for (k, &i) in rows.iter().enumerate() {
         row_of[i] = ne + k;
     }
-    let n = d.n_vars;
-    let mut a = vec![0.0; na * n];
+    let mut by_col: Vec<Vec<(usize, f64)>> = vec![Vec::new(); d.n_vars];
     for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(jc.iter()) {
         if is_free[j] {
-            a[i * n + j] = v;
+            by_col[j].push((i, v));
         }
     }
     for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(jg.iter()) {
         if row_of[i] != usize::MAX && is_free[j] {
-            a[row_of[i] * n + j] = v;
+            by_col[j].push((row_of[i], v));
         }
     }
-    // (A Aᵀ + εI) y = −A ∇f.
-    let mut aat = vec![0.0; na * na];
+    // (A Aᵀ + εI) y = −A ∇f, A Aᵀ sparse (rows that share a column).
+    let pairs = by_col.iter().flat_map(|col| {
+        col.iter()
+            .flat_map(move |&(p, _)| col.iter().map(move |&(q, _)| (p, q)))
+    });
+    let mut aat = Symmetric::sparse(na, pairs.filter(|(p, q)| p > q)).ok()?;
     let mut rhs = vec![0.0; na];
-    for p in 0..na {
-        for q in 0..=p {
-            let v: f64 = (0..n).map(|j| a[p * n + j] * a[q * n + j]).sum();
-            aat[p * na + q] = v;
-            aat[q * na + p] = v;
+    for (j, col) in by_col.iter().enumerate() {
+        for &(p, vp) in col {
+            rhs[p] -= vp * r[j];
+            for &(q, vq) in col {
+                if p >= q {
+                    aat.add(p, q, vp * vq).ok()?;
+                }
+            }
         }
-        rhs[p] = -(0..n).map(|j| a[p * n + j] * r[j]).sum::<f64>();
     }
-    let scale = (0..na).map(|p| aat[p * na + p]).fold(1e-300, f64::max);
-    for p in 0..na {
-        aat[p * na + p] += 1e-12 * scale;
-    }
-    if !crate::dense::cholesky_in_place(&mut aat, na) {
+    let scale = aat.max_diagonal(|_| true, 1e-300);
+    aat.shift(1e-12 * scale);
+    if !aat.factor() || !aat.solve(&mut rhs) {
         return None;
     }
-    crate::dense::cholesky_solve(&aat, na, &mut rhs);
     m.lambda.copy_from_slice(&rhs[..ne]);
     for (k, &i) in rows.iter().enumerate() {
         m.mu[i] = rhs[ne + k].max(0.0);
@@ -112,6 +119,27 @@ fn trial(
     bound_multipliers(w, r, lo, hi, &mut m);
     let k = kkt::evaluate(nlp, w, &m).ok()?;
     Some((k, m))
+}
+
+/// Solves the KKT system with `delta` added to the first `nf` diagonal
+/// entries, by faer's sparse LU; `None` if it fails or is not finite.
+fn solve_kkt(
+    entries: &BTreeMap<(usize, usize), f64>,
+    dim: usize,
+    nf: usize,
+    delta: f64,
+    rhs: &[f64],
+) -> Option<Vec<f64>> {
+    let triplets: Vec<Triplet<usize, usize, f64>> = entries
+        .iter()
+        .map(|(&(r, c), &v)| Triplet::new(r, c, if r == c && r < nf { v + delta } else { v }))
+        .collect();
+    let mat = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &triplets).ok()?;
+    let lu = mat.sp_lu().ok()?;
+    let mut x = faer::Mat::<f64>::from_fn(dim, 1, |i, _| rhs[i]);
+    lu.solve_in_place(x.as_mut());
+    let x: Vec<f64> = (0..dim).map(|i| x[(i, 0)]).collect();
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// Polishes `(w, m)`; `None` if the problem has no Hessian.
@@ -175,13 +203,14 @@ pub fn polish(
         let dim = nf + na;
         hess.hessian_values(&w, 1.0, &lambda, &mu, &mut hv)?;
         nlp.jacobian_values(&w, &mut jc, &mut jg)?;
-        let mut kmat = vec![0.0; dim * dim];
+        // The KKT matrix, assembled once per step (entries summed per position).
+        let mut kkt_entries: BTreeMap<(usize, usize), f64> = BTreeMap::new();
         for ((&a, &b), &v) in hs.rows.iter().zip(&hs.cols).zip(&hv) {
             let (ca, cb) = (col_of[a], col_of[b]);
             if ca != usize::MAX && cb != usize::MAX {
-                kmat[ca * dim + cb] += v;
+                *kkt_entries.entry((ca, cb)).or_insert(0.0) += v;
                 if a != b {
-                    kmat[cb * dim + ca] += v;
+                    *kkt_entries.entry((cb, ca)).or_insert(0.0) += v;
                 }
             }
         }
@@ -191,19 +220,24 @@ pub fn polish(
         }
         for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(&jc) {
             if col_of[j] != usize::MAX {
-                kmat[(nf + i) * dim + col_of[j]] = v;
-                kmat[col_of[j] * dim + nf + i] = v;
+                *kkt_entries.entry((nf + i, col_of[j])).or_insert(0.0) += v;
+                *kkt_entries.entry((col_of[j], nf + i)).or_insert(0.0) += v;
             }
         }
         for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(&jg) {
             if row_of[i] != usize::MAX && col_of[j] != usize::MAX {
-                kmat[row_of[i] * dim + col_of[j]] = v;
-                kmat[col_of[j] * dim + row_of[i]] = v;
+                *kkt_entries.entry((row_of[i], col_of[j])).or_insert(0.0) += v;
+                *kkt_entries.entry((col_of[j], row_of[i])).or_insert(0.0) += v;
             }
         }
-        let hnorm = (0..nf).map(|k| kmat[k * dim + k].abs()).fold(1.0, f64::max);
-        for k in nf..dim {
-            kmat[k * dim + k] = -1e-12 * hnorm;
+        let hnorm = (0..nf)
+            .map(|k| kkt_entries.get(&(k, k)).copied().unwrap_or(0.0).abs())
+            .fold(1.0, f64::max);
+        for k in 0..dim {
+            let e = kkt_entries.entry((k, k)).or_insert(0.0);
+            if k >= nf {
+                *e = -1e-12 * hnorm;
+            }
         }
         let mut rhs = vec![0.0; dim];
         for (k, &j) in free.iter().enumerate() {
@@ -219,23 +253,12 @@ pub fn polish(
         // the Hessian's diagonal) solve, then backtrack; keep the first step
         // that lowers the KKT error. The flat directions of a nearly
         // degenerate reduced Hessian need δ > 0.
-        let mut piv = vec![0; dim];
-        let mut tmp = vec![0.0; dim];
         let (w_base, lambda_base, mu_base) = (w.clone(), lambda.clone(), mu.clone());
         let mut improved = false;
         'damping: for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
-            let mut lu = kmat.clone();
-            for k in 0..nf {
-                lu[k * dim + k] += delta * hnorm;
-            }
-            if !lu_in_place(&mut lu, dim, &mut piv) {
+            let Some(x) = solve_kkt(&kkt_entries, dim, nf, delta * hnorm, &rhs) else {
                 continue;
-            }
-            let mut x = rhs.clone();
-            lu_solve(&lu, dim, &piv, &mut x, &mut tmp);
-            if !x.iter().all(|v| v.is_finite()) {
-                continue;
-            }
+            };
             let mut alpha = 1.0;
             for _ in 0..3 {
                 for (k, &j) in free.iter().enumerate() {
