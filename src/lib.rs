@@ -12,6 +12,7 @@ pub mod online;
 pub mod problem;
 pub mod report;
 pub mod robot;
+pub mod scaling;
 pub mod solve;
 pub mod suite;
 pub mod trajectory;

@@ -6,6 +6,7 @@ mod bench;
 mod check;
 mod dataset;
 mod nefumop;
+mod scale;
 mod solve;
 
 use std::path::PathBuf;
@@ -77,6 +78,13 @@ pub enum Command {
     /// The online planner NeFuMOP (FORMULATION §5): `train` a Tsukamoto
     /// neuro-fuzzy network on a dataset, `plan` a motion with it.
     Nefumop(nefumop::NefumopArgs),
+    /// The scaling study: every backend in both transcriptions as N grows
+    /// (10 … 1000 on both robots) and as a planar arm's number of links
+    /// grows (2 … 7); wall time, iterations, time per iteration, peak
+    /// memory and status of each solve (each in its own process, with a
+    /// time limit), written to `<out>/runs.json` and `<out>/report.md`
+    /// with log–log figures and fitted growth exponents.
+    Scale(scale::ScaleArgs),
 }
 
 /// Reads `--max-time`: `None`, or a positive finite number of seconds;
@@ -101,5 +109,6 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Report(args) => bench::run_report_cmd(&args),
         Command::Dataset(args) => dataset::run(&args),
         Command::Nefumop(args) => nefumop::run(&args),
+        Command::Scale(args) => scale::run(&args),
     }
 }

@@ -11,6 +11,7 @@ mod profile;
 mod summary;
 mod thesis;
 
+pub(crate) use figures::solver_color;
 pub use profile::Profile;
 pub use summary::{summarize, BackendSummary, ProblemSummary, Spread};
 

@@ -1,0 +1,123 @@
+//! `trajbench scale`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Args;
+use trajbench::ocp::TranscriptionKind;
+use trajbench::scaling::{run_study, write_report, StudySettings, RUNS};
+use trajbench::suite::SolverName;
+
+use super::EXIT_FAILURE;
+
+#[derive(Debug, Args)]
+pub struct ScaleArgs {
+    /// Base problems of the N sweep (their step bounds scale with N).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "problems/pkm-line-uniform.toml,problems/serial3r-line-uniform.toml"
+    )]
+    pub bases: Vec<PathBuf>,
+    /// The N of the sweep.
+    #[arg(long, value_delimiter = ',', default_value = "10,30,100,300,1000")]
+    pub steps: Vec<usize>,
+    /// Link counts of the generated planar arms (empty: no arm sweep).
+    #[arg(long, value_delimiter = ',', default_value = "2,3,5,7")]
+    pub dofs: Vec<usize>,
+    /// N of the arm sweep.
+    #[arg(long, default_value_t = 30)]
+    pub dof_steps: usize,
+    /// Backends.
+    #[arg(long, value_delimiter = ',', default_value = "ald,sqp,penalty")]
+    pub solvers: Vec<SolverName>,
+    /// Transcriptions.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "single-shooting,multiple-shooting"
+    )]
+    pub transcriptions: Vec<TranscriptionKind>,
+    /// Wall-time limit of one solve, in seconds.
+    #[arg(long, default_value_t = 60.0)]
+    pub max_time: f64,
+    /// The study folder (problem files, runs.json, report.md, figures/).
+    #[arg(long, default_value = "reports/scaling")]
+    pub out: PathBuf,
+    /// Rebuild DIR's report.md and figures from its runs.json, solving
+    /// nothing.
+    #[arg(long, value_name = "DIR")]
+    pub rebuild: Option<PathBuf>,
+}
+
+pub(super) fn run(args: &ScaleArgs) -> ExitCode {
+    if let Some(dir) = &args.rebuild {
+        return match write_report(dir) {
+            Ok(()) => {
+                println!("{}", dir.join("report.md").display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(EXIT_FAILURE)
+            }
+        };
+    }
+    if !(args.max_time.is_finite() && args.max_time > 0.0) {
+        eprintln!("error: --max-time must be a positive number of seconds");
+        return ExitCode::from(2);
+    }
+    if args.steps.contains(&0) || args.dofs.iter().any(|&n| n < 2) || args.dof_steps == 0 {
+        eprintln!("error: steps must be at least 1 and arms need at least 2 links");
+        return ExitCode::from(2);
+    }
+    let foreign = std::fs::read_dir(&args.out)
+        .map(|mut d| d.next().is_some() && !args.out.join(RUNS).exists())
+        .unwrap_or(false);
+    if foreign {
+        eprintln!(
+            "error: {} is not empty and holds no scaling study: choose another --out",
+            args.out.display()
+        );
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    let exe = match std::env::current_exe() {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("error: cannot find the trajbench binary: {e}");
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    let mut steps = args.steps.clone();
+    steps.sort_unstable();
+    steps.dedup();
+    let settings = StudySettings {
+        bases: args.bases.clone(),
+        steps,
+        dofs: args.dofs.clone(),
+        dof_steps: args.dof_steps,
+        solvers: args.solvers.clone(),
+        transcriptions: args.transcriptions.clone(),
+        max_time: args.max_time,
+    };
+    let study = run_study(&exe, &settings, &args.out, |r| {
+        eprintln!(
+            "{:<28} {:<18} {:<8} {:<22} {}",
+            r.case,
+            r.transcription.label(),
+            r.solver,
+            r.status,
+            r.wall_time_s.map_or("—".into(), |w| format!("{w:.3} s"))
+        );
+    });
+    match study.and_then(|_| write_report(&args.out)) {
+        Ok(()) => {
+            println!("{}", args.out.join("report.md").display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+    }
+}

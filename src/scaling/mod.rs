@@ -1,0 +1,141 @@
+//! The scaling study of issue 7 (`trajbench scale`): wall time, iterations,
+//! time per iteration, peak memory and status of every backend in both
+//! transcriptions, as `N` grows on both robots and as the arm's number of
+//! links grows; saved as `runs.json` and written up in `report.md` with
+//! log–log figures and fitted growth exponents.
+
+pub mod cases;
+mod report;
+pub mod run;
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use cases::{Case, Sweep};
+pub use report::{fit_exponent, write_report};
+pub use run::ScaleRun;
+
+use crate::ocp::TranscriptionKind;
+use crate::suite::{Machine, SolverName};
+
+/// What to sweep.
+#[derive(Debug, Clone)]
+pub struct StudySettings {
+    /// Base problem files of the step sweep.
+    pub bases: Vec<PathBuf>,
+    pub steps: Vec<usize>,
+    /// Link counts of the arm sweep.
+    pub dofs: Vec<usize>,
+    /// `N` of the arm sweep.
+    pub dof_steps: usize,
+    pub solvers: Vec<SolverName>,
+    pub transcriptions: Vec<TranscriptionKind>,
+    /// Wall-time limit of one solve (s).
+    pub max_time: f64,
+}
+
+/// A finished study, as saved in `runs.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Study {
+    pub machine: Machine,
+    pub date: String,
+    pub commit: String,
+    pub max_time_s: f64,
+    pub runs: Vec<ScaleRun>,
+}
+
+/// The file of the runs inside a study folder.
+pub const RUNS: &str = "runs.json";
+
+/// Builds every case of `settings` (validated as problem files).
+pub fn cases(settings: &StudySettings) -> Result<Vec<Case>, String> {
+    let mut out = Vec::new();
+    for base in &settings.bases {
+        let text = std::fs::read_to_string(base)
+            .map_err(|e| format!("{}: cannot read: {e}", base.display()))?;
+        let problem = crate::problem::load(base).map_err(|e| e.to_string())?;
+        for &n in &settings.steps {
+            out.push(cases::with_steps(&text, &problem.name, n)?);
+        }
+    }
+    for &n in &settings.dofs {
+        out.push(cases::arm_text(n, settings.dof_steps));
+    }
+    for c in &out {
+        crate::problem::parse(&c.text, &c.name, &c.name).map_err(|e| e.to_string())?;
+    }
+    Ok(out)
+}
+
+/// Runs the study into `dir` (problem files under `dir/problems/`, the
+/// runs in `dir/runs.json`), reporting each run to `progress`.
+pub fn run_study(
+    exe: &Path,
+    settings: &StudySettings,
+    dir: &Path,
+    mut progress: impl FnMut(&ScaleRun),
+) -> Result<Study, String> {
+    let cases = cases(settings)?;
+    let problems = dir.join("problems");
+    std::fs::create_dir_all(&problems)
+        .map_err(|e| format!("{}: cannot create: {e}", problems.display()))?;
+    let mut runs: Vec<ScaleRun> = Vec::new();
+    // (sweep, robot, base, transcription, solver) → the case where it ran out of time.
+    let mut timed_out: Vec<((Sweep, String, TranscriptionKind, SolverName), String)> = Vec::new();
+    for case in &cases {
+        let file = run::case_file(dir, case);
+        std::fs::write(&file, &case.text)
+            .map_err(|e| format!("{}: cannot write: {e}", file.display()))?;
+        let problem =
+            crate::problem::parse(&case.text, &case.name, &case.name).map_err(|e| e.to_string())?;
+        let family = case
+            .name
+            .rsplit_once("-N")
+            .map_or(case.name.clone(), |(a, _)| a.to_string());
+        for &t in &settings.transcriptions {
+            let mut p = problem.clone();
+            p.grid.transcription = t;
+            let n_vars = crate::transcription::transcribe(&p)
+                .map(|nlp| nlp.dims().n_vars)
+                .unwrap_or(0);
+            for &s in &settings.solvers {
+                let key = (case.sweep, family.clone(), t, s);
+                let run = match timed_out.iter().find(|(k, _)| *k == key) {
+                    Some((_, smaller)) => run::skipped(case, n_vars, t, s, smaller),
+                    None => {
+                        let r = run::run_one(exe, case, &file, n_vars, t, s, settings.max_time);
+                        if r.status == "max_time" && case.sweep == Sweep::Steps {
+                            timed_out.push((key, case.name.clone()));
+                        }
+                        r
+                    }
+                };
+                progress(&run);
+                runs.push(run);
+            }
+        }
+    }
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let study = Study {
+        machine: Machine::current(),
+        date: crate::suite::utc_timestamp(now),
+        commit: crate::suite::current_commit(),
+        max_time_s: settings.max_time,
+        runs,
+    };
+    let json = serde_json::to_string_pretty(&study).map_err(|e| e.to_string())?;
+    let path = dir.join(RUNS);
+    std::fs::write(&path, json).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    Ok(study)
+}
+
+/// Reads a study folder's `runs.json`.
+pub fn load_study(dir: &Path) -> Result<Study, String> {
+    let path = dir.join(RUNS);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: not a scaling study: {e}", path.display()))
+}

@@ -1,0 +1,184 @@
+//! Running the scaling study: every case × transcription × backend as its
+//! own `trajbench solve` child process, so that its peak memory is its own
+//! (the child's maximum resident set, from `wait4`) and a run that exceeds
+//! its time limit cannot disturb the next.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use serde::{Deserialize, Serialize};
+
+use super::cases::{Case, Sweep};
+use crate::ocp::TranscriptionKind;
+use crate::solve::SolveReport;
+use crate::suite::SolverName;
+
+/// One run of the study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScaleRun {
+    pub case: String,
+    pub sweep: Sweep,
+    pub robot: String,
+    pub dof: usize,
+    pub steps: usize,
+    pub transcription: TranscriptionKind,
+    pub solver: SolverName,
+    /// Decision variables of the NLP.
+    pub n_vars: usize,
+    /// `converged`, another status of the solve, or `skipped` (the same
+    /// backend and transcription ran out of time on a smaller case).
+    pub status: String,
+    pub wall_time_s: Option<f64>,
+    pub iterations_outer: Option<usize>,
+    /// Inner steps: QPs (SQP), L-BFGS or Newton steps (ALD), argmin
+    /// iterations (penalty).
+    pub iterations_inner: Option<usize>,
+    /// Wall time per inner step.
+    pub time_per_iteration_s: Option<f64>,
+    /// Peak resident memory of the solving process (MiB).
+    pub peak_memory_mib: Option<f64>,
+    pub objective: Option<f64>,
+    pub message: String,
+}
+
+impl ScaleRun {
+    pub fn converged(&self) -> bool {
+        self.status == "converged"
+    }
+}
+
+/// The child's output and its peak resident memory (MiB), if the
+/// platform reports it.
+fn run_child(mut cmd: Command) -> Result<(String, String, bool, Option<f64>), String> {
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("cannot start the solve: {e}"))?;
+    let mut out = String::new();
+    let mut err = String::new();
+    let mut stdout = child.stdout.take().ok_or("no stdout")?;
+    let mut stderr = child.stderr.take().ok_or("no stderr")?;
+    let reader = std::thread::spawn(move || {
+        let mut e = String::new();
+        let _ = stderr.read_to_string(&mut e);
+        e
+    });
+    stdout
+        .read_to_string(&mut out)
+        .map_err(|e| format!("cannot read the solve's output: {e}"))?;
+    err.push_str(&reader.join().unwrap_or_default());
+    #[cfg(unix)]
+    {
+        let mut status: libc::c_int = 0;
+        // SAFETY: a zeroed rusage is a valid value; wait4 fills it.
+        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+        // SAFETY: the pid is our own child's, which std has not reaped
+        // (Child::wait is never called on it).
+        let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+        if pid < 0 {
+            return Err("cannot wait for the solve".into());
+        }
+        let ok = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
+        // ru_maxrss is in KiB on Linux.
+        Ok((out, err, ok, Some(usage.ru_maxrss as f64 / 1024.0)))
+    }
+    #[cfg(not(unix))]
+    {
+        let status = child.wait().map_err(|e| e.to_string())?;
+        Ok((out, err, status.success(), None))
+    }
+}
+
+/// Solves `file` with `solver` in `transcription` in a child process of
+/// `exe` (the trajbench binary).
+pub fn run_one(
+    exe: &Path,
+    case: &Case,
+    file: &Path,
+    n_vars: usize,
+    transcription: TranscriptionKind,
+    solver: SolverName,
+    max_time: f64,
+) -> ScaleRun {
+    let mut cmd = Command::new(exe);
+    cmd.arg("solve")
+        .arg(file)
+        .args(["--solver", solver.as_str()])
+        .args(["--transcription", transcription.label()])
+        .args(["--max-time", &max_time.to_string()])
+        .arg("--json");
+    let mut run = ScaleRun {
+        case: case.name.clone(),
+        sweep: case.sweep,
+        robot: case.robot.clone(),
+        dof: case.dof,
+        steps: case.steps,
+        transcription,
+        solver,
+        n_vars,
+        status: "failed".into(),
+        wall_time_s: None,
+        iterations_outer: None,
+        iterations_inner: None,
+        time_per_iteration_s: None,
+        peak_memory_mib: None,
+        objective: None,
+        message: String::new(),
+    };
+    match run_child(cmd) {
+        Err(e) => run.message = e,
+        Ok((out, err, ok, mem)) => {
+            run.peak_memory_mib = mem;
+            match serde_json::from_str::<SolveReport>(&out) {
+                Ok(r) if ok => {
+                    run.status = r.status.to_string();
+                    run.wall_time_s = Some(r.wall_time_s);
+                    run.iterations_outer = Some(r.iterations_outer);
+                    run.iterations_inner = Some(r.iterations_inner);
+                    run.time_per_iteration_s =
+                        (r.iterations_inner > 0).then(|| r.wall_time_s / r.iterations_inner as f64);
+                    run.objective = Some(r.objective);
+                    run.message = r.message;
+                }
+                _ => run.message = err.lines().last().unwrap_or("no output").to_string(),
+            }
+        }
+    }
+    run
+}
+
+/// A run not made because the same backend and transcription ran out of
+/// time on `smaller`.
+pub fn skipped(
+    case: &Case,
+    n_vars: usize,
+    transcription: TranscriptionKind,
+    solver: SolverName,
+    smaller: &str,
+) -> ScaleRun {
+    ScaleRun {
+        case: case.name.clone(),
+        sweep: case.sweep,
+        robot: case.robot.clone(),
+        dof: case.dof,
+        steps: case.steps,
+        transcription,
+        solver,
+        n_vars,
+        status: "skipped".into(),
+        wall_time_s: None,
+        iterations_outer: None,
+        iterations_inner: None,
+        time_per_iteration_s: None,
+        peak_memory_mib: None,
+        objective: None,
+        message: format!("not run: the time limit was reached on {smaller}"),
+    }
+}
+
+/// Where a case's problem file is written.
+pub fn case_file(dir: &Path, case: &Case) -> PathBuf {
+    dir.join("problems").join(format!("{}.toml", case.name))
+}
