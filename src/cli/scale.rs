@@ -22,7 +22,7 @@ pub struct ScaleArgs {
     /// The N of the sweep.
     #[arg(long, value_delimiter = ',', default_value = "10,30,100,300,1000")]
     pub steps: Vec<usize>,
-    /// Link counts of the generated planar arms (empty: no arm sweep).
+    /// Link counts of the generated planar arms.
     #[arg(long, value_delimiter = ',', default_value = "2,3,5,7")]
     pub dofs: Vec<usize>,
     /// N of the arm sweep.

@@ -1,0 +1,87 @@
+//! `trajbench scale` end to end on a small sweep: a run per case ×
+//! transcription × backend, the report with its targets and figures,
+//! rebuilt byte for byte from runs.json; a foreign folder is refused.
+
+use std::process::Command;
+
+fn trajbench() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_trajbench"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+#[test]
+fn a_small_study_runs_reports_and_rebuilds() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let run = trajbench()
+        .args(["scale", "--bases", "problems/pkm-line-uniform.toml"])
+        .args(["--steps", "10,20", "--dofs", "2", "--dof-steps", "10"])
+        .args(["--solvers", "ald,sqp", "--max-time", "30", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let study: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("runs.json")).unwrap()).unwrap();
+    let runs = study["runs"].as_array().unwrap();
+    // (2 steps + 1 arm) × 2 transcriptions × 2 backends.
+    assert_eq!(runs.len(), 12);
+    for r in runs {
+        assert!(r["n_vars"].as_u64().unwrap() > 0, "{r}");
+        assert!(r["peak_memory_mib"].as_f64().unwrap() > 0.0, "{r}");
+    }
+    // The multiple-shooting ALD converges on the manipulator at both N.
+    let ms_ald: Vec<&serde_json::Value> = runs
+        .iter()
+        .filter(|r| {
+            r["transcription"] == "multiple-shooting"
+                && r["solver"] == "ald"
+                && r["robot"] == "parallel"
+        })
+        .collect();
+    assert_eq!(ms_ald.len(), 2);
+    assert!(
+        ms_ald.iter().all(|r| r["status"] == "converged"),
+        "{ms_ald:?}"
+    );
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## Targets"));
+    assert!(report.contains("multiple-shooting SQP, time per iteration"));
+    for fig in ["figures/pkm-line-uniform-steps.svg", "figures/arms.svg"] {
+        assert!(report.contains(fig));
+        assert!(std::fs::read_to_string(out.join(fig))
+            .unwrap()
+            .starts_with("<svg"));
+    }
+    assert!(out.join("problems/pkm-line-uniform-N20.toml").exists());
+    let before = report.clone();
+    let rebuild = trajbench()
+        .args(["scale", "--rebuild"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(rebuild.status.success());
+    assert_eq!(
+        std::fs::read_to_string(out.join("report.md")).unwrap(),
+        before
+    );
+}
+
+#[test]
+fn a_foreign_folder_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("notes.txt"), "mine").unwrap();
+    let run = trajbench()
+        .args(["scale", "--steps", "10", "--dofs", "2", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("holds no scaling study"));
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
