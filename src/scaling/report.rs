@@ -223,9 +223,17 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
     }
     match best {
         Some((s, t, wall, p)) => {
+            // Why: total time = iterations × time per iteration.
+            let conv = |r: &ScaleRun| r.converged();
+            let per_it = fit_exponent(&points(runs, t, s, n_of, |r| {
+                r.time_per_iteration_s.filter(|_| conv(r))
+            }));
+            let its = fit_exponent(&points(runs, t, s, n_of, |r| {
+                r.iterations_inner.filter(|_| conv(r)).map(|i| i as f64)
+            }));
             let _ = writeln!(
                 out,
-                "- **{family}, best backend's total solve time** (the fastest at N = {n_max} among those converged at N = {n_min} and {n_max}): {s} in {} ({} s at N = {n_max}), fitted exponent {} (target ≤ 1.2): {}.",
+                "- **{family}, best backend's total solve time** (the fastest at N = {n_max} among those converged at N = {n_min} and {n_max}): {s} in {} ({} s at N = {n_max}), fitted exponent {} (target ≤ 1.2): {} — its time per iteration grows as N^{} and its number of inner iterations as N^{} on the converged runs.",
                 t.label(),
                 secs(wall),
                 exponent(p),
@@ -233,7 +241,9 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
                     Some(p) if p <= 1.2 => "met",
                     Some(_) => "missed",
                     None => "not measured",
-                }
+                },
+                exponent(per_it),
+                exponent(its),
             );
         }
         None => {
