@@ -109,24 +109,7 @@ pub fn run_one(
         .args(["--transcription", transcription.label()])
         .args(["--max-time", &max_time.to_string()])
         .arg("--json");
-    let mut run = ScaleRun {
-        case: case.name.clone(),
-        sweep: case.sweep,
-        robot: case.robot.clone(),
-        dof: case.dof,
-        steps: case.steps,
-        transcription,
-        solver,
-        n_vars,
-        status: "failed".into(),
-        wall_time_s: None,
-        iterations_outer: None,
-        iterations_inner: None,
-        time_per_iteration_s: None,
-        peak_memory_mib: None,
-        objective: None,
-        message: String::new(),
-    };
+    let mut run = blank(case, n_vars, transcription, solver, "failed", String::new());
     match run_child(cmd) {
         Err(e) => run.message = e,
         Ok((out, err, ok, mem)) => {
@@ -158,6 +141,25 @@ pub fn skipped(
     solver: SolverName,
     smaller: &str,
 ) -> ScaleRun {
+    blank(
+        case,
+        n_vars,
+        transcription,
+        solver,
+        "skipped",
+        format!("not run: the time limit was reached on {smaller}"),
+    )
+}
+
+/// A run of `case` with nothing measured yet.
+fn blank(
+    case: &Case,
+    n_vars: usize,
+    transcription: TranscriptionKind,
+    solver: SolverName,
+    status: &str,
+    message: String,
+) -> ScaleRun {
     ScaleRun {
         case: case.name.clone(),
         sweep: case.sweep,
@@ -167,14 +169,14 @@ pub fn skipped(
         transcription,
         solver,
         n_vars,
-        status: "skipped".into(),
+        status: status.into(),
         wall_time_s: None,
         iterations_outer: None,
         iterations_inner: None,
         time_per_iteration_s: None,
         peak_memory_mib: None,
         objective: None,
-        message: format!("not run: the time limit was reached on {smaller}"),
+        message,
     }
 }
 

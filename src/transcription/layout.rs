@@ -59,27 +59,65 @@ impl Layout {
     /// `w` from controls (a uniform grid takes `h_0`).
     pub fn to_w(&self, c: &Controls) -> Vec<f64> {
         let mut w = vec![0.0; self.n_vars()];
-        for k in 0..self.steps {
-            for j in 0..self.n {
-                w[self.v_col(k, j)] = c.v[k * self.n + j];
-            }
-            w[self.h_col(k)] = c.h[k];
-        }
+        scatter_controls(
+            c,
+            self.n,
+            self.steps,
+            |k, j| self.v_col(k, j),
+            |k| self.h_col(k),
+            &mut w,
+        );
         w
     }
 
     /// Controls from `w`.
     pub fn controls(&self, w: &[f64]) -> Controls {
-        let mut v = vec![0.0; self.steps * self.n];
-        let mut h = vec![0.0; self.steps];
-        for k in 0..self.steps {
-            for j in 0..self.n {
-                v[k * self.n + j] = w[self.v_col(k, j)];
-            }
-            h[k] = w[self.h_col(k)];
-        }
-        Controls { v, h }
+        gather_controls(
+            w,
+            self.n,
+            self.steps,
+            |k, j| self.v_col(k, j),
+            |k| self.h_col(k),
+        )
     }
+}
+
+/// Writes the controls into `w` at the columns `v_col`, `h_col` give (a
+/// uniform grid, whose `h_col` is one column, ends with `h_{N−1}`, equal
+/// to the others).
+pub(crate) fn scatter_controls(
+    c: &Controls,
+    n: usize,
+    steps: usize,
+    v_col: impl Fn(usize, usize) -> usize,
+    h_col: impl Fn(usize) -> usize,
+    w: &mut [f64],
+) {
+    for k in 0..steps {
+        for j in 0..n {
+            w[v_col(k, j)] = c.v[k * n + j];
+        }
+        w[h_col(k)] = c.h[k];
+    }
+}
+
+/// The controls of `w`, read at the columns `v_col`, `h_col` give.
+pub(crate) fn gather_controls(
+    w: &[f64],
+    n: usize,
+    steps: usize,
+    v_col: impl Fn(usize, usize) -> usize,
+    h_col: impl Fn(usize) -> usize,
+) -> Controls {
+    let mut v = vec![0.0; steps * n];
+    let mut h = vec![0.0; steps];
+    for k in 0..steps {
+        for j in 0..n {
+            v[k * n + j] = w[v_col(k, j)];
+        }
+        h[k] = w[h_col(k)];
+    }
+    Controls { v, h }
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@
 pub mod layout;
 mod multiple_shooting;
 pub mod rows;
+mod shared;
 mod single_shooting;
 pub mod step;
 

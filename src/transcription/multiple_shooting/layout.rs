@@ -15,6 +15,7 @@
 
 use crate::ocp::guess::Controls;
 use crate::ocp::TimeGrid;
+use crate::transcription::layout::{gather_controls, scatter_controls};
 
 /// The column layout of the multiple-shooting variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -107,12 +108,14 @@ impl MsLayout {
     pub fn to_w(&self, c: &Controls, states: &[f64]) -> Vec<f64> {
         let n = self.n;
         let mut w = vec![0.0; self.n_vars()];
-        for k in 0..self.steps {
-            for j in 0..n {
-                w[self.v_col(k, j)] = c.v[k * n + j];
-            }
-            w[self.h_col(k)] = c.h[k];
-        }
+        scatter_controls(
+            c,
+            n,
+            self.steps,
+            |k, j| self.v_col(k, j),
+            |k| self.h_col(k),
+            &mut w,
+        );
         for k in 1..=self.steps {
             for i in 0..2 * n {
                 if let Some(col) = self.x_col(k, i) {
@@ -125,15 +128,13 @@ impl MsLayout {
 
     /// Controls from `w`.
     pub fn controls(&self, w: &[f64]) -> Controls {
-        let mut v = vec![0.0; self.steps * self.n];
-        let mut h = vec![0.0; self.steps];
-        for k in 0..self.steps {
-            for j in 0..self.n {
-                v[k * self.n + j] = w[self.v_col(k, j)];
-            }
-            h[k] = w[self.h_col(k)];
-        }
-        Controls { v, h }
+        gather_controls(
+            w,
+            self.n,
+            self.steps,
+            |k, j| self.v_col(k, j),
+            |k| self.h_col(k),
+        )
     }
 }
 

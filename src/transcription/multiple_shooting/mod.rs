@@ -30,7 +30,7 @@ pub use layout::MsLayout;
 use super::rows::{self, Family, Row, Rows, Source};
 use super::step::{Chunk, Outputs, StepModel};
 use super::{
-    control_bounds, control_columns, BoundRole, SharedMultipliers, Transcription,
+    control_bounds, control_columns, shared, BoundRole, SharedMultipliers, Transcription,
     TranscriptionError, MAX_JACOBIAN_NNZ,
 };
 use crate::ocp::guess::{initial_controls, Controls};
@@ -173,14 +173,7 @@ impl MultipleShooting {
             eq: pattern(&rows.eq, &mut eq_offsets),
             ineq: pattern(&rows.ineq, &mut ineq_offsets),
         };
-        let mut step_rows = vec![Vec::new(); steps];
-        for (is_eq, list) in [(true, &rows.eq), (false, &rows.ineq)] {
-            for (r, row) in list.iter().enumerate() {
-                if let Source::Local { step, output } = row.source {
-                    step_rows[step].push((output, is_eq, r));
-                }
-            }
-        }
+        let step_rows = shared::step_rows(&rows, steps);
 
         let mut lo = vec![f64::NEG_INFINITY; nv];
         let mut hi = vec![f64::INFINITY; nv];
@@ -315,16 +308,7 @@ impl MultipleShooting {
 
     /// The weights of step k's local outputs in `σf + λᵀc + μᵀg`.
     fn step_weights(&self, k: usize, sigma: f64, lambda: &[f64], mu: &[f64], omega: &mut [f64]) {
-        omega.fill(0.0);
-        omega[Outputs::COST] = sigma;
-        for &(o, is_eq, r) in &self.step_rows[k] {
-            let (row, y) = if is_eq {
-                (&self.rows.eq[r], lambda[r])
-            } else {
-                (&self.rows.ineq[r], mu[r])
-            };
-            omega[o] += y * row.slope();
-        }
+        shared::row_weights(&self.rows, &self.step_rows[k], sigma, lambda, mu, omega);
     }
 
     fn total_time(&self, w: &[f64]) -> f64 {
@@ -379,12 +363,7 @@ impl Nlp for MultipleShooting {
 
     fn objective(&self, w: &[f64]) -> Result<f64, EvalError> {
         let ws = self.values(w)?;
-        let m = self.outputs.len();
-        let f: f64 = (0..self.layout.steps)
-            .map(|k| ws.y[k * m + Outputs::COST])
-            .sum();
-        check_finite(Quantity::Objective, &[f])?;
-        Ok(f)
+        shared::objective(&ws.y, self.outputs.len(), self.layout.steps)
     }
 
     fn gradient(&self, w: &[f64], grad: &mut [f64]) -> Result<(), EvalError> {
@@ -392,31 +371,20 @@ impl Nlp for MultipleShooting {
     }
 
     fn constraints(&self, w: &[f64], c: &mut [f64], g: &mut [f64]) -> Result<(), EvalError> {
-        check_len(Quantity::Equalities, self.rows.eq.len(), c.len())?;
-        check_len(Quantity::Inequalities, self.rows.ineq.len(), g.len())?;
         let ws = self.values(w)?;
         let m = self.outputs.len();
         let total = self.total_time(w);
-        for (list, out, quantity) in [
-            (&self.rows.eq, c, Quantity::Equalities),
-            (&self.rows.ineq, g, Quantity::Inequalities),
-        ] {
-            for (row, o) in list.iter().zip(out.iter_mut()) {
-                *o = match row.source {
-                    Source::Local { step, output } => {
-                        let y = ws.y[step * m + output];
-                        if row.family == Family::Defect {
-                            self.defect_value(row, y, w)
-                        } else {
-                            row.value(y)
-                        }
-                    }
-                    Source::TotalTime => row.value(total),
-                };
+        shared::constraints(&self.rows, c, g, |row| match row.source {
+            Source::Local { step, output } => {
+                let y = ws.y[step * m + output];
+                if row.family == Family::Defect {
+                    self.defect_value(row, y, w)
+                } else {
+                    row.value(y)
+                }
             }
-            check_finite(quantity, out)?;
-        }
-        Ok(())
+            Source::TotalTime => row.value(total),
+        })
     }
 
     fn jacobian_structure(&self) -> JacobianStructure {
@@ -475,14 +443,7 @@ impl Nlp for MultipleShooting {
         for k in 0..self.layout.steps {
             self.step_weights(k, sigma, lambda, mu, &mut ws.omega);
             let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
-            ws.gz.fill(0.0);
-            for (o, &wo) in ws.omega.iter().enumerate() {
-                if wo != 0.0 {
-                    for (g, d) in ws.gz.iter_mut().zip(&dyk[o * ni..(o + 1) * ni]) {
-                        *g += wo * d;
-                    }
-                }
-            }
+            shared::local_gradient(&ws.omega, dyk, &mut ws.gz);
             for &(i, c) in &self.z_cols[k] {
                 out[c] += ws.gz[i];
             }

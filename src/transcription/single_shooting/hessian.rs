@@ -86,14 +86,7 @@ impl LagrangianHessian for SingleShooting {
             let omega = &mut hs.omega[k * m..(k + 1) * m];
             self.step_weights(k, sigma, lambda, mu, &ws.adj, omega);
             let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
-            ws.gz.fill(0.0);
-            for (o, &wo) in omega.iter().enumerate() {
-                if wo != 0.0 {
-                    for (g, d) in ws.gz.iter_mut().zip(&dyk[o * ni..(o + 1) * ni]) {
-                        *g += wo * d;
-                    }
-                }
-            }
+            crate::transcription::shared::local_gradient(omega, dyk, &mut ws.gz);
             ws.adj.copy_from_slice(&ws.gz[..nx]);
         }
 

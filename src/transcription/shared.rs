@@ -1,0 +1,88 @@
+//! What both transcriptions compute the same way from the steps' local
+//! outputs `y_k` and derivatives `∂y_k/∂z_k`: the objective, the row
+//! values, the weights of the outputs in `σf + λᵀc + μᵀg`, and the local
+//! gradient `(∂y_k/∂z_k)ᵀ ω_k`.
+
+use trajbench_solvers::error::{check_finite, check_len};
+use trajbench_solvers::{EvalError, Quantity};
+
+use super::rows::{Row, Rows, Source};
+use super::step::Outputs;
+
+/// For each step, the rows fed by its outputs: `(output, is_eq, row)`.
+pub(super) fn step_rows(rows: &Rows, steps: usize) -> Vec<Vec<(usize, bool, usize)>> {
+    let mut out = vec![Vec::new(); steps];
+    for (is_eq, list) in [(true, &rows.eq), (false, &rows.ineq)] {
+        for (r, row) in list.iter().enumerate() {
+            if let Source::Local { step, output } = row.source {
+                out[step].push((output, is_eq, r));
+            }
+        }
+    }
+    out
+}
+
+/// `f = Σ_k E_k` from the outputs `y` (`m` per step).
+pub(super) fn objective(y: &[f64], m: usize, steps: usize) -> Result<f64, EvalError> {
+    let f: f64 = (0..steps).map(|k| y[k * m + Outputs::COST]).sum();
+    // Finite stage costs can still sum to ∞ (absurd weights).
+    check_finite(Quantity::Objective, &[f])?;
+    Ok(f)
+}
+
+/// `c` and `g`, each row's value given by `value`.
+pub(super) fn constraints(
+    rows: &Rows,
+    c: &mut [f64],
+    g: &mut [f64],
+    value: impl Fn(&Row) -> f64,
+) -> Result<(), EvalError> {
+    check_len(Quantity::Equalities, rows.eq.len(), c.len())?;
+    check_len(Quantity::Inequalities, rows.ineq.len(), g.len())?;
+    for (list, out, quantity) in [
+        (&rows.eq, c, Quantity::Equalities),
+        (&rows.ineq, g, Quantity::Inequalities),
+    ] {
+        for (row, o) in list.iter().zip(out.iter_mut()) {
+            *o = value(row);
+        }
+        check_finite(quantity, out)?;
+    }
+    Ok(())
+}
+
+/// The weights `ω` of one step's outputs in `σf + λᵀc + μᵀg` from the
+/// rows it feeds (`step_rows`, see [`step_rows`]).
+pub(super) fn row_weights(
+    rows: &Rows,
+    step_rows: &[(usize, bool, usize)],
+    sigma: f64,
+    lambda: &[f64],
+    mu: &[f64],
+    omega: &mut [f64],
+) {
+    omega.fill(0.0);
+    omega[Outputs::COST] = sigma;
+    for &(o, is_eq, r) in step_rows {
+        let (row, y) = if is_eq {
+            (&rows.eq[r], lambda[r])
+        } else {
+            (&rows.ineq[r], mu[r])
+        };
+        omega[o] += y * row.slope();
+    }
+}
+
+/// `gz = (∂y/∂z)ᵀ ω` from one step's local Jacobian `dyk` (row-major,
+/// `gz.len()` inputs per output).
+pub(super) fn local_gradient(omega: &[f64], dyk: &[f64], gz: &mut [f64]) {
+    let ni = gz.len();
+    gz.fill(0.0);
+    for (o, &wo) in omega.iter().enumerate() {
+        if wo != 0.0 {
+            for (g, d) in gz.iter_mut().zip(&dyk[o * ni..(o + 1) * ni]) {
+                *g += wo * d;
+            }
+        }
+    }
+}
