@@ -180,6 +180,10 @@ fn solve_one(
             .max_iter(max_iter)
             .presolve_enable(false)
             .input_sparse_dropzeros(false)
+            .tol_gap_abs(1e-11)
+            .tol_gap_rel(1e-11)
+            .tol_feas(1e-11)
+            .tol_ktratio(1e-9)
             .build()
             .ok()?;
         *cached = Some(DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?);
