@@ -18,6 +18,7 @@ use std::collections::BTreeMap;
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 
+use crate::dense::{lu_in_place, lu_solve};
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals, Tolerances};
 use crate::nlp::Nlp;
@@ -60,6 +61,7 @@ fn trial(
     jc: &mut [f64],
     jg: &mut [f64],
     r: &mut [f64],
+    sparse: bool,
 ) -> Option<(KktResiduals, Multipliers)> {
     let d = nlp.dims();
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
@@ -94,7 +96,11 @@ fn trial(
         col.iter()
             .flat_map(move |&(p, _)| col.iter().map(move |&(q, _)| (p, q)))
     });
-    let mut aat = Symmetric::sparse(na, pairs.filter(|(p, q)| p > q)).ok()?;
+    let mut aat = if sparse {
+        Symmetric::sparse(na, pairs.filter(|(p, q)| p > q)).ok()?
+    } else {
+        Symmetric::dense(na)
+    };
     let mut rhs = vec![0.0; na];
     for (j, col) in by_col.iter().enumerate() {
         for &(p, vp) in col {
@@ -122,14 +128,32 @@ fn trial(
 }
 
 /// Solves the KKT system with `delta` added to the first `nf` diagonal
-/// entries, by faer's sparse LU; `None` if it fails or is not finite.
+/// entries — by faer's sparse LU for a sparse problem, by a dense LU for a
+/// dense one (single shooting, where the sparse LU's ordering and
+/// bookkeeping cost more than they save); `None` if it fails or is not
+/// finite.
 fn solve_kkt(
     entries: &BTreeMap<(usize, usize), f64>,
     dim: usize,
     nf: usize,
     delta: f64,
     rhs: &[f64],
+    sparse: bool,
 ) -> Option<Vec<f64>> {
+    if !sparse {
+        let mut a = vec![0.0; dim * dim];
+        for (&(r, c), &v) in entries {
+            a[r * dim + c] = if r == c && r < nf { v + delta } else { v };
+        }
+        let mut piv = vec![0; dim];
+        if !lu_in_place(&mut a, dim, &mut piv) {
+            return None;
+        }
+        let mut x = rhs.to_vec();
+        let mut tmp = vec![0.0; dim];
+        lu_solve(&a, dim, &piv, &mut x, &mut tmp);
+        return x.iter().all(|v| v.is_finite()).then_some(x);
+    }
     let triplets: Vec<Triplet<usize, usize, f64>> = entries
         .iter()
         .map(|(&(r, c), &v)| Triplet::new(r, c, if r == c && r < nf { v + delta } else { v }))
@@ -159,6 +183,7 @@ pub fn polish(
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
     let js = nlp.jacobian_structure();
     let hs = hess.hessian_structure();
+    let sparse = crate::symmetric::is_sparse(hs.nnz(), nv);
     let (mut jc, mut jg, mut hv) = (
         vec![0.0; js.eq.nnz()],
         vec![0.0; js.ineq.nnz()],
@@ -256,7 +281,7 @@ pub fn polish(
         let (w_base, lambda_base, mu_base) = (w.clone(), lambda.clone(), mu.clone());
         let mut improved = false;
         'damping: for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
-            let Some(x) = solve_kkt(&kkt_entries, dim, nf, delta * hnorm, &rhs) else {
+            let Some(x) = solve_kkt(&kkt_entries, dim, nf, delta * hnorm, &rhs, sparse) else {
                 continue;
             };
             let mut alpha = 1.0;
@@ -270,7 +295,9 @@ pub fn polish(
                 for (k, &i) in rows.iter().enumerate() {
                     mu[i] = mu_base[i] + alpha * x[nf + ne + k];
                 }
-                if let Some(k) = trial(nlp, &w, &active, &free, &js, &mut jc, &mut jg, &mut r) {
+                if let Some(k) = trial(
+                    nlp, &w, &active, &free, &js, &mut jc, &mut jg, &mut r, sparse,
+                ) {
                     if merit(&k.0) < merit(&best.kkt) {
                         best = Polished {
                             w: w.clone(),
