@@ -267,7 +267,14 @@ pub fn solve(
             hi,
         };
         let tq = Instant::now();
-        let step = qps.solve(&lin, settings.elastic_penalty, settings.qp_max_iterations);
+        // Tight QP tolerances in the local phase, where the QP duals' error
+        // would be the floor of the stationarity.
+        let step = qps.solve(
+            &lin,
+            settings.elastic_penalty,
+            settings.qp_max_iterations,
+            local,
+        );
         qp_time += tq.elapsed();
         iterations.inner += 1;
         let Some(step) = step else {

@@ -54,6 +54,10 @@ pub struct QpStep {
 /// updates require).
 #[derive(Default)]
 pub struct QpWorkspace {
+    /// Tolerances 1e-11: near a solution the QP duals' error is the floor
+    /// of the SQP's stationarity.
+    tight: Option<DefaultSolver<f64>>,
+    /// Clarabel's default tolerances, when the tight solve does not finish.
     plain: Option<DefaultSolver<f64>>,
     elastic: Option<DefaultSolver<f64>>,
     /// How many times a solver was built (setup) rather than updated.
@@ -61,16 +65,34 @@ pub struct QpWorkspace {
 }
 
 impl QpWorkspace {
-    /// Solves the QP; falls back to the elastic QP when Clarabel does not
-    /// return `Solved` (e.g. `PrimalInfeasible`, `AlmostSolved`,
-    /// `InsufficientProgress`, `NumericalError`). `None` if even that fails.
+    /// Solves the QP — to tight tolerances first when `tight` (near a
+    /// solution), else or then to Clarabel's default ones;
+    /// falls back to the elastic QP when Clarabel does not return `Solved`
+    /// (e.g. `PrimalInfeasible`, `AlmostSolved`, `InsufficientProgress`,
+    /// `NumericalError`). `None` if even that fails.
     pub fn solve(
         &mut self,
         lin: &Linearization<'_>,
         elastic_penalty: f64,
         max_iter: u32,
+        tight: bool,
     ) -> Option<QpStep> {
-        match solve_one(&mut self.plain, &mut self.builds, lin, None, max_iter) {
+        if tight {
+            if let Some(s) = solve_one(&mut self.tight, &mut self.builds, lin, None, max_iter, true)
+            {
+                if s.status == SolverStatus::Solved {
+                    return Some(s);
+                }
+            }
+        }
+        match solve_one(
+            &mut self.plain,
+            &mut self.builds,
+            lin,
+            None,
+            max_iter,
+            false,
+        ) {
             Some(s) if s.status == SolverStatus::Solved => Some(s),
             _ => solve_one(
                 &mut self.elastic,
@@ -78,6 +100,7 @@ impl QpWorkspace {
                 lin,
                 Some(elastic_penalty),
                 max_iter,
+                false,
             )
             .filter(|s| matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved)),
         }
@@ -90,6 +113,7 @@ fn solve_one(
     lin: &Linearization<'_>,
     elastic: Option<f64>,
     max_iter: u32,
+    tight: bool,
 ) -> Option<QpStep> {
     let n = lin.w.len();
     let (ne, ni) = (lin.c.len(), lin.g.len());
@@ -175,17 +199,20 @@ fn solve_one(
         None => false,
     };
     if !updated {
-        let settings = DefaultSettingsBuilder::default()
+        let mut builder = DefaultSettingsBuilder::default();
+        builder
             .verbose(false)
             .max_iter(max_iter)
             .presolve_enable(false)
-            .input_sparse_dropzeros(false)
-            .tol_gap_abs(1e-11)
-            .tol_gap_rel(1e-11)
-            .tol_feas(1e-11)
-            .tol_ktratio(1e-9)
-            .build()
-            .ok()?;
+            .input_sparse_dropzeros(false);
+        if tight {
+            builder
+                .tol_gap_abs(1e-11)
+                .tol_gap_rel(1e-11)
+                .tol_feas(1e-11)
+                .tol_ktratio(1e-9);
+        }
+        let settings = builder.build().ok()?;
         *cached = Some(DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?);
         *builds += 1;
     }
@@ -254,14 +281,17 @@ mod tests {
                 &qp(&b1, &[1.0, -1.0], &[0.2], &[-0.5], &s, &w, &lo, &hi),
                 1e4,
                 100,
+                false,
             )
             .unwrap();
         assert_eq!(first.status, SolverStatus::Solved);
         // New values, same patterns (a zero off-diagonal of B included).
         let lin2 = qp(&b2, &[-0.3, 0.4], &[-0.1], &[0.2], &s, &w, &lo, &hi);
-        let updated = ws.solve(&lin2, 1e4, 100).unwrap();
+        let updated = ws.solve(&lin2, 1e4, 100, false).unwrap();
         assert_eq!(ws.builds, 1, "the second QP reuses the first solver");
-        let fresh = QpWorkspace::default().solve(&lin2, 1e4, 100).unwrap();
+        let fresh = QpWorkspace::default()
+            .solve(&lin2, 1e4, 100, false)
+            .unwrap();
         for (a, b) in updated.d.iter().zip(&fresh.d) {
             assert!((a - b).abs() < 1e-8, "{:?} vs {:?}", updated.d, fresh.d);
         }
