@@ -290,7 +290,15 @@ impl Symmetric {
         }
         self.factor = match &self.storage {
             Storage::Dense => {
-                let mut l = self.values.clone();
+                // Reuse the factor's buffer: the Newton inner loop factors
+                // at every step.
+                let mut l = match std::mem::replace(&mut self.factor, Factor::None) {
+                    Factor::Dense(mut l) => {
+                        l.copy_from_slice(&self.values);
+                        l
+                    }
+                    _ => self.values.clone(),
+                };
                 if cholesky_in_place(&mut l, self.n) {
                     Factor::Dense(l)
                 } else {
