@@ -4,7 +4,8 @@ use trajbench_solvers::error::EvalError;
 use trajbench_solvers::sqp::{HessianKind, SqpSettings};
 use trajbench_solvers::testproblems::{all, Reference};
 use trajbench_solvers::{
-    Backend, History, JacobianStructure, Nlp, NlpDims, SolveOptions, SparsityPattern, Status,
+    Backend, History, JacobianStructure, LagrangianHessian, Nlp, NlpDims, SolveOptions,
+    SparsityPattern, Status,
 };
 
 fn run(nlp: &dyn Nlp, w0: &[f64], s: SqpSettings) -> trajbench_solvers::SolveResult {
@@ -136,3 +137,104 @@ fn invalid_settings_are_an_error() {
 
 #[allow(dead_code)]
 fn _uses(_: &dyn Reference) {}
+
+/// Nocedal & Wright's Example 15.4, the Maratos effect:
+/// `min 2(x1² + x2² − 1) − x1` s.t. `x1² + x2² − 1 = 0`, optimum `(1, 0)`
+/// with `λ = −3/2`. From a feasible point on the circle the full SQP step
+/// raises both `f` and the constraint violation, so the ℓ1 merit rejects
+/// it even arbitrarily close to the solution; the second-order
+/// correction must be what is accepted, and the fast local convergence
+/// kept.
+struct Maratos;
+
+impl Nlp for Maratos {
+    fn dims(&self) -> NlpDims {
+        NlpDims {
+            n_vars: 2,
+            n_eq: 1,
+            n_ineq: 0,
+        }
+    }
+    fn lower_bounds(&self) -> &[f64] {
+        &[f64::NEG_INFINITY; 2]
+    }
+    fn upper_bounds(&self) -> &[f64] {
+        &[f64::INFINITY; 2]
+    }
+    fn initial_point(&self) -> Vec<f64> {
+        vec![0.4f64.cos(), 0.4f64.sin()]
+    }
+    fn objective(&self, x: &[f64]) -> Result<f64, EvalError> {
+        Ok(2.0 * (x[0] * x[0] + x[1] * x[1] - 1.0) - x[0])
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        g[0] = 4.0 * x[0] - 1.0;
+        g[1] = 4.0 * x[1];
+        Ok(())
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64], _g: &mut [f64]) -> Result<(), EvalError> {
+        c[0] = x[0] * x[0] + x[1] * x[1] - 1.0;
+        Ok(())
+    }
+    fn jacobian_structure(&self) -> JacobianStructure {
+        JacobianStructure {
+            eq: SparsityPattern::dense(1, 2),
+            ineq: SparsityPattern::new(0, 2),
+        }
+    }
+    fn jacobian_values(&self, x: &[f64], jc: &mut [f64], _jg: &mut [f64]) -> Result<(), EvalError> {
+        jc[0] = 2.0 * x[0];
+        jc[1] = 2.0 * x[1];
+        Ok(())
+    }
+    fn hessian(&self) -> Option<&dyn LagrangianHessian> {
+        Some(self)
+    }
+}
+
+impl LagrangianHessian for Maratos {
+    fn hessian_structure(&self) -> SparsityPattern {
+        let mut p = SparsityPattern::new(2, 2);
+        p.rows.extend([0, 1]);
+        p.cols.extend([0, 1]);
+        p
+    }
+    fn hessian_values(
+        &self,
+        _x: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        _mu: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), EvalError> {
+        values.fill(4.0 * sigma + 2.0 * lambda[0]);
+        Ok(())
+    }
+}
+
+#[test]
+fn the_maratos_effect_is_overcome_by_the_second_order_correction() {
+    let r = run(&Maratos, &Maratos.initial_point(), SqpSettings::default());
+    assert_eq!(r.status, Status::Converged, "{}", r.message);
+    assert!(
+        (r.w[0] - 1.0).abs() < 1e-6 && r.w[1].abs() < 1e-6,
+        "{:?}",
+        r.w
+    );
+    assert!(
+        (r.multipliers.lambda[0] + 1.5).abs() < 1e-5,
+        "{:?}",
+        r.multipliers
+    );
+    let corrected = r
+        .history
+        .iter()
+        .filter(|h| h.note.as_deref() == Some("second-order correction"))
+        .count();
+    assert!(corrected > 0, "no step was corrected: {:#?}", r.history);
+    assert!(
+        r.iterations.outer <= 10,
+        "{} iterations",
+        r.iterations.outer
+    );
+}

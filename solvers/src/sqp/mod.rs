@@ -35,6 +35,24 @@ const LOCAL_PHASE: f64 = 1e-4;
 /// A multiplier above this fraction of the largest counts as active.
 const ACTIVE_DUAL: f64 = 1e-6;
 
+/// The QP is solved to this fraction of the current KKT error (between
+/// Clarabel's default 1e-8 and 1e-11): near a solution the QP duals' error
+/// would otherwise be the floor of the stationarity (at the default
+/// tolerance about 300 times that tolerance, relative to multipliers of
+/// 1e3–1e4), while tight QPs far from it cost Clarabel iterations at
+/// large N for nothing — an inexact SQP's forcing sequence.
+const QP_FORCING: f64 = 1e-4;
+
+/// In the local phase, an iteration that does not bring the stationarity
+/// below this fraction of the last one tightens the QP tolerance a
+/// hundredfold (to 1e-11 at most): where the forcing above is not enough,
+/// the stall of the stationarity says that the QP duals are its floor.
+const STALL_RATIO: f64 = 0.5;
+const STALL_TIGHTENING: f64 = 1e-2;
+/// Only a stall below this stationarity counts (above it the SQP is still
+/// finding its way, and its stationarity goes up and down for other reasons).
+const STALL_ZONE: f64 = 1e-3;
+
 /// Merits remembered by the non-monotone line search of the local phase.
 const NONMONOTONE_MEMORY: usize = 4;
 
@@ -166,6 +184,8 @@ pub fn solve(
     let mut last_note = None;
     let mut recent: Vec<f64> = Vec::with_capacity(NONMONOTONE_MEMORY + 1);
     let mut local = false;
+    let mut stall_tolerance = qp::DEFAULT_QP_TOLERANCE;
+    let mut last_stationarity = f64::INFINITY;
     loop {
         // Judge the current point with the common evaluator.
         try_eval!(nlp.lagrangian_gradient(&w, 1.0, &m.lambda, &m.mu, &mut r));
@@ -267,13 +287,19 @@ pub fn solve(
             hi,
         };
         let tq = Instant::now();
-        // Tight QP tolerances in the local phase, where the QP duals' error
-        // would be the floor of the stationarity.
+        if !local {
+            stall_tolerance = qp::DEFAULT_QP_TOLERANCE;
+        } else if k.stationarity <= STALL_ZONE && k.stationarity > STALL_RATIO * last_stationarity {
+            stall_tolerance = (stall_tolerance * STALL_TIGHTENING).max(qp::TIGHTEST_QP_TOLERANCE);
+        }
+        last_stationarity = k.stationarity;
+        let qp_tolerance =
+            (QP_FORCING * k.stationarity.max(k.primal_infeasibility)).min(stall_tolerance);
         let step = qps.solve(
             &lin,
             settings.elastic_penalty,
             settings.qp_max_iterations,
-            local,
+            qp_tolerance,
         );
         qp_time += tq.elapsed();
         iterations.inner += 1;
@@ -314,13 +340,11 @@ pub fn solve(
         } else {
             phi
         };
-        let mut alpha = 1.0;
-        let mut accepted = false;
-        for _ in 0..settings.max_backtracks {
+        let land = |d: &[f64], alpha: f64, wt: &mut [f64]| {
             for j in 0..n {
                 // Clarabel is an interior-point method: a step to a bound
                 // stops just short of it (within its tolerance, ~1e-8); land on it.
-                let x = (w[j] + alpha * step.d[j]).clamp(lo[j], hi[j]);
+                let x = (w[j] + alpha * d[j]).clamp(lo[j], hi[j]);
                 let near = |b: f64| b.is_finite() && (x - b).abs() <= 1e-7 * b.abs().max(1.0);
                 wt[j] = if near(lo[j]) {
                     lo[j]
@@ -330,11 +354,51 @@ pub fn solve(
                     x
                 };
             }
-            if evaluate(nlp, &wt, &mut trial).is_ok() {
-                let phit = trial.f + nu * infeasibility_l1(&trial.c, &trial.g);
-                if phit <= phi_ref + settings.armijo * alpha * slope.min(0.0) {
-                    accepted = true;
-                    break;
+        };
+        let merit = |e: &Eval| e.f + nu * infeasibility_l1(&e.c, &e.g);
+        let mut alpha = 1.0;
+        let mut accepted = false;
+        for attempt in 0..settings.max_backtracks {
+            land(&step.d, alpha, &mut wt);
+            let ok = evaluate(nlp, &wt, &mut trial).is_ok();
+            if ok && merit(&trial) <= phi_ref + settings.armijo * alpha * slope.min(0.0) {
+                accepted = true;
+                break;
+            }
+            // A rejected full step near a solution: the second-order
+            // correction (Nocedal & Wright §18.3) re-solves the QP with the
+            // constraints' curvature along `d`, `J d̂ + c(w + d) − J d = 0`,
+            // and tries `w + d̂` before backtracking — the remedy for the
+            // Maratos effect of the ℓ1 merit.
+            if ok && attempt == 0 && local {
+                let mut c2 = trial.c.clone();
+                let mut g2 = trial.g.clone();
+                let minus_d: Vec<f64> = step.d.iter().map(|v| -v).collect();
+                js.eq.mul_add(&jc, &minus_d, &mut c2);
+                js.ineq.mul_add(&jg, &minus_d, &mut g2);
+                let soc_lin = qp::Linearization {
+                    c: &c2,
+                    g: &g2,
+                    ..lin
+                };
+                let tq = Instant::now();
+                let soc = qps.solve(
+                    &soc_lin,
+                    settings.elastic_penalty,
+                    settings.qp_max_iterations,
+                    qp_tolerance,
+                );
+                qp_time += tq.elapsed();
+                iterations.inner += 1;
+                if let Some(soc) = soc.filter(|s| !s.elastic) {
+                    land(&soc.d, 1.0, &mut wt);
+                    if evaluate(nlp, &wt, &mut trial).is_ok()
+                        && merit(&trial) <= phi + settings.armijo * slope.min(0.0)
+                    {
+                        accepted = true;
+                        last_note = Some("second-order correction".to_string());
+                        break;
+                    }
                 }
             }
             alpha *= 0.5;

@@ -46,65 +46,106 @@ pub struct QpStep {
     pub elastic: bool,
 }
 
+/// Clarabel's default gap and feasibility tolerance: the loosest a QP is
+/// solved to.
+pub const DEFAULT_QP_TOLERANCE: f64 = 1e-8;
+/// The tightest QP tolerance asked for.
+pub const TIGHTEST_QP_TOLERANCE: f64 = 1e-11;
+
 /// The QP solvers of a solve: built at the first iteration (one for the
 /// QP, one for its elastic relaxation, when needed), then given the new
 /// values through Clarabel's `update_*` (the sparsity patterns never
 /// change: `P` is the full upper triangle of `B`, `A` the Jacobians'
 /// patterns and the bound rows; presolve and zero dropping are off, as the
-/// updates require).
+/// updates require). The QP's tolerance is set per solve
+/// (`update_settings`), so that one factorization pattern serves every
+/// accuracy.
 #[derive(Default)]
 pub struct QpWorkspace {
-    /// Tolerances 1e-11: near a solution the QP duals' error is the floor
-    /// of the SQP's stationarity.
-    tight: Option<DefaultSolver<f64>>,
-    /// Clarabel's default tolerances, when the tight solve does not finish.
-    plain: Option<DefaultSolver<f64>>,
+    main: Option<DefaultSolver<f64>>,
+    /// The tolerance `main` is currently set to.
+    main_tolerance: f64,
     elastic: Option<DefaultSolver<f64>>,
     /// How many times a solver was built (setup) rather than updated.
     pub builds: usize,
+    /// QPs solved again at the default tolerance after a tighter solve
+    /// did not finish.
+    pub retries: usize,
+    /// The tightest tolerance still asked for: a tolerance at which a QP
+    /// did not finish raises it to ten times that tolerance for the rest of
+    /// the solve (at large N Clarabel's dual residual stalls near 1e-9 and
+    /// the tight solve ends `AlmostSolved` after as many iterations as a
+    /// full solve — paid twice at every iteration otherwise).
+    floor: f64,
 }
 
 impl QpWorkspace {
-    /// Solves the QP — to tight tolerances first when `tight` (near a
-    /// solution), else or then to Clarabel's default ones;
-    /// falls back to the elastic QP when Clarabel does not return `Solved`
-    /// (e.g. `PrimalInfeasible`, `AlmostSolved`, `InsufficientProgress`,
+    /// Solves the QP to `tolerance` (clamped to
+    /// [`TIGHTEST_QP_TOLERANCE`, `DEFAULT_QP_TOLERANCE`] and above the
+    /// floor that failed solves set); when a tighter
+    /// solve does not finish, again at the default tolerance; then falls
+    /// back to the elastic QP when Clarabel does not return `Solved` (e.g.
+    /// `PrimalInfeasible`, `AlmostSolved`, `InsufficientProgress`,
     /// `NumericalError`). `None` if even that fails.
     pub fn solve(
         &mut self,
         lin: &Linearization<'_>,
         elastic_penalty: f64,
         max_iter: u32,
-        tight: bool,
+        tolerance: f64,
     ) -> Option<QpStep> {
-        if tight {
-            if let Some(s) = solve_one(&mut self.tight, &mut self.builds, lin, None, max_iter, true)
-            {
-                if s.status == SolverStatus::Solved {
-                    return Some(s);
+        let floor = self.floor.max(TIGHTEST_QP_TOLERANCE);
+        let tolerance = tolerance.clamp(floor, DEFAULT_QP_TOLERANCE);
+        let mut tries = vec![tolerance];
+        if tolerance < DEFAULT_QP_TOLERANCE {
+            tries.push(DEFAULT_QP_TOLERANCE);
+        }
+        for (i, tol) in tries.into_iter().enumerate() {
+            if self.main.is_some() && tol != self.main_tolerance {
+                let set = settings(max_iter, tol)?;
+                if self.main.as_mut()?.update_settings(set).is_err() {
+                    self.main = None;
                 }
             }
+            self.main_tolerance = tol;
+            let step = solve_one(&mut self.main, &mut self.builds, lin, None, max_iter, tol);
+            if i > 0 {
+                self.retries += 1;
+            }
+            if let Some(s) = step.filter(|s| s.status == SolverStatus::Solved) {
+                return Some(s);
+            }
+            if tol < DEFAULT_QP_TOLERANCE {
+                self.floor = (10.0 * tol).min(DEFAULT_QP_TOLERANCE);
+            }
         }
-        match solve_one(
-            &mut self.plain,
+        solve_one(
+            &mut self.elastic,
             &mut self.builds,
             lin,
-            None,
+            Some(elastic_penalty),
             max_iter,
-            false,
-        ) {
-            Some(s) if s.status == SolverStatus::Solved => Some(s),
-            _ => solve_one(
-                &mut self.elastic,
-                &mut self.builds,
-                lin,
-                Some(elastic_penalty),
-                max_iter,
-                false,
-            )
-            .filter(|s| matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved)),
-        }
+            DEFAULT_QP_TOLERANCE,
+        )
+        .filter(|s| matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved))
     }
+}
+
+/// Clarabel's settings for the QPs: presolve and zero dropping off (the
+/// updates require it), gap and feasibility tolerances `tol`, the KKT
+/// ratio tolerance scaled with it (Clarabel's 1e-6 at the default 1e-8).
+fn settings(max_iter: u32, tol: f64) -> Option<clarabel::solver::DefaultSettings<f64>> {
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(max_iter)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        .tol_gap_abs(tol)
+        .tol_gap_rel(tol)
+        .tol_feas(tol)
+        .tol_ktratio((100.0 * tol).min(1e-6))
+        .build()
+        .ok()
 }
 
 fn solve_one(
@@ -113,7 +154,7 @@ fn solve_one(
     lin: &Linearization<'_>,
     elastic: Option<f64>,
     max_iter: u32,
-    tight: bool,
+    tol: f64,
 ) -> Option<QpStep> {
     let n = lin.w.len();
     let (ne, ni) = (lin.c.len(), lin.g.len());
@@ -199,20 +240,7 @@ fn solve_one(
         None => false,
     };
     if !updated {
-        let mut builder = DefaultSettingsBuilder::default();
-        builder
-            .verbose(false)
-            .max_iter(max_iter)
-            .presolve_enable(false)
-            .input_sparse_dropzeros(false);
-        if tight {
-            builder
-                .tol_gap_abs(1e-11)
-                .tol_gap_rel(1e-11)
-                .tol_feas(1e-11)
-                .tol_ktratio(1e-9);
-        }
-        let settings = builder.build().ok()?;
+        let settings = settings(max_iter, tol)?;
         *cached = Some(DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?);
         *builds += 1;
     }
@@ -281,16 +309,16 @@ mod tests {
                 &qp(&b1, &[1.0, -1.0], &[0.2], &[-0.5], &s, &w, &lo, &hi),
                 1e4,
                 100,
-                false,
+                DEFAULT_QP_TOLERANCE,
             )
             .unwrap();
         assert_eq!(first.status, SolverStatus::Solved);
         // New values, same patterns (a zero off-diagonal of B included).
         let lin2 = qp(&b2, &[-0.3, 0.4], &[-0.1], &[0.2], &s, &w, &lo, &hi);
-        let updated = ws.solve(&lin2, 1e4, 100, false).unwrap();
+        let updated = ws.solve(&lin2, 1e4, 100, DEFAULT_QP_TOLERANCE).unwrap();
         assert_eq!(ws.builds, 1, "the second QP reuses the first solver");
         let fresh = QpWorkspace::default()
-            .solve(&lin2, 1e4, 100, false)
+            .solve(&lin2, 1e4, 100, DEFAULT_QP_TOLERANCE)
             .unwrap();
         for (a, b) in updated.d.iter().zip(&fresh.d) {
             assert!((a - b).abs() < 1e-8, "{:?} vs {:?}", updated.d, fresh.d);
@@ -301,5 +329,31 @@ mod tests {
             "{:?}",
             updated.d
         );
+    }
+
+    #[test]
+    fn a_tighter_tolerance_updates_the_solver_settings_without_a_rebuild() {
+        let s = JacobianStructure {
+            eq: SparsityPattern::dense(1, 2),
+            ineq: SparsityPattern::dense(1, 2),
+        };
+        let (w, lo, hi) = ([0.0, 0.0], [-1.0, -1.0], [1.0, 1.0]);
+        let b = dense([1.0, 0.5, 0.5, 3.0]);
+        let lin = qp(&b, &[-0.3, 0.4], &[-0.1], &[0.2], &s, &w, &lo, &hi);
+        let mut ws = QpWorkspace::default();
+        let loose = ws.solve(&lin, 1e4, 100, DEFAULT_QP_TOLERANCE).unwrap();
+        let tight = ws.solve(&lin, 1e4, 100, 1e-12).unwrap();
+        assert_eq!(tight.status, SolverStatus::Solved);
+        assert_eq!((ws.builds, ws.retries), (1, 0));
+        assert_eq!(ws.main_tolerance, TIGHTEST_QP_TOLERANCE, "clamped");
+        // Same QP, both accurate; the tight one satisfies J_c d = −c to 1e-10.
+        assert!(
+            (tight.d[0] + tight.d[1] - 0.1).abs() < 1e-10,
+            "{:?}",
+            tight.d
+        );
+        for (a, b) in loose.d.iter().zip(&tight.d) {
+            assert!((a - b).abs() < 1e-7);
+        }
     }
 }
