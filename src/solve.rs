@@ -78,6 +78,11 @@ pub struct SolveReport {
     pub w: Vec<f64>,
     pub multipliers: Multipliers,
     pub trajectory: Trajectory,
+    /// The peak resident memory of the solving process so far (MiB; Linux
+    /// only, absent elsewhere and in older saved runs). For `trajbench
+    /// solve` it is the solve's peak.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_memory_mib: Option<f64>,
 }
 
 /// Why a solve could not run at all.
@@ -193,5 +198,6 @@ pub fn report(
         trajectory: Trajectory::of(nlp, &result.w)?,
         w: result.w,
         multipliers: result.multipliers,
+        peak_memory_mib: crate::memory::peak_resident_mib(),
     })
 }

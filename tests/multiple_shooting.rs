@@ -256,3 +256,23 @@ fn cold_solves_of_both_transcriptions_agree_on_the_uniform_grids() {
         );
     }
 }
+
+#[test]
+fn the_variable_count_from_the_layouts_is_the_transcriptions_own() {
+    for path in bundled() {
+        for kind in [
+            TranscriptionKind::SingleShooting,
+            TranscriptionKind::MultipleShooting,
+        ] {
+            let mut p = load(&path);
+            p.grid.transcription = kind;
+            let built = transcribe(&p).unwrap().dims().n_vars;
+            assert_eq!(
+                trajbench::transcription::variable_count(&p),
+                built,
+                "{} {kind:?}",
+                path.display()
+            );
+        }
+    }
+}

@@ -37,7 +37,7 @@ pub enum TranscriptionKind {
     #[default]
     SingleShooting,
     /// The states `x_1..x_N` are variables too, the rollout is a set of
-    /// equality constraints (defects), and the fixed end state is bounds.
+    /// equality constraints (defects); the start state and the fixed part of the end state are constants.
     MultipleShooting,
 }
 

@@ -96,9 +96,10 @@ pub fn run_study(
         for &t in &settings.transcriptions {
             let mut p = problem.clone();
             p.grid.transcription = t;
-            let n_vars = crate::transcription::transcribe(&p)
-                .map(|nlp| nlp.dims().n_vars)
-                .unwrap_or(0);
+            // From the layout: transcribing here would make this process
+            // large (single shooting at N = 1000 holds an 18-million-entry
+            // Jacobian pattern).
+            let n_vars = crate::transcription::variable_count(&p);
             for &s in &settings.solvers {
                 let key = (case.sweep, family.clone(), t, s);
                 let run = match timed_out.iter().find(|(k, _)| *k == key) {

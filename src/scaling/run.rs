@@ -1,7 +1,9 @@
 //! Running the scaling study: every case × transcription × backend as its
-//! own `trajbench solve` child process, so that its peak memory is its own
-//! (the child's maximum resident set, from `wait4`) and a run that exceeds
-//! its time limit cannot disturb the next.
+//! own `trajbench solve` child process, so that its peak memory is its own and a run that exceeds
+//! its time limit cannot disturb the next. The peak memory is the one
+//! the child reports of itself (`SolveReport::peak_memory_mib`, Linux's
+//! `VmHWM`): `wait4`'s `ru_maxrss` of a child counts the parent's resident
+//! memory from before `exec`.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -13,6 +15,7 @@ use super::cases::{Case, Sweep};
 use crate::ocp::TranscriptionKind;
 use crate::solve::SolveReport;
 use crate::suite::SolverName;
+use trajbench_solvers::result::PhaseTimings;
 
 /// One run of the study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -40,6 +43,10 @@ pub struct ScaleRun {
     pub peak_memory_mib: Option<f64>,
     pub objective: Option<f64>,
     pub message: String,
+    /// Where the solve's time went (QP solves, evaluations, linear
+    /// algebra); empty in studies saved before it was recorded.
+    #[serde(default)]
+    pub timings: PhaseTimings,
 }
 
 impl ScaleRun {
@@ -48,16 +55,14 @@ impl ScaleRun {
     }
 }
 
-/// The child's output and its peak resident memory (MiB), if the
-/// platform reports it.
-fn run_child(mut cmd: Command) -> Result<(String, String, bool, Option<f64>), String> {
+/// The child's standard output and error, and whether it succeeded.
+fn run_child(mut cmd: Command) -> Result<(String, String, bool), String> {
     let mut child = cmd
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| format!("cannot start the solve: {e}"))?;
     let mut out = String::new();
-    let mut err = String::new();
     let mut stdout = child.stdout.take().ok_or("no stdout")?;
     let mut stderr = child.stderr.take().ok_or("no stderr")?;
     let reader = std::thread::spawn(move || {
@@ -68,27 +73,11 @@ fn run_child(mut cmd: Command) -> Result<(String, String, bool, Option<f64>), St
     stdout
         .read_to_string(&mut out)
         .map_err(|e| format!("cannot read the solve's output: {e}"))?;
-    err.push_str(&reader.join().unwrap_or_default());
-    #[cfg(unix)]
-    {
-        let mut status: libc::c_int = 0;
-        // SAFETY: a zeroed rusage is a valid value; wait4 fills it.
-        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-        // SAFETY: the pid is our own child's, which std has not reaped
-        // (Child::wait is never called on it).
-        let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
-        if pid < 0 {
-            return Err("cannot wait for the solve".into());
-        }
-        let ok = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
-        // ru_maxrss is in KiB on Linux.
-        Ok((out, err, ok, Some(usage.ru_maxrss as f64 / 1024.0)))
-    }
-    #[cfg(not(unix))]
-    {
-        let status = child.wait().map_err(|e| e.to_string())?;
-        Ok((out, err, status.success(), None))
-    }
+    let err = reader.join().unwrap_or_default();
+    let status = child
+        .wait()
+        .map_err(|e| format!("cannot wait for the solve: {e}"))?;
+    Ok((out, err, status.success()))
 }
 
 /// Solves `file` with `solver` in `transcription` in a child process of
@@ -112,22 +101,21 @@ pub fn run_one(
     let mut run = blank(case, n_vars, transcription, solver, "failed", String::new());
     match run_child(cmd) {
         Err(e) => run.message = e,
-        Ok((out, err, ok, mem)) => {
-            run.peak_memory_mib = mem;
-            match serde_json::from_str::<SolveReport>(&out) {
-                Ok(r) if ok => {
-                    run.status = r.status.to_string();
-                    run.wall_time_s = Some(r.wall_time_s);
-                    run.iterations_outer = Some(r.iterations_outer);
-                    run.iterations_inner = Some(r.iterations_inner);
-                    run.time_per_iteration_s =
-                        (r.iterations_inner > 0).then(|| r.wall_time_s / r.iterations_inner as f64);
-                    run.objective = Some(r.objective);
-                    run.message = r.message;
-                }
-                _ => run.message = err.lines().last().unwrap_or("no output").to_string(),
+        Ok((out, err, ok)) => match serde_json::from_str::<SolveReport>(&out) {
+            Ok(r) if ok => {
+                run.status = r.status.to_string();
+                run.wall_time_s = Some(r.wall_time_s);
+                run.iterations_outer = Some(r.iterations_outer);
+                run.iterations_inner = Some(r.iterations_inner);
+                run.time_per_iteration_s =
+                    (r.iterations_inner > 0).then(|| r.wall_time_s / r.iterations_inner as f64);
+                run.objective = Some(r.objective);
+                run.peak_memory_mib = r.peak_memory_mib;
+                run.timings = r.timings;
+                run.message = r.message;
             }
-        }
+            _ => run.message = err.lines().last().unwrap_or("no output").to_string(),
+        },
     }
     run
 }
@@ -177,6 +165,7 @@ fn blank(
         peak_memory_mib: None,
         objective: None,
         message,
+        timings: PhaseTimings::default(),
     }
 }
 

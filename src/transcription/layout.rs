@@ -16,6 +16,15 @@ pub struct Layout {
 }
 
 impl Layout {
+    /// The layout of `problem`'s single-shooting controls.
+    pub fn of(problem: &crate::ocp::Problem) -> Self {
+        Self {
+            n: problem.robot.dof(),
+            steps: problem.grid.steps,
+            grid: problem.grid.time_grid,
+        }
+    }
+
     pub fn n_vars(&self) -> usize {
         match self.grid {
             TimeGrid::Variable => self.steps * (self.n + 1),

@@ -124,6 +124,15 @@ pub fn transcribe(problem: &Problem) -> Result<Box<dyn Transcription>, Transcrip
     })
 }
 
+/// The number of decision variables `transcribe(problem)` would have,
+/// from the layouts alone (nothing is built).
+pub fn variable_count(problem: &Problem) -> usize {
+    match problem.grid.transcription {
+        TranscriptionKind::SingleShooting => layout::Layout::of(problem).n_vars(),
+        TranscriptionKind::MultipleShooting => multiple_shooting::MsLayout::of(problem).n_vars(),
+    }
+}
+
 /// The point of `to` that flies the same trajectory as `w` of `from` (a
 /// warm start across transcriptions).
 pub fn convert(

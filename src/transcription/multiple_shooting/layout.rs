@@ -30,6 +30,16 @@ pub struct MsLayout {
 }
 
 impl MsLayout {
+    /// The layout of `problem`'s multiple-shooting variables.
+    pub fn of(problem: &crate::ocp::Problem) -> Self {
+        Self {
+            n: problem.robot.dof(),
+            steps: problem.grid.steps,
+            grid: problem.grid.time_grid,
+            free_end_position: matches!(problem.task.target, crate::ocp::Target::Position(_)),
+        }
+    }
+
     /// Step-length columns per block: 1 on a variable grid, 0 on a uniform one.
     fn hv(&self) -> usize {
         usize::from(self.grid == TimeGrid::Variable)

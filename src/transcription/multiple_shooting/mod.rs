@@ -34,7 +34,7 @@ use super::{
     TranscriptionError, MAX_JACOBIAN_NNZ,
 };
 use crate::ocp::guess::{initial_controls, Controls};
-use crate::ocp::{Problem, Target, TranscriptionKind};
+use crate::ocp::{Problem, TranscriptionKind};
 use trajbench_solvers::Multipliers;
 
 /// Buffers of the evaluations (reused at every call).
@@ -110,14 +110,8 @@ fn defect_rows(problem: &Problem, layout: &MsLayout) -> Vec<Row> {
 
 impl MultipleShooting {
     pub fn new(problem: &Problem) -> Result<Self, TranscriptionError> {
-        let n = problem.robot.dof();
-        let steps = problem.grid.steps;
-        let layout = MsLayout {
-            n,
-            steps,
-            grid: problem.grid.time_grid,
-            free_end_position: matches!(problem.task.target, Target::Position(_)),
-        };
+        let layout = MsLayout::of(problem);
+        let (n, steps) = (layout.n, layout.steps);
         let outputs = Outputs { n };
         let ni = outputs.n_inputs();
         let mut rows = rows::build(problem);

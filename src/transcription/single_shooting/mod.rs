@@ -82,13 +82,8 @@ pub struct SingleShooting {
 
 impl SingleShooting {
     pub fn new(problem: &Problem) -> Result<Self, TranscriptionError> {
-        let n = problem.robot.dof();
-        let steps = problem.grid.steps;
-        let layout = Layout {
-            n,
-            steps,
-            grid: problem.grid.time_grid,
-        };
+        let layout = Layout::of(problem);
+        let (n, steps) = (layout.n, layout.steps);
         let outputs = Outputs { n };
         let rows = rows::build(problem);
         let nv = layout.n_vars();
