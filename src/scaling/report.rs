@@ -9,6 +9,7 @@ use super::{load_study, ScaleRun, Study, Sweep};
 use crate::ocp::TranscriptionKind;
 use crate::report::plot::{render, Axis, Panel, Series, Style};
 use crate::suite::SolverName;
+use trajbench_solvers::result::Phase;
 
 /// The least-squares slope of `ln y` against `ln x` (the exponent `p` of
 /// `y ∝ x^p`); `None` with fewer than two distinct positive `x`.
@@ -171,6 +172,63 @@ fn run_table(out: &mut String, runs: &[&ScaleRun], x_name: &str, x: impl Fn(&Sca
     }
 }
 
+/// Why a backend's time per iteration grows as it does: the fitted
+/// exponent of each timed phase per inner iteration and its share at the
+/// largest N (from the runs' phase timings; empty if none were recorded).
+fn breakdown(runs: &[&ScaleRun], t: TranscriptionKind, s: SolverName) -> String {
+    let mine: Vec<&&ScaleRun> = runs
+        .iter()
+        .filter(|r| {
+            r.transcription == t && r.solver == s && r.iterations_inner.is_some_and(|i| i > 0)
+        })
+        .filter(|r| !r.timings.phases.is_empty())
+        .collect();
+    let Some(last) = mine.iter().max_by_key(|r| r.steps) else {
+        return String::new();
+    };
+    let per_it = |r: &ScaleRun, secs: f64| secs / r.iterations_inner.unwrap_or(1) as f64;
+    let rest = |r: &ScaleRun| {
+        let timed: f64 = r
+            .timings
+            .phases
+            .iter()
+            .filter(|(p, _)| *p != Phase::Total)
+            .map(|(_, v)| v)
+            .sum();
+        r.wall_time_s.map_or(0.0, |w| (w - timed).max(0.0))
+    };
+    let mut parts = Vec::new();
+    for (phase, name) in [
+        (Some(Phase::QpSolve), "the QP solves (Clarabel)"),
+        (Some(Phase::Evaluation), "the model evaluations"),
+        (Some(Phase::LinearAlgebra), "the linear algebra"),
+        (None, "the rest (the backend's own untimed work)"),
+    ] {
+        let secs = |r: &ScaleRun| match phase {
+            Some(p) => r.timings.get(p),
+            None => rest(r),
+        };
+        if secs(last) <= 0.0 {
+            continue;
+        }
+        let pts: Vec<(f64, f64)> = mine
+            .iter()
+            .map(|r| (r.steps as f64, per_it(r, secs(r))))
+            .collect();
+        let share = 100.0 * secs(last) / last.wall_time_s.unwrap_or(f64::NAN);
+        parts.push(format!(
+            "{name} N^{} ({share:.0} % of the time at N = {})",
+            exponent(fit_exponent(&pts)),
+            last.steps
+        ));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(" Per iteration, {}.", parts.join(", "))
+    }
+}
+
 /// The targets of issue 7 for one base problem, judged.
 fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
     let n_of = |r: &ScaleRun| r.steps as f64;
@@ -188,14 +246,15 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
     let p = fit_exponent(&sqp);
     let _ = writeln!(
         out,
-        "- **{family}, multiple-shooting SQP, time per iteration**: fitted exponent {} over N = {} (target ≤ 1.1): {}.",
+        "- **{family}, multiple-shooting SQP, time per iteration**: fitted exponent {} over N = {} (target ≤ 1.1): {}.{}",
         exponent(p),
         sqp.iter().map(|(n, _)| format!("{n}")).collect::<Vec<_>>().join(", "),
         match p {
             Some(p) if p <= 1.1 => "met",
             Some(_) => "missed",
             None => "not measured (fewer than two runs)",
-        }
+        },
+        breakdown(runs, TranscriptionKind::MultipleShooting, SolverName::Sqp),
     );
     // 2. The best backend's total time, N_min to N_max.
     let mut best: Option<(SolverName, TranscriptionKind, f64, Option<f64>)> = None;
@@ -233,7 +292,7 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
             }));
             let _ = writeln!(
                 out,
-                "- **{family}, best backend's total solve time** (the fastest at N = {n_max} among those converged at N = {n_min} and {n_max}): {s} in {} ({} s at N = {n_max}), fitted exponent {} (target ≤ 1.2): {} — its time per iteration grows as N^{} and its number of inner iterations as N^{} on the converged runs.",
+                "- **{family}, best backend's total solve time** (the fastest at N = {n_max} among those converged at N = {n_min} and {n_max}): {s} in {} ({} s at N = {n_max}), fitted exponent {} (target ≤ 1.2): {} — its time per iteration grows as N^{} and its number of inner iterations as N^{} on the converged runs.{}",
                 t.label(),
                 secs(wall),
                 exponent(p),
@@ -244,6 +303,11 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
                 },
                 exponent(per_it),
                 exponent(its),
+                if t == TranscriptionKind::MultipleShooting && s == SolverName::Sqp {
+                    String::new() // said in the first target
+                } else {
+                    breakdown(runs, t, s)
+                },
             );
         }
         None => {
@@ -275,7 +339,7 @@ pub fn write_report(dir: &Path) -> Result<(), String> {
     let _ = writeln!(out, "# Scaling study\n");
     let _ = writeln!(
         out,
-        "Generated by `trajbench scale` (commit {}, {}) on {} ({} cores{}, {}). One run per case (no repeats); every solve ran alone in its own process with a wall-time limit of {} s; peak memory is that process's maximum resident set. A backend and transcription that reached the limit at some N is not run at larger N (`skipped`). Rebuild this report from `runs.json` with `trajbench scale --rebuild <dir>`.\n",
+        "Generated by `trajbench scale` (commit {}, {}) on {} ({} cores{}, {}). One run per case (no repeats); every solve ran alone in its own process with a wall-time limit of {} s; peak memory is that process's own high-water mark of resident memory (Linux `VmHWM`, reported by the solve itself). A backend and transcription that reached the limit at some N is not run at larger N (`skipped`). Rebuild this report from `runs.json` with `trajbench scale --rebuild <dir>`.\n",
         study.commit,
         study.date,
         m.cpu,
