@@ -68,6 +68,9 @@ pub struct SolveReport {
     pub violations: Vec<SavedViolation>,
     pub iterations_outer: usize,
     pub iterations_inner: usize,
+    /// The QP solver's interior-point iterations (SQP; 0 otherwise).
+    #[serde(default)]
+    pub iterations_qp: usize,
     pub function_evaluations: usize,
     pub gradient_evaluations: usize,
     pub evaluations: EvalCounts,
@@ -189,6 +192,7 @@ pub fn report(
         kkt,
         iterations_outer: result.iterations.outer,
         iterations_inner: result.iterations.inner,
+        iterations_qp: result.iterations.qp,
         function_evaluations: result.evaluations.function_evaluations(),
         gradient_evaluations: result.evaluations.gradient_evaluations(),
         evaluations: result.evaluations,

@@ -87,6 +87,10 @@ pub struct Iterations {
     /// Inner iterations (L-BFGS steps, QP solves); equal to `outer` for a
     /// backend without an inner loop.
     pub inner: usize,
+    /// Interior-point iterations of the QP solver over all QPs (SQP; 0
+    /// for the other backends).
+    #[serde(default)]
+    pub qp: usize,
 }
 
 /// Evaluation counts, kept by [`crate::Counted`].

@@ -222,11 +222,37 @@ fn breakdown(runs: &[&ScaleRun], t: TranscriptionKind, s: SolverName) -> String 
             last.steps
         ));
     }
-    if parts.is_empty() {
+    // The QP solves: interior-point iterations per QP × time per one.
+    let ip: Vec<(f64, f64, f64)> = mine
+        .iter()
+        .filter_map(|r| {
+            let ip = r.qp_iterations? as f64;
+            let qps = r.iterations_inner? as f64;
+            let t = r.timings.get(Phase::QpSolve);
+            (ip > 0.0 && t > 0.0).then_some((r.steps as f64, ip / qps, t / ip))
+        })
+        .collect();
+    let mut out = if parts.is_empty() {
         String::new()
     } else {
         format!(" Per iteration, {}.", parts.join(", "))
+    };
+    if ip.len() >= 2 {
+        let per_qp: Vec<(f64, f64)> = ip.iter().map(|p| (p.0, p.1)).collect();
+        let per_ip: Vec<(f64, f64)> = ip.iter().map(|p| (p.0, p.2)).collect();
+        let (first, last) = (ip[0], ip[ip.len() - 1]);
+        let _ = write!(
+            out,
+            " Clarabel's interior-point iterations per QP grow as N^{} ({:.0} at N = {}, {:.0} at N = {}) and the time of one as N^{}.",
+            exponent(fit_exponent(&per_qp)),
+            first.1,
+            first.0,
+            last.1,
+            last.0,
+            exponent(fit_exponent(&per_ip)),
+        );
     }
+    out
 }
 
 /// The targets of issue 7 for one base problem, judged.

@@ -37,6 +37,9 @@ pub struct ScaleRun {
     /// Inner steps: QPs (SQP), L-BFGS or Newton steps (ALD), argmin
     /// iterations (penalty).
     pub iterations_inner: Option<usize>,
+    /// Clarabel's interior-point iterations over all QPs (SQP only).
+    #[serde(default)]
+    pub qp_iterations: Option<usize>,
     /// Wall time per inner step.
     pub time_per_iteration_s: Option<f64>,
     /// Peak resident memory of the solving process (MiB).
@@ -112,6 +115,7 @@ pub fn run_one(
                 run.objective = Some(r.objective);
                 run.peak_memory_mib = r.peak_memory_mib;
                 run.timings = r.timings;
+                run.qp_iterations = (r.iterations_qp > 0).then_some(r.iterations_qp);
                 run.message = r.message;
             }
             _ => run.message = err.lines().last().unwrap_or("no output").to_string(),
@@ -161,6 +165,7 @@ fn blank(
         wall_time_s: None,
         iterations_outer: None,
         iterations_inner: None,
+        qp_iterations: None,
         time_per_iteration_s: None,
         peak_memory_mib: None,
         objective: None,

@@ -302,6 +302,7 @@ pub fn solve(
             qp_tolerance,
         );
         qp_time += tq.elapsed();
+        iterations.qp = qps.interior_iterations;
         iterations.inner += 1;
         let Some(step) = step else {
             let msg = format!("the QP and its elastic relaxation both failed: {summary}");
@@ -389,6 +390,7 @@ pub fn solve(
                     qp_tolerance,
                 );
                 qp_time += tq.elapsed();
+                iterations.qp = qps.interior_iterations;
                 iterations.inner += 1;
                 if let Some(soc) = soc.filter(|s| !s.elastic) {
                     land(&soc.d, 1.0, &mut wt);

@@ -68,6 +68,8 @@ pub struct QpWorkspace {
     elastic: Option<DefaultSolver<f64>>,
     /// How many times a solver was built (setup) rather than updated.
     pub builds: usize,
+    /// Clarabel's interior-point iterations, over every QP solved.
+    pub interior_iterations: usize,
     /// QPs solved again at the default tolerance after a tighter solve
     /// did not finish.
     pub retries: usize,
@@ -108,7 +110,15 @@ impl QpWorkspace {
                 }
             }
             self.main_tolerance = tol;
-            let step = solve_one(&mut self.main, &mut self.builds, lin, None, max_iter, tol);
+            let step = solve_one(
+                &mut self.main,
+                &mut self.builds,
+                &mut self.interior_iterations,
+                lin,
+                None,
+                max_iter,
+                tol,
+            );
             if i > 0 {
                 self.retries += 1;
             }
@@ -122,6 +132,7 @@ impl QpWorkspace {
         solve_one(
             &mut self.elastic,
             &mut self.builds,
+            &mut self.interior_iterations,
             lin,
             Some(elastic_penalty),
             max_iter,
@@ -151,6 +162,7 @@ fn settings(max_iter: u32, tol: f64) -> Option<clarabel::solver::DefaultSettings
 fn solve_one(
     cached: &mut Option<DefaultSolver<f64>>,
     builds: &mut usize,
+    interior_iterations: &mut usize,
     lin: &Linearization<'_>,
     elastic: Option<f64>,
     max_iter: u32,
@@ -246,6 +258,7 @@ fn solve_one(
     }
     let solver = cached.as_mut()?;
     solver.solve();
+    *interior_iterations += solver.info.iterations as usize;
     let sol = &solver.solution;
     if sol.x.iter().chain(&sol.z).any(|v| !v.is_finite()) {
         return None;
