@@ -1,6 +1,7 @@
 //! Full solves per problem × backend on the four straight-line problems
 //! (both robots, variable and uniform grids; not the SQP on serial3r-line),
-//! plus the ALD's projected variant where it converges. Ten samples each,
+//! plus the ALD's projected variant where it converges and the ALD and
+//! the SQP in multiple shooting on the uniform grids. Ten samples each,
 //! a short warm-up: about five minutes on this 2-core machine, so that the
 //! whole `cargo bench` takes about eight (measured 9 min 50 s with the SQP
 //! on serial3r-line). Every bundled problem × backend is timed by the
@@ -9,6 +10,7 @@
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use trajbench::ocp::TranscriptionKind;
 use trajbench::solve::solve;
 use trajbench::suite::SolverName;
 use trajbench_solvers::ald::Variant;
@@ -48,6 +50,18 @@ fn bench(c: &mut Criterion) {
             g.bench_function(label.as_str(), |b| {
                 b.iter(|| solve(&p, backend, &options, &mut Silent).unwrap())
             });
+        }
+        // Multiple shooting on the uniform grids, by the two backends that
+        // converge there (`trajbench scale` times it as N grows).
+        if name.ends_with("-uniform") {
+            let mut ms = p.clone();
+            ms.grid.transcription = TranscriptionKind::MultipleShooting;
+            for s in [SolverName::Ald, SolverName::Sqp] {
+                let backend = s.backend(&ms);
+                g.bench_function(format!("{s}-multiple-shooting"), |b| {
+                    b.iter(|| solve(&ms, &backend, &options, &mut Silent).unwrap())
+                });
+            }
         }
         g.finish();
     }
