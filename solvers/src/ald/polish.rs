@@ -47,6 +47,16 @@ fn merit(k: &KktResiduals) -> f64 {
         .max(k.complementarity)
 }
 
+/// The least-squares system of [`trial`] for one working set and set of
+/// free variables.
+struct Lsq {
+    active: Vec<bool>,
+    free: Vec<usize>,
+    aat: Symmetric,
+    /// Where each product of the assembly lands in `aat.values` (sparse).
+    positions: Vec<usize>,
+}
+
 /// The KKT residuals at a trial point with least-squares multipliers of
 /// the working set: `min ‖∇f + A_Fᵀ y‖` over the free variables, then
 /// `μ` clipped at 0 and bound multipliers read off the gradient. `None` if
@@ -62,6 +72,7 @@ fn trial(
     jg: &mut [f64],
     r: &mut [f64],
     sparse: bool,
+    cache: &mut Option<Lsq>,
 ) -> Option<(KktResiduals, Multipliers)> {
     let d = nlp.dims();
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
@@ -91,23 +102,56 @@ fn trial(
             by_col[j].push((row_of[i], v));
         }
     }
-    // (A Aᵀ + εI) y = −A ∇f, A Aᵀ sparse (rows that share a column).
-    let pairs = by_col.iter().flat_map(|col| {
-        col.iter()
-            .flat_map(move |&(p, _)| col.iter().map(move |&(q, _)| (p, q)))
-    });
-    let mut aat = if sparse {
-        Symmetric::sparse(na, pairs.filter(|(p, q)| p > q)).ok()?
-    } else {
-        Symmetric::dense(na)
-    };
+    // (A Aᵀ + εI) y = −A ∇f, A Aᵀ sparse (rows that share a column); its
+    // pattern, symbolic analysis and product positions are kept while the
+    // working set and the free variables stay the same.
+    let fresh = !cache
+        .as_ref()
+        .is_some_and(|c| c.active == active && c.free == free);
+    if fresh {
+        let pairs = by_col.iter().flat_map(|col| {
+            col.iter()
+                .flat_map(move |&(p, _)| col.iter().map(move |&(q, _)| (p, q)))
+        });
+        let aat = if sparse {
+            Symmetric::sparse(na, pairs.filter(|(p, q)| p > q)).ok()?
+        } else {
+            Symmetric::dense(na)
+        };
+        let mut positions = Vec::new();
+        if sparse {
+            for col in &by_col {
+                for &(p, _) in col {
+                    for &(q, _) in col {
+                        if p >= q {
+                            positions.push(aat.position(p, q)?);
+                        }
+                    }
+                }
+            }
+        }
+        *cache = Some(Lsq {
+            active: active.to_vec(),
+            free: free.to_vec(),
+            aat,
+            positions,
+        });
+    }
+    let Lsq { aat, positions, .. } = cache.as_mut()?;
+    aat.fill_zero();
     let mut rhs = vec![0.0; na];
+    let mut k = 0;
     for (j, col) in by_col.iter().enumerate() {
         for &(p, vp) in col {
             rhs[p] -= vp * r[j];
             for &(q, vq) in col {
                 if p >= q {
-                    aat.add(p, q, vp * vq).ok()?;
+                    if sparse {
+                        aat.values[positions[k]] += vp * vq;
+                        k += 1;
+                    } else {
+                        aat.add(p, q, vp * vq).ok()?;
+                    }
                 }
             }
         }
@@ -205,6 +249,7 @@ pub fn polish(
             mu[i] = 0.0;
         }
     }
+    let mut lsq: Option<Lsq> = None;
     let mut best = Polished {
         w: w.clone(),
         multipliers: m0.clone(),
@@ -296,7 +341,7 @@ pub fn polish(
                     mu[i] = mu_base[i] + alpha * x[nf + ne + k];
                 }
                 if let Some(k) = trial(
-                    nlp, &w, &active, &free, &js, &mut jc, &mut jg, &mut r, sparse,
+                    nlp, &w, &active, &free, &js, &mut jc, &mut jg, &mut r, sparse, &mut lsq,
                 ) {
                     if merit(&k.0) < merit(&best.kkt) {
                         best = Polished {
