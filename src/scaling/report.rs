@@ -255,6 +255,63 @@ fn breakdown(runs: &[&ScaleRun], t: TranscriptionKind, s: SolverName) -> String 
     out
 }
 
+/// Why no backend reached the largest N: the backend × transcription that
+/// converged up to the largest N (the fastest there on a tie), with its
+/// iteration counts along the sweep and how it ended beyond.
+fn furthest(runs: &[&ScaleRun], study: &Study) -> String {
+    let mut pick: Option<(usize, f64, SolverName, TranscriptionKind)> = None;
+    for s in solvers(study) {
+        for t in TRANSCRIPTIONS {
+            let last = runs
+                .iter()
+                .filter(|r| r.solver == s && r.transcription == t && r.converged())
+                .max_by_key(|r| r.steps);
+            if let Some(r) = last {
+                let key = (r.steps, r.wall_time_s.unwrap_or(f64::INFINITY));
+                if pick.is_none_or(|p| key.0 > p.0 || (key.0 == p.0 && key.1 < p.1)) {
+                    pick = Some((key.0, key.1, s, t));
+                }
+            }
+        }
+    }
+    let Some((n_last, _, s, t)) = pick else {
+        return String::new();
+    };
+    let mine: Vec<&&ScaleRun> = runs
+        .iter()
+        .filter(|r| r.solver == s && r.transcription == t)
+        .collect();
+    let counts: Vec<String> = mine
+        .iter()
+        .filter(|r| r.converged())
+        .filter_map(|r| {
+            r.iterations_inner
+                .map(|i| format!("{i} at N = {}", r.steps))
+        })
+        .collect();
+    let beyond: Vec<String> = mine
+        .iter()
+        .filter(|r| r.steps > n_last)
+        .map(|r| match r.iterations_inner {
+            Some(i) => format!(
+                "`{}` after {i} inner iterations at N = {}",
+                r.status, r.steps
+            ),
+            None => format!("`{}` at N = {}", r.status, r.steps),
+        })
+        .collect();
+    let then = if beyond.is_empty() {
+        String::new()
+    } else {
+        format!(", then ended {}", beyond.join(" and "))
+    };
+    format!(
+        " The furthest was {s} in {}: converged up to N = {n_last} (inner iterations: {}){then}.",
+        t.label(),
+        counts.join(", "),
+    )
+}
+
 /// The targets of issue 7 for one base problem, judged.
 fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
     let n_of = |r: &ScaleRun| r.steps as f64;
@@ -344,8 +401,9 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
                 .collect();
             let _ = writeln!(
                 out,
-                "- **{family}, best backend's total solve time**: missed — no backend converged at both N = {n_min} and N = {n_max} (at N = {n_max}: {}).",
-                at_max.join("; ")
+                "- **{family}, best backend's total solve time**: missed — no backend converged at both N = {n_min} and N = {n_max} (at N = {n_max}: {}).{}",
+                at_max.join("; "),
+                furthest(runs, study)
             );
         }
     }
