@@ -46,3 +46,90 @@ fn the_penalty_method_reports_what_it_reaches_on_the_reference_problems() {
             .all(|h| h.penalty.is_some() && h.note.is_some()));
     }
 }
+
+/// `min (x − 0.003)²` from `x = 0` on a model defined only for `x < 0.004`
+/// (as a rollout that leaves the manipulator's workspace): argmin's first
+/// trial step, `−∇P` at unit length, lands at `x = 0.006`, outside, and its
+/// line search stops there with an error instead of backtracking. The
+/// subproblem must be retried with a shorter first step and reach the
+/// minimum — not end every subproblem at the start and call that
+/// `infeasible`.
+struct NarrowDomain;
+
+impl trajbench_solvers::Nlp for NarrowDomain {
+    fn dims(&self) -> trajbench_solvers::NlpDims {
+        trajbench_solvers::NlpDims {
+            n_vars: 1,
+            n_eq: 0,
+            n_ineq: 0,
+        }
+    }
+    fn lower_bounds(&self) -> &[f64] {
+        &[-1.0]
+    }
+    fn upper_bounds(&self) -> &[f64] {
+        &[1.0]
+    }
+    fn initial_point(&self) -> Vec<f64> {
+        vec![0.0]
+    }
+    fn objective(&self, x: &[f64]) -> Result<f64, trajbench_solvers::EvalError> {
+        if x[0] >= 0.004 {
+            return Err(trajbench_solvers::EvalError::Model(format!(
+                "x = {} is outside the model's domain",
+                x[0]
+            )));
+        }
+        Ok((x[0] - 0.003).powi(2))
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) -> Result<(), trajbench_solvers::EvalError> {
+        self.objective(x)?;
+        g[0] = 2.0 * (x[0] - 0.003);
+        Ok(())
+    }
+    fn constraints(
+        &self,
+        _x: &[f64],
+        _c: &mut [f64],
+        _g: &mut [f64],
+    ) -> Result<(), trajbench_solvers::EvalError> {
+        Ok(())
+    }
+    fn jacobian_structure(&self) -> trajbench_solvers::JacobianStructure {
+        trajbench_solvers::JacobianStructure {
+            eq: trajbench_solvers::SparsityPattern::new(0, 1),
+            ineq: trajbench_solvers::SparsityPattern::new(0, 1),
+        }
+    }
+    fn jacobian_values(
+        &self,
+        _x: &[f64],
+        _jc: &mut [f64],
+        _jg: &mut [f64],
+    ) -> Result<(), trajbench_solvers::EvalError> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_first_step_outside_the_models_domain_is_shortened_not_reported_infeasible() {
+    use trajbench_solvers::Nlp;
+    let r = Backend::Penalty(PenaltySettings::default())
+        .solve(
+            &NarrowDomain,
+            &NarrowDomain.initial_point(),
+            &SolveOptions::default(),
+            &mut History::default(),
+        )
+        .unwrap();
+    assert_eq!(r.status, Status::Converged, "{}", r.message);
+    assert!((r.w[0] - 0.003).abs() < 1e-6, "{:?}", r.w);
+    assert!(
+        r.history[0]
+            .note
+            .as_deref()
+            .is_some_and(|n| n.contains("first step shortened")),
+        "{:?}",
+        r.history[0].note
+    );
+}

@@ -28,7 +28,7 @@ use std::cell::RefCell;
 use std::time::Instant;
 
 use argmin::core::observers::ObserverMode;
-use argmin::core::{CostFunction, Executor, Gradient, State, TerminationStatus};
+use argmin::core::{CostFunction, Executor, Gradient, State, TerminationReason, TerminationStatus};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
 
@@ -165,6 +165,9 @@ fn estimates(
     Ok((wp, m))
 }
 
+/// Subproblem restarts with a first step ten times shorter, at most.
+const FIRST_STEP_RETRIES: i32 = 4;
+
 /// Solves `nlp` from `w0` by the quadratic penalty method; the point
 /// returned is the last iterate projected into the bounds.
 pub fn solve(
@@ -202,8 +205,7 @@ pub fn solve(
         // step: with gradients of order 1e4 that leaves the model's domain.
         // Dividing P by σ = max(1, 100 ‖∇P(w)‖_∞) bounds that first step by
         // 0.01; L-BFGS is invariant to the scale after its first pair.
-        let mut problem = PenaltyProblem::new(nlp, rho);
-        problem.scale = match problem.gradient(&w) {
+        let base_scale = match PenaltyProblem::new(nlp, rho).gradient(&w) {
             Ok(g) => g
                 .iter()
                 .fold(0.0f64, |a, v| a.max(v.abs()))
@@ -211,39 +213,65 @@ pub fn solve(
                 .max(1.0),
             Err(_) => 1.0,
         };
-        let solver = match MoreThuenteLineSearch::new().with_c(1e-4, 0.9) {
-            Ok(ls) => LBFGS::new(ls, settings.lbfgs_memory),
-            Err(e) => return Err(format!("argmin line search: {e}")),
-        };
-        let start = w.clone();
-        let scale = problem.scale;
-        let trace = trace::InnerTrace::default();
-        let mut executor = Executor::new(problem, solver)
-            .configure(|state| state.param(start).max_iters(settings.max_inner_iterations))
-            .add_observer(trace.clone(), ObserverMode::Always);
-        if let Some(left) = deadline.remaining() {
-            executor = executor.timeout(left);
-        }
-        let run = executor.run();
-        // argmin's errors (a line search that finds no descent, a failed
-        // evaluation) end the subproblem; the last good point is kept.
-        let (inner, note) = match run {
-            Ok(res) => {
-                let state = res.state();
-                if let Some(best) = state.get_best_param() {
-                    if best.iter().all(|v| v.is_finite()) {
-                        w.clone_from(best);
-                    }
-                }
-                let note = match state.get_termination_status() {
-                    TerminationStatus::Terminated(reason) => format!("{reason}"),
-                    TerminationStatus::NotTerminated => "not terminated".into(),
-                };
-                (state.get_iter() as usize, note)
+        // When even that first step leaves the model's domain (single
+        // shooting at large N: a small change of every control moves the
+        // late samples far), argmin's line search stops with an error at
+        // its first trial instead of backtracking; the subproblem is then
+        // run again with a first step ten times shorter, up to
+        // `FIRST_STEP_RETRIES` times.
+        let mut attempt = 0;
+        let (inner, note, scale, stalled) = loop {
+            let mut problem = PenaltyProblem::new(nlp, rho);
+            problem.scale = base_scale * 10f64.powi(attempt);
+            let scale = problem.scale;
+            let solver = match MoreThuenteLineSearch::new().with_c(1e-4, 0.9) {
+                Ok(ls) => LBFGS::new(ls, settings.lbfgs_memory),
+                Err(e) => return Err(format!("argmin line search: {e}")),
+            };
+            let start = w.clone();
+            let trace = trace::InnerTrace::default();
+            let mut executor = Executor::new(problem, solver)
+                .configure(|state| state.param(start).max_iters(settings.max_inner_iterations))
+                .add_observer(trace.clone(), ObserverMode::Always);
+            if let Some(left) = deadline.remaining() {
+                executor = executor.timeout(left);
             }
-            Err(e) => (trace.iterations(), format!("argmin stopped: {e}")),
+            let run = executor.run();
+            // argmin's errors (a line search that finds no descent, a failed
+            // evaluation) end the subproblem; the last good point is kept.
+            let (inner, note, failed) = match run {
+                Ok(res) => {
+                    let state = res.state();
+                    if let Some(best) = state.get_best_param() {
+                        if best.iter().all(|v| v.is_finite()) {
+                            w.clone_from(best);
+                        }
+                    }
+                    let (note, exited) = match state.get_termination_status() {
+                        TerminationStatus::Terminated(reason) => (
+                            format!("{reason}"),
+                            matches!(reason, TerminationReason::SolverExit(_)),
+                        ),
+                        TerminationStatus::NotTerminated => ("not terminated".into(), false),
+                    };
+                    // A line search that fails ends L-BFGS as a solver exit.
+                    (state.get_iter() as usize, note, exited)
+                }
+                Err(e) => (trace.iterations(), format!("argmin stopped: {e}"), true),
+            };
+            let note = format!("{}; {note}", trace.summary(scale));
+            let stalled = failed && trace.iterations() == 0;
+            if !stalled || attempt == FIRST_STEP_RETRIES || deadline.passed() {
+                break (inner, note, scale, stalled);
+            }
+            attempt += 1;
         };
-        let note = format!("{}; {note}", trace.summary(scale));
+        let note = if attempt > 0 {
+            format!("{note} (first step shortened {}×)", 10f64.powi(attempt))
+        } else {
+            note
+        };
+        let _ = scale;
         iterations.inner += inner;
         let evaluated =
             estimates(nlp, &w, rho).and_then(|(wp, m)| kkt::evaluate(nlp, &wp, &m).map(|k| (m, k)));
@@ -315,14 +343,24 @@ pub fn solve(
             ));
         }
         if rho >= settings.max_penalty {
-            let status = if k.primal_infeasibility > tol.primal {
-                Status::Infeasible
+            // Infeasible only if the last subproblem was minimized: one that
+            // argmin could not even start says nothing about the problem.
+            let (status, why) = if stalled {
+                (
+                    Status::InsufficientProgress,
+                    "the last subproblem made no step (argmin's line search failed at its first trial)",
+                )
+            } else if k.primal_infeasibility > tol.primal {
+                (Status::Infeasible, "the penalty reached its limit")
             } else {
-                Status::InsufficientProgress
+                (
+                    Status::InsufficientProgress,
+                    "the penalty reached its limit",
+                )
             };
             return Ok(finish(
                 status,
-                format!("the penalty reached its limit: {summary}"),
+                format!("{why}: {summary}"),
                 &w,
                 rho,
                 iterations,
