@@ -42,6 +42,10 @@ pub struct Study {
     pub date: String,
     pub commit: String,
     pub max_time_s: f64,
+    /// Solves shorter than this many seconds were repeated, and how many
+    /// times (absent in studies saved before repeats: one run each).
+    #[serde(default)]
+    pub short_runs: Option<(f64, usize)>,
     pub runs: Vec<ScaleRun>,
 }
 
@@ -125,6 +129,7 @@ pub fn run_study(
         date: crate::suite::utc_timestamp(now),
         commit: crate::suite::current_commit(),
         max_time_s: settings.max_time,
+        short_runs: Some((run::SHORT_RUN_S, run::SHORT_RUN_REPEATS)),
         runs,
     };
     let json = serde_json::to_string_pretty(&study).map_err(|e| e.to_string())?;

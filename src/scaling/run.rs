@@ -46,10 +46,18 @@ pub struct ScaleRun {
     pub peak_memory_mib: Option<f64>,
     pub objective: Option<f64>,
     pub message: String,
+    /// How many times the solve was run (the median run is the one
+    /// recorded); 1 in studies saved before repeats.
+    #[serde(default = "one")]
+    pub repeats: usize,
     /// Where the solve's time went (QP solves, evaluations, linear
     /// algebra); empty in studies saved before it was recorded.
     #[serde(default)]
     pub timings: PhaseTimings,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl ScaleRun {
@@ -83,9 +91,52 @@ fn run_child(mut cmd: Command) -> Result<(String, String, bool), String> {
     Ok((out, err, status.success()))
 }
 
+/// A solve shorter than this is repeated (its wall time is mostly noise
+/// otherwise: the smallest cases took 0.02 s in one study and 0.04 s in
+/// the next, which moved a fitted exponent by 0.1).
+pub const SHORT_RUN_S: f64 = 1.0;
+/// Runs of a short solve; the one with the median wall time is kept.
+pub const SHORT_RUN_REPEATS: usize = 5;
+
 /// Solves `file` with `solver` in `transcription` in a child process of
-/// `exe` (the trajbench binary).
+/// `exe` (the trajbench binary); a solve shorter than [`SHORT_RUN_S`] is
+/// run [`SHORT_RUN_REPEATS`] times and the run of median wall time kept
+/// (the iterations and the point are the same every time).
 pub fn run_one(
+    exe: &Path,
+    case: &Case,
+    file: &Path,
+    n_vars: usize,
+    transcription: TranscriptionKind,
+    solver: SolverName,
+    max_time: f64,
+) -> ScaleRun {
+    let first = run_once(exe, case, file, n_vars, transcription, solver, max_time);
+    if first.wall_time_s.is_none_or(|t| t >= SHORT_RUN_S) {
+        return first;
+    }
+    let mut all = vec![first];
+    for _ in 1..SHORT_RUN_REPEATS {
+        all.push(run_once(
+            exe,
+            case,
+            file,
+            n_vars,
+            transcription,
+            solver,
+            max_time,
+        ));
+    }
+    all.sort_by(|a, b| {
+        let t = |r: &ScaleRun| r.wall_time_s.unwrap_or(f64::INFINITY);
+        t(a).total_cmp(&t(b))
+    });
+    let mut median = all.swap_remove(SHORT_RUN_REPEATS / 2);
+    median.repeats = SHORT_RUN_REPEATS;
+    median
+}
+
+fn run_once(
     exe: &Path,
     case: &Case,
     file: &Path,
@@ -171,6 +222,7 @@ fn blank(
         objective: None,
         message,
         timings: PhaseTimings::default(),
+        repeats: 1,
     }
 }
 
