@@ -111,22 +111,13 @@ pub fn run_one(
     solver: SolverName,
     max_time: f64,
 ) -> ScaleRun {
-    let first = run_once(exe, case, file, n_vars, transcription, solver, max_time);
+    let once = || run_once(exe, case, file, n_vars, transcription, solver, max_time);
+    let first = once();
     if first.wall_time_s.is_none_or(|t| t >= SHORT_RUN_S) {
         return first;
     }
     let mut all = vec![first];
-    for _ in 1..SHORT_RUN_REPEATS {
-        all.push(run_once(
-            exe,
-            case,
-            file,
-            n_vars,
-            transcription,
-            solver,
-            max_time,
-        ));
-    }
+    all.extend((1..SHORT_RUN_REPEATS).map(|_| once()));
     all.sort_by(|a, b| {
         let t = |r: &ScaleRun| r.wall_time_s.unwrap_or(f64::INFINITY);
         t(a).total_cmp(&t(b))

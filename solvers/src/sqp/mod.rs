@@ -286,7 +286,6 @@ pub fn solve(
             lo,
             hi,
         };
-        let tq = Instant::now();
         if !local {
             stall_tolerance = qp::DEFAULT_QP_TOLERANCE;
         } else if k.stationarity <= STALL_ZONE && k.stationarity > STALL_RATIO * last_stationarity {
@@ -295,15 +294,14 @@ pub fn solve(
         last_stationarity = k.stationarity;
         let qp_tolerance =
             (QP_FORCING * k.stationarity.max(k.primal_infeasibility)).min(stall_tolerance);
-        let step = qps.solve(
+        let step = timed_qp(
+            &mut qps,
             &lin,
-            settings.elastic_penalty,
-            settings.qp_max_iterations,
+            settings,
             qp_tolerance,
+            &mut qp_time,
+            &mut iterations,
         );
-        qp_time += tq.elapsed();
-        iterations.qp = qps.interior_iterations;
-        iterations.inner += 1;
         let Some(step) = step else {
             let msg = format!("the QP and its elastic relaxation both failed: {summary}");
             stop!(Status::NumericalError, msg);
@@ -382,16 +380,14 @@ pub fn solve(
                     g: &g2,
                     ..lin
                 };
-                let tq = Instant::now();
-                let soc = qps.solve(
+                let soc = timed_qp(
+                    &mut qps,
                     &soc_lin,
-                    settings.elastic_penalty,
-                    settings.qp_max_iterations,
+                    settings,
                     qp_tolerance,
+                    &mut qp_time,
+                    &mut iterations,
                 );
-                qp_time += tq.elapsed();
-                iterations.qp = qps.interior_iterations;
-                iterations.inner += 1;
                 if let Some(soc) = soc.filter(|s| !s.elastic) {
                     land(&soc.d, 1.0, &mut wt);
                     if evaluate(nlp, &wt, &mut trial).is_ok()
@@ -432,6 +428,29 @@ pub fn solve(
         last_step = Some(alpha);
         iterations.outer += 1;
     }
+}
+
+/// One QP solve, timed and counted (an inner iteration; Clarabel's
+/// interior-point iterations).
+fn timed_qp(
+    qps: &mut qp::QpWorkspace,
+    lin: &qp::Linearization<'_>,
+    settings: &SqpSettings,
+    tolerance: f64,
+    qp_time: &mut std::time::Duration,
+    iterations: &mut Iterations,
+) -> Option<qp::QpStep> {
+    let t = Instant::now();
+    let step = qps.solve(
+        lin,
+        settings.elastic_penalty,
+        settings.qp_max_iterations,
+        tolerance,
+    );
+    *qp_time += t.elapsed();
+    iterations.qp = qps.interior_iterations;
+    iterations.inner += 1;
+    step
 }
 
 /// Powell's damped BFGS update of the dense `B` (stays positive definite).
