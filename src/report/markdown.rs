@@ -147,6 +147,18 @@ fn problem_section(out: &mut String, p: &ProblemSummary<'_>) {
     if !p.problem.description.trim().is_empty() {
         let _ = writeln!(out, "{}\n", p.problem.description.trim());
     }
+    // The transcription the runs solved (the file's, unless overridden).
+    let transcription = p
+        .backends
+        .iter()
+        .find_map(|b| b.first)
+        .map_or(p.problem.grid.transcription, |r| r.transcription);
+    let _ = writeln!(
+        out,
+        "Transcription: {}; N = {} steps.\n",
+        transcription.label(),
+        p.problem.grid.steps
+    );
     let _ = writeln!(
         out,
         "| backend | status | objective | gap | T (s) | energy | eq viol. | ineq viol. | bound viol. | stationarity | complementarity | outer / inner it. | f / ∇ evals | same | wall (s) |"
