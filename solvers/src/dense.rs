@@ -63,6 +63,7 @@ mod tests {
         assert!(!cholesky_in_place(&mut bad, 2));
     }
 }
+
 /// LU factorization with partial pivoting of the `n × n` row-major `a`, in
 /// place; `piv` receives the row permutation. Returns `false` if a pivot is
 /// exactly zero or not finite.

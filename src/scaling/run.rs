@@ -1,7 +1,7 @@
 //! Running the scaling study: every case × transcription × backend as its
-//! own `trajbench solve` child process, so that its peak memory is its own and a run that exceeds
-//! its time limit cannot disturb the next. The peak memory is the one
-//! the child reports of itself (`SolveReport::peak_memory_mib`, Linux's
+//! own `trajbench solve` child process, so that its peak memory is its own
+//! and a run that exceeds its time limit cannot disturb the next. The peak
+//! memory is the one the child reports of itself (`SolveReport::peak_memory_mib`, Linux's
 //! `VmHWM`): `wait4`'s `ru_maxrss` of a child counts the parent's resident
 //! memory from before `exec`.
 

@@ -220,7 +220,7 @@ pub fn solve(
         // run again with a first step ten times shorter, up to
         // `FIRST_STEP_RETRIES` times.
         let mut attempt = 0;
-        let (inner, note, scale, stalled) = loop {
+        let (inner, note, stalled) = loop {
             let mut problem = PenaltyProblem::new(nlp, rho);
             problem.scale = base_scale * 10f64.powi(attempt);
             let scale = problem.scale;
@@ -262,7 +262,7 @@ pub fn solve(
             let note = format!("{}; {note}", trace.summary(scale));
             let stalled = failed && trace.iterations() == 0;
             if !stalled || attempt == FIRST_STEP_RETRIES || deadline.passed() {
-                break (inner, note, scale, stalled);
+                break (inner, note, stalled);
             }
             attempt += 1;
         };
@@ -271,7 +271,6 @@ pub fn solve(
         } else {
             note
         };
-        let _ = scale;
         iterations.inner += inner;
         let evaluated =
             estimates(nlp, &w, rho).and_then(|(wp, m)| kkt::evaluate(nlp, &wp, &m).map(|k| (m, k)));

@@ -98,11 +98,13 @@ impl QpWorkspace {
     ) -> Option<QpStep> {
         let floor = self.floor.max(TIGHTEST_QP_TOLERANCE);
         let tolerance = tolerance.clamp(floor, DEFAULT_QP_TOLERANCE);
-        let mut tries = vec![tolerance];
-        if tolerance < DEFAULT_QP_TOLERANCE {
-            tries.push(DEFAULT_QP_TOLERANCE);
-        }
-        for (i, tol) in tries.into_iter().enumerate() {
+        let both = [tolerance, DEFAULT_QP_TOLERANCE];
+        let tries = if tolerance < DEFAULT_QP_TOLERANCE {
+            &both[..]
+        } else {
+            &both[..1]
+        };
+        for (i, &tol) in tries.iter().enumerate() {
             if self.main.is_some() && tol != self.main_tolerance {
                 let set = settings(max_iter, tol)?;
                 if self.main.as_mut()?.update_settings(set).is_err() {
