@@ -19,6 +19,7 @@ mod lbfgs;
 mod merit;
 mod newton;
 mod polish;
+mod polish_kkt;
 pub mod settings;
 mod tangent;
 

@@ -13,12 +13,6 @@
 //! multiplier turns negative leaves it, a violated one enters. A step is
 //! kept only if the common KKT error decreases; the best point is returned.
 
-use std::collections::BTreeMap;
-
-use faer::linalg::solvers::Solve;
-use faer::sparse::{SparseColMat, Triplet};
-
-use crate::dense::{lu_in_place, lu_solve};
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals, Tolerances};
 use crate::nlp::Nlp;
@@ -26,6 +20,7 @@ use crate::result::Multipliers;
 use crate::symmetric::Symmetric;
 
 use super::bound_multipliers;
+use super::polish_kkt::{KktMatrix, SymbolicCache};
 
 /// What a polish achieved.
 pub struct Polished {
@@ -171,45 +166,6 @@ fn trial(
     Some((k, m))
 }
 
-/// Solves the KKT system with `delta` added to the first `nf` diagonal
-/// entries — by faer's sparse LU for a sparse problem, by a dense LU for a
-/// dense one (single shooting, where the sparse LU's ordering and
-/// bookkeeping cost more than they save); `None` if it fails or is not
-/// finite.
-fn solve_kkt(
-    entries: &BTreeMap<(usize, usize), f64>,
-    dim: usize,
-    nf: usize,
-    delta: f64,
-    rhs: &[f64],
-    sparse: bool,
-) -> Option<Vec<f64>> {
-    if !sparse {
-        let mut a = vec![0.0; dim * dim];
-        for (&(r, c), &v) in entries {
-            a[r * dim + c] = if r == c && r < nf { v + delta } else { v };
-        }
-        let mut piv = vec![0; dim];
-        if !lu_in_place(&mut a, dim, &mut piv) {
-            return None;
-        }
-        let mut x = rhs.to_vec();
-        let mut tmp = vec![0.0; dim];
-        lu_solve(&a, dim, &piv, &mut x, &mut tmp);
-        return x.iter().all(|v| v.is_finite()).then_some(x);
-    }
-    let triplets: Vec<Triplet<usize, usize, f64>> = entries
-        .iter()
-        .map(|(&(r, c), &v)| Triplet::new(r, c, if r == c && r < nf { v + delta } else { v }))
-        .collect();
-    let mat = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &triplets).ok()?;
-    let lu = mat.sp_lu().ok()?;
-    let mut x = faer::Mat::<f64>::from_fn(dim, 1, |i, _| rhs[i]);
-    lu.solve_in_place(x.as_mut());
-    let x: Vec<f64> = (0..dim).map(|i| x[(i, 0)]).collect();
-    x.iter().all(|v| v.is_finite()).then_some(x)
-}
-
 /// Polishes `(w, m)`; `None` if the problem has no Hessian.
 pub fn polish(
     nlp: &dyn Nlp,
@@ -250,6 +206,7 @@ pub fn polish(
         }
     }
     let mut lsq: Option<Lsq> = None;
+    let mut symbolic = SymbolicCache::default();
     let mut best = Polished {
         w: w.clone(),
         multipliers: m0.clone(),
@@ -274,13 +231,16 @@ pub fn polish(
         hess.hessian_values(&w, 1.0, &lambda, &mu, &mut hv)?;
         nlp.jacobian_values(&w, &mut jc, &mut jg)?;
         // The KKT matrix, assembled once per step (entries summed per position).
-        let mut kkt_entries: BTreeMap<(usize, usize), f64> = BTreeMap::new();
+        let mut entries: Vec<(usize, usize, f64)> = Vec::new();
+        let mut h_diag = vec![0.0; nf];
         for ((&a, &b), &v) in hs.rows.iter().zip(&hs.cols).zip(&hv) {
             let (ca, cb) = (col_of[a], col_of[b]);
             if ca != usize::MAX && cb != usize::MAX {
-                *kkt_entries.entry((ca, cb)).or_insert(0.0) += v;
+                entries.push((ca, cb, v));
                 if a != b {
-                    *kkt_entries.entry((cb, ca)).or_insert(0.0) += v;
+                    entries.push((cb, ca, v));
+                } else {
+                    h_diag[ca] += v;
                 }
             }
         }
@@ -290,25 +250,23 @@ pub fn polish(
         }
         for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(&jc) {
             if col_of[j] != usize::MAX {
-                *kkt_entries.entry((nf + i, col_of[j])).or_insert(0.0) += v;
-                *kkt_entries.entry((col_of[j], nf + i)).or_insert(0.0) += v;
+                entries.push((nf + i, col_of[j], v));
+                entries.push((col_of[j], nf + i, v));
             }
         }
         for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(&jg) {
             if row_of[i] != usize::MAX && col_of[j] != usize::MAX {
-                *kkt_entries.entry((row_of[i], col_of[j])).or_insert(0.0) += v;
-                *kkt_entries.entry((col_of[j], row_of[i])).or_insert(0.0) += v;
+                entries.push((row_of[i], col_of[j], v));
+                entries.push((col_of[j], row_of[i], v));
             }
         }
-        let hnorm = (0..nf)
-            .map(|k| kkt_entries.get(&(k, k)).copied().unwrap_or(0.0).abs())
-            .fold(1.0, f64::max);
+        let hnorm = h_diag.iter().map(|v| v.abs()).fold(1.0, f64::max);
         for k in 0..dim {
-            let e = kkt_entries.entry((k, k)).or_insert(0.0);
-            if k >= nf {
-                *e = -1e-12 * hnorm;
-            }
+            entries.push((k, k, if k >= nf { -1e-12 * hnorm } else { 0.0 }));
         }
+        let Some(kkt_matrix) = KktMatrix::assemble(&entries, dim, sparse) else {
+            break;
+        };
         let mut rhs = vec![0.0; dim];
         for (k, &j) in free.iter().enumerate() {
             rhs[k] = -r[j];
@@ -326,7 +284,7 @@ pub fn polish(
         let (w_base, lambda_base, mu_base) = (w.clone(), lambda.clone(), mu.clone());
         let mut improved = false;
         'damping: for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
-            let Some(x) = solve_kkt(&kkt_entries, dim, nf, delta * hnorm, &rhs, sparse) else {
+            let Some(x) = kkt_matrix.solve(nf, delta * hnorm, &rhs, &mut symbolic) else {
                 continue;
             };
             let mut alpha = 1.0;
