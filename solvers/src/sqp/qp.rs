@@ -57,15 +57,16 @@ pub const TIGHTEST_QP_TOLERANCE: f64 = 1e-11;
 /// values through Clarabel's `update_*` (the sparsity patterns never
 /// change: `P` is the full upper triangle of `B`, `A` the Jacobians'
 /// patterns and the bound rows; presolve and zero dropping are off, as the
-/// updates require). The QP's tolerance is set per solve
+/// updates require). The values are scattered straight into
+/// compressed-column order, so no QP after the first sorts its entries. The QP's tolerance is set per solve
 /// (`update_settings`), so that one factorization pattern serves every
 /// accuracy.
 #[derive(Default)]
 pub struct QpWorkspace {
-    main: Option<DefaultSolver<f64>>,
+    main: Option<Cached>,
     /// The tolerance `main` is currently set to.
     main_tolerance: f64,
-    elastic: Option<DefaultSolver<f64>>,
+    elastic: Option<Cached>,
     /// How many times a solver was built (setup) rather than updated.
     pub builds: usize,
     /// Clarabel's interior-point iterations, over every QP solved.
@@ -107,7 +108,7 @@ impl QpWorkspace {
         for (i, &tol) in tries.iter().enumerate() {
             if self.main.is_some() && tol != self.main_tolerance {
                 let set = settings(max_iter, tol)?;
-                if self.main.as_mut()?.update_settings(set).is_err() {
+                if self.main.as_mut()?.solver.update_settings(set).is_err() {
                     self.main = None;
                 }
             }
@@ -144,6 +145,66 @@ impl QpWorkspace {
     }
 }
 
+/// A built Clarabel solver and where each entry of the QP's assembly
+/// (in the order [`solve_one`] produces them, which depends on the
+/// patterns only) lives in its compressed-column `P` and `A`.
+struct Cached {
+    solver: DefaultSolver<f64>,
+    p_values: Vec<f64>,
+    a_values: Vec<f64>,
+    p_positions: Vec<usize>,
+    a_positions: Vec<usize>,
+}
+
+/// `out[positions[k]] += values[k]` over a zeroed `out` (repeated
+/// positions summed in the order given).
+fn scatter(positions: &[usize], values: &[f64], out: &mut [f64]) {
+    out.fill(0.0);
+    for (&p, &v) in positions.iter().zip(values) {
+        out[p] += v;
+    }
+}
+
+/// The `m × n` compressed-column matrix of the triplets `(rows, cols,
+/// values)` and the position of each triplet in it — repeated entries
+/// summed in the order given, as `CscMatrix::new_from_triplets` does;
+/// `None` if an index is out of range.
+fn compressed(
+    m: usize,
+    n: usize,
+    rows: &[usize],
+    cols: &[usize],
+    values: &[f64],
+) -> Option<(CscMatrix<f64>, Vec<usize>)> {
+    let nnz = values.len();
+    let mut order: Vec<usize> = (0..nnz).collect();
+    order.sort_by_key(|&k| (cols[k], rows[k]));
+    let mut colptr = vec![0usize; n + 1];
+    let mut rowval: Vec<usize> = Vec::with_capacity(nnz);
+    let mut nzval: Vec<f64> = Vec::with_capacity(nnz);
+    let mut positions = vec![0usize; nnz];
+    let mut last = None;
+    for &k in &order {
+        let (r, c) = (rows[k], cols[k]);
+        if r >= m || c >= n {
+            return None;
+        }
+        if last == Some((c, r)) {
+            *nzval.last_mut()? += values[k];
+        } else {
+            colptr[c + 1] += 1;
+            rowval.push(r);
+            nzval.push(values[k]);
+            last = Some((c, r));
+        }
+        positions[k] = nzval.len() - 1;
+    }
+    for c in 0..n {
+        colptr[c + 1] += colptr[c];
+    }
+    Some((CscMatrix::new(m, n, colptr, rowval, nzval), positions))
+}
+
 /// Clarabel's settings for the QPs: presolve and zero dropping off (the
 /// updates require it), gap and feasibility tolerances `tol`, the KKT
 /// ratio tolerance scaled with it (Clarabel's 1e-6 at the default 1e-8).
@@ -162,7 +223,7 @@ fn settings(max_iter: u32, tol: f64) -> Option<clarabel::solver::DefaultSettings
 }
 
 fn solve_one(
-    cached: &mut Option<DefaultSolver<f64>>,
+    cached: &mut Option<Cached>,
     builds: &mut usize,
     interior_iterations: &mut usize,
     lin: &Linearization<'_>,
@@ -177,7 +238,6 @@ fn solve_one(
     // P: the upper triangle of B on its whole pattern, zeros included, so
     // that the pattern never changes (the slacks carry no curvature).
     let (pi, pj, pv) = lin.b.upper_triplets();
-    let p = CscMatrix::new_from_triplets(nx, nx, pi, pj, pv);
     let mut q = lin.grad.to_vec();
     if let Some(rho) = elastic {
         q.extend(std::iter::repeat_n(rho, extra));
@@ -236,7 +296,6 @@ fn solve_one(
         b.push(0.0);
         row += 1;
     }
-    let a = CscMatrix::new_from_triplets(row, nx, ai, aj, av);
     let mut cones = Vec::new();
     if ne > 0 {
         cones.push(SupportedConeT::ZeroConeT(ne));
@@ -244,21 +303,36 @@ fn solve_one(
     if row > ne {
         cones.push(SupportedConeT::NonnegativeConeT(row - ne));
     }
+    // The patterns are the same at every QP of a workspace: new values are
+    // scattered into compressed-column order by the positions found when
+    // the solver was built.
     let updated = match cached.as_mut() {
-        Some(solver) => {
-            solver.update_P(&p).is_ok()
-                && solver.update_A(&a).is_ok()
+        Some(c) if c.p_positions.len() == pv.len() && c.a_positions.len() == av.len() => {
+            scatter(&c.p_positions, &pv, &mut c.p_values);
+            scatter(&c.a_positions, &av, &mut c.a_values);
+            let solver = &mut c.solver;
+            solver.update_P(&c.p_values).is_ok()
+                && solver.update_A(&c.a_values).is_ok()
                 && solver.update_q(&q).is_ok()
                 && solver.update_b(&b).is_ok()
         }
-        None => false,
+        _ => false,
     };
     if !updated {
+        let (p, p_positions) = compressed(nx, nx, &pi, &pj, &pv)?;
+        let (a, a_positions) = compressed(row, nx, &ai, &aj, &av)?;
         let settings = settings(max_iter, tol)?;
-        *cached = Some(DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?);
+        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
+        *cached = Some(Cached {
+            solver,
+            p_values: p.nzval,
+            a_values: a.nzval,
+            p_positions,
+            a_positions,
+        });
         *builds += 1;
     }
-    let solver = cached.as_mut()?;
+    let solver = &mut cached.as_mut()?.solver;
     solver.solve();
     *interior_iterations += solver.info.iterations as usize;
     let sol = &solver.solution;
@@ -343,6 +417,29 @@ mod tests {
             (updated.d[0] + updated.d[1] - 0.1).abs() < 1e-7,
             "{:?}",
             updated.d
+        );
+    }
+
+    #[test]
+    fn compressed_columns_match_clarabels_own_assembly_repeats_included() {
+        let rows = [2, 0, 1, 0, 2, 0];
+        let cols = [0, 1, 0, 1, 2, 0];
+        let vals = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let (ours, positions) = compressed(3, 3, &rows, &cols, &vals).unwrap();
+        let theirs =
+            CscMatrix::new_from_triplets(3, 3, rows.to_vec(), cols.to_vec(), vals.to_vec());
+        assert_eq!(ours.colptr, theirs.colptr);
+        assert_eq!(ours.rowval, theirs.rowval);
+        assert_eq!(ours.nzval, theirs.nzval);
+        // New values scattered by the positions: the same as a fresh assembly.
+        let new = [0.5, -1.0, 2.5, 7.0, 0.0, 1.5];
+        let mut out = vec![f64::NAN; ours.nzval.len()];
+        scatter(&positions, &new, &mut out);
+        let fresh = CscMatrix::new_from_triplets(3, 3, rows.to_vec(), cols.to_vec(), new.to_vec());
+        assert_eq!(out, fresh.nzval);
+        assert!(
+            compressed(2, 3, &rows, &cols, &vals).is_none(),
+            "row 2 of 2"
         );
     }
 
