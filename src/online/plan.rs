@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use num_dual::Dual64;
 use serde::Serialize;
+use trajbench_solvers::dense::{lu_in_place, lu_solve};
 use trajbench_solvers::Nlp;
 
 use super::train::{Model, N_INPUTS};
@@ -37,29 +38,15 @@ pub struct PlanReport {
     pub trajectory: Trajectory,
 }
 
-/// Solves `a v = r` (small dense, partial pivoting); `None` if singular.
+/// Solves `a v = r` (small dense, LU with partial pivoting); `None` if a
+/// pivot vanishes.
 fn solve_dense(mut a: Vec<f64>, mut r: Vec<f64>, n: usize) -> Option<Vec<f64>> {
-    for c in 0..n {
-        let p = (c..n).max_by(|&i, &j| a[i * n + c].abs().total_cmp(&a[j * n + c].abs()))?;
-        if a[p * n + c].abs() < 1e-14 {
-            return None;
-        }
-        for k in 0..n {
-            a.swap(c * n + k, p * n + k);
-        }
-        r.swap(c, p);
-        for i in c + 1..n {
-            let f = a[i * n + c] / a[c * n + c];
-            for k in c..n {
-                a[i * n + k] -= f * a[c * n + k];
-            }
-            r[i] -= f * r[c];
-        }
+    let mut piv = vec![0; n];
+    if !lu_in_place(&mut a, n, &mut piv) {
+        return None;
     }
-    for c in (0..n).rev() {
-        let s: f64 = (c + 1..n).map(|k| a[c * n + k] * r[k]).sum();
-        r[c] = (r[c] - s) / a[c * n + c];
-    }
+    let mut tmp = vec![0.0; n];
+    lu_solve(&a, n, &piv, &mut r, &mut tmp);
     Some(r)
 }
 
