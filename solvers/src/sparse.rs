@@ -89,6 +89,62 @@ impl SparsityPattern {
     }
 }
 
+/// A matrix in compressed columns assembled from triplets.
+pub struct Compressed {
+    pub col_ptr: Vec<usize>,
+    /// Row indices, increasing within each column.
+    pub row_idx: Vec<usize>,
+    pub values: Vec<f64>,
+    /// Where triplet `k` landed in `values`.
+    pub positions: Vec<usize>,
+}
+
+/// Compresses the `m × n` triplets `(rows[k], cols[k], values[k])` into
+/// columns: sorted by (column, row) with a stable sort, repeated entries
+/// summed in the order given (as Clarabel's `new_from_triplets` does, and
+/// independent of any library's unstable ordering). `None` if an index is
+/// out of range.
+pub fn compress(
+    m: usize,
+    n: usize,
+    rows: &[usize],
+    cols: &[usize],
+    values: &[f64],
+) -> Option<Compressed> {
+    let nnz = values.len();
+    let mut order: Vec<usize> = (0..nnz).collect();
+    order.sort_by_key(|&k| (cols[k], rows[k]));
+    let mut col_ptr = vec![0usize; n + 1];
+    let mut row_idx: Vec<usize> = Vec::with_capacity(nnz);
+    let mut merged: Vec<f64> = Vec::with_capacity(nnz);
+    let mut positions = vec![0usize; nnz];
+    let mut last = None;
+    for &k in &order {
+        let (r, c) = (rows[k], cols[k]);
+        if r >= m || c >= n {
+            return None;
+        }
+        if last == Some((c, r)) {
+            *merged.last_mut()? += values[k];
+        } else {
+            col_ptr[c + 1] += 1;
+            row_idx.push(r);
+            merged.push(values[k]);
+            last = Some((c, r));
+        }
+        positions[k] = merged.len() - 1;
+    }
+    for c in 0..n {
+        col_ptr[c + 1] += col_ptr[c];
+    }
+    Some(Compressed {
+        col_ptr,
+        row_idx,
+        values: merged,
+        positions,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,9 +10,10 @@
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
-use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMatRef, Triplet};
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 
 use crate::dense::{lu_in_place, lu_solve};
+use crate::sparse::compress;
 
 /// One step's KKT matrix.
 pub enum KktMatrix {
@@ -49,16 +50,12 @@ impl KktMatrix {
         }
         // Duplicates summed here, in the order given (a stable sort), so
         // that the sums do not depend on faer's (unstable) ordering.
-        let mut sorted = entries.to_vec();
-        sorted.sort_by_key(|&(r, c, _)| (c, r));
-        let mut triplets: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(sorted.len());
-        for (r, c, v) in sorted {
-            match triplets.last_mut() {
-                Some(t) if t.row == r && t.col == c => t.val += v,
-                _ => triplets.push(Triplet::new(r, c, v)),
-            }
-        }
-        let mat = SparseColMat::try_new_from_triplets(dim, dim, &triplets).ok()?;
+        let rows: Vec<usize> = entries.iter().map(|e| e.0).collect();
+        let cols: Vec<usize> = entries.iter().map(|e| e.1).collect();
+        let vals: Vec<f64> = entries.iter().map(|e| e.2).collect();
+        let c = compress(dim, dim, &rows, &cols, &vals)?;
+        let symbolic = SymbolicSparseColMat::new_checked(dim, dim, c.col_ptr, None, c.row_idx);
+        let mat = SparseColMat::new(symbolic, c.values);
         let ptr = mat.symbolic().col_ptr();
         let rows = mat.symbolic().row_idx();
         let diag = (0..dim)

@@ -166,9 +166,8 @@ fn scatter(positions: &[usize], values: &[f64], out: &mut [f64]) {
 }
 
 /// The `m × n` compressed-column matrix of the triplets `(rows, cols,
-/// values)` and the position of each triplet in it — repeated entries
-/// summed in the order given, as `CscMatrix::new_from_triplets` does;
-/// `None` if an index is out of range.
+/// values)` ([`crate::sparse::compress`]) and the position of each triplet
+/// in it; `None` if an index is out of range.
 fn compressed(
     m: usize,
     n: usize,
@@ -176,33 +175,11 @@ fn compressed(
     cols: &[usize],
     values: &[f64],
 ) -> Option<(CscMatrix<f64>, Vec<usize>)> {
-    let nnz = values.len();
-    let mut order: Vec<usize> = (0..nnz).collect();
-    order.sort_by_key(|&k| (cols[k], rows[k]));
-    let mut colptr = vec![0usize; n + 1];
-    let mut rowval: Vec<usize> = Vec::with_capacity(nnz);
-    let mut nzval: Vec<f64> = Vec::with_capacity(nnz);
-    let mut positions = vec![0usize; nnz];
-    let mut last = None;
-    for &k in &order {
-        let (r, c) = (rows[k], cols[k]);
-        if r >= m || c >= n {
-            return None;
-        }
-        if last == Some((c, r)) {
-            *nzval.last_mut()? += values[k];
-        } else {
-            colptr[c + 1] += 1;
-            rowval.push(r);
-            nzval.push(values[k]);
-            last = Some((c, r));
-        }
-        positions[k] = nzval.len() - 1;
-    }
-    for c in 0..n {
-        colptr[c + 1] += colptr[c];
-    }
-    Some((CscMatrix::new(m, n, colptr, rowval, nzval), positions))
+    let c = crate::sparse::compress(m, n, rows, cols, values)?;
+    Some((
+        CscMatrix::new(m, n, c.col_ptr, c.row_idx, c.values),
+        c.positions,
+    ))
 }
 
 /// Clarabel's settings for the QPs: presolve and zero dropping off (the
