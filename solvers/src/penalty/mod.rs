@@ -344,18 +344,15 @@ pub fn solve(
         if rho >= settings.max_penalty {
             // Infeasible only if the last subproblem was minimized: one that
             // argmin could not even start says nothing about the problem.
-            let (status, why) = if stalled {
-                (
-                    Status::InsufficientProgress,
-                    "the last subproblem made no step (argmin's line search failed at its first trial)",
-                )
-            } else if k.primal_infeasibility > tol.primal {
-                (Status::Infeasible, "the penalty reached its limit")
+            let status = if !stalled && k.primal_infeasibility > tol.primal {
+                Status::Infeasible
             } else {
-                (
-                    Status::InsufficientProgress,
-                    "the penalty reached its limit",
-                )
+                Status::InsufficientProgress
+            };
+            let why = if stalled {
+                "the last subproblem made no step (argmin's line search failed at its first trial)"
+            } else {
+                "the penalty reached its limit"
             };
             return Ok(finish(
                 status,
