@@ -109,7 +109,9 @@ pub fn run_study(
                 let run = match timed_out.iter().find(|(k, _)| *k == key) {
                     Some((_, smaller)) => run::skipped(case, n_vars, t, s, smaller),
                     None => {
-                        let r = run::run_one(exe, case, &file, n_vars, t, s, settings.max_time);
+                        let r = run::repeated_if_short(|| {
+                            run::run_one(exe, case, &file, n_vars, t, s, settings.max_time)
+                        });
                         if r.status == "max_time" && case.sweep == Sweep::Steps {
                             timed_out.push((key, case.name.clone()));
                         }

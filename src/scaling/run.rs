@@ -98,20 +98,11 @@ pub const SHORT_RUN_S: f64 = 1.0;
 /// Runs of a short solve; the one with the median wall time is kept.
 pub const SHORT_RUN_REPEATS: usize = 5;
 
-/// Solves `file` with `solver` in `transcription` in a child process of
-/// `exe` (the trajbench binary); a solve shorter than [`SHORT_RUN_S`] is
-/// run [`SHORT_RUN_REPEATS`] times and the run of median wall time kept
-/// (the iterations and the point are the same every time).
-pub fn run_one(
-    exe: &Path,
-    case: &Case,
-    file: &Path,
-    n_vars: usize,
-    transcription: TranscriptionKind,
-    solver: SolverName,
-    max_time: f64,
-) -> ScaleRun {
-    let once = || run_once(exe, case, file, n_vars, transcription, solver, max_time);
+/// A solve, repeated when short: the run `once` makes is kept if it took
+/// [`SHORT_RUN_S`] or more (or failed); otherwise `once` runs
+/// [`SHORT_RUN_REPEATS`] times in all and the run of median wall time is
+/// kept (the iterations and the point are the same every time).
+pub fn repeated_if_short(mut once: impl FnMut() -> ScaleRun) -> ScaleRun {
     let first = once();
     if first.wall_time_s.is_none_or(|t| t >= SHORT_RUN_S) {
         return first;
@@ -127,7 +118,9 @@ pub fn run_one(
     median
 }
 
-fn run_once(
+/// Solves `file` with `solver` in `transcription` once, in a child process
+/// of `exe` (the trajbench binary).
+pub fn run_one(
     exe: &Path,
     case: &Case,
     file: &Path,
