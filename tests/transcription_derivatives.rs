@@ -197,3 +197,63 @@ fn every_bundled_problem_has_an_exact_lagrangian_hessian() {
         }
     }
 }
+
+/// The element-wise convexified Hessian (`convex_hessian_values`, the SQP's
+/// stand-in for an indefinite Hessian) is positive semidefinite and lies
+/// above the exact one (`C − H = Σ E_kᵀ (|H_k| − H_k) E_k ⪰ 0`), in both
+/// transcriptions; and the exact Hessians of these points are indefinite
+/// often enough that the convexification is exercised.
+#[test]
+fn the_element_wise_convexified_hessian_is_positive_semidefinite_and_above_the_exact() {
+    use nalgebra::{DMatrix, SymmetricEigen};
+    let mut rng = SplitMix64::new(1983);
+    let mut indefinite = 0;
+    for path in bundled() {
+        let problem = load(&path);
+        for (nlp, w) in points(&problem, &mut rng).into_iter().take(4) {
+            let d = nlp.dims();
+            let lambda: Vec<f64> = (0..d.n_eq).map(|_| rng.range(-1.0, 1.0)).collect();
+            let mu: Vec<f64> = (0..d.n_ineq).map(|_| rng.range(-1.0, 1.0).abs()).collect();
+            let h = Nlp::hessian(nlp.as_ref()).unwrap();
+            let pattern = h.hessian_structure();
+            let dense = |values: &[f64]| {
+                let mut m = DMatrix::zeros(d.n_vars, d.n_vars);
+                for ((&r, &c), &v) in pattern.rows.iter().zip(&pattern.cols).zip(values) {
+                    m[(r, c)] += v;
+                    if r != c {
+                        m[(c, r)] += v;
+                    }
+                }
+                m
+            };
+            let mut exact = vec![0.0; pattern.nnz()];
+            let mut convex = exact.clone();
+            h.hessian_values(&w, 1.0, &lambda, &mu, &mut exact).unwrap();
+            assert!(h
+                .convex_hessian_values(&w, 1.0, &lambda, &mu, &mut convex)
+                .unwrap());
+            let (he, ce) = (dense(&exact), dense(&convex));
+            let min_max = |m: DMatrix<f64>| {
+                let e = SymmetricEigen::new(m).eigenvalues;
+                (e.min(), e.amax())
+            };
+            let (h_min, _) = min_max(he.clone());
+            let (c_min, c_max) = min_max(ce.clone());
+            let (g_min, _) = min_max(ce - he);
+            let what = format!("{} ({})", problem.name, nlp.kind().label());
+            assert!(
+                c_min >= -1e-9 * c_max,
+                "{what}: C has eigenvalue {c_min:e} (max {c_max:e})"
+            );
+            assert!(
+                g_min >= -1e-9 * c_max,
+                "{what}: C − H has eigenvalue {g_min:e}"
+            );
+            indefinite += usize::from(h_min < -1e-6 * c_max);
+        }
+    }
+    assert!(
+        indefinite >= 10,
+        "only {indefinite} indefinite exact Hessians"
+    );
+}

@@ -131,6 +131,27 @@ impl LagrangianHessian for Counted<'_> {
         )?;
         check_finite(Quantity::Hessian, values)
     }
+    fn convex_hessian_values(
+        &self,
+        w: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        mu: &[f64],
+        values: &mut [f64],
+    ) -> Result<bool, EvalError> {
+        let h = self
+            .inner
+            .hessian()
+            .ok_or(EvalError::NotProvided(crate::Quantity::Hessian))?;
+        let offered = self.timed(
+            |c| c.hessian += 1,
+            || h.convex_hessian_values(w, sigma, lambda, mu, values),
+        )?;
+        if offered {
+            check_finite(Quantity::Hessian, values)?;
+        }
+        Ok(offered)
+    }
 }
 
 #[cfg(test)]

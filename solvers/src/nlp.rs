@@ -104,4 +104,24 @@ pub trait LagrangianHessian {
         mu: &[f64],
         values: &mut [f64],
     ) -> Result<(), EvalError>;
+
+    /// A positive semidefinite stand-in for the Hessian in the same pattern,
+    /// for a problem whose Lagrangian is a sum of element functions
+    /// `L = Σ_e ℓ_e(E_e w)` (partially separable): `Σ_e E_eᵀ |∇²ℓ_e| E_e`,
+    /// each element Hessian with its eigenvalues replaced by their absolute
+    /// values (floored at a small fraction of the largest) — the per-stage
+    /// convexification of direct optimal control (acados' `MIRROR`). It keeps
+    /// each element's curvature where one global shift would drown the small
+    /// curvatures of the others. `Ok(false)` when the problem offers none
+    /// (the default); the values are then untouched.
+    fn convex_hessian_values(
+        &self,
+        _w: &[f64],
+        _sigma: f64,
+        _lambda: &[f64],
+        _mu: &[f64],
+        _values: &mut [f64],
+    ) -> Result<bool, EvalError> {
+        Ok(false)
+    }
 }

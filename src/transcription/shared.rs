@@ -86,3 +86,52 @@ pub(super) fn local_gradient(omega: &[f64], dyk: &[f64], gz: &mut [f64]) {
         }
     }
 }
+
+/// The smallest eigenvalue of a convexified local Hessian, relative to its
+/// largest magnitude (keeps each block positive definite, not merely
+/// semidefinite, without changing its scale).
+const CONVEX_FLOOR: f64 = 1e-8;
+
+/// Replaces the symmetric local Hessian `hk` (row-major, `ni × ni`) by
+/// `V |Λ| Vᵀ`, its eigenvalues by their absolute values floored at
+/// [`CONVEX_FLOOR`] of the largest (see `LagrangianHessian::convex_hessian_values`).
+pub(super) fn mirror_eigenvalues(hk: &mut [f64], ni: usize) {
+    let m = nalgebra::DMatrix::from_row_slice(ni, ni, hk);
+    let eig = nalgebra::SymmetricEigen::new(m);
+    let scale = eig.eigenvalues.amax();
+    let floor = CONVEX_FLOOR * scale;
+    let vals = eig.eigenvalues.map(|l| l.abs().max(floor));
+    let v = &eig.eigenvectors;
+    for a in 0..ni {
+        for b in 0..ni {
+            hk[a * ni + b] = (0..ni).map(|i| v[(a, i)] * vals[i] * v[(b, i)]).sum();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mirroring_replaces_the_eigenvalues_by_their_magnitudes() {
+        // [[0, 1], [1, 0]] has eigenvalues ±1 (vectors (1, ±1)/√2): |·| gives I.
+        // Block-diagonal with a positive 2: that block is untouched.
+        let mut h = vec![0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 2.0];
+        mirror_eigenvalues(&mut h, 3);
+        let want = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 2.0];
+        for (a, b) in h.iter().zip(&want) {
+            assert!((a - b).abs() <= 1e-14, "{h:?}");
+        }
+        // A singular positive semidefinite matrix gets the floor on its null
+        // space: diag(4, 0) → diag(4, 4e-8).
+        let mut h = vec![4.0, 0.0, 0.0, 0.0];
+        mirror_eigenvalues(&mut h, 2);
+        assert!((h[0] - 4.0).abs() <= 1e-14 && (h[3] - 4.0 * CONVEX_FLOOR).abs() <= 1e-20);
+        assert!(h[1].abs() <= 1e-14 && h[2].abs() <= 1e-14);
+        // A zero block stays zero.
+        let mut h = vec![0.0; 4];
+        mirror_eigenvalues(&mut h, 2);
+        assert_eq!(h, vec![0.0; 4]);
+    }
+}

@@ -7,10 +7,12 @@
 //! for `ρ` large enough, and — because the QP holds `A d` fixed on its
 //! active set (`J_c d = −c`, `J_a d = −g_a`, `d_j = bound − w_j`) — adding
 //! `½ρ‖Ad‖²` to the QP's objective adds a constant: the step stays the
-//! exact-Hessian SQP step, whose local convergence is quadratic. A shift
-//! `δI` (which changes the step, and slows convergence to linear) is the
-//! fallback when no `ρ` of the sequence works (far from a solution, or a
-//! wrong active-set guess).
+//! exact-Hessian SQP step, whose local convergence is quadratic. When no
+//! `ρ` of the sequence works (far from a solution, or a wrong active-set
+//! guess) the step must change: the SQP then asks the problem for its
+//! element-wise convexification (`LagrangianHessian::convex_hessian_values`)
+//! and passes that through here again; a shift `δI` is the fallback (and
+//! the whole of it with `convexification = "shift"`).
 
 use crate::symmetric::Symmetric;
 
@@ -23,6 +25,9 @@ pub enum Modification {
     Augmented { rho: f64 },
     /// `H + ρAᵀA + δI` (δ relative to `max|H_ii|`).
     Shifted { rho: f64, delta: f64 },
+    /// The problem's element-wise convexification of `H`
+    /// (`LagrangianHessian::convex_hessian_values`), positive definite as it is.
+    ElementWise,
 }
 
 /// Makes `b = H` positive definite as `H + ρG + δI` with `g = G = AᵀA`

@@ -12,7 +12,7 @@ pub mod settings;
 
 use std::time::Instant;
 
-pub use settings::{HessianKind, SqpSettings};
+pub use settings::{Convexification, HessianKind, SqpSettings};
 
 use crate::ald::bound_multipliers;
 use crate::error::EvalError;
@@ -232,7 +232,8 @@ pub fn solve(
             try_pattern!(bmat.add_lower(p, &hv));
             // Near a solution (full steps, nearly feasible), Aᵀ A over the
             // equalities, the inequalities with positive multipliers and the
-            // active bounds (see `convexify`); farther away only a shift.
+            // active bounds (see `convexify`); farther away the element-wise
+            // convexification or a shift.
             gram.fill_zero();
             local = k.primal_infeasibility <= LOCAL_PHASE;
             if local {
@@ -259,7 +260,23 @@ pub fn solve(
                     }
                 }
             }
-            match convexify(&mut bmat, &gram, &mut scratch) {
+            let mut modification = convexify(&mut bmat, &gram, &mut scratch);
+            // Where only a shift works, the shift would drown the small
+            // curvatures: the problem's element-wise convexification
+            // instead, if it offers one (shifted in turn only if needed).
+            if matches!(modification, Some(Modification::Shifted { .. }))
+                && settings.convexification == Convexification::ElementWise
+                && try_eval!(h.convex_hessian_values(&w, 1.0, &m.lambda, &m.mu, &mut hv))
+            {
+                bmat.fill_zero();
+                try_pattern!(bmat.add_lower(p, &hv));
+                gram.fill_zero();
+                modification = convexify(&mut bmat, &gram, &mut scratch).map(|m| match m {
+                    Modification::None => Modification::ElementWise,
+                    other => other,
+                });
+            }
+            match modification {
                 None => {
                     let msg = format!(
                         "the Lagrangian Hessian could not be made positive definite: {summary}"
@@ -270,6 +287,11 @@ pub fn solve(
                     last_note = Some(format!(
                     "B = H + {rho:.0e}·AᵀA + {delta:.0e}·I (relative): the Newton step is modified"
                 ))
+                }
+                Some(Modification::ElementWise) => {
+                    last_note = Some(
+                        "B = element-wise convexified H: the Newton step is modified".to_string(),
+                    )
                 }
                 Some(_) => {}
             }

@@ -6,13 +6,35 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum HessianKind {
-    /// The exact Lagrangian Hessian from the problem, shifted by `δI` (the
-    /// smallest `δ` of the sequence 0, 1e-8, 1e-6, … relative to its
-    /// largest diagonal entry that makes it positive definite).
+    /// The exact Lagrangian Hessian from the problem, made positive
+    /// definite where it is not: near a solution by `H + ρAᵀA` over the
+    /// active constraints (the Newton step unchanged), else as
+    /// [`SqpSettings::convexification`] says.
     #[default]
     Exact,
     /// A dense BFGS matrix with Powell's damping (always positive definite).
     Bfgs,
+}
+
+/// How an exact Hessian that `H + ρAᵀA` cannot make positive definite is
+/// convexified.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Convexification {
+    /// The problem's element-wise convexification
+    /// (`LagrangianHessian::convex_hessian_values`: each stage's Hessian
+    /// with its eigenvalues replaced by their absolute values), shifted by
+    /// `δI` only if that is still not positive definite; a shift alone for
+    /// a problem that offers none. The default: it keeps the curvature of
+    /// every stage, where one shift sized by the largest curvature makes
+    /// the small-curvature variables (the step lengths) move like steepest
+    /// descent.
+    #[default]
+    ElementWise,
+    /// `H + δI`, the smallest `δ` of a grid three per decade (1e-8 … 1e2
+    /// relative to the largest diagonal entry) that makes it positive
+    /// definite.
+    Shift,
 }
 
 /// Settings of the SQP backend.
@@ -20,6 +42,8 @@ pub enum HessianKind {
 #[serde(default, deny_unknown_fields)]
 pub struct SqpSettings {
     pub hessian: HessianKind,
+    /// How the exact Hessian is convexified far from a solution.
+    pub convexification: Convexification,
     /// Major iterations at most.
     pub max_iterations: usize,
     /// Initial ℓ1 merit penalty `ν` (raised to 2‖y‖_∞ when needed).
@@ -38,6 +62,7 @@ impl Default for SqpSettings {
     fn default() -> Self {
         Self {
             hessian: HessianKind::Exact,
+            convexification: Convexification::ElementWise,
             max_iterations: 200,
             initial_merit_penalty: 10.0,
             armijo: 1e-4,

@@ -75,6 +75,33 @@ impl LagrangianHessian for MultipleShooting {
         mu: &[f64],
         values: &mut [f64],
     ) -> Result<(), EvalError> {
+        self.sum_local_hessians(w, sigma, lambda, mu, false, values)
+    }
+
+    fn convex_hessian_values(
+        &self,
+        w: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        mu: &[f64],
+        values: &mut [f64],
+    ) -> Result<bool, EvalError> {
+        self.sum_local_hessians(w, sigma, lambda, mu, true, values)?;
+        Ok(true)
+    }
+}
+
+impl MultipleShooting {
+    /// `Σ_k E_kᵀ H_k E_k`, each `H_k` convexified when `convex`.
+    fn sum_local_hessians(
+        &self,
+        w: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        mu: &[f64],
+        convex: bool,
+        values: &mut [f64],
+    ) -> Result<(), EvalError> {
         check_len(Quantity::Hessian, self.hessian.pattern.nnz(), values.len())?;
         check_len(Quantity::Multipliers, self.rows.eq.len(), lambda.len())?;
         check_len(Quantity::Multipliers, self.rows.ineq.len(), mu.len())?;
@@ -95,6 +122,9 @@ impl LagrangianHessian for MultipleShooting {
             self.step_weights(k, sigma, lambda, mu, &mut hs.omega);
             self.fill_z(&mut hs.z, w, k);
             model.weighted_hessian(&hs.z, &hs.omega, &mut hs.hz, &mut hs.hy, &mut hs.hk);
+            if convex {
+                crate::transcription::shared::mirror_eigenvalues(&mut hs.hk, ni);
+            }
             for &(a, b, idx) in entries {
                 values[idx] += hs.hk[a * ni + b];
             }

@@ -56,6 +56,33 @@ impl LagrangianHessian for SingleShooting {
         mu: &[f64],
         values: &mut [f64],
     ) -> Result<(), EvalError> {
+        self.sum_local_hessians(w, sigma, lambda, mu, false, values)
+    }
+
+    fn convex_hessian_values(
+        &self,
+        w: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        mu: &[f64],
+        values: &mut [f64],
+    ) -> Result<bool, EvalError> {
+        self.sum_local_hessians(w, sigma, lambda, mu, true, values)?;
+        Ok(true)
+    }
+}
+
+impl SingleShooting {
+    /// `Σ_k S̃_kᵀ H_k S̃_k`, each `H_k` convexified when `convex`.
+    fn sum_local_hessians(
+        &self,
+        w: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        mu: &[f64],
+        convex: bool,
+        values: &mut [f64],
+    ) -> Result<(), EvalError> {
         let l = self.layout;
         let (n, nx, nv) = (l.n, 2 * l.n, l.n_vars());
         if nv > MAX_HESSIAN_VARS {
@@ -98,6 +125,9 @@ impl LagrangianHessian for SingleShooting {
             self.fill_z(&mut ws.z, &ws.x, w, k);
             let omega = &hs.omega[k * m..(k + 1) * m];
             model.weighted_hessian(&ws.z, omega, &mut hs.hz, &mut hs.hy, &mut hs.hk);
+            if convex {
+                crate::transcription::shared::mirror_eigenvalues(&mut hs.hk, ni);
+            }
             // Columns of S̃_k: the steps 0..=k (and the shared h).
             let cols = l.prefix_end(k + 1);
             let shared = l.shared_h();

@@ -1,0 +1,48 @@
+//! The SQP's convexification of an indefinite exact Hessian is selectable:
+//! the element-wise one (the default) and the shift both reach the
+//! uniform-grid manipulator's optimum, and the history says which was used.
+
+mod common;
+
+use common::bundled_problem;
+use trajbench::solve::solve;
+use trajbench_solvers::observer::Silent;
+use trajbench_solvers::sqp::Convexification;
+use trajbench_solvers::{Backend, SolveOptions, Status};
+
+#[test]
+fn both_convexifications_reach_the_uniform_grid_optimum() {
+    let problem = bundled_problem("pkm-line-uniform");
+    let options = SolveOptions {
+        tolerances: problem.tolerances,
+        max_time: None,
+    };
+    let run = |convexification| {
+        let mut settings = problem.solver.sqp.clone();
+        settings.convexification = convexification;
+        let r = solve(&problem, &Backend::Sqp(settings), &options, &mut Silent).unwrap();
+        assert_eq!(
+            r.status,
+            Status::Converged,
+            "{convexification:?}: {}",
+            r.message
+        );
+        let notes = |what: &str| {
+            r.history
+                .iter()
+                .filter(|h| h.note.as_deref().is_some_and(|n| n.contains(what)))
+                .count()
+        };
+        (r.objective, notes("element-wise"), notes("·I"))
+    };
+    let (f_element, element_notes, _) = run(Convexification::ElementWise);
+    let (f_shift, shift_element_notes, shift_notes) = run(Convexification::Shift);
+    assert!(
+        element_notes > 0,
+        "the element-wise convexification was never used"
+    );
+    assert_eq!(shift_element_notes, 0);
+    assert!(shift_notes > 0, "the shift was never used");
+    let rel = (f_element - f_shift).abs() / f_shift.abs();
+    assert!(rel <= 1e-8, "{f_element} vs {f_shift}");
+}
