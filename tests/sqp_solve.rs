@@ -46,3 +46,24 @@ fn both_convexifications_reach_the_uniform_grid_optimum() {
     let rel = (f_element - f_shift).abs() / f_shift.abs();
     assert!(rel <= 1e-8, "{f_element} vs {f_shift}");
 }
+
+/// With the filter (the default), the multiple-shooting SQP reaches a KKT
+/// point of the via-point manipulator, which the ℓ1 merit alone does not
+/// within the default 200 iterations.
+#[test]
+fn the_filter_sqp_converges_on_the_via_point_manipulator_in_multiple_shooting() {
+    let mut problem = bundled_problem("pkm-via");
+    problem.grid.transcription = trajbench::ocp::TranscriptionKind::MultipleShooting;
+    let options = SolveOptions {
+        tolerances: problem.tolerances,
+        max_time: None,
+    };
+    let backend = Backend::Sqp(problem.solver.sqp.clone());
+    let r = solve(&problem, &backend, &options, &mut Silent).unwrap();
+    assert_eq!(r.status, Status::Converged, "{}", r.message);
+    assert!(
+        r.iterations_outer < 200,
+        "{} iterations",
+        r.iterations_outer
+    );
+}

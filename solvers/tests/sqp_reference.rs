@@ -214,7 +214,13 @@ impl LagrangianHessian for Maratos {
 
 #[test]
 fn the_maratos_effect_is_overcome_by_the_second_order_correction() {
-    let r = run(&Maratos, &Maratos.initial_point(), SqpSettings::default());
+    // The ℓ1 merit's remedy; the filter (the default) accepts these full
+    // steps as they are (below).
+    let merit = SqpSettings {
+        globalization: trajbench_solvers::sqp::Globalization::Merit,
+        ..SqpSettings::default()
+    };
+    let r = run(&Maratos, &Maratos.initial_point(), merit);
     assert_eq!(r.status, Status::Converged, "{}", r.message);
     assert!(
         (r.w[0] - 1.0).abs() < 1e-6 && r.w[1].abs() < 1e-6,
@@ -232,6 +238,28 @@ fn the_maratos_effect_is_overcome_by_the_second_order_correction() {
         .filter(|h| h.note.as_deref() == Some("second-order correction"))
         .count();
     assert!(corrected > 0, "no step was corrected: {:#?}", r.history);
+    assert!(
+        r.iterations.outer <= 10,
+        "{} iterations",
+        r.iterations.outer
+    );
+}
+
+#[test]
+fn the_filter_solves_the_maratos_example_without_the_merits_correction() {
+    let r = run(&Maratos, &Maratos.initial_point(), SqpSettings::default());
+    assert_eq!(r.status, Status::Converged, "{}", r.message);
+    assert!(
+        (r.w[0] - 1.0).abs() < 1e-6 && r.w[1].abs() < 1e-6,
+        "{:?}",
+        r.w
+    );
+    // Neither the merit's correction nor the merit itself was needed.
+    assert!(
+        r.history.iter().all(|h| h.note.is_none()),
+        "{:#?}",
+        r.history
+    );
     assert!(
         r.iterations.outer <= 10,
         "{} iterations",

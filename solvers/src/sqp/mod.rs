@@ -1,18 +1,20 @@
-//! SQP on Clarabel (FORMULATION §4.3): a line-search SQP whose QP
-//! subproblems ([`qp`]) Clarabel solves, globalized by the ℓ1 merit
-//! function `φ_ν = f + ν(‖c‖₁ + ‖max(g, 0)‖₁)` with Armijo backtracking,
-//! with an elastic (ℓ1-relaxed) QP whenever a QP is not solved. `B` is the
+//! SQP on Clarabel (FORMULATION §4, item 3): a line-search SQP whose QP
+//! subproblems ([`qp`]) Clarabel solves, globalized by a filter
+//! (`filter.rs`) backed by the ℓ1 merit function
+//! `φ_ν = f + ν(‖c‖₁ + ‖max(g, 0)‖₁)` with Armijo backtracking (or by the
+//! merit alone), with an elastic (ℓ1-relaxed) QP whenever a QP is not solved. `B` is the
 //! exact Lagrangian Hessian made positive definite, or damped BFGS.
 //! Multipliers come from the QP duals; convergence is decided by the
 //! common KKT evaluator.
 
 mod convexify;
+mod filter;
 mod qp;
 pub mod settings;
 
 use std::time::Instant;
 
-pub use settings::{Convexification, HessianKind, SqpSettings};
+pub use settings::{Convexification, Globalization, HessianKind, SqpSettings};
 
 use crate::ald::bound_multipliers;
 use crate::error::EvalError;
@@ -183,6 +185,7 @@ pub fn solve(
     let mut last_step = None;
     let mut last_note = None;
     let mut recent: Vec<f64> = Vec::with_capacity(NONMONOTONE_MEMORY + 1);
+    let mut flt = filter::Filter::new(infeasibility_l1(&cur.c, &cur.g));
     let mut local = false;
     let mut stall_tolerance = qp::DEFAULT_QP_TOLERANCE;
     let mut last_stationarity = f64::INFINITY;
@@ -377,9 +380,37 @@ pub fn solve(
             }
         };
         let merit = |e: &Eval| e.f + nu * infeasibility_l1(&e.c, &e.g);
+        let mut fallback_note = false;
+        let f_slope = grad.iter().zip(&step.d).map(|(a, b)| a * b).sum::<f64>();
+        // The filter first (where chosen); the ℓ1 merit, with its
+        // second-order correction, when the filter rejects every length.
+        let use_filter = settings.globalization == Globalization::Filter;
+        let mut verdict = filter::Acceptance::Rejected;
         let mut alpha = 1.0;
         let mut accepted = false;
+        if use_filter {
+            for _ in 0..settings.max_backtracks {
+                land(&step.d, alpha, &mut wt);
+                if evaluate(nlp, &wt, &mut trial).is_ok() {
+                    let theta = infeasibility_l1(&trial.c, &trial.g);
+                    verdict = flt.judge(m0, cur.f, f_slope, alpha, theta, trial.f);
+                    if verdict != filter::Acceptance::Rejected {
+                        accepted = true;
+                        break;
+                    }
+                }
+                alpha *= 0.5;
+            }
+            if !accepted {
+                alpha = 1.0;
+                flt = filter::Filter::new(m0);
+                fallback_note = true;
+            }
+        }
         for attempt in 0..settings.max_backtracks {
+            if accepted {
+                break;
+            }
             land(&step.d, alpha, &mut wt);
             let ok = evaluate(nlp, &wt, &mut trial).is_ok();
             if ok && merit(&trial) <= phi_ref + settings.armijo * alpha * slope.min(0.0) {
@@ -422,6 +453,12 @@ pub fn solve(
                 }
             }
             alpha *= 0.5;
+        }
+        if verdict == filter::Acceptance::Infeasibility {
+            flt.add(m0, cur.f);
+        }
+        if fallback_note && accepted {
+            last_note.get_or_insert_with(|| "the filter rejected the step; ℓ1 merit".to_string());
         }
         if !accepted {
             let msg = format!("the merit line search failed: {summary}");

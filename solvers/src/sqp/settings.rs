@@ -37,6 +37,24 @@ pub enum Convexification {
     Shift,
 }
 
+/// How the SQP's line search accepts a step length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Globalization {
+    /// A filter on (infeasibility, objective) with Wächter & Biegler's
+    /// acceptance rules (`filter.rs`); where it rejects every step length
+    /// of a line search, the ℓ1 merit search (with its second-order
+    /// correction) decides and the filter starts afresh. The default: the
+    /// ℓ1 merit rejects steps that lower the objective at the price of
+    /// some infeasibility that the next iterations remove (the rollout's
+    /// nonlinearity in single shooting), and then crawls at α ≈ 1/8.
+    #[default]
+    Filter,
+    /// The ℓ1 merit `f + ν‖(c, max(g, 0))‖₁` with Armijo backtracking
+    /// (non-monotone near a solution).
+    Merit,
+}
+
 /// Settings of the SQP backend.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -44,9 +62,13 @@ pub struct SqpSettings {
     pub hessian: HessianKind,
     /// How the exact Hessian is convexified far from a solution.
     pub convexification: Convexification,
+    /// How a step length is accepted.
+    pub globalization: Globalization,
     /// Major iterations at most.
     pub max_iterations: usize,
-    /// Initial ℓ1 merit penalty `ν` (raised to 2‖y‖_∞ when needed).
+    /// Initial ℓ1 merit penalty `ν` (raised to 2‖y‖_∞ when needed; the
+    /// merit decides with `globalization = "merit"` and where the filter
+    /// rejects a step).
     pub initial_merit_penalty: f64,
     /// Sufficient-decrease constant of the merit line search.
     pub armijo: f64,
@@ -63,6 +85,7 @@ impl Default for SqpSettings {
         Self {
             hessian: HessianKind::Exact,
             convexification: Convexification::ElementWise,
+            globalization: Globalization::Filter,
             max_iterations: 200,
             initial_merit_penalty: 10.0,
             armijo: 1e-4,
