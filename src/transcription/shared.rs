@@ -87,6 +87,45 @@ pub(super) fn local_gradient(omega: &[f64], dyk: &[f64], gz: &mut [f64]) {
     }
 }
 
+/// `LagrangianHessian` for a transcription whose Lagrangian Hessian is a sum
+/// of step Hessians: the type has `hessian_pattern()` and
+/// `sum_local_hessians(w, σ, λ, μ, convex, values)`; the exact Hessian is
+/// that sum, its element-wise convexification the same sum with each
+/// step's eigenvalues mirrored ([`mirror_eigenvalues`]).
+macro_rules! step_sum_hessian {
+    ($t:ty) => {
+        impl trajbench_solvers::LagrangianHessian for $t {
+            fn hessian_structure(&self) -> trajbench_solvers::SparsityPattern {
+                self.hessian_pattern()
+            }
+
+            fn hessian_values(
+                &self,
+                w: &[f64],
+                sigma: f64,
+                lambda: &[f64],
+                mu: &[f64],
+                values: &mut [f64],
+            ) -> Result<(), trajbench_solvers::EvalError> {
+                self.sum_local_hessians(w, sigma, lambda, mu, false, values)
+            }
+
+            fn convex_hessian_values(
+                &self,
+                w: &[f64],
+                sigma: f64,
+                lambda: &[f64],
+                mu: &[f64],
+                values: &mut [f64],
+            ) -> Result<bool, trajbench_solvers::EvalError> {
+                self.sum_local_hessians(w, sigma, lambda, mu, true, values)?;
+                Ok(true)
+            }
+        }
+    };
+}
+pub(super) use step_sum_hessian;
+
 /// The smallest eigenvalue of a convexified local Hessian, relative to its
 /// largest magnitude (keeps each block positive definite, not merely
 /// semidefinite, without changing its scale).

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 
 use num_dual::HyperDual64;
 use trajbench_solvers::error::{check_finite, check_len};
-use trajbench_solvers::{EvalError, LagrangianHessian, Quantity, SparsityPattern};
+use trajbench_solvers::{EvalError, Quantity, SparsityPattern};
 
 use super::MultipleShooting;
 
@@ -62,36 +62,14 @@ pub(crate) struct HessianWorkspace {
     hk: Vec<f64>,
 }
 
-impl LagrangianHessian for MultipleShooting {
-    fn hessian_structure(&self) -> SparsityPattern {
+crate::transcription::shared::step_sum_hessian!(MultipleShooting);
+
+impl MultipleShooting {
+    /// The lower-triangle pattern of the Hessian.
+    fn hessian_pattern(&self) -> SparsityPattern {
         self.hessian.pattern.clone()
     }
 
-    fn hessian_values(
-        &self,
-        w: &[f64],
-        sigma: f64,
-        lambda: &[f64],
-        mu: &[f64],
-        values: &mut [f64],
-    ) -> Result<(), EvalError> {
-        self.sum_local_hessians(w, sigma, lambda, mu, false, values)
-    }
-
-    fn convex_hessian_values(
-        &self,
-        w: &[f64],
-        sigma: f64,
-        lambda: &[f64],
-        mu: &[f64],
-        values: &mut [f64],
-    ) -> Result<bool, EvalError> {
-        self.sum_local_hessians(w, sigma, lambda, mu, true, values)?;
-        Ok(true)
-    }
-}
-
-impl MultipleShooting {
     /// `Σ_k E_kᵀ H_k E_k`, each `H_k` convexified when `convex`.
     fn sum_local_hessians(
         &self,

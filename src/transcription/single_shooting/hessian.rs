@@ -15,7 +15,7 @@
 
 use num_dual::HyperDual64;
 use trajbench_solvers::error::{check_finite, check_len};
-use trajbench_solvers::{EvalError, LagrangianHessian, Quantity, SparsityPattern};
+use trajbench_solvers::{EvalError, Quantity, SparsityPattern};
 
 use super::SingleShooting;
 
@@ -36,8 +36,11 @@ pub(crate) struct HessianWorkspace {
     acc: Vec<f64>,
 }
 
-impl LagrangianHessian for SingleShooting {
-    fn hessian_structure(&self) -> SparsityPattern {
+crate::transcription::shared::step_sum_hessian!(SingleShooting);
+
+impl SingleShooting {
+    /// The lower-triangle pattern of the Hessian.
+    fn hessian_pattern(&self) -> SparsityPattern {
         let nv = self.layout.n_vars();
         let mut p = SparsityPattern::new(nv, nv);
         for r in 0..nv {
@@ -48,31 +51,6 @@ impl LagrangianHessian for SingleShooting {
         p
     }
 
-    fn hessian_values(
-        &self,
-        w: &[f64],
-        sigma: f64,
-        lambda: &[f64],
-        mu: &[f64],
-        values: &mut [f64],
-    ) -> Result<(), EvalError> {
-        self.sum_local_hessians(w, sigma, lambda, mu, false, values)
-    }
-
-    fn convex_hessian_values(
-        &self,
-        w: &[f64],
-        sigma: f64,
-        lambda: &[f64],
-        mu: &[f64],
-        values: &mut [f64],
-    ) -> Result<bool, EvalError> {
-        self.sum_local_hessians(w, sigma, lambda, mu, true, values)?;
-        Ok(true)
-    }
-}
-
-impl SingleShooting {
     /// `Σ_k S̃_kᵀ H_k S̃_k`, each `H_k` convexified when `convex`.
     fn sum_local_hessians(
         &self,
