@@ -79,6 +79,13 @@ fn points(problem: &Problem, rng: &mut SplitMix64) -> Vec<(Box<dyn Transcription
     out
 }
 
+/// Multipliers on every row: `λ` in (−1, 1), `μ` in [0, 1).
+fn random_multipliers(d: trajbench_solvers::NlpDims, rng: &mut SplitMix64) -> (Vec<f64>, Vec<f64>) {
+    let lambda = (0..d.n_eq).map(|_| rng.range(-1.0, 1.0)).collect();
+    let mu = (0..d.n_ineq).map(|_| rng.range(-1.0, 1.0).abs()).collect();
+    (lambda, mu)
+}
+
 #[test]
 fn every_bundled_problem_has_exact_first_derivatives() {
     let mut rng = SplitMix64::new(2007);
@@ -185,8 +192,7 @@ fn every_bundled_problem_has_an_exact_lagrangian_hessian() {
         let problem = load(&path);
         for (nlp, w) in points(&problem, &mut rng).into_iter().take(4) {
             let d = nlp.dims();
-            let lambda: Vec<f64> = (0..d.n_eq).map(|_| rng.range(-1.0, 1.0)).collect();
-            let mu: Vec<f64> = (0..d.n_ineq).map(|_| rng.range(-1.0, 1.0).abs()).collect();
+            let (lambda, mu) = random_multipliers(d, &mut rng);
             let (err, at) = check_hessian(nlp.as_ref(), &w, 0.8, &lambda, &mu, 1e-6).unwrap();
             assert!(
                 err <= 1e-5,
@@ -212,8 +218,7 @@ fn the_element_wise_convexified_hessian_is_positive_semidefinite_and_above_the_e
         let problem = load(&path);
         for (nlp, w) in points(&problem, &mut rng).into_iter().take(4) {
             let d = nlp.dims();
-            let lambda: Vec<f64> = (0..d.n_eq).map(|_| rng.range(-1.0, 1.0)).collect();
-            let mu: Vec<f64> = (0..d.n_ineq).map(|_| rng.range(-1.0, 1.0).abs()).collect();
+            let (lambda, mu) = random_multipliers(d, &mut rng);
             let h = Nlp::hessian(nlp.as_ref()).unwrap();
             let pattern = h.hessian_structure();
             let dense = |values: &[f64]| {

@@ -212,15 +212,10 @@ impl LagrangianHessian for Maratos {
     }
 }
 
-#[test]
-fn the_maratos_effect_is_overcome_by_the_second_order_correction() {
-    // The ℓ1 merit's remedy; the filter (the default) accepts these full
-    // steps as they are (below).
-    let merit = SqpSettings {
-        globalization: trajbench_solvers::sqp::Globalization::Merit,
-        ..SqpSettings::default()
-    };
-    let r = run(&Maratos, &Maratos.initial_point(), merit);
+/// Solves the Maratos example with `settings` and checks that it reached
+/// the solution (1, 0), with `λ = −3/2`, in at most ten iterations.
+fn solve_maratos(settings: SqpSettings) -> trajbench_solvers::SolveResult {
+    let r = run(&Maratos, &Maratos.initial_point(), settings);
     assert_eq!(r.status, Status::Converged, "{}", r.message);
     assert!(
         (r.w[0] - 1.0).abs() < 1e-6 && r.w[1].abs() < 1e-6,
@@ -232,37 +227,37 @@ fn the_maratos_effect_is_overcome_by_the_second_order_correction() {
         "{:?}",
         r.multipliers
     );
+    assert!(
+        r.iterations.outer <= 10,
+        "{} iterations",
+        r.iterations.outer
+    );
+    r
+}
+
+#[test]
+fn the_maratos_effect_is_overcome_by_the_second_order_correction() {
+    // The ℓ1 merit's remedy; the filter (the default) accepts these full
+    // steps as they are (below).
+    let r = solve_maratos(SqpSettings {
+        globalization: trajbench_solvers::sqp::Globalization::Merit,
+        ..SqpSettings::default()
+    });
     let corrected = r
         .history
         .iter()
         .filter(|h| h.note.as_deref() == Some("second-order correction"))
         .count();
     assert!(corrected > 0, "no step was corrected: {:#?}", r.history);
-    assert!(
-        r.iterations.outer <= 10,
-        "{} iterations",
-        r.iterations.outer
-    );
 }
 
 #[test]
 fn the_filter_solves_the_maratos_example_without_the_merits_correction() {
-    let r = run(&Maratos, &Maratos.initial_point(), SqpSettings::default());
-    assert_eq!(r.status, Status::Converged, "{}", r.message);
-    assert!(
-        (r.w[0] - 1.0).abs() < 1e-6 && r.w[1].abs() < 1e-6,
-        "{:?}",
-        r.w
-    );
+    let r = solve_maratos(SqpSettings::default());
     // Neither the merit's correction nor the merit itself was needed.
     assert!(
         r.history.iter().all(|h| h.note.is_none()),
         "{:#?}",
         r.history
-    );
-    assert!(
-        r.iterations.outer <= 10,
-        "{} iterations",
-        r.iterations.outer
     );
 }
