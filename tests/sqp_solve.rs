@@ -48,8 +48,8 @@ fn both_convexifications_reach_the_uniform_grid_optimum() {
 }
 
 /// With the filter (the default), the multiple-shooting SQP reaches a KKT
-/// point of the via-point manipulator, which the ℓ1 merit alone does not
-/// within the default 200 iterations.
+/// point of the via-point manipulator in under 200 iterations, which the
+/// ℓ1 merit alone does not.
 #[test]
 fn the_filter_sqp_converges_on_the_via_point_manipulator_in_multiple_shooting() {
     let mut problem = bundled_problem("pkm-via");

@@ -64,7 +64,10 @@ pub struct SqpSettings {
     pub convexification: Convexification,
     /// How a step length is accepted.
     pub globalization: Globalization,
-    /// Major iterations at most.
+    /// Major iterations at most. 1000 (as SNOPT's major-iteration
+    /// limit): on the variable-grid problems the SQP reaches KKT points
+    /// only after 200–650 iterations (the far field with the convexified
+    /// `B` converges linearly).
     pub max_iterations: usize,
     /// Initial ℓ1 merit penalty `ν` (raised to 2‖y‖_∞ when needed; the
     /// merit decides with `globalization = "merit"` and where the filter
@@ -86,7 +89,7 @@ impl Default for SqpSettings {
             hessian: HessianKind::Exact,
             convexification: Convexification::ElementWise,
             globalization: Globalization::Filter,
-            max_iterations: 200,
+            max_iterations: 1000,
             initial_merit_penalty: 10.0,
             armijo: 1e-4,
             max_backtracks: 30,
