@@ -2,8 +2,9 @@
 //! subproblems ([`qp`]) Clarabel solves, globalized by a filter
 //! (`filter.rs`) backed by the ℓ1 merit function
 //! `φ_ν = f + ν(‖c‖₁ + ‖max(g, 0)‖₁)` with Armijo backtracking (or by the
-//! merit alone), with an elastic (ℓ1-relaxed) QP whenever a QP is not solved. `B` is the
-//! exact Lagrangian Hessian made positive definite, or damped BFGS.
+//! merit alone), with an elastic (ℓ1-relaxed) QP whenever a QP is not
+//! solved. `B` is the exact Lagrangian Hessian made positive definite, or
+//! damped BFGS.
 //! Multipliers come from the QP duals; convergence is decided by the
 //! common KKT evaluator.
 
@@ -349,8 +350,10 @@ pub fn solve(
         js.eq.mul_add(&jc, &step.d, &mut lc);
         js.ineq.mul_add(&jg, &step.d, &mut lg);
         let m0 = infeasibility_l1(&cur.c, &cur.g);
-        let slope = grad.iter().zip(&step.d).map(|(a, b)| a * b).sum::<f64>()
-            + nu * (infeasibility_l1(&lc, &lg) - m0);
+        // ∇fᵀd: the filter's switching condition; with the change of the
+        // ℓ1 infeasibility, the merit's directional derivative.
+        let f_slope = grad.iter().zip(&step.d).map(|(a, b)| a * b).sum::<f64>();
+        let slope = f_slope + nu * (infeasibility_l1(&lc, &lg) - m0);
         let phi = cur.f + nu * m0;
         // Non-monotone (watchdog) reference: the largest merit of the last
         // few iterates at the current ν, so that a full Newton step that
@@ -380,8 +383,6 @@ pub fn solve(
             }
         };
         let merit = |e: &Eval| e.f + nu * infeasibility_l1(&e.c, &e.g);
-        let mut fallback_note = false;
-        let f_slope = grad.iter().zip(&step.d).map(|(a, b)| a * b).sum::<f64>();
         // The filter first (where chosen); the ℓ1 merit, with its
         // second-order correction, when the filter rejects every length.
         let use_filter = settings.globalization == Globalization::Filter;
@@ -404,7 +405,6 @@ pub fn solve(
             if !accepted {
                 alpha = 1.0;
                 flt = filter::Filter::new(m0);
-                fallback_note = true;
             }
         }
         for attempt in 0..settings.max_backtracks {
@@ -457,7 +457,8 @@ pub fn solve(
         if verdict == filter::Acceptance::Infeasibility {
             flt.add(m0, cur.f);
         }
-        if fallback_note && accepted {
+        // The filter was tried and rejected every length: the merit decided.
+        if use_filter && verdict == filter::Acceptance::Rejected && accepted {
             last_note.get_or_insert_with(|| "the filter rejected the step; ℓ1 merit".to_string());
         }
         if !accepted {
