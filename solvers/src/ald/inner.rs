@@ -3,7 +3,10 @@
 //! the variables held at a bound by the gradient (within
 //! `ε = min(ε̄, ‖w − P(w − ∇Φ)‖)`) are fixed; the L-BFGS direction acts on
 //! the others; an Armijo backtracking search runs along the projected path
-//! `P(w + α d)`. The projected variant also projects the direction onto the
+//! `P(w + α d)`. With Newton directions, free variables on a bound that the
+//! direction would push out are held too (the direction solved again
+//! without them), and a full step from a shifted (indefinite) matrix is
+//! extended while `Φ` keeps falling. The projected variant also projects the direction onto the
 //! equalities' tangent space and restores each trial point.
 
 use super::lbfgs::Lbfgs;
@@ -42,7 +45,11 @@ pub struct Inner {
     s: Vec<f64>,
     y: Vec<f64>,
     pub free: Vec<bool>,
+    /// The variables a Newton direction moves (a subset of `free`).
+    moved: Vec<bool>,
     trial: Point,
+    /// A second trial point (the extended steps).
+    probe: Point,
     /// The Newton direction's workspace, when it is used.
     newton: Option<Newton>,
 }
@@ -59,7 +66,9 @@ impl Inner {
             s: vec![0.0; n],
             y: vec![0.0; n],
             free: vec![true; n],
+            moved: vec![true; n],
             trial: Point::new(n, n_eq, n_ineq),
+            probe: Point::new(n, n_eq, n_ineq),
             newton: None,
         }
     }
@@ -74,6 +83,71 @@ impl Inner {
         self.lbfgs.set_scales(scale);
     }
 
+    /// How near its bound a variable counts as on it, given the
+    /// projected-gradient norm `pg` (Bertsekas's `ε`).
+    fn bound_tolerance(pg: f64, lo: f64, hi: f64) -> f64 {
+        let range = hi - lo;
+        pg.min(if range.is_finite() {
+            1e-3 * range
+        } else {
+            1e-3
+        })
+    }
+
+    /// The Newton direction at `p` into `self.d`; `false` when Newton
+    /// directions are not enabled or no shift makes the matrix factor.
+    ///
+    /// A free variable on its bound (within `ε`) whose Newton step points
+    /// out of the box would be clamped by the projection, and the step the
+    /// others take would then no longer be the model's minimizer along the
+    /// path — the line search backtracks far. Such variables are held where
+    /// they are and the direction is solved again on the rest (at most a
+    /// few times), as the subspace step of a projected Newton method.
+    fn newton_direction(
+        &mut self,
+        nlp: &dyn Nlp,
+        p: &Point,
+        merit: &mut Merit,
+        pg: f64,
+        lo: &[f64],
+        hi: &[f64],
+    ) -> Result<bool, EvalError> {
+        let Some(nw) = self.newton.as_mut() else {
+            return Ok(false);
+        };
+        nw.assemble(nlp, p, merit)?;
+        self.moved.copy_from_slice(&self.free);
+        for _ in 0..4 {
+            self.d.fill(0.0);
+            if !nw.direction(&p.grad, &self.moved, &mut self.d) {
+                return Ok(false);
+            }
+            let mut held = false;
+            for j in 0..p.w.len() {
+                if !self.moved[j] {
+                    continue;
+                }
+                let eps = Self::bound_tolerance(pg, lo[j], hi[j]);
+                let out = (p.w[j] - lo[j] <= eps && self.d[j] < 0.0)
+                    || (hi[j] - p.w[j] <= eps && self.d[j] > 0.0);
+                if out {
+                    self.moved[j] = false;
+                    held = true;
+                }
+            }
+            if !held {
+                break;
+            }
+        }
+        // Held free variables stay put (the last solve may have held more).
+        for j in 0..p.w.len() {
+            if !self.moved[j] {
+                self.d[j] = 0.0;
+            }
+        }
+        Ok(true)
+    }
+
     /// Updates the free set at `p` and returns the projected-gradient norm
     /// `‖w − P(w − ∇Φ)‖_∞`.
     pub fn update_free(&mut self, p: &Point, lo: &[f64], hi: &[f64]) -> f64 {
@@ -83,12 +157,7 @@ impl Inner {
             pg = pg.max((p.w[j] - (p.w[j] - p.grad[j]).clamp(lo[j], hi[j])).abs());
         }
         for j in 0..n {
-            let range = hi[j] - lo[j];
-            let eps = pg.min(if range.is_finite() {
-                1e-3 * range
-            } else {
-                1e-3
-            });
+            let eps = Self::bound_tolerance(pg, lo[j], hi[j]);
             let at_lo = p.w[j] - lo[j] <= eps && p.grad[j] > 0.0;
             let at_hi = hi[j] - p.w[j] <= eps && p.grad[j] < 0.0;
             self.free[j] = !(at_lo || at_hi);
@@ -172,14 +241,8 @@ impl Inner {
             }
             let gamma0 = 1e-2 / qmax.max(1e-12) / self.lbfgs.mean_diag();
             // Newton directions when enabled (`enable_newton`).
-            let newton_ok = match (&mut self.newton, tangent.is_none()) {
-                (Some(nw), true) => {
-                    nw.assemble(nlp, p, merit)?;
-                    self.d.fill(0.0);
-                    nw.direction(&p.grad, &self.free, &mut self.d)
-                }
-                _ => false,
-            };
+            let newton_ok =
+                tangent.is_none() && self.newton_direction(nlp, p, merit, pg, lo, hi)?;
             if !newton_ok {
                 self.lbfgs.apply(&self.q, &mut self.d, gamma0);
                 for j in 0..n {
@@ -258,6 +321,33 @@ impl Inner {
                 }
                 alpha *= 0.5;
             }
+            // A full step along a direction from a shifted matrix (negative
+            // curvature shifted away) may stop short of where Φ keeps
+            // falling: extend it, doubling, while it does.
+            if accepted
+                && alpha == 1.0
+                && newton_ok
+                && self.newton.as_ref().is_some_and(|nw| nw.shifted)
+            {
+                let mut a = 1.0;
+                for _ in 0..6 {
+                    a *= 2.0;
+                    for j in 0..n {
+                        self.probe.w[j] = (p.w[j] + a * self.d[j]).clamp(lo[j], hi[j]);
+                    }
+                    if merit.value(nlp, &mut self.probe).is_err() {
+                        break;
+                    }
+                    let decrease: f64 =
+                        (0..n).map(|j| p.grad[j] * (self.probe.w[j] - p.w[j])).sum();
+                    if !(self.probe.phi < self.trial.phi
+                        && self.probe.phi <= p.phi + settings.armijo * decrease)
+                    {
+                        break;
+                    }
+                    std::mem::swap(&mut self.trial, &mut self.probe);
+                }
+            }
             if !accepted {
                 if !steepest_retry && !self.lbfgs.is_empty() {
                     steepest_retry = true;
@@ -284,5 +374,48 @@ impl Inner {
             std::mem::swap(p, &mut self.trial);
             it += 1;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testproblems::BoxQp;
+
+    /// On the box QP the Newton direction at the start pushes `x₁`, which
+    /// sits on its bound with the gradient pointing inward, out of the box.
+    /// Held there, the direction on `x₂` alone is the exact minimizer: one
+    /// full step reaches `x*`. Clamped instead, the projected path bends,
+    /// the search backtracks to α = 1/8 and a second step is needed.
+    #[test]
+    fn a_newton_step_pushing_a_free_variable_out_of_its_bound_holds_it() {
+        let nlp = BoxQp::new();
+        let mut merit = Merit::new(0, 0, 1.0, true);
+        let mut p = Point::new(2, 0, 0);
+        p.w = nlp.initial_point();
+        merit.value(&nlp, &mut p).unwrap();
+        merit.gradient(&nlp, &mut p).unwrap();
+        let mut inner = Inner::new(2, 0, 0, 5, &[10.0, 10.0]);
+        inner.enable_newton(&nlp);
+        let r = inner
+            .solve(
+                &nlp,
+                &mut merit,
+                &mut p,
+                1e-12,
+                50,
+                &AldSettings::default(),
+                &Deadline::new(None),
+                None,
+                1e-12,
+            )
+            .unwrap();
+        assert_eq!(r.stop, InnerStop::Converged);
+        assert_eq!(r.iterations, 1);
+        assert!(
+            (p.w[0]).abs() < 1e-12 && (p.w[1] - 1.5).abs() < 1e-12,
+            "{:?}",
+            p.w
+        );
     }
 }

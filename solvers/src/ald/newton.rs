@@ -32,6 +32,9 @@ pub struct Newton {
     rows: Vec<Vec<(usize, f64)>>,
     active: Vec<bool>,
     rhs: Vec<f64>,
+    /// Whether the last direction needed a shift (`∇²Φ` was not positive
+    /// definite on the free variables).
+    pub shifted: bool,
 }
 
 impl Newton {
@@ -53,6 +56,7 @@ impl Newton {
             rows: Vec::new(),
             active: vec![false; nlp.dims().n_ineq],
             rhs: vec![0.0; n],
+            shifted: false,
         })
     }
 
@@ -101,6 +105,7 @@ impl Newton {
             self.l.combine(&self.h, 0.0, &self.h, delta * scale);
             self.l.restrict(free);
             if self.l.factor() {
+                self.shifted = delta > 0.0;
                 for (r, (&g, &f)) in self.rhs.iter_mut().zip(grad.iter().zip(free)) {
                     *r = if f { -g } else { 0.0 };
                 }

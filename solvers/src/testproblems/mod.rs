@@ -2,10 +2,12 @@
 //! `tests/basic_qp.rs` or `argmin-testfunctions`), run against every backend
 //! and used to test the KKT evaluator.
 
+mod box_qp;
 mod hs071;
 mod qp;
 mod rosenbrock;
 
+pub use box_qp::BoxQp;
 pub use hs071::Hs071;
 pub use qp::{EqualityQp, MixedQp};
 pub use rosenbrock::BoundedRosenbrock;
@@ -32,6 +34,7 @@ pub fn all() -> Vec<Box<dyn Reference>> {
         Box::new(EqualityQp::new()),
         Box::new(MixedQp::new()),
         Box::new(BoundedRosenbrock::new()),
+        Box::new(BoxQp::new()),
     ]
 }
 
