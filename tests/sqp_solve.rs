@@ -67,3 +67,40 @@ fn the_filter_sqp_converges_on_the_via_point_manipulator_in_multiple_shooting() 
         r.iterations_outer
     );
 }
+
+/// Near a solution the SQP blends the exact Hessian with its element-wise
+/// convexification no more than needed (`B = H + t(C − H)`, the least `t`
+/// of a sequence): on the uniform-grid arm blends below the mirror (t < 1)
+/// are used and the SQP converges.
+#[test]
+fn near_a_solution_the_sqp_uses_blends_short_of_the_mirror_and_converges() {
+    let problem = bundled_problem("serial3r-line-uniform");
+    let options = SolveOptions {
+        tolerances: problem.tolerances,
+        max_time: None,
+    };
+    let r = solve(
+        &problem,
+        &Backend::Sqp(problem.solver.sqp.clone()),
+        &options,
+        &mut Silent,
+    )
+    .unwrap();
+    assert_eq!(r.status, Status::Converged, "{}", r.message);
+    let partial = r
+        .history
+        .iter()
+        .filter_map(|h| h.note.as_deref())
+        .filter(|n| {
+            [
+                "B = H + 0.1·",
+                "B = H + 0.25·",
+                "B = H + 0.5·",
+                "B = H + 0.75·",
+            ]
+            .iter()
+            .any(|b| n.starts_with(b))
+        })
+        .count();
+    assert!(partial > 0, "no blend below 1 was used");
+}

@@ -10,9 +10,10 @@
 //! exact-Hessian SQP step, whose local convergence is quadratic. When no
 //! `ρ` of the sequence works (far from a solution, or a wrong active-set
 //! guess) the step must change: the SQP then asks the problem for its
-//! element-wise convexification (`LagrangianHessian::convex_hessian_values`)
-//! and passes that through here again; a shift `δI` is the fallback (and
-//! the whole of it with `convexification = "shift"`).
+//! element-wise convexification `C` (`LagrangianHessian::convex_hessian_values`)
+//! and passes blends `H + t(C − H)`, `t` increasing, through here again
+//! until one needs no shift; a shift `δI` is the fallback (and the whole of
+//! it with `convexification = "shift"`).
 
 use crate::symmetric::Symmetric;
 
@@ -25,9 +26,10 @@ pub enum Modification {
     Augmented { rho: f64 },
     /// `H + ρAᵀA + δI` (δ relative to `max|H_ii|`).
     Shifted { rho: f64, delta: f64 },
-    /// The problem's element-wise convexification of `H`
-    /// (`LagrangianHessian::convex_hessian_values`), positive definite as it is.
-    ElementWise,
+    /// `H + t(C − H)` (+ `ρAᵀA`), `C` the problem's element-wise
+    /// convexification of `H` (`LagrangianHessian::convex_hessian_values`),
+    /// `t = blend ∈ (0, 1]`.
+    ElementWise { blend: f64 },
 }
 
 /// Makes `b = H` positive definite as `H + ρG + δI` with `g = G = AᵀA`

@@ -35,6 +35,21 @@ use convexify::{convexify, Modification};
 /// keeps pkm-line-n10 from converging.)
 const LOCAL_PHASE: f64 = 1e-4;
 
+/// The blends `t` of `B = H + t(C − H)` between the exact Hessian `H` and
+/// its element-wise convexification `C`, tried in turn where `H + ρAᵀA` is
+/// not positive definite. Per element, `t` scales each negative eigenvalue
+/// by `1 − 2t` (clipped to zero at ½, mirrored at 1) and leaves the positive
+/// ones; with the active constraints' `ρAᵀA` a small blend often suffices,
+/// and the less `B` departs from `H` the nearer the step is to Newton's.
+/// Mirroring at once (t = 1 alone) made the steps converge linearly: on
+/// serial3r-line 1000 full steps did not reach 1e-6 stationarity; with
+/// these five it converges in 223 (one sweep of the 12 bundled problems:
+/// 12 converge, against 10). Only in the local phase: farther away there is
+/// no `ρAᵀA` to complete a blend below 1, `B` is then nearly singular along
+/// the stages' negative curvature, and with the blends there too pkm-line
+/// ended `insufficient_progress`.
+const BLENDS: [f64; 5] = [0.1, 0.25, 0.5, 0.75, 1.0];
+
 /// A multiplier above this fraction of the largest counts as active.
 const ACTIVE_DUAL: f64 = 1e-6;
 
@@ -107,6 +122,10 @@ pub fn solve(
     };
     let hs = exact.map(|h| h.hessian_structure());
     let mut hv = vec![0.0; hs.as_ref().map_or(0, |p| p.nnz())];
+    // The exact Hessian's values and its element-wise convexification's,
+    // for the blends between them.
+    let mut hv_exact = hv.clone();
+    let mut hv_convex = hv.clone();
     // B: sparse when the exact Hessian is (multiple shooting), else dense;
     // the Gram matrix and the convexification's trial share its storage.
     let mut bmat = match &hs {
@@ -266,19 +285,33 @@ pub fn solve(
             }
             let mut modification = convexify(&mut bmat, &gram, &mut scratch);
             // Where only a shift works, the shift would drown the small
-            // curvatures: the problem's element-wise convexification
-            // instead, if it offers one (shifted in turn only if needed).
+            // curvatures: a blend of H with the problem's element-wise
+            // convexification C instead, if it offers one — near a solution
+            // the least of `BLENDS` for which B + ρAᵀA is positive definite,
+            // farther away C itself (shifted in turn only if even C needs it).
             if matches!(modification, Some(Modification::Shifted { .. }))
                 && settings.convexification == Convexification::ElementWise
-                && try_eval!(h.convex_hessian_values(&w, 1.0, &m.lambda, &m.mu, &mut hv))
+                && try_eval!(h.convex_hessian_values(&w, 1.0, &m.lambda, &m.mu, &mut hv_convex))
             {
-                bmat.fill_zero();
-                try_pattern!(bmat.add_lower(p, &hv));
-                gram.fill_zero();
-                modification = convexify(&mut bmat, &gram, &mut scratch).map(|m| match m {
-                    Modification::None => Modification::ElementWise,
-                    other => other,
-                });
+                hv_exact.copy_from_slice(&hv);
+                let blends: &[f64] = if local { &BLENDS } else { &[1.0] };
+                for (i, &t) in blends.iter().enumerate() {
+                    for ((v, x), c) in hv.iter_mut().zip(&hv_exact).zip(&hv_convex) {
+                        *v = x + t * (c - x);
+                    }
+                    bmat.fill_zero();
+                    try_pattern!(bmat.add_lower(p, &hv));
+                    modification = convexify(&mut bmat, &gram, &mut scratch).map(|m| match m {
+                        Modification::None | Modification::Augmented { .. } => {
+                            Modification::ElementWise { blend: t }
+                        }
+                        other => other,
+                    });
+                    let unshifted = matches!(modification, Some(Modification::ElementWise { .. }));
+                    if unshifted || i + 1 == blends.len() {
+                        break;
+                    }
+                }
             }
             match modification {
                 None => {
@@ -292,10 +325,11 @@ pub fn solve(
                     "B = H + {rho:.0e}·AᵀA + {delta:.0e}·I (relative): the Newton step is modified"
                 ))
                 }
-                Some(Modification::ElementWise) => {
-                    last_note = Some(
-                        "B = element-wise convexified H: the Newton step is modified".to_string(),
-                    )
+                Some(Modification::ElementWise { blend }) => {
+                    last_note = Some(format!(
+                        "B = H + {blend}·(C − H), C the element-wise convexified H: \
+                         the Newton step is modified"
+                    ))
                 }
                 Some(_) => {}
             }

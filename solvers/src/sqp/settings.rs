@@ -21,14 +21,17 @@ pub enum HessianKind {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Convexification {
-    /// The problem's element-wise convexification
+    /// A blend `H + t(C − H)` of the Hessian with the problem's
+    /// element-wise convexification `C`
     /// (`LagrangianHessian::convex_hessian_values`: each stage's Hessian
-    /// with its eigenvalues replaced by their absolute values), shifted by
-    /// `δI` only if that is still not positive definite; a shift alone for
-    /// a problem that offers none. The default: it keeps the curvature of
-    /// every stage, where one shift sized by the largest curvature makes
-    /// the small-curvature variables (the step lengths) move like steepest
-    /// descent.
+    /// with its eigenvalues replaced by their absolute values): near a
+    /// solution the least `t` of 0.1, 0.25, 0.5, 0.75, 1 with which
+    /// `B + ρAᵀA` is positive definite, farther away `t = 1`; shifted by `δI` only if `C` itself still is not; a shift
+    /// alone for a problem that offers none. The default: it keeps the
+    /// curvature of every stage, where one shift sized by the largest
+    /// curvature makes the small-curvature variables (the step lengths)
+    /// move like steepest descent, and it departs from `H` no more than
+    /// needed.
     #[default]
     ElementWise,
     /// `H + δI`, the smallest `δ` of a grid three per decade (1e-8 … 1e2
