@@ -7,17 +7,14 @@ use trajbench_solvers::ald::AldSettings;
 use trajbench_solvers::observer::Silent;
 use trajbench_solvers::penalty::PenaltySettings;
 use trajbench_solvers::sqp::SqpSettings;
-use trajbench_solvers::{Backend, SolveOptions};
+use trajbench_solvers::Backend;
 
 mod common;
 
 #[test]
 fn repeated_solves_are_bit_identical() {
     let p = common::bundled_problem("pkm-line-n10");
-    let options = SolveOptions {
-        tolerances: p.tolerances,
-        max_time: None,
-    };
+    let options = common::options(&p);
     for backend in [
         Backend::Ald(AldSettings::default()),
         Backend::Sqp(SqpSettings {

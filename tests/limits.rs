@@ -47,10 +47,7 @@ fn wall_time_limits_stop_every_backend_with_max_time() {
 #[test]
 fn iteration_limits_stop_every_backend_with_max_iterations() {
     let p = common::bundled_problem("pkm-line");
-    let options = SolveOptions {
-        tolerances: p.tolerances,
-        max_time: None,
-    };
+    let options = common::options(&p);
     for backend in [
         Backend::Ald(AldSettings {
             max_outer_iterations: 1,

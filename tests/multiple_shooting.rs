@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{bundled, bundled_problem, load};
+use common::{bundled, bundled_problem, load, options};
 use trajbench::ocp::{Problem, TranscriptionKind};
 use trajbench::solve::{solve, solve_from, SolveReport};
 use trajbench::suite::SolverName;
@@ -20,13 +20,6 @@ use trajbench_solvers::{Backend, Nlp, SolveOptions, Status};
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
-}
-
-fn options(p: &Problem) -> SolveOptions {
-    SolveOptions {
-        tolerances: p.tolerances,
-        max_time: None,
-    }
 }
 
 fn with(problem: &Problem, kind: TranscriptionKind) -> Problem {

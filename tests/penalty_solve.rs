@@ -7,17 +7,14 @@ use trajbench::solve::solve;
 use trajbench_solvers::ald::AldSettings;
 use trajbench_solvers::observer::Silent;
 use trajbench_solvers::penalty::PenaltySettings;
-use trajbench_solvers::{Backend, SolveOptions};
+use trajbench_solvers::Backend;
 
 mod common;
 
 #[test]
 fn the_penalty_method_stays_in_the_bounds_and_ends_feasible_near_the_ald_optimum() {
     let p = common::bundled_problem("pkm-line");
-    let options = SolveOptions {
-        tolerances: p.tolerances,
-        max_time: None,
-    };
+    let options = common::options(&p);
     let r = solve(
         &p,
         &Backend::Penalty(PenaltySettings::default()),

@@ -8,15 +8,12 @@ use common::bundled_problem;
 use trajbench::solve::solve;
 use trajbench_solvers::observer::Silent;
 use trajbench_solvers::sqp::Convexification;
-use trajbench_solvers::{Backend, SolveOptions, Status};
+use trajbench_solvers::{Backend, Status};
 
 #[test]
 fn both_convexifications_reach_the_uniform_grid_optimum() {
     let problem = bundled_problem("pkm-line-uniform");
-    let options = SolveOptions {
-        tolerances: problem.tolerances,
-        max_time: None,
-    };
+    let options = common::options(&problem);
     let run = |convexification| {
         let mut settings = problem.solver.sqp.clone();
         settings.convexification = convexification;
@@ -54,10 +51,7 @@ fn both_convexifications_reach_the_uniform_grid_optimum() {
 fn the_filter_sqp_converges_on_the_via_point_manipulator_in_multiple_shooting() {
     let mut problem = bundled_problem("pkm-via");
     problem.grid.transcription = trajbench::ocp::TranscriptionKind::MultipleShooting;
-    let options = SolveOptions {
-        tolerances: problem.tolerances,
-        max_time: None,
-    };
+    let options = common::options(&problem);
     let backend = Backend::Sqp(problem.solver.sqp.clone());
     let r = solve(&problem, &backend, &options, &mut Silent).unwrap();
     assert_eq!(r.status, Status::Converged, "{}", r.message);
@@ -75,10 +69,7 @@ fn the_filter_sqp_converges_on_the_via_point_manipulator_in_multiple_shooting() 
 #[test]
 fn near_a_solution_the_sqp_uses_blends_short_of_the_mirror_and_converges() {
     let problem = bundled_problem("serial3r-line-uniform");
-    let options = SolveOptions {
-        tolerances: problem.tolerances,
-        max_time: None,
-    };
+    let options = common::options(&problem);
     let r = solve(
         &problem,
         &Backend::Sqp(problem.solver.sqp.clone()),

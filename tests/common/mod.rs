@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use trajbench::ocp::Problem;
+use trajbench_solvers::SolveOptions;
 
 /// The bundled problem files, sorted.
 pub fn bundled() -> Vec<PathBuf> {
@@ -27,4 +28,12 @@ pub fn bundled_problem(name: &str) -> Problem {
             .join("problems")
             .join(format!("{name}.toml")),
     )
+}
+
+/// The solve options of `p`: its own tolerances, no wall-time limit.
+pub fn options(p: &Problem) -> SolveOptions {
+    SolveOptions {
+        tolerances: p.tolerances,
+        max_time: None,
+    }
 }

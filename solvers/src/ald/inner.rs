@@ -6,8 +6,9 @@
 //! `P(w + α d)`. With Newton directions, free variables on a bound that the
 //! direction would push out are held too (the direction solved again
 //! without them), and a full step from a shifted (indefinite) matrix is
-//! extended while `Φ` keeps falling. The projected variant also projects the direction onto the
-//! equalities' tangent space and restores each trial point.
+//! extended while `Φ` keeps falling. The projected variant also projects
+//! the direction onto the equalities' tangent space and restores each
+//! trial point.
 
 use super::lbfgs::Lbfgs;
 use super::merit::{Merit, Point};
@@ -288,9 +289,7 @@ impl Inner {
             let mut alpha = 1.0;
             let mut accepted = false;
             for _ in 0..settings.max_backtracks {
-                for j in 0..n {
-                    self.trial.w[j] = (p.w[j] + alpha * self.d[j]).clamp(lo[j], hi[j]);
-                }
+                project_along(&p.w, &self.d, alpha, lo, hi, &mut self.trial.w);
                 let ok = match tangent.as_deref_mut() {
                     Some(t) => {
                         match nlp.constraints(&self.trial.w, &mut self.trial.c, &mut self.trial.g) {
@@ -311,13 +310,12 @@ impl Inner {
                     }
                     None => true,
                 };
-                if ok && merit.value(nlp, &mut self.trial).is_ok() {
-                    let decrease: f64 =
-                        (0..n).map(|j| p.grad[j] * (self.trial.w[j] - p.w[j])).sum();
-                    if self.trial.phi <= p.phi + settings.armijo * decrease {
-                        accepted = true;
-                        break;
-                    }
+                if ok
+                    && merit.value(nlp, &mut self.trial).is_ok()
+                    && sufficient_decrease(p, &self.trial, settings.armijo)
+                {
+                    accepted = true;
+                    break;
                 }
                 alpha *= 0.5;
             }
@@ -332,16 +330,10 @@ impl Inner {
                 let mut a = 1.0;
                 for _ in 0..6 {
                     a *= 2.0;
-                    for j in 0..n {
-                        self.probe.w[j] = (p.w[j] + a * self.d[j]).clamp(lo[j], hi[j]);
-                    }
-                    if merit.value(nlp, &mut self.probe).is_err() {
-                        break;
-                    }
-                    let decrease: f64 =
-                        (0..n).map(|j| p.grad[j] * (self.probe.w[j] - p.w[j])).sum();
-                    if !(self.probe.phi < self.trial.phi
-                        && self.probe.phi <= p.phi + settings.armijo * decrease)
+                    project_along(&p.w, &self.d, a, lo, hi, &mut self.probe.w);
+                    if merit.value(nlp, &mut self.probe).is_err()
+                        || !(self.probe.phi < self.trial.phi
+                            && sufficient_decrease(p, &self.probe, settings.armijo))
                     {
                         break;
                     }
@@ -375,6 +367,20 @@ impl Inner {
             it += 1;
         }
     }
+}
+
+/// `out = P(w + α d)`: the point at `α` on the projected path.
+fn project_along(w: &[f64], d: &[f64], alpha: f64, lo: &[f64], hi: &[f64], out: &mut [f64]) {
+    for j in 0..w.len() {
+        out[j] = (w[j] + alpha * d[j]).clamp(lo[j], hi[j]);
+    }
+}
+
+/// Armijo's condition along the projected path:
+/// `Φ(t) ≤ Φ(p) + c ∇Φ(p)ᵀ(w_t − w_p)` (with `Φ(t)` evaluated).
+fn sufficient_decrease(p: &Point, t: &Point, armijo: f64) -> bool {
+    let decrease: f64 = (0..p.w.len()).map(|j| p.grad[j] * (t.w[j] - p.w[j])).sum();
+    t.phi <= p.phi + armijo * decrease
 }
 
 #[cfg(test)]

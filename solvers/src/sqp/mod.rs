@@ -295,7 +295,7 @@ pub fn solve(
             {
                 hv_exact.copy_from_slice(&hv);
                 let blends: &[f64] = if local { &BLENDS } else { &[1.0] };
-                for (i, &t) in blends.iter().enumerate() {
+                for &t in blends {
                     for ((v, x), c) in hv.iter_mut().zip(&hv_exact).zip(&hv_convex) {
                         *v = x + t * (c - x);
                     }
@@ -307,8 +307,7 @@ pub fn solve(
                         }
                         other => other,
                     });
-                    let unshifted = matches!(modification, Some(Modification::ElementWise { .. }));
-                    if unshifted || i + 1 == blends.len() {
+                    if matches!(modification, Some(Modification::ElementWise { .. })) {
                         break;
                     }
                 }

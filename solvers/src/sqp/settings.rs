@@ -26,8 +26,9 @@ pub enum Convexification {
     /// (`LagrangianHessian::convex_hessian_values`: each stage's Hessian
     /// with its eigenvalues replaced by their absolute values): near a
     /// solution the least `t` of 0.1, 0.25, 0.5, 0.75, 1 with which
-    /// `B + ρAᵀA` is positive definite, farther away `t = 1`; shifted by `δI` only if `C` itself still is not; a shift
-    /// alone for a problem that offers none. The default: it keeps the
+    /// `B + ρAᵀA` is positive definite, farther away `t = 1`; shifted by
+    /// `δI` only if `C` itself still is not; a shift alone for a problem
+    /// that offers none. The default: it keeps the
     /// curvature of every stage, where one shift sized by the largest
     /// curvature makes the small-curvature variables (the step lengths)
     /// move like steepest descent, and it departs from `H` no more than

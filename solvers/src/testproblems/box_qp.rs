@@ -8,7 +8,7 @@
 //! `f* = −2.25`.
 
 use crate::error::EvalError;
-use crate::nlp::{JacobianStructure, LagrangianHessian, Nlp, NlpDims};
+use crate::nlp::{LagrangianHessian, Nlp};
 use crate::result::Multipliers;
 use crate::sparse::SparsityPattern;
 
@@ -39,19 +39,7 @@ impl Default for BoxQp {
 }
 
 impl Nlp for BoxQp {
-    fn dims(&self) -> NlpDims {
-        NlpDims {
-            n_vars: 2,
-            n_eq: 0,
-            n_ineq: 0,
-        }
-    }
-    fn lower_bounds(&self) -> &[f64] {
-        &self.lo
-    }
-    fn upper_bounds(&self) -> &[f64] {
-        &self.hi
-    }
+    bounds_only!(2);
     fn initial_point(&self) -> Vec<f64> {
         vec![0.0, 1.0]
     }
@@ -69,23 +57,6 @@ impl Nlp for BoxQp {
         for i in 0..2 {
             g[i] = B[i] + H[i][0] * x[0] + H[i][1] * x[1];
         }
-        Ok(())
-    }
-    fn constraints(&self, _x: &[f64], _c: &mut [f64], _g: &mut [f64]) -> Result<(), EvalError> {
-        Ok(())
-    }
-    fn jacobian_structure(&self) -> JacobianStructure {
-        JacobianStructure {
-            eq: SparsityPattern::new(0, 2),
-            ineq: SparsityPattern::new(0, 2),
-        }
-    }
-    fn jacobian_values(
-        &self,
-        _x: &[f64],
-        _jc: &mut [f64],
-        _jg: &mut [f64],
-    ) -> Result<(), EvalError> {
         Ok(())
     }
     fn hessian(&self) -> Option<&dyn LagrangianHessian> {

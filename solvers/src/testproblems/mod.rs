@@ -2,6 +2,48 @@
 //! `tests/basic_qp.rs` or `argmin-testfunctions`), run against every backend
 //! and used to test the KKT evaluator.
 
+/// The `Nlp` methods of a problem on `n` variables with bounds (fields
+/// `lo`, `hi`) and no constraint rows.
+macro_rules! bounds_only {
+    ($n:expr) => {
+        fn dims(&self) -> $crate::nlp::NlpDims {
+            $crate::nlp::NlpDims {
+                n_vars: $n,
+                n_eq: 0,
+                n_ineq: 0,
+            }
+        }
+        fn lower_bounds(&self) -> &[f64] {
+            &self.lo
+        }
+        fn upper_bounds(&self) -> &[f64] {
+            &self.hi
+        }
+        fn constraints(
+            &self,
+            _x: &[f64],
+            _c: &mut [f64],
+            _g: &mut [f64],
+        ) -> Result<(), $crate::error::EvalError> {
+            Ok(())
+        }
+        fn jacobian_structure(&self) -> $crate::nlp::JacobianStructure {
+            $crate::nlp::JacobianStructure {
+                eq: $crate::sparse::SparsityPattern::new(0, $n),
+                ineq: $crate::sparse::SparsityPattern::new(0, $n),
+            }
+        }
+        fn jacobian_values(
+            &self,
+            _x: &[f64],
+            _jc: &mut [f64],
+            _jg: &mut [f64],
+        ) -> Result<(), $crate::error::EvalError> {
+            Ok(())
+        }
+    };
+}
+
 mod box_qp;
 mod hs071;
 mod qp;

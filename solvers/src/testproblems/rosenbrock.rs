@@ -4,9 +4,8 @@
 //! `∂f/∂x1 = −2(1 − 0.5) = −1`, hence `z_hi,1 = 1`; `f* = 0.25`.
 
 use crate::error::EvalError;
-use crate::nlp::{JacobianStructure, Nlp, NlpDims};
+use crate::nlp::Nlp;
 use crate::result::Multipliers;
-use crate::sparse::SparsityPattern;
 
 use super::Reference;
 
@@ -32,19 +31,7 @@ impl Default for BoundedRosenbrock {
 }
 
 impl Nlp for BoundedRosenbrock {
-    fn dims(&self) -> NlpDims {
-        NlpDims {
-            n_vars: 2,
-            n_eq: 0,
-            n_ineq: 0,
-        }
-    }
-    fn lower_bounds(&self) -> &[f64] {
-        &self.lo
-    }
-    fn upper_bounds(&self) -> &[f64] {
-        &self.hi
-    }
+    bounds_only!(2);
     fn initial_point(&self) -> Vec<f64> {
         vec![-1.2, 1.0]
     }
@@ -54,23 +41,6 @@ impl Nlp for BoundedRosenbrock {
     fn gradient(&self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
         g[0] = -400.0 * x[0] * (x[1] - x[0] * x[0]) - 2.0 * (1.0 - x[0]);
         g[1] = 200.0 * (x[1] - x[0] * x[0]);
-        Ok(())
-    }
-    fn constraints(&self, _x: &[f64], _c: &mut [f64], _g: &mut [f64]) -> Result<(), EvalError> {
-        Ok(())
-    }
-    fn jacobian_structure(&self) -> JacobianStructure {
-        JacobianStructure {
-            eq: SparsityPattern::new(0, 2),
-            ineq: SparsityPattern::new(0, 2),
-        }
-    }
-    fn jacobian_values(
-        &self,
-        _x: &[f64],
-        _jc: &mut [f64],
-        _jg: &mut [f64],
-    ) -> Result<(), EvalError> {
         Ok(())
     }
 }
