@@ -95,3 +95,22 @@ fn near_a_solution_the_sqp_uses_blends_short_of_the_mirror_and_converges() {
         .count();
     assert!(partial > 0, "no blend below 1 was used");
 }
+
+/// Clarabel's interior-point step stops short of a bound by its tolerance
+/// over the bound's dual: on the scaling study's arm at N = 10 in multiple
+/// shooting one acceleration once sat 3.5e-7 inside its bound, outside the
+/// landing band, for 1000 iterations (stationarity 1.9e-3, no bound
+/// multiplier). Placed on the bound the point is a KKT point: the SQP
+/// converges, and says that it did so by placing variables on bounds.
+#[test]
+fn a_feasible_point_just_inside_a_bound_is_placed_on_it() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/regressions/arm-n10-stops-inside-bound.toml");
+    let problem = common::load(&path);
+    let options = common::options(&problem);
+    let backend = Backend::Sqp(problem.solver.sqp.clone());
+    let r = solve(&problem, &backend, &options, &mut Silent).unwrap();
+    assert_eq!(r.status, Status::Converged, "{}", r.message);
+    let last = r.history.last().and_then(|h| h.note.as_deref());
+    assert_eq!(last, Some("variables just inside bounds placed on them"));
+}

@@ -74,6 +74,40 @@ const STALL_ZONE: f64 = 1e-3;
 /// Merits remembered by the non-monotone line search of the local phase.
 const NONMONOTONE_MEMORY: usize = 4;
 
+/// A step lands on a bound it ends within this distance of (relative to
+/// the bound's size): Clarabel, an interior-point method, stops just short
+/// of a bound its step reaches (within its tolerance, ~1e-8).
+const LANDING_BAND: f64 = 1e-7;
+
+/// A feasible point that is not stationary is tried with every variable
+/// within this distance of a bound that the Lagrangian's gradient pushes
+/// against moved onto it ([`snap_onto_bounds`]). A wider landing band
+/// instead (1e-6) kept serial3r-heavy (single shooting) and
+/// serial3r-energy-only (multiple shooting) from converging.
+const SNAP_BAND: f64 = 1e-5;
+
+/// Whether `x` lies within `band` of the finite bound `b` (relative to `b`).
+fn near_bound(x: f64, b: f64, band: f64) -> bool {
+    b.is_finite() && (x - b).abs() <= band * b.abs().max(1.0)
+}
+
+/// `out`: `w` with every variable that lies within [`SNAP_BAND`] of a bound,
+/// but not on it, and that the gradient `r` of the Lagrangian pushes against
+/// that bound, moved onto it. Returns whether any was moved.
+fn snap_onto_bounds(w: &[f64], r: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) -> bool {
+    let mut moved = false;
+    for j in 0..w.len() {
+        out[j] = w[j];
+        for (b, pushes) in [(lo[j], r[j] > 0.0), (hi[j], r[j] < 0.0)] {
+            if pushes && w[j] != b && near_bound(w[j], b, SNAP_BAND) {
+                out[j] = b;
+                moved = true;
+            }
+        }
+    }
+    moved
+}
+
 fn infeasibility_l1(c: &[f64], g: &[f64]) -> f64 {
     c.iter().map(|v| v.abs()).sum::<f64>() + g.iter().map(|v| v.max(0.0)).sum::<f64>()
 }
@@ -145,6 +179,7 @@ pub fn solve(
         .cloned()
         .unwrap_or_else(|| Multipliers::zeros(n, ne, ni));
     m.mu.iter_mut().for_each(|u| *u = u.max(0.0));
+    let mut m_snap = m.clone();
     let mut cur = Eval {
         f: 0.0,
         c: vec![0.0; ne],
@@ -213,7 +248,31 @@ pub fn solve(
         // Judge the current point with the common evaluator.
         try_eval!(nlp.lagrangian_gradient(&w, 1.0, &m.lambda, &m.mu, &mut r));
         bound_multipliers(&w, &r, lo, hi, &mut m);
-        let k: KktResiduals = try_eval!(kkt::evaluate(nlp, &w, &m));
+        let mut k: KktResiduals = try_eval!(kkt::evaluate(nlp, &w, &m));
+        let done = |k: &KktResiduals| {
+            k.is_converged(&tol) && k.complementarity <= tol.primal.max(tol.stationarity)
+        };
+        // Feasible but not stationary, with variables just inside bounds
+        // that the gradient pushes against (a QP's interior-point step
+        // stops short of a bound by its tolerance over the bound's dual, and
+        // more than the landing band where that dual is small): the point
+        // with them on their bounds, kept only if it is converged.
+        if !done(&k)
+            && k.primal_infeasibility <= tol.primal
+            && snap_onto_bounds(&w, &r, lo, hi, &mut wt)
+            && evaluate(nlp, &wt, &mut trial).is_ok()
+        {
+            m_snap.clone_from(&m);
+            try_eval!(nlp.lagrangian_gradient(&wt, 1.0, &m.lambda, &m.mu, &mut r));
+            bound_multipliers(&wt, &r, lo, hi, &mut m_snap);
+            let ks = try_eval!(kkt::evaluate(nlp, &wt, &m_snap));
+            if done(&ks) {
+                w.copy_from_slice(&wt);
+                std::mem::swap(&mut m, &mut m_snap);
+                k = ks;
+                last_note = Some("variables just inside bounds placed on them".to_string());
+            }
+        }
         let record = IterationRecord {
             outer: iterations.outer,
             inner: iterations.inner,
@@ -236,7 +295,7 @@ pub fn solve(
             "primal infeasibility {:.2e}, stationarity {:.2e}",
             k.primal_infeasibility, k.stationarity
         );
-        if k.is_converged(&tol) && k.complementarity <= tol.primal.max(tol.stationarity) {
+        if done(&k) {
             stop!(Status::Converged, summary);
         }
         if deadline.passed() {
@@ -402,13 +461,10 @@ pub fn solve(
         };
         let land = |d: &[f64], alpha: f64, wt: &mut [f64]| {
             for j in 0..n {
-                // Clarabel is an interior-point method: a step to a bound
-                // stops just short of it (within its tolerance, ~1e-8); land on it.
                 let x = (w[j] + alpha * d[j]).clamp(lo[j], hi[j]);
-                let near = |b: f64| b.is_finite() && (x - b).abs() <= 1e-7 * b.abs().max(1.0);
-                wt[j] = if near(lo[j]) {
+                wt[j] = if near_bound(x, lo[j], LANDING_BAND) {
                     lo[j]
-                } else if near(hi[j]) {
+                } else if near_bound(x, hi[j], LANDING_BAND) {
                     hi[j]
                 } else {
                     x
@@ -572,5 +628,27 @@ fn damped_bfgs(b: &mut [f64], n: usize, s: &[f64], y: &[f64]) {
         for j in 0..n {
             b[i * n + j] += r[i] * r[j] / sr - bs[i] * bs[j] / sbs;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_variables_pushed_against_a_near_bound_are_snapped() {
+        let lo = [0.0, 0.0, 0.0, f64::NEG_INFINITY, 0.0];
+        let hi = [3.0, 3.0, 3.0, 3.0, 1.0];
+        // Just inside hi, pushed up; just inside hi, pulled down; on lo;
+        // just inside an infinite lo with r pushing down; far from both.
+        let w = [3.0 - 3.5e-7, 3.0 - 3.5e-7, 0.0, -1e-30, 0.5];
+        let r = [-1.0, 1.0, 1.0, 1.0, -1.0];
+        let mut out = [f64::NAN; 5];
+        assert!(snap_onto_bounds(&w, &r, &lo, &hi, &mut out));
+        assert_eq!(out, [3.0, w[1], 0.0, w[3], 0.5]);
+        // Beyond the band (relative to the bound's size): untouched.
+        let w = [3.0 - 4.0 * SNAP_BAND, 0.5, 0.0, 0.0, 0.5];
+        assert!(!snap_onto_bounds(&w, &r, &lo, &hi, &mut out));
+        assert_eq!(out, w);
     }
 }
