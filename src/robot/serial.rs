@@ -29,6 +29,10 @@ pub struct SerialArm {
     pub rotor_damping: Vec<f64>,
 }
 
+/// Links whose joint origins [`SerialArm::rigid_body_torque`] keeps on the
+/// stack (longer chains use the heap).
+const ORIGINS_ON_STACK: usize = 8;
+
 /// One link's kinematics during the forward recursion.
 struct LinkState<T> {
     /// Origin (joint) of the link.
@@ -106,8 +110,11 @@ impl SerialArm {
     /// Newton–Euler: the torque of joint i balances the moments of links
     /// i..n about the joint,
     /// `τ_i = Σ_{j≥i} [I_j α_j + (p_c,j − o_i) × m_j a_c,j]`.
-    /// The suffix sums are formed as totals minus prefixes, so that the
-    /// recursion needs no storage for any n.
+    /// With the totals `M, F` of the links' moments (about the world origin)
+    /// and forces, and their sums `M_<i, F_<i` over the links before i,
+    /// `τ_i = (M − o_i × F) − (M_<i − o_i × F_<i)`: the second term and the
+    /// origins `o_i` are known during the one walk along the chain, the
+    /// first only after it.
     pub fn rigid_body_torque<T: Real>(
         &self,
         q: &[T],
@@ -118,18 +125,25 @@ impl SerialArm {
     ) {
         let g = if gravity { self.gravity } else { 0.0 };
         let z = c::<T>(0.0);
-        let (mut m_tot, mut f_tot) = (z, [z, z]);
-        self.forward(q, qd, qdd, g, |_, s| {
-            m_tot += s.moment;
-            f_tot = [f_tot[0] + s.force[0], f_tot[1] + s.force[1]];
-        });
+        let n = self.dof();
+        let mut stack = [[z, z]; ORIGINS_ON_STACK];
+        let mut heap = Vec::new();
+        let origins: &mut [[T; 2]] = if n <= ORIGINS_ON_STACK {
+            &mut stack[..n]
+        } else {
+            heap.resize(n, [z, z]);
+            &mut heap
+        };
         let (mut m_pre, mut f_pre) = (z, [z, z]);
         self.forward(q, qd, qdd, g, |i, s| {
-            let f = [f_tot[0] - f_pre[0], f_tot[1] - f_pre[1]];
-            tau[i] = (m_tot - m_pre) - cross(s.o, f);
+            origins[i] = s.o;
+            tau[i] = m_pre - cross(s.o, f_pre);
             m_pre += s.moment;
             f_pre = [f_pre[0] + s.force[0], f_pre[1] + s.force[1]];
         });
+        for (t, &o) in tau.iter_mut().zip(origins.iter()) {
+            *t = (m_pre - cross(o, f_pre)) - *t;
+        }
     }
 
     /// Joint torque `M q̈ + C q̇ + G + F(q̇)`, with the friction of T5.3,
