@@ -77,7 +77,11 @@ impl ParallelManipulator {
 
     /// The task-space generalized force `F = M p̈ + C ṗ + G` of §1.2.
     pub fn generalized_force<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], out: &mut [T]) {
-        let legs = self.legs(q);
+        self.force_with(&self.legs(q), qd, qdd, out);
+    }
+
+    /// [`Self::generalized_force`] with the legs at `q` already known.
+    fn force_with<T: Real>(&self, legs: &Legs<T>, qd: &[T], qdd: &[T], out: &mut [T]) {
         let [j1, j2] = legs.j;
         let (mp, ms, ml) = (self.platform_mass, self.slider_mass, self.leg_mass);
         let b = ms + ml / 3.0;
@@ -96,9 +100,9 @@ impl ParallelManipulator {
     /// Slider forces `τ = J⁻ᵀ F`:
     /// `τ_1 = (F_x − J_21 F_y)/(J_11 − J_21)`, `τ_2 = (J_11 F_y − F_x)/(J_11 − J_21)`.
     pub fn slider_forces<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], out: &mut [T]) {
-        let mut f = [c::<T>(0.0); 2];
-        self.generalized_force(q, qd, qdd, &mut f);
         let legs = self.legs(q);
+        let mut f = [c::<T>(0.0); 2];
+        self.force_with(&legs, qd, qdd, &mut f);
         let [j1, j2] = legs.j;
         let det = j1 - j2;
         out[0] = (f[0] - j2 * f[1]) / det;
