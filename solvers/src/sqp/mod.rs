@@ -257,16 +257,17 @@ pub fn solve(
         // stops short of a bound by its tolerance over the bound's dual, and
         // more than the landing band where that dual is small): the point
         // with them on their bounds, kept only if it is converged.
+        // A point that cannot be evaluated is simply not taken.
         if !done(&k)
             && k.primal_infeasibility <= tol.primal
             && snap_onto_bounds(&w, &r, lo, hi, &mut wt)
-            && evaluate(nlp, &wt, &mut trial).is_ok()
+            && nlp
+                .lagrangian_gradient(&wt, 1.0, &m.lambda, &m.mu, &mut r)
+                .is_ok()
         {
             m_snap.clone_from(&m);
-            try_eval!(nlp.lagrangian_gradient(&wt, 1.0, &m.lambda, &m.mu, &mut r));
             bound_multipliers(&wt, &r, lo, hi, &mut m_snap);
-            let ks = try_eval!(kkt::evaluate(nlp, &wt, &m_snap));
-            if done(&ks) {
+            if let Some(ks) = kkt::evaluate(nlp, &wt, &m_snap).ok().filter(|ks| done(ks)) {
                 w.copy_from_slice(&wt);
                 std::mem::swap(&mut m, &mut m_snap);
                 k = ks;
