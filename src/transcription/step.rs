@@ -9,9 +9,42 @@ use num_dual::{DualSVec64, HyperDual64};
 use crate::ocp::{Cost, Quadrature};
 use crate::robot::{Real, Robot};
 
-/// Directions per forward-mode pass of [`StepModel::jacobian`].
-pub(crate) const CHUNK: usize = 8;
-pub(crate) type Chunk = DualSVec64<CHUNK>;
+/// The widths (directions per forward-mode pass) that
+/// [`StepModel::jacobian`] can use: a pass costs about one plus its width in
+/// real evaluations, and [`JacobianScratch::new`] takes the width that
+/// costs least for the step's inputs — 8 for the manipulator's 7 inputs (one
+/// pass), 10 for the 3R arm's 10 (one pass instead of two of 8: callgrind,
+/// the ALD on serial3r-line-uniform, 5.40 → 4.48 G instructions in the step
+/// Jacobians; a width of 12 took 5.15 G).
+const NARROW: usize = 8;
+const WIDE: usize = 10;
+
+/// Dual-number scratch of [`StepModel::jacobian`] for the chosen width:
+/// the inputs `z` and the outputs `y` of one step.
+#[derive(Debug, Clone)]
+pub(crate) enum JacobianScratch {
+    Narrow(Vec<DualSVec64<NARROW>>, Vec<DualSVec64<NARROW>>),
+    Wide(Vec<DualSVec64<WIDE>>, Vec<DualSVec64<WIDE>>),
+}
+
+impl JacobianScratch {
+    /// Scratch for `inputs` inputs and `outputs` outputs, at the cheaper
+    /// width (`⌈inputs/width⌉ · (1 + width)`; the narrow one on a tie).
+    pub fn new(inputs: usize, outputs: usize) -> Self {
+        let cost = |width: usize| inputs.div_ceil(width) * (1 + width);
+        if cost(WIDE) < cost(NARROW) {
+            Self::Wide(
+                vec![DualSVec64::from_re(0.0); inputs],
+                vec![DualSVec64::from_re(0.0); outputs],
+            )
+        } else {
+            Self::Narrow(
+                vec![DualSVec64::from_re(0.0); inputs],
+                vec![DualSVec64::from_re(0.0); outputs],
+            )
+        }
+    }
+}
 
 /// The positions of the local outputs `y_k` (physical units).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -149,22 +182,34 @@ impl StepModel<'_> {
 
 impl StepModel<'_> {
     /// The local Jacobian `∂y/∂z` at `z` into `dy` (row-major, one row of
-    /// `z.len()` per output), by forward-mode dual numbers, [`CHUNK`]
-    /// input directions per pass. `zd` and `yd` are scratch of the lengths
-    /// of `z` and of the outputs.
-    pub fn jacobian(&self, z: &[f64], zd: &mut [Chunk], yd: &mut [Chunk], dy: &mut [f64]) {
+    /// `z.len()` per output), by forward-mode dual numbers, as many input
+    /// directions per pass as the scratch's width.
+    pub(crate) fn jacobian(&self, z: &[f64], scratch: &mut JacobianScratch, dy: &mut [f64]) {
+        match scratch {
+            JacobianScratch::Narrow(zd, yd) => self.jacobian_in_passes(z, zd, yd, dy),
+            JacobianScratch::Wide(zd, yd) => self.jacobian_in_passes(z, zd, yd, dy),
+        }
+    }
+
+    fn jacobian_in_passes<const W: usize>(
+        &self,
+        z: &[f64],
+        zd: &mut [DualSVec64<W>],
+        yd: &mut [DualSVec64<W>],
+        dy: &mut [f64],
+    ) {
         let ni = z.len();
-        for c0 in (0..ni).step_by(CHUNK) {
+        for c0 in (0..ni).step_by(W) {
             for (i, d) in zd.iter_mut().enumerate() {
-                let re = Chunk::from_re(z[i]);
-                *d = if (c0..c0 + CHUNK).contains(&i) {
+                let re = DualSVec64::<W>::from_re(z[i]);
+                *d = if (c0..c0 + W).contains(&i) {
                     re.derivative(i - c0)
                 } else {
                     re
                 };
             }
             self.eval(zd, yd);
-            let width = CHUNK.min(ni - c0);
+            let width = W.min(ni - c0);
             for (o, yo) in yd.iter().enumerate() {
                 let row = &mut dy[o * ni + c0..o * ni + c0 + width];
                 match &yo.eps.0 {

@@ -28,7 +28,7 @@ mod layout;
 pub use layout::MsLayout;
 
 use super::rows::{self, Family, Row, Rows, Source};
-use super::step::{Chunk, Outputs, StepModel};
+use super::step::{JacobianScratch, Outputs, StepModel};
 use super::{
     control_bounds, control_columns, shared, BoundRole, SharedMultipliers, Transcription,
     TranscriptionError, MAX_JACOBIAN_NNZ,
@@ -47,8 +47,7 @@ struct Workspace {
     /// Local derivatives `∂y_k/∂z_k`, `N × m × (3n+1)`.
     dy: Vec<f64>,
     z: Vec<f64>,
-    zd: Vec<Chunk>,
-    yd: Vec<Chunk>,
+    jd: JacobianScratch,
     omega: Vec<f64>,
     gz: Vec<f64>,
 }
@@ -188,8 +187,7 @@ impl MultipleShooting {
             y: vec![0.0; steps * m],
             dy: vec![0.0; steps * m * ni],
             z: vec![0.0; ni],
-            zd: vec![Chunk::from_re(0.0); ni],
-            yd: vec![Chunk::from_re(0.0); m],
+            jd: JacobianScratch::new(ni, m),
             omega: vec![0.0; m],
             gz: vec![0.0; ni],
         };
@@ -293,7 +291,7 @@ impl MultipleShooting {
         for k in 0..self.layout.steps {
             self.fill_z(&mut ws.z, w, k);
             let dyk = &mut ws.dy[k * m * ni..(k + 1) * m * ni];
-            model.jacobian(&ws.z, &mut ws.zd, &mut ws.yd, dyk);
+            model.jacobian(&ws.z, &mut ws.jd, dyk);
         }
         check_finite(Quantity::Jacobian, &ws.dy)?;
         ws.have_derivatives = true;

@@ -20,7 +20,7 @@ mod hessian;
 
 use super::layout::Layout;
 use super::rows::{self, Rows, Source};
-use super::step::{Chunk, Outputs, StepModel};
+use super::step::{JacobianScratch, Outputs, StepModel};
 use super::{
     control_bounds, control_columns, shared, BoundRole, SharedMultipliers, Transcription,
     TranscriptionError,
@@ -46,8 +46,7 @@ pub(super) struct Workspace {
     /// Local derivatives `∂y_k/∂z_k`, `N × m × (3n+1)`, row-major per step.
     pub(super) dy: Vec<f64>,
     pub(super) z: Vec<f64>,
-    pub(super) zd: Vec<Chunk>,
-    pub(super) yd: Vec<Chunk>,
+    pub(super) jd: JacobianScratch,
     /// Sensitivities `S_k = ∂x_k/∂w`, `2n × n_vars`.
     pub(super) s: Vec<f64>,
     pub(super) s_next: Vec<f64>,
@@ -160,8 +159,7 @@ impl SingleShooting {
             y: vec![0.0; steps * m],
             dy: vec![0.0; steps * m * ni],
             z: vec![0.0; ni],
-            zd: vec![Chunk::from_re(0.0); ni],
-            yd: vec![Chunk::from_re(0.0); m],
+            jd: JacobianScratch::new(ni, m),
             s: vec![0.0; 2 * n * nv],
             s_next: vec![0.0; 2 * n * nv],
             adj: vec![0.0; 2 * n],
@@ -262,7 +260,7 @@ impl SingleShooting {
         for k in 0..self.layout.steps {
             self.fill_z(&mut ws.z, &ws.x, w, k);
             let dyk = &mut ws.dy[k * m * ni..(k + 1) * m * ni];
-            model.jacobian(&ws.z, &mut ws.zd, &mut ws.yd, dyk);
+            model.jacobian(&ws.z, &mut ws.jd, dyk);
         }
         check_finite(Quantity::Jacobian, &ws.dy)?;
         ws.have_derivatives = true;
