@@ -32,6 +32,24 @@ struct Legs<T> {
     j: [T; 2],
 }
 
+impl<T: Real> Legs<T> {
+    /// The type-1 margin `s_1 s_2`.
+    fn margin(&self) -> T {
+        self.s[0] * self.s[1]
+    }
+
+    /// `det J = J_11 − J_21`.
+    fn det(&self) -> T {
+        self.j[0] - self.j[1]
+    }
+
+    /// Slider rates `ẏ = J ṗ`.
+    fn rates(&self, qd: &[T], out: &mut [T]) {
+        out[0] = self.j[0] * qd[0] + qd[1];
+        out[1] = self.j[1] * qd[0] + qd[1];
+    }
+}
+
 impl ParallelManipulator {
     fn legs<T: Real>(&self, q: &[T]) -> Legs<T> {
         let (r, big_r, l2) = (
@@ -58,21 +76,17 @@ impl ParallelManipulator {
 
     /// `det J = J_11 − J_21` of the manipulator Jacobian `J = [[J_11, 1], [J_21, 1]]`.
     pub fn jacobian_determinant<T: Real>(&self, q: &[T]) -> T {
-        let legs = self.legs(q);
-        legs.j[0] - legs.j[1]
+        self.legs(q).det()
     }
 
     /// The type-1 margin `(y − y_1)(y − y_2) = s_1 s_2` (T4.73).
     pub fn leg_margin<T: Real>(&self, q: &[T]) -> T {
-        let legs = self.legs(q);
-        legs.s[0] * legs.s[1]
+        self.legs(q).margin()
     }
 
     /// Slider rates `ẏ = J ṗ`.
     pub fn slider_rates<T: Real>(&self, q: &[T], qd: &[T], out: &mut [T]) {
-        let legs = self.legs(q);
-        out[0] = legs.j[0] * qd[0] + qd[1];
-        out[1] = legs.j[1] * qd[0] + qd[1];
+        self.legs(q).rates(qd, out);
     }
 
     /// The task-space generalized force `F = M p̈ + C ṗ + G` of §1.2.
@@ -100,13 +114,34 @@ impl ParallelManipulator {
     /// Slider forces `τ = J⁻ᵀ F`:
     /// `τ_1 = (F_x − J_21 F_y)/(J_11 − J_21)`, `τ_2 = (J_11 F_y − F_x)/(J_11 − J_21)`.
     pub fn slider_forces<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], out: &mut [T]) {
-        let legs = self.legs(q);
+        self.forces_with(&self.legs(q), qd, qdd, out);
+    }
+
+    /// [`Self::slider_forces`] with the legs at `q` already known.
+    fn forces_with<T: Real>(&self, legs: &Legs<T>, qd: &[T], qdd: &[T], out: &mut [T]) {
         let mut f = [c::<T>(0.0); 2];
-        self.force_with(&legs, qd, qdd, &mut f);
+        self.force_with(legs, qd, qdd, &mut f);
         let [j1, j2] = legs.j;
-        let det = j1 - j2;
+        let det = legs.det();
         out[0] = (f[0] - j2 * f[1]) / det;
         out[1] = (j1 * f[1] - f[0]) / det;
+    }
+
+    /// What a step needs at its end state, from one computation of the legs:
+    /// the slider forces (into `forces`), the slider rates (into `rates`),
+    /// and the leg margin and `det J`, returned.
+    pub fn end_of_step<T: Real>(
+        &self,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        forces: &mut [T],
+        rates: &mut [T],
+    ) -> (T, T) {
+        let legs = self.legs(q);
+        self.forces_with(&legs, qd, qdd, forces);
+        legs.rates(qd, rates);
+        (legs.margin(), legs.det())
     }
 
     /// `V = g [m_p y + m_s (y_1 + y_2) + (m_l/2)((y + y_1) + (y + y_2))]`.

@@ -152,23 +152,24 @@ impl StepModel<'_> {
         let (q1, qd1) = x1.split_at(n);
         // Efforts at both ends of the step, with the step's acceleration (T4.52).
         self.robot.inverse_dynamics(q0, qd0, v, &mut head[1..1 + n]);
-        self.robot
-            .inverse_dynamics(q1, qd1, v, &mut head[1 + n..1 + 2 * n]);
-        self.robot.actuator_rates(q1, qd1, &mut tail[..n]);
-        let p = self.robot.end_effector(q1);
-        tail[n] = p[0];
-        tail[n + 1] = p[1];
+        let tau1 = &mut head[1 + n..1 + 2 * n];
         match self.robot {
+            // The manipulator's end-state outputs share its legs.
             Robot::Parallel(pkm) => {
-                tail[n + 2] = pkm.leg_margin(q1);
-                let d = pkm.jacobian_determinant(q1);
+                let (margin, d) = pkm.end_of_step(q1, qd1, v, tau1, &mut tail[..n]);
+                tail[n + 2] = margin;
                 tail[n + 3] = d * d;
             }
             Robot::Serial(_) => {
+                self.robot.inverse_dynamics(q1, qd1, v, tau1);
+                self.robot.actuator_rates(q1, qd1, &mut tail[..n]);
                 tail[n + 2] = T::from(0.0);
                 tail[n + 3] = T::from(0.0);
             }
         }
+        let p = self.robot.end_effector(q1);
+        tail[n] = p[0];
+        tail[n + 1] = p[1];
         let l0 = self.stage_cost(q0, qd0, &head[1..1 + n]);
         head[Outputs::COST] = match self.quadrature {
             Quadrature::Trapezoid => {
