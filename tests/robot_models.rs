@@ -79,6 +79,23 @@ fn arm5() -> SerialArm {
     }
 }
 
+/// A 10-link arm: more links than the inverse dynamics keeps on the stack
+/// (8), so that its other path is checked too.
+fn arm10() -> SerialArm {
+    SerialArm {
+        lengths: vec![0.6, 0.55, 0.5, 0.45, 0.4, 0.35, 0.3, 0.25, 0.2, 0.15],
+        masses: vec![6.0, 5.5, 5.0, 4.5, 4.0, 3.5, 3.0, 2.5, 2.0, 1.5],
+        inertias: vec![0.3, 0.25, 0.2, 0.15, 0.12, 0.1, 0.08, 0.06, 0.04, 0.02],
+        viscous_friction: vec![0.5; 10],
+        coulomb_friction: vec![0.2; 10],
+        coulomb_smoothing: 0.01,
+        gravity: 9.81,
+        gear_ratio: vec![1.0; 10],
+        rotor_inertia: vec![0.0; 10],
+        rotor_damping: vec![0.0; 10],
+    }
+}
+
 fn gf(robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; robot.dof()];
     robot.generalized_force(q, qd, qdd, false, &mut out);
@@ -250,6 +267,7 @@ fn robots() -> Vec<(&'static str, Robot)> {
         ("arm3", Robot::Serial(arm(&s["params"], 9.81))),
         ("arm2", Robot::Serial(arm2)),
         ("arm5", Robot::Serial(arm5())),
+        ("arm10", Robot::Serial(arm10())),
         ("pkm", Robot::Parallel(pkm(9.81))),
     ]
 }
