@@ -63,37 +63,41 @@ fn pkm(gravity: f64) -> ParallelManipulator {
     }
 }
 
-/// A 5-link arm with unequal links, to check that nothing assumes n = 3.
-fn arm5() -> SerialArm {
+/// A direct-drive arm with the given links and the same friction at every
+/// joint.
+fn planar_arm(lengths: Vec<f64>, masses: Vec<f64>, inertias: Vec<f64>) -> SerialArm {
+    let n = lengths.len();
     SerialArm {
-        lengths: vec![0.9, 0.7, 0.5, 0.4, 0.3],
-        masses: vec![9.0, 7.0, 5.0, 3.0, 1.5],
-        inertias: vec![0.8, 0.5, 0.2, 0.1, 0.05],
-        viscous_friction: vec![0.5; 5],
-        coulomb_friction: vec![0.2; 5],
+        lengths,
+        masses,
+        inertias,
+        viscous_friction: vec![0.5; n],
+        coulomb_friction: vec![0.2; n],
         coulomb_smoothing: 0.01,
         gravity: 9.81,
-        gear_ratio: vec![1.0; 5],
-        rotor_inertia: vec![0.0; 5],
-        rotor_damping: vec![0.0; 5],
+        gear_ratio: vec![1.0; n],
+        rotor_inertia: vec![0.0; n],
+        rotor_damping: vec![0.0; n],
     }
+}
+
+/// A 5-link arm with unequal links, to check that nothing assumes n = 3.
+fn arm5() -> SerialArm {
+    planar_arm(
+        vec![0.9, 0.7, 0.5, 0.4, 0.3],
+        vec![9.0, 7.0, 5.0, 3.0, 1.5],
+        vec![0.8, 0.5, 0.2, 0.1, 0.05],
+    )
 }
 
 /// A 10-link arm: more links than the inverse dynamics keeps on the stack
 /// (8), so that its other path is checked too.
 fn arm10() -> SerialArm {
-    SerialArm {
-        lengths: vec![0.6, 0.55, 0.5, 0.45, 0.4, 0.35, 0.3, 0.25, 0.2, 0.15],
-        masses: vec![6.0, 5.5, 5.0, 4.5, 4.0, 3.5, 3.0, 2.5, 2.0, 1.5],
-        inertias: vec![0.3, 0.25, 0.2, 0.15, 0.12, 0.1, 0.08, 0.06, 0.04, 0.02],
-        viscous_friction: vec![0.5; 10],
-        coulomb_friction: vec![0.2; 10],
-        coulomb_smoothing: 0.01,
-        gravity: 9.81,
-        gear_ratio: vec![1.0; 10],
-        rotor_inertia: vec![0.0; 10],
-        rotor_damping: vec![0.0; 10],
-    }
+    planar_arm(
+        vec![0.6, 0.55, 0.5, 0.45, 0.4, 0.35, 0.3, 0.25, 0.2, 0.15],
+        vec![6.0, 5.5, 5.0, 4.5, 4.0, 3.5, 3.0, 2.5, 2.0, 1.5],
+        vec![0.3, 0.25, 0.2, 0.15, 0.12, 0.1, 0.08, 0.06, 0.04, 0.02],
+    )
 }
 
 fn gf(robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
