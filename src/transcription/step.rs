@@ -31,17 +31,14 @@ impl JacobianScratch {
     /// Scratch for `inputs` inputs and `outputs` outputs, at the cheaper
     /// width (`⌈inputs/width⌉ · (1 + width)`; the narrow one on a tie).
     pub fn new(inputs: usize, outputs: usize) -> Self {
+        fn zeros<const W: usize>(len: usize) -> Vec<DualSVec64<W>> {
+            vec![DualSVec64::from_re(0.0); len]
+        }
         let cost = |width: usize| inputs.div_ceil(width) * (1 + width);
         if cost(WIDE) < cost(NARROW) {
-            Self::Wide(
-                vec![DualSVec64::from_re(0.0); inputs],
-                vec![DualSVec64::from_re(0.0); outputs],
-            )
+            Self::Wide(zeros(inputs), zeros(outputs))
         } else {
-            Self::Narrow(
-                vec![DualSVec64::from_re(0.0); inputs],
-                vec![DualSVec64::from_re(0.0); outputs],
-            )
+            Self::Narrow(zeros(inputs), zeros(outputs))
         }
     }
 }
