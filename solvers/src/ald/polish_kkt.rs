@@ -1,37 +1,62 @@
-//! The polish's KKT matrix: assembled once per Newton step from its
-//! entries (duplicates summed in the order given), then factorized for each
-//! damping `δ` added to its first `nf` diagonal entries — by a dense LU for
-//! a dense problem (single shooting, where a sparse LU's ordering and
-//! bookkeeping cost more than they save), by faer's sparse LU otherwise,
-//! whose symbolic analysis (the fill-reducing ordering and the elimination
-//! structure) is kept while the matrix's pattern does not change: across
-//! the damping values of one step and across steps with the same working
-//! set and free variables.
+//! The polish's KKT matrix,
+//!
+//! ```text
+//!     K = [ H + δI   Aᵀ  ]   (H on the nf free variables, A the working
+//!         [ A       −εI  ]    set's rows, ε tiny)
+//! ```
+//!
+//! assembled once per Newton step from its entries (duplicates summed in
+//! the order given), then solved for each damping `δ`.
+//!
+//! * Dense problems (single shooting): a dense LU of `K`.
+//! * Sparse problems (multiple shooting): `K` is never factorized as a
+//!   whole. A sparse LU of it pivots across the tiny `−εI` block and fills
+//!   in (on the manipulator at N = 300: 4 ms with the equalities alone,
+//!   0.2–0.3 s once a hundred inequality rows join). Instead the
+//!   multiplier block of the regularized matrix `K_r` (`−ε_r I` in place of
+//!   `−εI`, `ε_r = 1e-8 · max|H_ii|`) is eliminated, which leaves the
+//!   condensed matrix `S = H + δI + AᵀA/ε_r` on the free variables alone —
+//!   positive definite exactly when `H + δI` is positive definite on the null
+//!   space of `A`
+//!   (for small `ε_r`), the case a Newton step should be taken in — and a
+//!   sparse Cholesky of `S` (its pattern, the Hessian's and the rows'
+//!   Gram products, analysed once while the working set holds) solves
+//!   `K_r`. Iterative refinement against `K` itself then removes the
+//!   regularization's error: `x ← x + K_r⁻¹ (b − K x)`.
 
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
-use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 
 use crate::dense::{lu_in_place, lu_solve};
 use crate::sparse::compress;
+use crate::symmetric::Symmetric;
+
+/// The multiplier block's regularization relative to the largest `|H_ii|`.
+const CONDENSED_REGULARIZATION: f64 = 1e-8;
+/// Iterative-refinement passes at most; a pass that does not halve the
+/// residual ends the refinement.
+const REFINEMENT_PASSES: usize = 20;
+/// The largest residual `‖b − K x‖∞ / ‖b‖∞` a sparse solve returns.
+const REFINED_RESIDUAL: f64 = 1e-8;
 
 /// One step's KKT matrix.
 pub enum KktMatrix {
     /// `dim × dim`, row-major.
     Dense { a: Vec<f64>, dim: usize },
-    /// Compressed columns; `diag[k]` is the position of entry `(k, k)`.
+    /// Compressed columns (both triangles); `diag[k]` is the position of
+    /// entry `(k, k)`.
     Sparse {
         mat: SparseColMat<usize, f64>,
         diag: Vec<usize>,
     },
 }
 
-/// The symbolic LU of the last sparse pattern factorized.
+/// The condensed matrix's pattern and symbolic Cholesky for the last KKT
+/// pattern solved.
 #[derive(Default)]
 pub struct SymbolicCache {
-    /// Column pointers and row indices of that pattern.
-    pattern: Option<(Vec<usize>, Vec<usize>)>,
-    lu: Option<SymbolicLu<usize>>,
+    /// The KKT pattern (column pointers, row indices) and `nf` it was made for.
+    key: Option<(Vec<usize>, Vec<usize>, usize)>,
+    condensed: Option<Symmetric>,
     /// How many symbolic analyses were computed.
     pub analyses: usize,
 }
@@ -65,7 +90,9 @@ impl KktMatrix {
     }
 
     /// Solves with `delta` added to the first `nf` diagonal entries; `None`
-    /// if the factorization fails or the solution is not finite.
+    /// if the factorization fails (for a sparse matrix: `H + δI` is not
+    /// positive definite on the null space of `A`), the refinement does
+    /// not converge, or the solution is not finite.
     pub fn solve(
         &self,
         nf: usize,
@@ -89,39 +116,151 @@ impl KktMatrix {
                 lu_solve(&a, dim, &piv, &mut x, &mut tmp);
                 x
             }
-            Self::Sparse { mat, diag } => {
-                let mut values = mat.val().to_vec();
-                for &p in &diag[..nf] {
-                    values[p] += delta;
-                }
-                let shifted = SparseColMatRef::new(mat.symbolic(), &values);
-                let symbolic = cache.symbolic_for(mat.symbolic())?;
-                let lu = Lu::try_new_with_symbolic(symbolic, shifted).ok()?;
-                let mut x = faer::Mat::<f64>::from_fn(rhs.len(), 1, |i, _| rhs[i]);
-                lu.solve_in_place(x.as_mut());
-                (0..rhs.len()).map(|i| x[(i, 0)]).collect()
-            }
+            Self::Sparse { mat, diag } => solve_condensed(mat, diag, nf, delta, rhs, cache)?,
         };
         x.iter().all(|v| v.is_finite()).then_some(x)
     }
 }
 
+/// The sparse path of [`KktMatrix::solve`]: `K_r` solved through the
+/// Cholesky of `S`, refined against `K`.
+fn solve_condensed(
+    mat: &SparseColMat<usize, f64>,
+    diag: &[usize],
+    nf: usize,
+    delta: f64,
+    rhs: &[f64],
+    cache: &mut SymbolicCache,
+) -> Option<Vec<f64>> {
+    let dim = mat.nrows();
+    let (ptr, rows, vals) = (
+        mat.symbolic().col_ptr(),
+        mat.symbolic().row_idx(),
+        mat.val(),
+    );
+    let h_max = diag[..nf]
+        .iter()
+        .fold(1e-300f64, |m, &p| m.max(vals[p].abs()));
+    let eps = CONDENSED_REGULARIZATION * h_max;
+    // A's rows over the free variables (columns < nf, rows ≥ nf).
+    let mut a_rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); dim - nf];
+    for c in 0..nf {
+        for p in ptr[c]..ptr[c + 1] {
+            if rows[p] >= nf {
+                a_rows[rows[p] - nf].push((c, vals[p]));
+            }
+        }
+    }
+    let s = cache.condensed_for(mat, nf, &a_rows)?;
+    s.fill_zero();
+    for c in 0..nf {
+        for p in ptr[c]..ptr[c + 1] {
+            if rows[p] < nf && rows[p] >= c {
+                s.add(rows[p], c, vals[p]).ok()?;
+            }
+        }
+    }
+    for row in &a_rows {
+        for &(i, vi) in row {
+            for &(j, vj) in row {
+                if i >= j {
+                    s.add(i, j, vi * vj / eps).ok()?;
+                }
+            }
+        }
+    }
+    s.shift(delta);
+    if !s.factor() {
+        return None;
+    }
+    // K_r z = r: z₁ = S⁻¹ (r₁ + Aᵀ r₂ / ε_r), z₂ = (A z₁ − r₂) / ε_r.
+    let solve_reg = |r: &[f64], z: &mut [f64]| -> Option<()> {
+        let mut t = r[..nf].to_vec();
+        for (k, row) in a_rows.iter().enumerate() {
+            for &(c, v) in row {
+                t[c] += v * r[nf + k] / eps;
+            }
+        }
+        if !s.solve(&mut t) {
+            return None;
+        }
+        z[..nf].copy_from_slice(&t);
+        for (k, row) in a_rows.iter().enumerate() {
+            let az: f64 = row.iter().map(|&(c, v)| v * t[c]).sum();
+            z[nf + k] = (az - r[nf + k]) / eps;
+        }
+        Some(())
+    };
+    // b − K x, with δ on the first nf diagonal entries.
+    let residual = |x: &[f64], out: &mut [f64]| {
+        out.copy_from_slice(rhs);
+        for c in 0..dim {
+            for p in ptr[c]..ptr[c + 1] {
+                out[rows[p]] -= vals[p] * x[c];
+            }
+        }
+        for k in 0..nf {
+            out[k] -= delta * x[k];
+        }
+    };
+    let norm = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let mut x = vec![0.0; dim];
+    let (mut r, mut z) = (rhs.to_vec(), vec![0.0; dim]);
+    let target = 1e-14 * norm(rhs).max(1e-300);
+    let mut last = f64::INFINITY;
+    for _ in 0..REFINEMENT_PASSES {
+        let rn = norm(&r);
+        if rn <= target || !(rn < 0.5 * last) {
+            break;
+        }
+        last = rn;
+        solve_reg(&r, &mut z)?;
+        for (xi, zi) in x.iter_mut().zip(&z) {
+            *xi += zi;
+        }
+        residual(&x, &mut r);
+    }
+    (norm(&r) <= REFINED_RESIDUAL * norm(rhs).max(1e-300)).then_some(x)
+}
+
 impl SymbolicCache {
-    /// The symbolic LU of `pattern`: the cached one if the pattern is the
+    /// The condensed matrix for the KKT pattern of `mat` with `nf` free
+    /// variables and the rows `a_rows`: the cached one if the pattern is the
     /// last one analyzed, else a new analysis.
-    fn symbolic_for(
+    fn condensed_for(
         &mut self,
-        pattern: SymbolicSparseColMatRef<'_, usize>,
-    ) -> Option<SymbolicLu<usize>> {
-        let same = self.pattern.as_ref().is_some_and(|(ptr, rows)| {
-            ptr.as_slice() == pattern.col_ptr() && rows.as_slice() == pattern.row_idx()
-        });
-        if !same || self.lu.is_none() {
-            self.lu = Some(SymbolicLu::try_new(pattern).ok()?);
-            self.pattern = Some((pattern.col_ptr().to_vec(), pattern.row_idx().to_vec()));
+        mat: &SparseColMat<usize, f64>,
+        nf: usize,
+        a_rows: &[Vec<(usize, f64)>],
+    ) -> Option<&mut Symmetric> {
+        let (ptr, rows) = (mat.symbolic().col_ptr(), mat.symbolic().row_idx());
+        let same = self
+            .key
+            .as_ref()
+            .is_some_and(|(p, r, n)| *n == nf && p.as_slice() == ptr && r.as_slice() == rows);
+        if !same || self.condensed.is_none() {
+            let mut entries: Vec<(usize, usize)> = Vec::new();
+            for c in 0..nf {
+                for p in ptr[c]..ptr[c + 1] {
+                    if rows[p] < nf {
+                        entries.push((rows[p], c));
+                    }
+                }
+            }
+            for row in a_rows {
+                for &(i, _) in row {
+                    for &(j, _) in row {
+                        if i > j {
+                            entries.push((i, j));
+                        }
+                    }
+                }
+            }
+            self.condensed = Some(Symmetric::sparse(nf, entries).ok()?);
+            self.key = Some((ptr.to_vec(), rows.to_vec(), nf));
             self.analyses += 1;
         }
-        self.lu.clone()
+        self.condensed.as_mut()
     }
 }
 
@@ -179,5 +318,57 @@ mod tests {
         let xw = wider.solve(2, 0.0, &rhs, &mut cache).unwrap();
         assert!((xw[0] - 3.0).abs() < 1e-12);
         assert_eq!(cache.analyses, 2, "a new pattern, a new analysis");
+    }
+
+    /// `H = diag(−1, 2)` is indefinite, but positive definite on the null
+    /// space of `A = [1 0]`: the sparse (condensed) solve agrees with the
+    /// dense LU to 1e-12. With `H = diag(2, −1)` it is not: the KKT matrix
+    /// is still nonsingular (the LU solves it, a step towards a saddle) but
+    /// the sparse solve refuses it, which sends the polish to a larger
+    /// damping.
+    #[test]
+    fn the_condensed_solve_takes_kkt_systems_whose_hessian_is_positive_on_the_null_space_only() {
+        let kkt = |h0: f64, h1: f64| {
+            vec![
+                (0, 0, h0),
+                (1, 1, h1),
+                (0, 2, 1.0),
+                (2, 0, 1.0),
+                (2, 2, -1e-12),
+            ]
+        };
+        let rhs = [0.5, -1.0, 0.25];
+        let mut cache = SymbolicCache::default();
+        let e = kkt(-1.0, 2.0);
+        let xd = KktMatrix::assemble(&e, 3, false)
+            .unwrap()
+            .solve(2, 0.0, &rhs, &mut cache)
+            .unwrap();
+        let xs = KktMatrix::assemble(&e, 3, true)
+            .unwrap()
+            .solve(2, 0.0, &rhs, &mut cache)
+            .unwrap();
+        for k in 0..3 {
+            assert!((xd[k] - xs[k]).abs() < 1e-12, "{xd:?} vs {xs:?}");
+        }
+        // x0 = 0.25 (to 1e-12), x1 = −1/2, y = 0.5 + 0.25.
+        assert!(
+            (xs[1] + 0.5).abs() < 1e-12 && (xs[2] - 0.75).abs() < 1e-9,
+            "{xs:?}"
+        );
+        let e = kkt(2.0, -1.0);
+        assert!(KktMatrix::assemble(&e, 3, false)
+            .unwrap()
+            .solve(2, 0.0, &rhs, &mut cache)
+            .is_some());
+        assert!(KktMatrix::assemble(&e, 3, true)
+            .unwrap()
+            .solve(2, 0.0, &rhs, &mut cache)
+            .is_none());
+        // Damped enough (δ > 1), it is positive definite again.
+        assert!(KktMatrix::assemble(&e, 3, true)
+            .unwrap()
+            .solve(2, 1.5, &rhs, &mut cache)
+            .is_some());
     }
 }
