@@ -42,6 +42,61 @@ pub struct Symmetric {
     factor: Factor,
 }
 
+/// Where the products `a_j a_k` of [`Symmetric::add_gram`] land, for one
+/// row pattern and one matrix storage: found once (the binary searches of
+/// a sparse pattern's positions were a tenth of the ALD's Newton steps),
+/// then used at every assembly. Row by row, the products come in the order
+/// of the pattern's entries, as the sums were formed before.
+#[derive(Debug, Clone)]
+pub struct GramPlan {
+    /// Row `r`'s products are `products[row_start[r]..row_start[r + 1]]`.
+    row_start: Vec<usize>,
+    products: Vec<Product>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Product {
+    /// The two entries of the row (indices into the values).
+    a: usize,
+    b: usize,
+    /// Where `a_j a_k` lands (`j ≥ k`), and, in a dense matrix, its mirror.
+    at: usize,
+    mirror: Option<usize>,
+}
+
+impl GramPlan {
+    /// The plan of the rows of `pattern` in the storage of `m`; an error if
+    /// a product falls outside a sparse pattern.
+    pub fn new(m: &Symmetric, pattern: &SparsityPattern) -> Result<Self, String> {
+        let mut rows: Vec<Vec<(usize, usize)>> = vec![Vec::new(); pattern.n_rows];
+        for (e, (&r, &c)) in pattern.rows.iter().zip(&pattern.cols).enumerate() {
+            rows[r].push((c, e));
+        }
+        let dense = !m.is_sparse();
+        let mut row_start = Vec::with_capacity(rows.len() + 1);
+        let mut products = Vec::new();
+        row_start.push(0);
+        for row in &rows {
+            for &(j, a) in row {
+                for &(k, b) in row {
+                    if j >= k {
+                        let at = m.position(j, k).ok_or_else(|| {
+                            format!("entry ({j}, {k}) is outside the sparse pattern")
+                        })?;
+                        let mirror = (dense && j != k).then(|| k * m.n + j);
+                        products.push(Product { a, b, at, mirror });
+                    }
+                }
+            }
+            row_start.push(products.len());
+        }
+        Ok(Self {
+            row_start,
+            products,
+        })
+    }
+}
+
 #[derive(Clone)]
 enum Factor {
     None,
@@ -193,34 +248,27 @@ impl Symmetric {
         Ok(())
     }
 
-    /// Adds `weight · aᵀa` for every row `a` of (`pattern`, `values`) that
-    /// passes `keep`; `scratch` holds the gathered rows between calls.
+    /// Adds `weight · aᵀa` for every row `a` of the plan's pattern (with
+    /// the entries `values`) that passes `keep`.
     pub fn add_gram(
         &mut self,
-        pattern: &SparsityPattern,
+        plan: &GramPlan,
         values: &[f64],
         keep: impl Fn(usize) -> bool,
         weight: f64,
-        scratch: &mut Vec<Vec<(usize, f64)>>,
-    ) -> Result<(), String> {
-        scratch.iter_mut().for_each(Vec::clear);
-        scratch.resize(pattern.n_rows, Vec::new());
-        for ((&r, &c), &v) in pattern.rows.iter().zip(&pattern.cols).zip(values) {
-            if keep(r) {
-                scratch[r].push((c, v));
+    ) {
+        for r in 0..plan.row_start.len() - 1 {
+            if !keep(r) {
+                continue;
             }
-        }
-        for row in scratch.iter() {
-            for &(a, va) in row {
-                for &(b, vb) in row {
-                    // `add` mirrors an off-diagonal entry itself.
-                    if a >= b {
-                        self.add(a, b, weight * va * vb)?;
-                    }
+            for p in &plan.products[plan.row_start[r]..plan.row_start[r + 1]] {
+                let v = weight * values[p.a] * values[p.b];
+                self.values[p.at] += v;
+                if let Some(mirror) = p.mirror {
+                    self.values[mirror] += v;
                 }
             }
         }
-        Ok(())
     }
 
     /// `(i, i)`.
@@ -427,11 +475,10 @@ mod tests {
         let mut jac = SparsityPattern::new(1, n);
         jac.push(0, 1);
         jac.push(0, 2);
-        let mut scratch = Vec::new();
-        d.add_gram(&jac, &[2.0, 3.0], |_| true, 0.5, &mut scratch)
-            .unwrap();
-        s.add_gram(&jac, &[2.0, 3.0], |_| true, 0.5, &mut scratch)
-            .unwrap();
+        let plan_d = GramPlan::new(&d, &jac).unwrap();
+        let plan_s = GramPlan::new(&s, &jac).unwrap();
+        d.add_gram(&plan_d, &[2.0, 3.0], |_| true, 0.5);
+        s.add_gram(&plan_s, &[2.0, 3.0], |_| true, 0.5);
         let x = [1.0, -2.0, 0.5, 3.0, -1.0];
         let (mut yd, mut ys) = (vec![0.0; n], vec![0.0; n]);
         d.mul(&x, &mut yd);
@@ -449,6 +496,47 @@ mod tests {
         s.values[s.diag[2]] = -10.0;
         assert!(!s.factor());
         assert!(!s.solve(&mut bs));
+    }
+
+    /// A plan's products are `weight · Σ aᵀa` over the kept rows, on
+    /// both storages; a sparse pattern without room for a product refuses
+    /// the plan.
+    #[test]
+    fn gram_plans_add_the_products_of_the_kept_rows() {
+        let n = 4;
+        // Rows: a₀ = (1, −2, 0, 3) at columns 0, 1, 3 (given out of order),
+        // a₁ = (0, 0, 5, 0), a₂ = (0, 4, 0, 0) (not kept).
+        let mut jac = SparsityPattern::new(3, n);
+        let mut vals = Vec::new();
+        for (r, c, v) in [
+            (0, 3, 3.0),
+            (1, 2, 5.0),
+            (0, 0, 1.0),
+            (2, 1, 4.0),
+            (0, 1, -2.0),
+        ] {
+            jac.push(r, c);
+            vals.push(v);
+        }
+        let rows = [[1.0, -2.0, 0.0, 3.0], [0.0, 0.0, 5.0, 0.0]];
+        let weight = 0.5;
+        let sparse_entries = [(1, 0), (3, 0), (3, 1)];
+        for mut m in [
+            Symmetric::dense(n),
+            Symmetric::sparse(n, sparse_entries).unwrap(),
+        ] {
+            let plan = GramPlan::new(&m, &jac).unwrap();
+            m.add_gram(&plan, &vals, |r| r != 2, weight);
+            for i in 0..n {
+                for j in 0..n {
+                    let want: f64 = rows.iter().map(|a| weight * a[i] * a[j]).sum();
+                    let got = m.position(i, j).map_or(0.0, |p| m.values[p]);
+                    assert!((got - want).abs() < 1e-15, "({i}, {j}): {got} vs {want}");
+                }
+            }
+        }
+        let narrow = Symmetric::sparse(n, [(1, 0)]).unwrap();
+        assert!(GramPlan::new(&narrow, &jac).is_err(), "(3, 0) has no place");
     }
 
     #[test]

@@ -14,14 +14,13 @@
 
 use super::merit::{Merit, Point};
 use crate::error::EvalError;
-use crate::nlp::{JacobianStructure, Nlp};
+use crate::nlp::Nlp;
 use crate::sparse::SparsityPattern;
-use crate::symmetric::Symmetric;
+use crate::symmetric::{GramPlan, Symmetric};
 
 /// Workspace of the Newton direction, allocated once per solve.
 pub struct Newton {
     hs: SparsityPattern,
-    js: JacobianStructure,
     hv: Vec<f64>,
     jc: Vec<f64>,
     jg: Vec<f64>,
@@ -29,7 +28,9 @@ pub struct Newton {
     h: Symmetric,
     /// `∇²Φ + δI` on the free variables, factorized.
     l: Symmetric,
-    rows: Vec<Vec<(usize, f64)>>,
+    /// Where the rows' Gram products land in `h`.
+    eq_plan: GramPlan,
+    ineq_plan: GramPlan,
     active: Vec<bool>,
     rhs: Vec<f64>,
     /// Whether the last direction needed a shift (`∇²Φ` was not positive
@@ -45,15 +46,17 @@ impl Newton {
         let js = nlp.jacobian_structure();
         let n = nlp.dims().n_vars;
         let h = Symmetric::for_problem(n, &hs, &js).ok()?;
+        let eq_plan = GramPlan::new(&h, &js.eq).ok()?;
+        let ineq_plan = GramPlan::new(&h, &js.ineq).ok()?;
         Some(Self {
             hv: vec![0.0; hs.nnz()],
             jc: vec![0.0; js.eq.nnz()],
             jg: vec![0.0; js.ineq.nnz()],
             hs,
-            js,
             l: h.clone(),
             h,
-            rows: Vec::new(),
+            eq_plan,
+            ineq_plan,
             active: vec![false; nlp.dims().n_ineq],
             rhs: vec![0.0; n],
             shifted: false,
@@ -82,14 +85,11 @@ impl Newton {
         self.h.add_lower(&self.hs, &self.hv).map_err(pattern)?;
         nlp.jacobian_values(&p.w, &mut self.jc, &mut self.jg)?;
         if equalities {
-            self.h
-                .add_gram(&self.js.eq, &self.jc, |_| true, rho, &mut self.rows)
-                .map_err(pattern)?;
+            self.h.add_gram(&self.eq_plan, &self.jc, |_| true, rho);
         }
         let active = &self.active;
         self.h
-            .add_gram(&self.js.ineq, &self.jg, |i| active[i], rho, &mut self.rows)
-            .map_err(pattern)?;
+            .add_gram(&self.ineq_plan, &self.jg, |i| active[i], rho);
         Ok(())
     }
 

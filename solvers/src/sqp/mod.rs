@@ -24,7 +24,7 @@ use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::{Deadline, SolveOptions};
 use crate::result::{IterationRecord, Iterations, Multipliers, Phase, SolveResult, Status};
-use crate::symmetric::Symmetric;
+use crate::symmetric::{GramPlan, Symmetric};
 use convexify::{convexify, Modification};
 
 /// `‖c‖₁ + ‖max(g, 0)‖₁`.
@@ -168,7 +168,10 @@ pub fn solve(
     };
     let mut scratch = bmat.clone();
     let mut gram = bmat.clone();
-    let mut gram_rows = Vec::new();
+    let gram_plans = (
+        GramPlan::new(&gram, &js.eq)?,
+        GramPlan::new(&gram, &js.ineq)?,
+    );
     if exact.is_none() {
         for i in 0..n {
             bmat.values[i * n + i] = 1.0;
@@ -328,15 +331,9 @@ pub fn solve(
                         .chain(&m.z_hi)
                         .fold(1.0f64, |a, v| a.max(*v));
                 let active = ACTIVE_DUAL * y_max;
-                try_pattern!(gram.add_gram(&js.eq, &jc, |_| true, 1.0, &mut gram_rows));
+                gram.add_gram(&gram_plans.0, &jc, |_| true, 1.0);
                 let mu_now = &m.mu;
-                try_pattern!(gram.add_gram(
-                    &js.ineq,
-                    &jg,
-                    |i| mu_now[i] > active,
-                    1.0,
-                    &mut gram_rows,
-                ));
+                gram.add_gram(&gram_plans.1, &jg, |i| mu_now[i] > active, 1.0);
                 for j in 0..n {
                     if m.z_lo[j] > active || m.z_hi[j] > active {
                         try_pattern!(gram.add(j, j, 1.0));
