@@ -264,7 +264,8 @@ pub fn polish(
         for k in 0..dim {
             entries.push((k, k, if k >= nf { -1e-12 * hnorm } else { 0.0 }));
         }
-        let Some(kkt_matrix) = KktMatrix::assemble(&entries, dim, sparse) else {
+        let Some(mut kkt_matrix) = KktMatrix::assemble(&entries, dim, nf, sparse, &mut symbolic)
+        else {
             break;
         };
         let mut rhs = vec![0.0; dim];
@@ -284,7 +285,7 @@ pub fn polish(
         let (w_base, lambda_base, mu_base) = (w.clone(), lambda.clone(), mu.clone());
         let mut improved = false;
         'damping: for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
-            let Some(x) = kkt_matrix.solve(nf, delta * hnorm, &rhs, &mut symbolic) else {
+            let Some(x) = kkt_matrix.solve(delta * hnorm, &rhs) else {
                 continue;
             };
             let mut alpha = 1.0;
