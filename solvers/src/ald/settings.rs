@@ -21,13 +21,14 @@ pub enum Variant {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InnerDirection {
-    /// Newton when the problem provides a sparse Lagrangian Hessian (at
-    /// most a tenth of its lower triangle structurally nonzero), L-BFGS
-    /// otherwise. The default: with a dense Hessian (single shooting) a
-    /// Newton iteration costs O(n³) and L-BFGS wins on time; with a sparse
-    /// one (multiple shooting, whose augmented Lagrangian couples the
-    /// states through the defects and is badly conditioned for L-BFGS)
-    /// Newton converges where L-BFGS stalls.
+    /// Newton when the problem provides a sparse Lagrangian Hessian (see
+    /// [`hessian_is_sparse`]), L-BFGS otherwise. The default: with a dense
+    /// Hessian (single shooting, whose rollout couples every pair of
+    /// variables) a Newton iteration costs second-order sensitivities
+    /// through the rollout and an O(n³) factorization, and L-BFGS wins on
+    /// time; with a sparse one (multiple shooting, whose augmented
+    /// Lagrangian couples the states through the defects and is badly
+    /// conditioned for L-BFGS) Newton converges where L-BFGS stalls.
     #[default]
     Auto,
     /// L-BFGS (the thesis's method).
@@ -47,7 +48,7 @@ impl InnerDirection {
                 let n = nlp.dims().n_vars;
                 let sparse = nlp
                     .hessian()
-                    .is_some_and(|h| 10 * h.hessian_structure().nnz() <= n * (n + 1) / 2);
+                    .is_some_and(|h| hessian_is_sparse(n, h.hessian_structure().nnz()));
                 if sparse {
                     InnerDirection::Newton
                 } else {
@@ -58,6 +59,21 @@ impl InnerDirection {
         }
     }
 }
+
+/// Whether a Lagrangian Hessian of `n` variables with `nnz` structural
+/// nonzeros in its lower triangle counts as sparse for
+/// [`InnerDirection::Auto`]: at most [`SPARSE_ROW_NONZEROS`] per variable
+/// on average, or at most a tenth of the lower triangle. The first test
+/// is the structure's, whatever `n`: multiple shooting has 4–12 nonzeros
+/// per variable at every N, single shooting `(n + 1)/2`. A tenth of the
+/// triangle alone (the rule before) sent multiple shooting at N = 10 to
+/// L-BFGS, where it needs 50–150 times more inner iterations than Newton.
+pub fn hessian_is_sparse(n: usize, nnz: usize) -> bool {
+    nnz <= SPARSE_ROW_NONZEROS * n || 10 * nnz <= n * (n + 1) / 2
+}
+
+/// See [`hessian_is_sparse`].
+pub const SPARSE_ROW_NONZEROS: usize = 16;
 
 /// The preset an outer-loop [`Schedule`] starts from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -299,5 +315,29 @@ impl AldSettings {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bundled and scaling problems' Hessian structures (variables,
+    /// lower-triangle nonzeros): every multiple-shooting one is sparse,
+    /// N = 10 included; single shooting is dense from 32 variables on.
+    #[test]
+    fn multiple_shooting_hessians_are_sparse_at_every_size_and_single_shooting_ones_are_not() {
+        // Multiple shooting: pkm-line-n10, serial3r-line-uniform at N = 10,
+        // the 7R arm at N = 30, pkm-line-uniform at N = 1000.
+        for (n, nnz) in [(68, 258), (88, 496), (617, 7344), (5999, 26979)] {
+            assert!(hessian_is_sparse(n, nnz), "n = {n}, nnz = {nnz}");
+        }
+        // Single shooting: pkm-line, serial3r-line, pkm-line-uniform at
+        // N = 1000 (a full lower triangle each).
+        for n in [90, 120, 2001] {
+            assert!(!hessian_is_sparse(n, n * (n + 1) / 2), "n = {n}");
+        }
+        assert!(hessian_is_sparse(31, 31 * 32 / 2));
+        assert!(!hessian_is_sparse(32, 32 * 33 / 2));
     }
 }
