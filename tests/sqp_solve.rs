@@ -96,6 +96,33 @@ fn near_a_solution_the_sqp_uses_blends_short_of_the_mirror_and_converges() {
     assert!(partial > 0, "no blend below 1 was used");
 }
 
+/// Where even the mirror `C` needs a shift, `B` is `C + δI`, and the
+/// history says so rather than `H + δI`: on the uniform-grid arm in
+/// multiple shooting, far from the solution, every blend needs the
+/// smallest shift (the mirror is only semidefinite there). The SQP
+/// converges.
+#[test]
+fn a_shifted_mirror_is_reported_as_such() {
+    let mut problem = bundled_problem("serial3r-line-uniform");
+    problem.grid.transcription = trajbench::ocp::TranscriptionKind::MultipleShooting;
+    let options = common::options(&problem);
+    let r = solve(
+        &problem,
+        &Backend::Sqp(problem.solver.sqp.clone()),
+        &options,
+        &mut Silent,
+    )
+    .unwrap();
+    assert_eq!(r.status, Status::Converged, "{}", r.message);
+    let notes: Vec<&str> = r.history.iter().filter_map(|h| h.note.as_deref()).collect();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.starts_with("B = H + 1·(C − H) + ") && n.contains("·I (relative)")),
+        "{notes:?}"
+    );
+}
+
 /// Clarabel's interior-point step stops short of a bound by its tolerance
 /// over the bound's dual: on the scaling study's arm at N = 10 in multiple
 /// shooting one acceleration once sat 3.5e-7 inside its bound, outside the

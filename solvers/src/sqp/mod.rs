@@ -341,6 +341,8 @@ pub fn solve(
                 }
             }
             let mut modification = convexify(&mut bmat, &gram, &mut scratch);
+            // The blend `B` was built from, if any (the note names it).
+            let mut blended = None;
             // Where only a shift works, the shift would drown the small
             // curvatures: a blend of H with the problem's element-wise
             // convexification C instead, if it offers one — near a solution
@@ -358,6 +360,7 @@ pub fn solve(
                     }
                     bmat.fill_zero();
                     try_pattern!(bmat.add_lower(p, &hv));
+                    blended = Some(t);
                     modification = convexify(&mut bmat, &gram, &mut scratch).map(|m| match m {
                         Modification::None | Modification::Augmented { .. } => {
                             Modification::ElementWise { blend: t }
@@ -376,10 +379,21 @@ pub fn solve(
                     );
                     stop!(Status::NumericalError, msg);
                 }
+                // Even the last blend needed a shift: B is that blend, shifted.
                 Some(Modification::Shifted { rho, delta }) => {
+                    let base = match blended {
+                        Some(t) => format!("H + {t}·(C − H)"),
+                        None => "H".to_string(),
+                    };
                     last_note = Some(format!(
-                    "B = H + {rho:.0e}·AᵀA + {delta:.0e}·I (relative): the Newton step is modified"
-                ))
+                        "B = {base} + {rho:.0e}·AᵀA + {delta:.0e}·I (relative){}: \
+                         the Newton step is modified",
+                        if blended.is_some() {
+                            ", C the element-wise convexified H"
+                        } else {
+                            ""
+                        }
+                    ))
                 }
                 Some(Modification::ElementWise { blend }) => {
                     last_note = Some(format!(
