@@ -5,6 +5,7 @@
 mod common;
 
 use common::bundled_problem;
+use trajbench::ocp::{Problem, TranscriptionKind};
 use trajbench::solve::solve;
 use trajbench_solvers::observer::Silent;
 use trajbench_solvers::sqp::Convexification;
@@ -50,7 +51,7 @@ fn both_convexifications_reach_the_uniform_grid_optimum() {
 #[test]
 fn the_filter_sqp_converges_on_the_via_point_manipulator_in_multiple_shooting() {
     let mut problem = bundled_problem("pkm-via");
-    problem.grid.transcription = trajbench::ocp::TranscriptionKind::MultipleShooting;
+    problem.grid.transcription = TranscriptionKind::MultipleShooting;
     let options = common::options(&problem);
     let backend = Backend::Sqp(problem.solver.sqp.clone());
     let r = solve(&problem, &backend, &options, &mut Silent).unwrap();
@@ -62,26 +63,30 @@ fn the_filter_sqp_converges_on_the_via_point_manipulator_in_multiple_shooting() 
     );
 }
 
-/// Near a solution the SQP blends the exact Hessian with its element-wise
-/// convexification no more than needed (`B = H + t(C − H)`, the least `t`
-/// of a sequence): on the uniform-grid arm blends below the mirror (t < 1)
-/// are used and the SQP converges.
-#[test]
-fn near_a_solution_the_sqp_uses_blends_short_of_the_mirror_and_converges() {
-    let problem = bundled_problem("serial3r-line-uniform");
-    let options = common::options(&problem);
+/// The notes of the history of the SQP with the problem's settings, which
+/// must converge.
+fn converged_sqp_notes(problem: &Problem) -> Vec<String> {
+    let options = common::options(problem);
     let r = solve(
-        &problem,
+        problem,
         &Backend::Sqp(problem.solver.sqp.clone()),
         &options,
         &mut Silent,
     )
     .unwrap();
     assert_eq!(r.status, Status::Converged, "{}", r.message);
-    let partial = r
-        .history
+    r.history.into_iter().filter_map(|h| h.note).collect()
+}
+
+/// Near a solution the SQP blends the exact Hessian with its element-wise
+/// convexification no more than needed (`B = H + t(C − H)`, the least `t`
+/// of a sequence): on the uniform-grid arm blends below the mirror (t < 1)
+/// are used and the SQP converges.
+#[test]
+fn near_a_solution_the_sqp_uses_blends_short_of_the_mirror_and_converges() {
+    let notes = converged_sqp_notes(&bundled_problem("serial3r-line-uniform"));
+    let partial = notes
         .iter()
-        .filter_map(|h| h.note.as_deref())
         .filter(|n| {
             [
                 "B = H + 0.1·",
@@ -104,17 +109,8 @@ fn near_a_solution_the_sqp_uses_blends_short_of_the_mirror_and_converges() {
 #[test]
 fn a_shifted_mirror_is_reported_as_such() {
     let mut problem = bundled_problem("serial3r-line-uniform");
-    problem.grid.transcription = trajbench::ocp::TranscriptionKind::MultipleShooting;
-    let options = common::options(&problem);
-    let r = solve(
-        &problem,
-        &Backend::Sqp(problem.solver.sqp.clone()),
-        &options,
-        &mut Silent,
-    )
-    .unwrap();
-    assert_eq!(r.status, Status::Converged, "{}", r.message);
-    let notes: Vec<&str> = r.history.iter().filter_map(|h| h.note.as_deref()).collect();
+    problem.grid.transcription = TranscriptionKind::MultipleShooting;
+    let notes = converged_sqp_notes(&problem);
     assert!(
         notes
             .iter()
