@@ -67,7 +67,7 @@ impl InnerDirection {
 /// is the structure's, whatever `n`: multiple shooting has 4–12 nonzeros
 /// per variable at every N, single shooting `(n + 1)/2`. A tenth of the
 /// triangle alone (the rule before) sent multiple shooting at N = 10 to
-/// L-BFGS, where it needs 50–150 times more inner iterations than Newton.
+/// L-BFGS, where it needs 60–170 times more inner iterations than Newton.
 pub fn hessian_is_sparse(n: usize, nnz: usize) -> bool {
     nnz <= SPARSE_ROW_NONZEROS * n || 10 * nnz <= n * (n + 1) / 2
 }
