@@ -63,13 +63,17 @@ impl InnerDirection {
 /// Whether a Lagrangian Hessian of `n` variables with `nnz` structural
 /// nonzeros in its lower triangle counts as sparse for
 /// [`InnerDirection::Auto`]: at most [`SPARSE_ROW_NONZEROS`] per variable
-/// on average, or at most a tenth of the lower triangle. The first test
-/// is the structure's, whatever `n`: multiple shooting has 4–12 nonzeros
-/// per variable at every N, single shooting `(n + 1)/2`. A tenth of the
-/// triangle alone (the rule before) sent multiple shooting at N = 10 to
-/// L-BFGS, where it needs 60–170 times more inner iterations than Newton.
+/// on average, or sparse enough for the sparse storage
+/// ([`crate::symmetric::is_sparse`]: at most a tenth of the lower
+/// triangle). The first test is the structure's, whatever `n`: multiple
+/// shooting has 4–12 nonzeros per variable at every N, single shooting
+/// `(n + 1)/2` (so single shooting passes it only below 32 variables, where
+/// a dense factorization costs next to nothing). The storage's test alone
+/// (the rule before) sent multiple shooting at N = 10 to L-BFGS, where it
+/// needs 60–170 times more inner iterations than Newton; there the Newton
+/// matrix is still stored dense, as that test decides.
 pub fn hessian_is_sparse(n: usize, nnz: usize) -> bool {
-    nnz <= SPARSE_ROW_NONZEROS * n || 10 * nnz <= n * (n + 1) / 2
+    nnz <= SPARSE_ROW_NONZEROS * n || crate::symmetric::is_sparse(nnz, n)
 }
 
 /// See [`hessian_is_sparse`].
