@@ -381,18 +381,16 @@ pub fn solve(
                 }
                 // Even the last blend needed a shift: B is that blend, shifted.
                 Some(Modification::Shifted { rho, delta }) => {
-                    let base = match blended {
-                        Some(t) => format!("H + {t}·(C − H)"),
-                        None => "H".to_string(),
+                    let (base, c) = match blended {
+                        Some(t) => (
+                            format!("H + {t}·(C − H)"),
+                            ", C the element-wise convexified H",
+                        ),
+                        None => ("H".to_string(), ""),
                     };
                     last_note = Some(format!(
-                        "B = {base} + {rho:.0e}·AᵀA + {delta:.0e}·I (relative){}: \
-                         the Newton step is modified",
-                        if blended.is_some() {
-                            ", C the element-wise convexified H"
-                        } else {
-                            ""
-                        }
+                        "B = {base} + {rho:.0e}·AᵀA + {delta:.0e}·I (relative){c}: \
+                         the Newton step is modified"
                     ))
                 }
                 Some(Modification::ElementWise { blend }) => {
