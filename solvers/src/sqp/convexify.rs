@@ -7,7 +7,10 @@
 //! for `ρ` large enough, and — because the QP holds `A d` fixed on its
 //! active set (`J_c d = −c`, `J_a d = −g_a`, `d_j = bound − w_j`) — adding
 //! `½ρ‖Ad‖²` to the QP's objective adds a constant: the step stays the
-//! exact-Hessian SQP step, whose local convergence is quadratic. When no
+//! exact-Hessian SQP step, whose local convergence is quadratic. Its
+//! multipliers are the QP's less `ρ` times the rows' values
+//! (`QpStep::remove_augmentation`): left as they were, they would carry
+//! an error `ρc` that grows with `ρ`. When no
 //! `ρ` of the sequence works (far from a solution, or a wrong active-set
 //! guess) the step must change: the SQP then asks the problem for its
 //! element-wise convexification `C` (`LagrangianHessian::convex_hessian_values`)
@@ -32,10 +35,19 @@ pub enum Modification {
     ElementWise { blend: f64 },
 }
 
+/// What [`convexify`] made of `B`, and the absolute weight `ρ_abs` of `AᵀA`
+/// in it (`ρ` times the diagonals' ratio; 0 when `AᵀA` was not added),
+/// which the QP's multipliers need (`QpStep::remove_augmentation`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Convexified {
+    pub modification: Modification,
+    pub gram_weight: f64,
+}
+
 /// Makes `b = H` positive definite as `H + ρG + δI` with `g = G = AᵀA`
 /// (the same storage as `b`), trying `ρ` before `δ`; `trial` is scratch of
 /// that storage. `None` if even the largest shift fails (a non-finite `H`).
-pub fn convexify(b: &mut Symmetric, g: &Symmetric, trial: &mut Symmetric) -> Option<Modification> {
+pub fn convexify(b: &mut Symmetric, g: &Symmetric, trial: &mut Symmetric) -> Option<Convexified> {
     let h_scale = b.max_diagonal(|_| true, 1.0);
     let g_scale = g.max_diagonal(|_| true, 0.0);
     let ratio = if g_scale > 0.0 {
@@ -51,17 +63,25 @@ pub fn convexify(b: &mut Symmetric, g: &Symmetric, trial: &mut Symmetric) -> Opt
         }
         ok
     };
+    let done = |modification, rho: f64| Convexified {
+        modification,
+        gram_weight: rho * ratio,
+    };
     if try_with(0.0, 0.0, b) {
-        return Some(Modification::None);
+        return Some(done(Modification::None, 0.0));
     }
+    // Up to 1e8: with the multipliers corrected, a large ρ costs the step
+    // nothing. At 1e4 at most, the arm at N = 1000 (multiple shooting) found
+    // none near its solution and took 145 iterations on blends, which
+    // converge linearly; with 1e6 and 1e8 it takes 18.
     let rhos: &[f64] = if ratio > 0.0 {
-        &[1e-2, 1.0, 1e2, 1e4]
+        &[1e-2, 1.0, 1e2, 1e4, 1e6, 1e8]
     } else {
         &[]
     };
     for &rho in rhos {
         if try_with(rho, 0.0, b) {
-            return Some(Modification::Augmented { rho });
+            return Some(done(Modification::Augmented { rho }, rho));
         }
     }
     let rho = rhos.last().copied().unwrap_or(0.0);
@@ -70,7 +90,7 @@ pub fn convexify(b: &mut Symmetric, g: &Symmetric, trial: &mut Symmetric) -> Opt
     for k in -24..=6 {
         let delta = 10f64.powf(k as f64 / 3.0);
         if try_with(rho, delta, b) {
-            return Some(Modification::Shifted { rho, delta });
+            return Some(done(Modification::Shifted { rho, delta }, rho));
         }
     }
     None
@@ -99,14 +119,17 @@ mod tests {
             let mut s = make(0.0, 0.0);
             let mut b = make(1.0, -1.0);
             let m = convexify(&mut b, &g, &mut s).unwrap();
-            assert_eq!(m, Modification::Augmented { rho: 1e2 });
+            assert_eq!(m.modification, Modification::Augmented { rho: 1e2 });
+            // ρ relative to max|H_ii| / max|(AᵀA)_ii| = 1.
+            assert_eq!(m.gram_weight, 1e2);
             assert_eq!(b.diagonal(0), 1.0, "the null-space curvature is untouched");
             // Indefinite on the null space: only a shift helps.
             let mut b = make(-1.0, 1.0);
-            let m = convexify(&mut b, &g, &mut s).unwrap();
+            let m = convexify(&mut b, &g, &mut s).unwrap().modification;
             assert!(matches!(m, Modification::Shifted { .. }), "{m:?}");
             let mut b = make(2.0, 3.0);
-            assert_eq!(convexify(&mut b, &g, &mut s), Some(Modification::None));
+            let m = convexify(&mut b, &g, &mut s).unwrap();
+            assert_eq!((m.modification, m.gram_weight), (Modification::None, 0.0));
         }
     }
 }

@@ -25,7 +25,7 @@ use crate::observer::Observer;
 use crate::options::{Deadline, SolveOptions};
 use crate::result::{IterationRecord, Iterations, Multipliers, Phase, SolveResult, Status};
 use crate::symmetric::{GramPlan, Symmetric};
-use convexify::{convexify, Modification};
+use convexify::{convexify, Convexified, Modification};
 
 /// `‖c‖₁ + ‖max(g, 0)‖₁`.
 /// Below this primal infeasibility (near a solution, where the duals tell
@@ -245,6 +245,9 @@ pub fn solve(
     let mut recent: Vec<f64> = Vec::with_capacity(NONMONOTONE_MEMORY + 1);
     let mut flt = filter::Filter::new(infeasibility_l1(&cur.c, &cur.g));
     let mut local = false;
+    // The absolute weight of `AᵀA` in `B` and the inequality rows in it.
+    let mut gram_weight = 0.0;
+    let mut in_gram = vec![false; ni];
     let mut stall_tolerance = qp::DEFAULT_QP_TOLERANCE;
     let mut last_stationarity = f64::INFINITY;
     loop {
@@ -321,6 +324,7 @@ pub fn solve(
             // active bounds (see `convexify`); farther away the element-wise
             // convexification or a shift.
             gram.fill_zero();
+            in_gram.fill(false);
             local = k.primal_infeasibility <= LOCAL_PHASE;
             if local {
                 // Clarabel's duals of inactive rows are tiny but positive:
@@ -332,15 +336,17 @@ pub fn solve(
                         .fold(1.0f64, |a, v| a.max(*v));
                 let active = ACTIVE_DUAL * y_max;
                 gram.add_gram(&gram_plans.0, &jc, |_| true, 1.0);
-                let mu_now = &m.mu;
-                gram.add_gram(&gram_plans.1, &jg, |i| mu_now[i] > active, 1.0);
+                for (a, u) in in_gram.iter_mut().zip(&m.mu) {
+                    *a = *u > active;
+                }
+                gram.add_gram(&gram_plans.1, &jg, |i| in_gram[i], 1.0);
                 for j in 0..n {
                     if m.z_lo[j] > active || m.z_hi[j] > active {
                         try_pattern!(gram.add(j, j, 1.0));
                     }
                 }
             }
-            let mut modification = convexify(&mut bmat, &gram, &mut scratch);
+            let mut convexified = convexify(&mut bmat, &gram, &mut scratch);
             // The blend `B` was built from, if any (the note names it).
             let mut blended = None;
             // Where only a shift works, the shift would drown the small
@@ -348,8 +354,10 @@ pub fn solve(
             // convexification C instead, if it offers one — near a solution
             // the least of `BLENDS` for which B + ρAᵀA is positive definite,
             // farther away C itself (shifted in turn only if even C needs it).
-            if matches!(modification, Some(Modification::Shifted { .. }))
-                && settings.convexification == Convexification::ElementWise
+            if matches!(
+                convexified.map(|c| c.modification),
+                Some(Modification::Shifted { .. })
+            ) && settings.convexification == Convexification::ElementWise
                 && try_eval!(h.convex_hessian_values(&w, 1.0, &m.lambda, &m.mu, &mut hv_convex))
             {
                 hv_exact.copy_from_slice(&hv);
@@ -361,17 +369,33 @@ pub fn solve(
                     bmat.fill_zero();
                     try_pattern!(bmat.add_lower(p, &hv));
                     blended = Some(t);
-                    modification = convexify(&mut bmat, &gram, &mut scratch).map(|m| match m {
-                        Modification::None | Modification::Augmented { .. } => {
-                            Modification::ElementWise { blend: t }
-                        }
-                        other => other,
-                    });
-                    if matches!(modification, Some(Modification::ElementWise { .. })) {
+                    convexified = convexify(&mut bmat, &gram, &mut scratch);
+                    if matches!(
+                        convexified.map(|c| c.modification),
+                        Some(Modification::None | Modification::Augmented { .. })
+                    ) {
                         break;
                     }
                 }
             }
+            // Where B is `H + ρAᵀA` the step is Newton's, and so, with the
+            // augmentation removed, are the QP's multipliers. Removing it
+            // where B is a blend or shifted too made pkm-via (single
+            // shooting) crawl at primal infeasibility 1e-4 for 1000
+            // iterations instead of converging.
+            gram_weight = match convexified {
+                Some(Convexified {
+                    modification: Modification::Augmented { .. },
+                    gram_weight,
+                }) if blended.is_none() => gram_weight,
+                _ => 0.0,
+            };
+            let modification = convexified.map(|c| match (c.modification, blended) {
+                (Modification::None | Modification::Augmented { .. }, Some(blend)) => {
+                    Modification::ElementWise { blend }
+                }
+                (m, _) => m,
+            });
             match modification {
                 None => {
                     let msg = format!(
@@ -430,10 +454,14 @@ pub fn solve(
             &mut qp_time,
             &mut iterations,
         );
-        let Some(step) = step else {
+        let Some(mut step) = step else {
             let msg = format!("the QP and its elastic relaxation both failed: {summary}");
             stop!(Status::NumericalError, msg);
         };
+        // The QP's duals with B's `ρAᵀA` are off by ρ times the rows' values.
+        if !step.elastic {
+            step.remove_augmentation(&lin, gram_weight, &in_gram);
+        }
         if step.elastic {
             last_note = Some(format!("elastic QP (Clarabel: {:?})", step.status));
         }

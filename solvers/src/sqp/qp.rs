@@ -46,6 +46,45 @@ pub struct QpStep {
     pub elastic: bool,
 }
 
+impl QpStep {
+    /// The multipliers of the same QP without the term `½ρ‖Ad‖²` that `B`
+    /// carries (`B = B₀ + ρAᵀA`, `ρ = gram_weight`, `A` the equality rows,
+    /// the inequality rows marked in `in_gram` and some bound rows).
+    /// Stationarity `(B₀ + ρAᵀA)d + ∇f + J_cᵀλ + J_gᵀμ + z = 0` is that of
+    /// `B₀` with `λ + ρJ_c d`, `μ + ρJ_g d` on the marked rows and `z + ρd`
+    /// on the bound rows; on the QP's active set `J_c d = −c` and
+    /// `J_g d = −g`, so the step is the same and these are its multipliers.
+    /// Left as they were, they are off by `ρc` and `ρg`, which near a
+    /// solution is the floor of the stationarity at large `ρ`. `μ` stays
+    /// nonnegative; bound multipliers are not the QP's (the SQP reads them
+    /// off the Lagrangian gradient).
+    pub fn remove_augmentation(
+        &mut self,
+        lin: &Linearization<'_>,
+        gram_weight: f64,
+        in_gram: &[bool],
+    ) {
+        if gram_weight == 0.0 {
+            return;
+        }
+        let mut jd = vec![0.0; self.lambda.len()];
+        lin.structure.eq.mul_add(lin.jc, &self.d, &mut jd);
+        for (l, v) in self.lambda.iter_mut().zip(&jd) {
+            *l += gram_weight * v;
+        }
+        let mut jd = vec![0.0; self.mu.len()];
+        lin.structure.ineq.mul_add(lin.jg, &self.d, &mut jd);
+        for (i, u) in self.mu.iter_mut().enumerate() {
+            // A marked row the QP leaves slack (slack above its dual) keeps
+            // its dual: there the term changed the step instead.
+            let slack = -(lin.g[i] + jd[i]);
+            if in_gram[i] && *u > slack {
+                *u = (*u + gram_weight * jd[i]).max(0.0);
+            }
+        }
+    }
+}
+
 /// Clarabel's default gap and feasibility tolerance: the loosest a QP is
 /// solved to.
 pub const DEFAULT_QP_TOLERANCE: f64 = 1e-8;
@@ -418,6 +457,38 @@ mod tests {
             compressed(2, 3, &rows, &cols, &vals).is_none(),
             "row 2 of 2"
         );
+    }
+
+    /// `B₀ + ρAᵀA` with the equality row and the (active) inequality row in
+    /// `A`: the same step, and once the augmentation is removed the same
+    /// multipliers as the QP with `B₀`. Left in, they differ by `ρc`, `ρg`.
+    #[test]
+    fn removing_the_augmentation_gives_the_multipliers_of_the_plain_qp() {
+        let s = JacobianStructure {
+            eq: SparsityPattern::dense(1, 2),
+            ineq: SparsityPattern::dense(1, 2),
+        };
+        let (w, lo, hi) = ([0.0, 0.0], [-1.0, -1.0], [1.0, 1.0]);
+        let (grad, c, g) = ([-0.3, 0.4], [-0.1], [0.2]);
+        let tol = 1e-11;
+        let b0 = dense([1.0, 0.5, 0.5, 3.0]);
+        let plain = QpWorkspace::default()
+            .solve(&qp(&b0, &grad, &c, &g, &s, &w, &lo, &hi), 1e4, 100, tol)
+            .unwrap();
+        assert!(plain.mu[0] > 0.1, "d₁ ≤ −g is active: {:?}", plain.mu);
+        // AᵀA of the rows (1, 1) and (1, 0).
+        let rho = 50.0;
+        let b = dense([1.0 + 2.0 * rho, 0.5 + rho, 0.5 + rho, 3.0 + rho]);
+        let lin = qp(&b, &grad, &c, &g, &s, &w, &lo, &hi);
+        let mut augmented = QpWorkspace::default().solve(&lin, 1e4, 100, tol).unwrap();
+        for (a, b) in augmented.d.iter().zip(&plain.d) {
+            assert!((a - b).abs() < 1e-8, "{:?} vs {:?}", augmented.d, plain.d);
+        }
+        let off = (augmented.lambda[0] - plain.lambda[0]).abs();
+        assert!((off - rho * c[0].abs()).abs() < 1e-6, "off by ρ|c|: {off}");
+        augmented.remove_augmentation(&lin, rho, &[true]);
+        assert!((augmented.lambda[0] - plain.lambda[0]).abs() < 1e-7);
+        assert!((augmented.mu[0] - plain.mu[0]).abs() < 1e-7);
     }
 
     #[test]
