@@ -400,13 +400,19 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_second_qp_updates_the_first_solver_and_matches_a_fresh_solve() {
+    /// One equality row and one inequality row over two variables in the
+    /// box `[−1, 1]²`, at `w = 0`.
+    fn one_row_each() -> (JacobianStructure, [f64; 2], [f64; 2], [f64; 2]) {
         let s = JacobianStructure {
             eq: SparsityPattern::dense(1, 2),
             ineq: SparsityPattern::dense(1, 2),
         };
-        let (w, lo, hi) = ([0.0, 0.0], [-1.0, -1.0], [1.0, 1.0]);
+        (s, [0.0, 0.0], [-1.0, -1.0], [1.0, 1.0])
+    }
+
+    #[test]
+    fn the_second_qp_updates_the_first_solver_and_matches_a_fresh_solve() {
+        let (s, w, lo, hi) = one_row_each();
         let mut ws = QpWorkspace::default();
         let (b1, b2) = (dense([2.0, 0.0, 0.0, 1.0]), dense([1.0, 0.5, 0.5, 3.0]));
         let first = ws
@@ -464,11 +470,7 @@ mod tests {
     /// multipliers as the QP with `B₀`. Left in, they differ by `ρc`, `ρg`.
     #[test]
     fn removing_the_augmentation_gives_the_multipliers_of_the_plain_qp() {
-        let s = JacobianStructure {
-            eq: SparsityPattern::dense(1, 2),
-            ineq: SparsityPattern::dense(1, 2),
-        };
-        let (w, lo, hi) = ([0.0, 0.0], [-1.0, -1.0], [1.0, 1.0]);
+        let (s, w, lo, hi) = one_row_each();
         let (grad, c, g) = ([-0.3, 0.4], [-0.1], [0.2]);
         let tol = 1e-11;
         let b0 = dense([1.0, 0.5, 0.5, 3.0]);
@@ -493,11 +495,7 @@ mod tests {
 
     #[test]
     fn a_tighter_tolerance_updates_the_solver_settings_without_a_rebuild() {
-        let s = JacobianStructure {
-            eq: SparsityPattern::dense(1, 2),
-            ineq: SparsityPattern::dense(1, 2),
-        };
-        let (w, lo, hi) = ([0.0, 0.0], [-1.0, -1.0], [1.0, 1.0]);
+        let (s, w, lo, hi) = one_row_each();
         let b = dense([1.0, 0.5, 0.5, 3.0]);
         let lin = qp(&b, &[-0.3, 0.4], &[-0.1], &[0.2], &s, &w, &lo, &hi);
         let mut ws = QpWorkspace::default();
