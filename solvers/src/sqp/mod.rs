@@ -458,12 +458,11 @@ pub fn solve(
             let msg = format!("the QP and its elastic relaxation both failed: {summary}");
             stop!(Status::NumericalError, msg);
         };
-        // The QP's duals with B's `ρAᵀA` are off by ρ times the rows' values.
-        if !step.elastic {
-            step.remove_augmentation(&lin, gram_weight, &in_gram);
-        }
         if step.elastic {
             last_note = Some(format!("elastic QP (Clarabel: {:?})", step.status));
+        } else {
+            // The QP's duals with B's `ρAᵀA` are off by ρ times the rows' values.
+            step.remove_augmentation(&lin, gram_weight, &in_gram);
         }
 
         // ℓ1 merit: penalty above the QP multipliers, directional derivative.
