@@ -25,7 +25,7 @@ use crate::observer::Observer;
 use crate::options::{Deadline, SolveOptions};
 use crate::result::{IterationRecord, Iterations, Multipliers, Phase, SolveResult, Status};
 use crate::symmetric::{GramPlan, Symmetric};
-use convexify::{convexify, Convexified, Modification};
+use convexify::{convexify, Modification};
 
 /// `‖c‖₁ + ‖max(g, 0)‖₁`.
 /// Below this primal infeasibility (near a solution, where the duals tell
@@ -378,24 +378,21 @@ pub fn solve(
                     }
                 }
             }
-            // Where B is `H + ρAᵀA` the step is Newton's, and so, with the
-            // augmentation removed, are the QP's multipliers. Removing it
-            // where B is a blend or shifted too made pkm-via (single
-            // shooting) crawl at primal infeasibility 1e-4 for 1000
-            // iterations instead of converging.
-            gram_weight = match convexified {
-                Some(Convexified {
-                    modification: Modification::Augmented { .. },
-                    gram_weight,
-                }) if blended.is_none() => gram_weight,
-                _ => 0.0,
-            };
             let modification = convexified.map(|c| match (c.modification, blended) {
                 (Modification::None | Modification::Augmented { .. }, Some(blend)) => {
                     Modification::ElementWise { blend }
                 }
                 (m, _) => m,
             });
+            // Where B is `H + ρAᵀA` the step is Newton's, and so, with the
+            // augmentation removed, are the QP's multipliers. Removing it
+            // where B is a blend or shifted too made pkm-via (single
+            // shooting) crawl at primal infeasibility 1e-4 for 1000
+            // iterations instead of converging.
+            gram_weight = match (modification, convexified) {
+                (Some(Modification::Augmented { .. }), Some(c)) => c.gram_weight,
+                _ => 0.0,
+            };
             match modification {
                 None => {
                     let msg = format!(
