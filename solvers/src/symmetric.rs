@@ -47,21 +47,32 @@ pub struct Symmetric {
 /// a sparse pattern's positions were a tenth of the ALD's Newton steps),
 /// then used at every assembly. Row by row, the products come in the order
 /// of the pattern's entries, as the sums were formed before.
+///
+/// Its memory is that of the pattern, plus one position per product on a
+/// sparse storage only: the rows of single shooting's Jacobians are dense
+/// (up to n entries), and a position per product there took
+/// `Σ nnz_r²` of memory — 12.9 GiB on the manipulator at N = 300, more than
+/// the machine on the arm — where a dense position is arithmetic.
 #[derive(Debug, Clone)]
 pub struct GramPlan {
-    /// Row `r`'s products are `products[row_start[r]..row_start[r + 1]]`.
+    /// Row `r`'s entries (column, index into the values) are
+    /// `entries[row_start[r]..row_start[r + 1]]`, in the pattern's order.
     row_start: Vec<usize>,
-    products: Vec<Product>,
+    entries: Vec<(usize, usize)>,
+    landing: Landing,
 }
 
-#[derive(Debug, Clone, Copy)]
-struct Product {
-    /// The two entries of the row (indices into the values).
-    a: usize,
-    b: usize,
-    /// Where `a_j a_k` lands (`j ≥ k`), and, in a dense matrix, its mirror.
-    at: usize,
-    mirror: Option<usize>,
+#[derive(Debug, Clone)]
+enum Landing {
+    /// `a_j a_k` lands at `j·n + k` and its mirror at `k·n + j`.
+    Dense { n: usize },
+    /// Where each product `a_j a_k` (`j ≥ k`) lands, row by row in the
+    /// order of the pairs of the row's entries; row `r`'s start at
+    /// `starts[r]`.
+    Sparse {
+        positions: Vec<usize>,
+        starts: Vec<usize>,
+    },
 }
 
 impl GramPlan {
@@ -72,27 +83,37 @@ impl GramPlan {
         for (e, (&r, &c)) in pattern.rows.iter().zip(&pattern.cols).enumerate() {
             rows[r].push((c, e));
         }
-        let dense = !m.is_sparse();
         let mut row_start = Vec::with_capacity(rows.len() + 1);
-        let mut products = Vec::new();
         row_start.push(0);
         for row in &rows {
-            for &(j, a) in row {
-                for &(k, b) in row {
-                    if j >= k {
-                        let at = m.position(j, k).ok_or_else(|| {
-                            format!("entry ({j}, {k}) is outside the sparse pattern")
-                        })?;
-                        let mirror = (dense && j != k).then(|| k * m.n + j);
-                        products.push(Product { a, b, at, mirror });
+            row_start.push(row_start.last().copied().unwrap_or(0) + row.len());
+        }
+        let entries: Vec<(usize, usize)> = rows.into_iter().flatten().collect();
+        let landing = if m.is_sparse() {
+            let mut positions = Vec::new();
+            let mut starts = Vec::with_capacity(row_start.len());
+            for r in 0..row_start.len() - 1 {
+                starts.push(positions.len());
+                let row = &entries[row_start[r]..row_start[r + 1]];
+                for &(j, _) in row {
+                    for &(k, _) in row {
+                        if j >= k {
+                            positions.push(m.position(j, k).ok_or_else(|| {
+                                format!("entry ({j}, {k}) is outside the sparse pattern")
+                            })?);
+                        }
                     }
                 }
             }
-            row_start.push(products.len());
-        }
+            starts.push(positions.len());
+            Landing::Sparse { positions, starts }
+        } else {
+            Landing::Dense { n: m.n }
+        };
         Ok(Self {
             row_start,
-            products,
+            entries,
+            landing,
         })
     }
 }
@@ -261,11 +282,32 @@ impl Symmetric {
             if !keep(r) {
                 continue;
             }
-            for p in &plan.products[plan.row_start[r]..plan.row_start[r + 1]] {
-                let v = weight * values[p.a] * values[p.b];
-                self.values[p.at] += v;
-                if let Some(mirror) = p.mirror {
-                    self.values[mirror] += v;
+            let row = &plan.entries[plan.row_start[r]..plan.row_start[r + 1]];
+            match &plan.landing {
+                Landing::Dense { n } => {
+                    for &(j, a) in row {
+                        for &(k, b) in row {
+                            if j >= k {
+                                let v = weight * values[a] * values[b];
+                                self.values[j * n + k] += v;
+                                if j != k {
+                                    self.values[k * n + j] += v;
+                                }
+                            }
+                        }
+                    }
+                }
+                Landing::Sparse { positions, starts } => {
+                    let mut at = positions[starts[r]..starts[r + 1]].iter();
+                    for &(j, a) in row {
+                        for &(k, b) in row {
+                            if j >= k {
+                                if let Some(&p) = at.next() {
+                                    self.values[p] += weight * values[a] * values[b];
+                                }
+                            }
+                        }
+                    }
                 }
             }
         }
@@ -526,6 +568,14 @@ mod tests {
             Symmetric::sparse(n, sparse_entries).unwrap(),
         ] {
             let plan = GramPlan::new(&m, &jac).unwrap();
+            // A dense storage's plan holds the pattern only (its rows are
+            // as long as n in single shooting); a sparse one a position per
+            // product: 6 + 1 + 1 for the three rows.
+            assert_eq!(plan.entries.len(), vals.len());
+            match &plan.landing {
+                Landing::Dense { .. } => assert!(!m.is_sparse()),
+                Landing::Sparse { positions, .. } => assert_eq!(positions.len(), 8),
+            }
             m.add_gram(&plan, &vals, |r| r != 2, weight);
             for i in 0..n {
                 for j in 0..n {
