@@ -86,7 +86,9 @@ pub fn run_study(
         .map_err(|e| format!("{}: cannot create: {e}", problems.display()))?;
     let mut runs: Vec<ScaleRun> = Vec::new();
     // (sweep, robot, base, transcription, solver) → the case where it ran out of time.
-    let mut timed_out: Vec<((Sweep, String, TranscriptionKind, SolverName), String)> = Vec::new();
+    // What ended a backend and transcription's sweep: where, and why.
+    let mut stopped: Vec<((Sweep, String, TranscriptionKind, SolverName), String, &str)> =
+        Vec::new();
     for case in &cases {
         let file = run::case_file(dir, case);
         std::fs::write(&file, &case.text)
@@ -106,14 +108,16 @@ pub fn run_study(
             let n_vars = crate::transcription::variable_count(&p);
             for &s in &settings.solvers {
                 let key = (case.sweep, family.clone(), t, s);
-                let run = match timed_out.iter().find(|(k, _)| *k == key) {
-                    Some((_, smaller)) => run::skipped(case, n_vars, t, s, smaller),
+                let run = match stopped.iter().find(|(k, _, _)| *k == key) {
+                    Some((_, smaller, why)) => run::skipped(case, n_vars, t, s, smaller, why),
                     None => {
                         let r = run::repeated_if_short(|| {
                             run::run_one(exe, case, &file, n_vars, t, s, settings.max_time)
                         });
-                        if r.status == "max_time" && case.sweep == Sweep::Steps {
-                            timed_out.push((key, case.name.clone()));
+                        if let Some(why) =
+                            run::stops_the_sweep(&r).filter(|_| case.sweep == Sweep::Steps)
+                        {
+                            stopped.push((key, case.name.clone(), why));
                         }
                         r
                     }

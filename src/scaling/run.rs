@@ -66,8 +66,9 @@ impl ScaleRun {
     }
 }
 
-/// The child's standard output and error, and whether it succeeded.
-fn run_child(mut cmd: Command) -> Result<(String, String, bool), String> {
+/// The child's standard output and error, and how it ended: `Err` says
+/// how it failed (an exit code, or the signal that killed it).
+fn run_child(mut cmd: Command) -> Result<(String, String, Result<(), String>), String> {
     let mut child = cmd
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -88,7 +89,22 @@ fn run_child(mut cmd: Command) -> Result<(String, String, bool), String> {
     let status = child
         .wait()
         .map_err(|e| format!("cannot wait for the solve: {e}"))?;
-    Ok((out, err, status.success()))
+    Ok((out, err, ended(status)))
+}
+
+/// How a child that did not succeed ended.
+fn ended(status: std::process::ExitStatus) -> Result<(), String> {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.success(), status.code(), status.signal()) {
+        (true, _, _) => Ok(()),
+        (false, Some(code), _) => Err(format!("the solve exited with code {code}")),
+        // What the kernel's out-of-memory killer sends.
+        (false, _, Some(9)) => {
+            Err("the solve was killed (SIGKILL: out of memory, most likely)".into())
+        }
+        (false, _, Some(sig)) => Err(format!("the solve was killed by signal {sig}")),
+        (false, None, None) => Err("the solve failed".into()),
+    }
 }
 
 /// A solve shorter than this is repeated (its wall time is mostly noise
@@ -139,8 +155,8 @@ pub fn run_one(
     let mut run = blank(case, n_vars, transcription, solver, "failed", String::new());
     match run_child(cmd) {
         Err(e) => run.message = e,
-        Ok((out, err, ok)) => match serde_json::from_str::<SolveReport>(&out) {
-            Ok(r) if ok => {
+        Ok((out, err, end)) => match (serde_json::from_str::<SolveReport>(&out), end) {
+            (Ok(r), Ok(())) => {
                 run.status = r.status.to_string();
                 run.wall_time_s = Some(r.wall_time_s);
                 run.iterations_outer = Some(r.iterations_outer);
@@ -153,20 +169,29 @@ pub fn run_one(
                 run.qp_iterations = (r.iterations_qp > 0).then_some(r.iterations_qp);
                 run.message = r.message;
             }
-            _ => run.message = err.lines().last().unwrap_or("no output").to_string(),
+            (_, end) => {
+                let how = end
+                    .err()
+                    .unwrap_or_else(|| "the solve printed no report".into());
+                run.message = match err.lines().last() {
+                    Some(line) => format!("{how}: {line}"),
+                    None => how,
+                };
+            }
         },
     }
     run
 }
 
 /// A run not made because the same backend and transcription ran out of
-/// time on `smaller`.
+/// time or failed on `smaller` (`why` says which).
 pub fn skipped(
     case: &Case,
     n_vars: usize,
     transcription: TranscriptionKind,
     solver: SolverName,
     smaller: &str,
+    why: &str,
 ) -> ScaleRun {
     blank(
         case,
@@ -174,8 +199,20 @@ pub fn skipped(
         transcription,
         solver,
         "skipped",
-        format!("not run: the time limit was reached on {smaller}"),
+        format!("not run: {why} on {smaller}"),
     )
+}
+
+/// Why a run at this size stops the same backend and transcription from
+/// running at larger sizes, if it does: it reached the time limit, or its
+/// process failed (killed out of memory, say) — a larger N would only
+/// fail again, later.
+pub fn stops_the_sweep(run: &ScaleRun) -> Option<&'static str> {
+    match run.status.as_str() {
+        "max_time" => Some("the time limit was reached"),
+        "failed" => Some("the solve failed"),
+        _ => None,
+    }
 }
 
 /// A run of `case` with nothing measured yet.
@@ -213,4 +250,31 @@ fn blank(
 /// Where a case's problem file is written.
 pub fn case_file(dir: &Path, case: &Case) -> PathBuf {
     dir.join("problems").join(format!("{}.toml", case.name))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A child killed by a signal (as the out-of-memory killer kills) is
+    /// reported as killed, with what it wrote last, and stops the sweep.
+    #[test]
+    fn a_killed_child_says_so() {
+        let mut cmd = Command::new("sh");
+        cmd.args(["-c", "echo working >&2; kill -9 $$"]);
+        let (out, err, end) = run_child(cmd).unwrap();
+        assert!(out.is_empty());
+        assert_eq!(err.trim(), "working");
+        let how = end.unwrap_err();
+        assert!(how.contains("killed") && how.contains("SIGKILL"), "{how}");
+        let mut cmd = Command::new("sh");
+        cmd.args(["-c", "exit 3"]);
+        assert_eq!(
+            run_child(cmd).unwrap().2.unwrap_err(),
+            "the solve exited with code 3"
+        );
+        let mut cmd = Command::new("sh");
+        cmd.args(["-c", "true"]);
+        assert_eq!(run_child(cmd).unwrap().2, Ok(()));
+    }
 }
