@@ -67,7 +67,7 @@ enum Landing {
     /// `a_j a_k` lands at `j·n + k` and its mirror at `k·n + j`.
     Dense { n: usize },
     /// Where each product `a_j a_k` (`j ≥ k`) lands, row by row in the
-    /// order of the pairs of the row's entries; row `r`'s start at
+    /// order of the pairs of the row's entries; row `r`'s first at
     /// `starts[r]`.
     Sparse {
         positions: Vec<usize>,
@@ -298,13 +298,12 @@ impl Symmetric {
                     }
                 }
                 Landing::Sparse { positions, starts } => {
-                    let mut at = positions[starts[r]..starts[r + 1]].iter();
+                    let mut at = starts[r];
                     for &(j, a) in row {
                         for &(k, b) in row {
                             if j >= k {
-                                if let Some(&p) = at.next() {
-                                    self.values[p] += weight * values[a] * values[b];
-                                }
+                                self.values[positions[at]] += weight * values[a] * values[b];
+                                at += 1;
                             }
                         }
                     }

@@ -85,8 +85,8 @@ pub fn run_study(
     std::fs::create_dir_all(&problems)
         .map_err(|e| format!("{}: cannot create: {e}", problems.display()))?;
     let mut runs: Vec<ScaleRun> = Vec::new();
-    // (sweep, robot, base, transcription, solver) → the case where it ran out of time.
-    // What ended a backend and transcription's sweep: where, and why.
+    // (sweep, base, transcription, solver) → the case that ended its sweep
+    // (out of time, or failed), and why.
     let mut stopped: Vec<((Sweep, String, TranscriptionKind, SolverName), String, &str)> =
         Vec::new();
     for case in &cases {
