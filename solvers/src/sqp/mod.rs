@@ -29,8 +29,9 @@ use convexify::{convexify, Modification};
 
 /// `‖c‖₁ + ‖max(g, 0)‖₁`.
 /// Below this primal infeasibility (near a solution, where the duals tell
-/// the active set), `B` is made positive definite by augmentation on the
-/// active set rather than by a shift, and the merit is non-monotone. (Also
+/// the active set), where `H + ρAᵀA` is not positive definite `B` is the
+/// least blend of `H` with its convexification that `ρAᵀA` completes
+/// (`BLENDS`), and the merit is non-monotone. (Also
 /// requiring a full last step, or stationarity ≤ 1e-3, was tried: either
 /// keeps pkm-line-n10 from converging.)
 const LOCAL_PHASE: f64 = 1e-4;
@@ -44,10 +45,11 @@ const LOCAL_PHASE: f64 = 1e-4;
 /// Mirroring at once (t = 1 alone) made the steps converge linearly: on
 /// serial3r-line 1000 full steps did not reach 1e-6 stationarity; with
 /// these five it converges in 223 (one sweep of the 12 bundled problems:
-/// 12 converge, against 10). Only in the local phase: farther away there is
-/// no `ρAᵀA` to complete a blend below 1, `B` is then nearly singular along
-/// the stages' negative curvature, and with the blends there too pkm-line
-/// ended `insufficient_progress`.
+/// 12 converge, against 10). Only in the local phase: when the far field
+/// had no `ρAᵀA` to complete a blend below 1, `B` was nearly singular along
+/// the stages' negative curvature there, and with the blends there too
+/// pkm-line ended `insufficient_progress` (not tried again since the far
+/// field has its `ρAᵀA`).
 const BLENDS: [f64; 5] = [0.1, 0.25, 0.5, 0.75, 1.0];
 
 /// A multiplier above this fraction of the largest counts as active.
@@ -319,31 +321,34 @@ pub fn solve(
             try_eval!(h.hessian_values(&w, 1.0, &m.lambda, &m.mu, &mut hv));
             bmat.fill_zero();
             try_pattern!(bmat.add_lower(p, &hv));
-            // Near a solution (full steps, nearly feasible), Aᵀ A over the
-            // equalities, the inequalities with positive multipliers and the
-            // active bounds (see `convexify`); farther away the element-wise
-            // convexification or a shift.
+            // At every iterate, Aᵀ A over the equalities, the inequalities
+            // with positive multipliers and the active bounds (see
+            // `convexify`): where `H + ρAᵀA` is positive definite the step is
+            // Newton's for the multipliers' active set. Where it is not, the
+            // element-wise convexification (see below) or a shift. With the
+            // augmentation only in the local phase, the far field ran on the
+            // mirror C, which converges linearly: the manipulator at N = 1000
+            // (multiple shooting) took 11 iterations instead of 5, and the 12
+            // bundled problems 1 245 in multiple shooting instead of 957.
             gram.fill_zero();
             in_gram.fill(false);
             local = k.primal_infeasibility <= LOCAL_PHASE;
-            if local {
-                // Clarabel's duals of inactive rows are tiny but positive:
-                // a row is active when its multiplier is not negligible.
-                let y_max =
-                    m.mu.iter()
-                        .chain(&m.z_lo)
-                        .chain(&m.z_hi)
-                        .fold(1.0f64, |a, v| a.max(*v));
-                let active = ACTIVE_DUAL * y_max;
-                gram.add_gram(&gram_plans.0, &jc, |_| true, 1.0);
-                for (a, u) in in_gram.iter_mut().zip(&m.mu) {
-                    *a = *u > active;
-                }
-                gram.add_gram(&gram_plans.1, &jg, |i| in_gram[i], 1.0);
-                for j in 0..n {
-                    if m.z_lo[j] > active || m.z_hi[j] > active {
-                        try_pattern!(gram.add(j, j, 1.0));
-                    }
+            // Clarabel's duals of inactive rows are tiny but positive:
+            // a row is active when its multiplier is not negligible.
+            let y_max =
+                m.mu.iter()
+                    .chain(&m.z_lo)
+                    .chain(&m.z_hi)
+                    .fold(1.0f64, |a, v| a.max(*v));
+            let active = ACTIVE_DUAL * y_max;
+            gram.add_gram(&gram_plans.0, &jc, |_| true, 1.0);
+            for (a, u) in in_gram.iter_mut().zip(&m.mu) {
+                *a = *u > active;
+            }
+            gram.add_gram(&gram_plans.1, &jg, |i| in_gram[i], 1.0);
+            for j in 0..n {
+                if m.z_lo[j] > active || m.z_hi[j] > active {
+                    try_pattern!(gram.add(j, j, 1.0));
                 }
             }
             let mut convexified = convexify(&mut bmat, &gram, &mut scratch);
