@@ -325,11 +325,12 @@ pub fn solve(
             // with positive multipliers and the active bounds (see
             // `convexify`): where `H + ρAᵀA` is positive definite the step is
             // Newton's for the multipliers' active set. Where it is not, the
-            // element-wise convexification (see below) or a shift. With the
+            // element-wise convexification (see below) or a shift, without
+            // `AᵀA` far from a solution. With the
             // augmentation only in the local phase, the far field ran on the
             // mirror C, which converges linearly: the manipulator at N = 1000
             // (multiple shooting) took 11 iterations instead of 5, and the 12
-            // bundled problems 1 245 in multiple shooting instead of 957.
+            // bundled problems 1 245 in multiple shooting instead of 1 016.
             gram.fill_zero();
             in_gram.fill(false);
             local = k.primal_infeasibility <= LOCAL_PHASE;
@@ -352,6 +353,22 @@ pub fn solve(
                 }
             }
             let mut convexified = convexify(&mut bmat, &gram, &mut scratch);
+            // Far from a solution, where no ρ makes `H + ρAᵀA` positive
+            // definite, `B` is convexified without `AᵀA` (a shift on top of
+            // the largest ρAᵀA drowned H there: with `convexification =
+            // "shift"` pkm-line-uniform stalled at stationarity 1e-3).
+            if !local
+                && matches!(
+                    convexified.map(|c| c.modification),
+                    Some(Modification::Shifted { .. })
+                )
+            {
+                gram.fill_zero();
+                in_gram.fill(false);
+                bmat.fill_zero();
+                try_pattern!(bmat.add_lower(p, &hv));
+                convexified = convexify(&mut bmat, &gram, &mut scratch);
+            }
             // The blend `B` was built from, if any (the note names it).
             let mut blended = None;
             // Where only a shift works, the shift would drown the small
