@@ -45,9 +45,16 @@ pub struct Convexified {
 }
 
 /// Makes `b = H` positive definite as `H + ρG + δI` with `g = G = AᵀA`
-/// (the same storage as `b`), trying `ρ` before `δ`; `trial` is scratch of
-/// that storage. `None` if even the largest shift fails (a non-finite `H`).
-pub fn convexify(b: &mut Symmetric, g: &Symmetric, trial: &mut Symmetric) -> Option<Convexified> {
+/// (the same storage as `b`), trying `ρ` before `δ` (`δ` only if
+/// `may_shift`); `trial` is scratch of that storage. `None`, with `b`
+/// untouched, if no `ρ` works and shifting is not allowed, or if even the
+/// largest shift fails (a non-finite `H`).
+pub fn convexify(
+    b: &mut Symmetric,
+    g: &Symmetric,
+    trial: &mut Symmetric,
+    may_shift: bool,
+) -> Option<Convexified> {
     let h_scale = b.max_diagonal(|_| true, 1.0);
     let g_scale = g.max_diagonal(|_| true, 0.0);
     let ratio = if g_scale > 0.0 {
@@ -84,6 +91,9 @@ pub fn convexify(b: &mut Symmetric, g: &Symmetric, trial: &mut Symmetric) -> Opt
             return Some(done(Modification::Augmented { rho }, rho));
         }
     }
+    if !may_shift {
+        return None;
+    }
     let rho = rhos.last().copied().unwrap_or(0.0);
     // The smallest shift of a grid three per decade apart (a shift larger
     // than needed slows the convergence; the attempts are cheap).
@@ -118,17 +128,20 @@ mod tests {
             let g = make(0.0, 1.0);
             let mut s = make(0.0, 0.0);
             let mut b = make(1.0, -1.0);
-            let m = convexify(&mut b, &g, &mut s).unwrap();
+            let m = convexify(&mut b, &g, &mut s, true).unwrap();
             assert_eq!(m.modification, Modification::Augmented { rho: 1e2 });
             // ρ relative to max|H_ii| / max|(AᵀA)_ii| = 1.
             assert_eq!(m.gram_weight, 1e2);
             assert_eq!(b.diagonal(0), 1.0, "the null-space curvature is untouched");
-            // Indefinite on the null space: only a shift helps.
+            // Indefinite on the null space: only a shift helps, and without
+            // leave to shift there is none, `b` untouched.
             let mut b = make(-1.0, 1.0);
-            let m = convexify(&mut b, &g, &mut s).unwrap().modification;
+            assert!(convexify(&mut b, &g, &mut s, false).is_none());
+            assert_eq!((b.diagonal(0), b.diagonal(1)), (-1.0, 1.0));
+            let m = convexify(&mut b, &g, &mut s, true).unwrap().modification;
             assert!(matches!(m, Modification::Shifted { .. }), "{m:?}");
             let mut b = make(2.0, 3.0);
-            let m = convexify(&mut b, &g, &mut s).unwrap();
+            let m = convexify(&mut b, &g, &mut s, true).unwrap();
             assert_eq!((m.modification, m.gram_weight), (Modification::None, 0.0));
         }
     }

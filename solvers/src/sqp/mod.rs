@@ -352,23 +352,18 @@ pub fn solve(
                     try_pattern!(gram.add(j, j, 1.0));
                 }
             }
-            let mut convexified = convexify(&mut bmat, &gram, &mut scratch);
             // Far from a solution, where no ρ makes `H + ρAᵀA` positive
             // definite, `B` is convexified without `AᵀA` (a shift on top of
             // the largest ρAᵀA drowned H there: with `convexification =
             // "shift"` pkm-line-uniform stalled at stationarity 1e-3).
-            if !local
-                && matches!(
-                    convexified.map(|c| c.modification),
-                    Some(Modification::Shifted { .. })
-                )
-            {
-                gram.fill_zero();
-                in_gram.fill(false);
-                bmat.fill_zero();
-                try_pattern!(bmat.add_lower(p, &hv));
-                convexified = convexify(&mut bmat, &gram, &mut scratch);
-            }
+            let mut convexified = match convexify(&mut bmat, &gram, &mut scratch, local) {
+                None if !local => {
+                    gram.fill_zero();
+                    in_gram.fill(false);
+                    convexify(&mut bmat, &gram, &mut scratch, true)
+                }
+                c => c,
+            };
             // The blend `B` was built from, if any (the note names it).
             let mut blended = None;
             // Where only a shift works, the shift would drown the small
@@ -391,7 +386,7 @@ pub fn solve(
                     bmat.fill_zero();
                     try_pattern!(bmat.add_lower(p, &hv));
                     blended = Some(t);
-                    convexified = convexify(&mut bmat, &gram, &mut scratch);
+                    convexified = convexify(&mut bmat, &gram, &mut scratch, true);
                     if matches!(
                         convexified.map(|c| c.modification),
                         Some(Modification::None | Modification::Augmented { .. })
