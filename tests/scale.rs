@@ -1,6 +1,7 @@
 //! `trajbench scale` end to end on a small sweep: a run per case ×
 //! transcription × backend, the report with its targets and figures,
-//! rebuilt byte for byte from runs.json; a foreign folder is refused.
+//! rebuilt byte for byte from runs.json; a second pass re-runs what ended
+//! in time; a foreign folder is refused.
 
 use std::process::Command;
 
@@ -17,7 +18,8 @@ fn a_small_study_runs_reports_and_rebuilds() {
     let run = trajbench()
         .args(["scale", "--bases", "problems/pkm-line-uniform.toml"])
         .args(["--steps", "10,20", "--dofs", "2", "--dof-steps", "10"])
-        .args(["--solvers", "ald,sqp", "--max-time", "30", "--out"])
+        .args(["--solvers", "ald,sqp", "--max-time", "30", "--passes", "2"])
+        .arg("--out")
         .arg(&out)
         .output()
         .unwrap();
@@ -31,9 +33,16 @@ fn a_small_study_runs_reports_and_rebuilds() {
     let runs = study["runs"].as_array().unwrap();
     // (2 steps + 1 arm) × 2 transcriptions × 2 backends.
     assert_eq!(runs.len(), 12);
+    assert_eq!(study["passes"], 2);
     for r in runs {
         assert!(r["n_vars"].as_u64().unwrap() > 0, "{r}");
         assert!(r["peak_memory_mib"].as_f64().unwrap() > 0.0, "{r}");
+        // Every run that ended within its limit ran in both passes, and
+        // the solves are deterministic: no pass ended otherwise.
+        if r["status"] != "max_time" {
+            assert_eq!(r["passes"], 2, "{r}");
+            assert!(!r["message"].as_str().unwrap().contains("pass 2"), "{r}");
+        }
     }
     // The multiple-shooting ALD converges on the manipulator at both N.
     let ms_ald: Vec<&serde_json::Value> = runs
@@ -51,6 +60,7 @@ fn a_small_study_runs_reports_and_rebuilds() {
     );
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("## Targets"));
+    assert!(report.contains("The study made 2 passes"));
     assert!(report.contains("multiple-shooting SQP, time per iteration"));
     for fig in ["figures/pkm-line-uniform-steps.svg", "figures/arms.svg"] {
         assert!(report.contains(fig));

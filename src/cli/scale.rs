@@ -41,6 +41,14 @@ pub struct ScaleArgs {
     /// Wall-time limit of one solve, in seconds.
     #[arg(long, default_value_t = 60.0)]
     pub max_time: f64,
+    /// Passes over the study. The second and later passes re-run every
+    /// solve that ended within the time limit, interleaved with the others
+    /// as in the first pass, and the fastest run of each is kept: on a
+    /// machine whose speed drifts, the fitted exponents then rest on each
+    /// size's least-disturbed run. Each pass takes about as long as the
+    /// first minus its time-limited solves.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub passes: u32,
     /// The study folder (problem files, runs.json, report.md, figures/).
     #[arg(long, default_value = "reports/scaling")]
     pub out: PathBuf,
@@ -99,10 +107,16 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
         solvers: args.solvers.clone(),
         transcriptions: args.transcriptions.clone(),
         max_time: args.max_time,
+        passes: args.passes as usize,
     };
-    let study = run_study(&exe, &settings, &args.out, |r| {
+    let study = run_study(&exe, &settings, &args.out, |pass, r| {
         eprintln!(
-            "{:<28} {:<18} {:<8} {:<22} {}",
+            "{}{:<28} {:<18} {:<8} {:<22} {}",
+            if args.passes > 1 {
+                format!("pass {pass}  ")
+            } else {
+                String::new()
+            },
             r.case,
             r.transcription.label(),
             r.solver,

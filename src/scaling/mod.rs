@@ -33,6 +33,10 @@ pub struct StudySettings {
     pub transcriptions: Vec<TranscriptionKind>,
     /// Wall-time limit of one solve (s).
     pub max_time: f64,
+    /// Passes over the study (at least 1): the second and later re-run
+    /// every solve that ended within its time limit, and the fastest run
+    /// of each is kept ([`run::keep_fastest`]).
+    pub passes: usize,
 }
 
 /// A finished study, as saved in `runs.json`.
@@ -46,7 +50,14 @@ pub struct Study {
     /// times (absent in studies saved before repeats: one run each).
     #[serde(default)]
     pub short_runs: Option<(f64, usize)>,
+    /// Passes over the study (1 in studies saved before passes).
+    #[serde(default = "one")]
+    pub passes: usize,
     pub runs: Vec<ScaleRun>,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// The file of the runs inside a study folder.
@@ -73,22 +84,41 @@ pub fn cases(settings: &StudySettings) -> Result<Vec<Case>, String> {
 }
 
 /// Runs the study into `dir` (problem files under `dir/problems/`, the
-/// runs in `dir/runs.json`), reporting each run to `progress`.
+/// runs in `dir/runs.json`), reporting each run to `progress` with its
+/// pass (from 1).
+///
+/// The first pass runs every case × transcription × backend, small N
+/// first; a run that reaches the time limit or fails ends its sweep. Each
+/// later pass re-runs, in the same order, every run of the first that
+/// ended within its limit, and the fastest of its runs is kept: on a
+/// machine whose speed drifts (the same solve took 0.66–1.86 times as long
+/// from one study to the next), a fitted exponent then rests on each
+/// size's least-disturbed run rather than on when each size happened to
+/// run.
 pub fn run_study(
     exe: &Path,
     settings: &StudySettings,
     dir: &Path,
-    mut progress: impl FnMut(&ScaleRun),
+    mut progress: impl FnMut(usize, &ScaleRun),
 ) -> Result<Study, String> {
+    if settings.passes == 0 {
+        return Err("passes must be at least 1".into());
+    }
     let cases = cases(settings)?;
     let problems = dir.join("problems");
     std::fs::create_dir_all(&problems)
         .map_err(|e| format!("{}: cannot create: {e}", problems.display()))?;
     let mut runs: Vec<ScaleRun> = Vec::new();
+    // What each run solved, to run it again: (case, file, transcription,
+    // backend), or `None` for a run not made (skipped).
+    let mut made: Vec<Option<(&Case, PathBuf, TranscriptionKind, SolverName)>> = Vec::new();
+    let once = |case: &Case, file: &Path, n_vars, t, s| {
+        run::repeated_if_short(|| run::run_one(exe, case, file, n_vars, t, s, settings.max_time))
+    };
     // (sweep, base, transcription, solver) → the case that ended its sweep
     // (out of time, or failed), and why.
-    let mut stopped: Vec<((Sweep, String, TranscriptionKind, SolverName), String, &str)> =
-        Vec::new();
+    type Sweeping = (Sweep, String, TranscriptionKind, SolverName);
+    let mut stopped: Vec<(Sweeping, String, &str)> = Vec::new();
     for case in &cases {
         let file = run::case_file(dir, case);
         std::fs::write(&file, &case.text)
@@ -109,21 +139,36 @@ pub fn run_study(
             for &s in &settings.solvers {
                 let key = (case.sweep, family.clone(), t, s);
                 let run = match stopped.iter().find(|(k, _, _)| *k == key) {
-                    Some((_, smaller, why)) => run::skipped(case, n_vars, t, s, smaller, why),
+                    Some((_, smaller, why)) => {
+                        made.push(None);
+                        run::skipped(case, n_vars, t, s, smaller, why)
+                    }
                     None => {
-                        let r = run::repeated_if_short(|| {
-                            run::run_one(exe, case, &file, n_vars, t, s, settings.max_time)
-                        });
+                        let r = once(case, &file, n_vars, t, s);
                         if let Some(why) =
                             run::stops_the_sweep(&r).filter(|_| case.sweep == Sweep::Steps)
                         {
                             stopped.push((key, case.name.clone(), why));
                         }
+                        made.push(
+                            run::stops_the_sweep(&r)
+                                .is_none()
+                                .then(|| (case, file.clone(), t, s)),
+                        );
                         r
                     }
                 };
-                progress(&run);
+                progress(1, &run);
                 runs.push(run);
+            }
+        }
+    }
+    for pass in 2..=settings.passes {
+        for (kept, what) in runs.iter_mut().zip(&made) {
+            if let Some((case, file, t, s)) = what {
+                let again = once(case, file, kept.n_vars, *t, *s);
+                progress(pass, &again);
+                run::keep_fastest(kept, again, pass);
             }
         }
     }
@@ -136,6 +181,7 @@ pub fn run_study(
         commit: crate::suite::current_commit(),
         max_time_s: settings.max_time,
         short_runs: Some((run::SHORT_RUN_S, run::SHORT_RUN_REPEATS)),
+        passes: settings.passes,
         runs,
     };
     let json = serde_json::to_string_pretty(&study).map_err(|e| e.to_string())?;

@@ -50,6 +50,10 @@ pub struct ScaleRun {
     /// recorded); 1 in studies saved before repeats.
     #[serde(default = "one")]
     pub repeats: usize,
+    /// How many passes of the study ran this solve (the fastest pass is
+    /// the one recorded); 1 in studies saved before passes.
+    #[serde(default = "one")]
+    pub passes: usize,
     /// Where the solve's time went (QP solves, evaluations, linear
     /// algebra); empty in studies saved before it was recorded.
     #[serde(default)]
@@ -132,6 +136,30 @@ pub fn repeated_if_short(mut once: impl FnMut() -> ScaleRun) -> ScaleRun {
     let mut median = all.swap_remove(SHORT_RUN_REPEATS / 2);
     median.repeats = SHORT_RUN_REPEATS;
     median
+}
+
+/// Folds the run `again` of pass `pass` into `kept`, the fastest so far
+/// of the same solve: `again` replaces it if it ended the same way (status
+/// and iterations: the solves are deterministic) in less wall time. If it
+/// ended otherwise — at the time limit on a slower pass, say — `kept`
+/// stays and its message says what the pass did.
+pub fn keep_fastest(kept: &mut ScaleRun, again: ScaleRun, pass: usize) {
+    let same = again.status == kept.status
+        && again.iterations_inner == kept.iterations_inner
+        && again.iterations_outer == kept.iterations_outer;
+    if !same {
+        let its = again
+            .iterations_inner
+            .map_or(String::new(), |n| format!(", {n} inner iterations"));
+        kept.message = format!(
+            "{}; pass {pass} ended otherwise: {}{its}",
+            kept.message, again.status
+        );
+    } else if again.wall_time_s < kept.wall_time_s {
+        let message = std::mem::take(&mut kept.message);
+        *kept = ScaleRun { message, ..again };
+    }
+    kept.passes = pass;
 }
 
 /// Solves `file` with `solver` in `transcription` once, in a child process
@@ -244,6 +272,7 @@ fn blank(
         message,
         timings: PhaseTimings::default(),
         repeats: 1,
+        passes: 1,
     }
 }
 
@@ -255,6 +284,48 @@ pub fn case_file(dir: &Path, case: &Case) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn measured(status: &str, wall: f64, inner: usize) -> ScaleRun {
+        let case = Case {
+            name: "pkm-line-uniform-N10".into(),
+            sweep: Sweep::Steps,
+            robot: "parallel".into(),
+            dof: 2,
+            steps: 10,
+            text: String::new(),
+        };
+        let mut r = blank(
+            &case,
+            68,
+            TranscriptionKind::MultipleShooting,
+            SolverName::Sqp,
+            status,
+            "converged".into(),
+        );
+        r.wall_time_s = Some(wall);
+        r.iterations_inner = Some(inner);
+        r.iterations_outer = Some(inner);
+        r
+    }
+
+    /// A later pass replaces the kept run only when it ended the same way,
+    /// faster; one that ended otherwise is named in the message.
+    #[test]
+    fn passes_keep_the_fastest_of_the_runs_that_ended_alike() {
+        let mut kept = measured("converged", 2.0, 6);
+        keep_fastest(&mut kept, measured("converged", 2.5, 6), 2);
+        assert_eq!((kept.wall_time_s, kept.passes), (Some(2.0), 2));
+        keep_fastest(&mut kept, measured("converged", 1.5, 6), 3);
+        assert_eq!((kept.wall_time_s, kept.passes), (Some(1.5), 3));
+        assert_eq!(kept.message, "converged");
+        keep_fastest(&mut kept, measured("max_time", 1.0, 4), 4);
+        assert_eq!((kept.wall_time_s, kept.passes), (Some(1.5), 4));
+        assert_eq!(kept.status, "converged");
+        assert_eq!(
+            kept.message,
+            "converged; pass 4 ended otherwise: max_time, 4 inner iterations"
+        );
+    }
 
     /// A child killed by a signal (as the out-of-memory killer kills) is
     /// reported as killed, with what it wrote last, and stops the sweep.
