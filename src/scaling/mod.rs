@@ -109,9 +109,10 @@ pub fn run_study(
     std::fs::create_dir_all(&problems)
         .map_err(|e| format!("{}: cannot create: {e}", problems.display()))?;
     let mut runs: Vec<ScaleRun> = Vec::new();
-    // What each run solved, to run it again: (case, file, transcription,
-    // backend), or `None` for a run not made (skipped).
-    let mut made: Vec<Option<(&Case, PathBuf, TranscriptionKind, SolverName)>> = Vec::new();
+    // What each run solved, to run it again: (case, transcription,
+    // backend), or `None` for a run not to repeat (skipped, out of time or
+    // failed).
+    let mut made: Vec<Option<(&Case, TranscriptionKind, SolverName)>> = Vec::new();
     let once = |case: &Case, file: &Path, n_vars, t, s| {
         run::repeated_if_short(|| run::run_one(exe, case, file, n_vars, t, s, settings.max_time))
     };
@@ -145,16 +146,11 @@ pub fn run_study(
                     }
                     None => {
                         let r = once(case, &file, n_vars, t, s);
-                        if let Some(why) =
-                            run::stops_the_sweep(&r).filter(|_| case.sweep == Sweep::Steps)
-                        {
+                        let stop = run::stops_the_sweep(&r);
+                        if let Some(why) = stop.filter(|_| case.sweep == Sweep::Steps) {
                             stopped.push((key, case.name.clone(), why));
                         }
-                        made.push(
-                            run::stops_the_sweep(&r)
-                                .is_none()
-                                .then(|| (case, file.clone(), t, s)),
-                        );
+                        made.push(stop.is_none().then_some((case, t, s)));
                         r
                     }
                 };
@@ -165,8 +161,9 @@ pub fn run_study(
     }
     for pass in 2..=settings.passes {
         for (kept, what) in runs.iter_mut().zip(&made) {
-            if let Some((case, file, t, s)) = what {
-                let again = once(case, file, kept.n_vars, *t, *s);
+            if let Some((case, t, s)) = *what {
+                let file = run::case_file(dir, case);
+                let again = once(case, &file, kept.n_vars, t, s);
                 progress(pass, &again);
                 run::keep_fastest(kept, again, pass);
             }
