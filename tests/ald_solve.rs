@@ -324,6 +324,8 @@ fn the_projected_variant_and_the_thesis_preset_run_end_to_end() {
         ["--variant", "projected"],
         ["--preset", "thesis"],
         ["--inner", "newton"],
+        ["--inner", "lbfgs"],
+        ["--inner", "preconditioned"],
     ] {
         let r = solve_to_file(&path, &extra);
         let p = common::load(&path);

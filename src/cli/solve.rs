@@ -32,10 +32,12 @@ pub enum PresetArg {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum InnerArg {
-    /// Newton with a sparse Hessian (multiple shooting), else L-BFGS.
+    /// Newton with a sparse Hessian (multiple shooting), preconditioned L-BFGS with a dense one (single shooting), else L-BFGS.
     Auto,
-    /// L-BFGS with gradient projection (the thesis's method).
+    /// L-BFGS with gradient projection and a diagonal initial matrix (the thesis's method).
     Lbfgs,
+    /// L-BFGS whose initial matrix is the augmented Lagrangian's factored Hessian, refreshed every `preconditioner_refresh` iterations.
+    Preconditioned,
     /// Newton directions with the augmented Lagrangian's Hessian.
     Newton,
 }
@@ -88,6 +90,7 @@ fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
             s.inner = match i {
                 InnerArg::Auto => InnerDirection::Auto,
                 InnerArg::Lbfgs => InnerDirection::Lbfgs,
+                InnerArg::Preconditioned => InnerDirection::Preconditioned,
                 InnerArg::Newton => InnerDirection::Newton,
             };
         }

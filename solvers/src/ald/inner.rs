@@ -3,7 +3,9 @@
 //! the variables held at a bound by the gradient (within
 //! `ε = min(ε̄, ‖w − P(w − ∇Φ)‖)`) are fixed; the L-BFGS direction acts on
 //! the others; an Armijo backtracking search runs along the projected path
-//! `P(w + α d)`. With Newton directions, free variables on a bound that the
+//! `P(w + α d)`. The initial matrix of the two-loop recursion is diagonal
+//! (Jacobi scales), or the factored Hessian of `Φ` (`precond.rs`). With
+//! Newton directions, free variables on a bound that the
 //! direction would push out are held too (the direction solved again
 //! without them), and a full step from a shifted (indefinite) matrix is
 //! extended while `Φ` keeps falling. The projected variant also projects
@@ -13,6 +15,7 @@
 use super::lbfgs::Lbfgs;
 use super::merit::{Merit, Point};
 use super::newton::Newton;
+use super::precond::Preconditioner;
 use super::settings::AldSettings;
 use super::tangent::Tangent;
 use crate::error::EvalError;
@@ -53,6 +56,8 @@ pub struct Inner {
     probe: Point,
     /// The Newton direction's workspace, when it is used.
     newton: Option<Newton>,
+    /// L-BFGS's Hessian preconditioner, when it is used.
+    precond: Option<Preconditioner>,
 }
 
 impl Inner {
@@ -71,12 +76,19 @@ impl Inner {
             trial: Point::new(n, n_eq, n_ineq),
             probe: Point::new(n, n_eq, n_ineq),
             newton: None,
+            precond: None,
         }
     }
 
     /// Uses Newton directions (where `nlp` provides a Hessian).
     pub fn enable_newton(&mut self, nlp: &dyn Nlp) {
         self.newton = Newton::new(nlp);
+    }
+
+    /// Preconditions L-BFGS by the augmented Lagrangian's Hessian, assembled
+    /// every `refresh` iterations (where `nlp` provides a Hessian).
+    pub fn enable_preconditioner(&mut self, nlp: &dyn Nlp, refresh: usize) {
+        self.precond = Preconditioner::new(nlp, refresh);
     }
 
     /// Sets the variable scales of L-BFGS's initial matrix.
@@ -202,6 +214,9 @@ impl Inner {
         let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
         let n = p.w.len();
         self.lbfgs.reset();
+        if let Some(pc) = self.precond.as_mut() {
+            pc.reset();
+        }
         let mut it = 0;
         let mut steepest_retry = false;
         loop {
@@ -245,7 +260,16 @@ impl Inner {
             let newton_ok =
                 tangent.is_none() && self.newton_direction(nlp, p, merit, pg, lo, hi)?;
             if !newton_ok {
-                self.lbfgs.apply(&self.q, &mut self.d, gamma0);
+                let preconditioned = match self.precond.as_mut() {
+                    Some(pc) if tangent.is_none() => {
+                        pc.update(nlp, p, merit, &self.free, it, &mut self.lbfgs)?
+                            && pc.apply(&mut self.lbfgs, &self.q, &mut self.d, &self.free)
+                    }
+                    _ => false,
+                };
+                if !preconditioned {
+                    self.lbfgs.apply(&self.q, &mut self.d, gamma0);
+                }
                 for j in 0..n {
                     self.d[j] = if self.free[j] { -self.d[j] } else { 0.0 };
                 }
@@ -423,5 +447,50 @@ mod tests {
             "{:?}",
             p.w
         );
+    }
+
+    /// With the Hessian as its initial matrix, L-BFGS's first direction on
+    /// a quadratic is Newton's: one full step reaches the minimizer (inside
+    /// the box here). From the scaled gradient, the diagonal initial matrix
+    /// needs more steps on this coupled quadratic (condition 39).
+    #[test]
+    fn the_hessian_preconditioner_takes_a_quadratic_to_its_minimizer_in_one_step() {
+        let nlp = BoxQp::with_box([-10.0; 2], [10.0; 2]);
+        let x_star = [-1.7 / 0.39, 2.2 / 0.39];
+        for preconditioned in [true, false] {
+            let mut merit = Merit::new(0, 0, 1.0, true);
+            let mut p = Point::new(2, 0, 0);
+            p.w = nlp.initial_point();
+            merit.value(&nlp, &mut p).unwrap();
+            merit.gradient(&nlp, &mut p).unwrap();
+            let mut inner = Inner::new(2, 0, 0, 5, &[20.0, 20.0]);
+            if preconditioned {
+                inner.enable_preconditioner(&nlp, 30);
+            }
+            let r = inner
+                .solve(
+                    &nlp,
+                    &mut merit,
+                    &mut p,
+                    1e-10,
+                    50,
+                    &AldSettings::default(),
+                    &Deadline::new(None),
+                    None,
+                    1e-12,
+                )
+                .unwrap();
+            assert_eq!(r.stop, InnerStop::Converged);
+            assert!(
+                (p.w[0] - x_star[0]).abs() < 1e-9 && (p.w[1] - x_star[1]).abs() < 1e-9,
+                "{:?}",
+                p.w
+            );
+            if preconditioned {
+                assert_eq!(r.iterations, 1);
+            } else {
+                assert!(r.iterations > 2, "{} iterations", r.iterations);
+            }
+        }
     }
 }

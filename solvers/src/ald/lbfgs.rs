@@ -86,6 +86,25 @@ impl Lbfgs {
     /// `d = H q` by the two-loop recursion; with no pairs, `d = γ0 q`.
     pub fn apply(&mut self, q: &[f64], d: &mut [f64], gamma0: f64) {
         d.copy_from_slice(q);
+        self.first_loop(d);
+        let g = if self.len == 0 { gamma0 } else { self.gamma };
+        d.iter_mut()
+            .zip(&self.diag)
+            .for_each(|(v, dj)| *v *= g * dj);
+        self.second_loop(d);
+    }
+
+    /// `d = H q` by the two-loop recursion with the initial matrix `H_0`
+    /// applied by `h0` (in place, unscaled): L-BFGS preconditioned by `H_0`.
+    pub fn apply_with(&mut self, q: &[f64], d: &mut [f64], h0: impl FnOnce(&mut [f64])) {
+        d.copy_from_slice(q);
+        self.first_loop(d);
+        h0(d);
+        self.second_loop(d);
+    }
+
+    /// The recursion's first loop, newest pair first: `d ← d − α_i y_i`.
+    fn first_loop(&mut self, d: &mut [f64]) {
         let n = self.n;
         for t in 0..self.len {
             let i = (self.newest + self.m - t) % self.m;
@@ -95,10 +114,11 @@ impl Lbfgs {
                 *dj -= a * yj;
             }
         }
-        let g = if self.len == 0 { gamma0 } else { self.gamma };
-        d.iter_mut()
-            .zip(&self.diag)
-            .for_each(|(v, dj)| *v *= g * dj);
+    }
+
+    /// The second loop, oldest pair first: `d ← d + (α_i − β_i) s_i`.
+    fn second_loop(&self, d: &mut [f64]) {
+        let n = self.n;
         for t in (0..self.len).rev() {
             let i = (self.newest + self.m - t) % self.m;
             let b = self.rho[i] * dot(&self.y[i * n..(i + 1) * n], d);

@@ -20,6 +20,7 @@ mod merit;
 mod newton;
 mod polish;
 mod polish_kkt;
+mod precond;
 pub mod settings;
 mod tangent;
 
@@ -186,8 +187,15 @@ pub fn solve(
         })
         .collect();
     let mut inner = Inner::new(d.n_vars, d.n_eq, d.n_ineq, settings.lbfgs_memory, &scale);
-    if settings.inner.resolve(nlp) == settings::InnerDirection::Newton {
-        inner.enable_newton(nlp);
+    match settings.inner.resolve(nlp) {
+        InnerDirection::Newton => inner.enable_newton(nlp),
+        // The projected variant's directions live in the tangent space,
+        // which the preconditioner does not know of: Jacobi scales there.
+        InnerDirection::Preconditioned if !projected => {
+            inner.enable_preconditioner(nlp, settings.preconditioner_refresh)
+        }
+        InnerDirection::Preconditioned => {}
+        InnerDirection::Auto | InnerDirection::Lbfgs => {}
     }
     let mut tangent = projected.then(|| Tangent::new(nlp));
     let mut p = Point::new(d.n_vars, d.n_eq, d.n_ineq);

@@ -100,29 +100,54 @@ impl Newton {
         if !free.iter().any(|&f| f) {
             return true;
         }
+        if !self.factor_free(free) {
+            return false;
+        }
+        for (r, (&g, &f)) in self.rhs.iter_mut().zip(grad.iter().zip(free)) {
+            *r = if f { -g } else { 0.0 };
+        }
+        if !self.l.solve(&mut self.rhs) {
+            return false;
+        }
+        for (j, &f) in free.iter().enumerate() {
+            if f {
+                d[j] = self.rhs[j];
+            }
+        }
+        d.iter().all(|x| x.is_finite())
+    }
+
+    /// Factors `H_FF + δI` with the least shift `δ = SHIFTS[k]·max|H_ii|`
+    /// that makes it positive definite; `false` if none does (a non-finite
+    /// Hessian).
+    pub fn factor_free(&mut self, free: &[bool]) -> bool {
         let scale = self.h.max_diagonal(|j| free[j], 1e-300);
-        for delta in [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
+        for delta in SHIFTS {
             self.l.combine(&self.h, 0.0, &self.h, delta * scale);
             self.l.restrict(free);
             if self.l.factor() {
                 self.shifted = delta > 0.0;
-                for (r, (&g, &f)) in self.rhs.iter_mut().zip(grad.iter().zip(free)) {
-                    *r = if f { -g } else { 0.0 };
-                }
-                if !self.l.solve(&mut self.rhs) {
-                    return false;
-                }
-                for (j, &f) in free.iter().enumerate() {
-                    if f {
-                        d[j] = self.rhs[j];
-                    }
-                }
-                return d.iter().all(|x| x.is_finite());
+                return true;
             }
         }
         false
     }
+
+    /// `v_F ← (H_FF + δI)⁻¹ v_F` with the last [`Newton::factor_free`], `F`
+    /// the free set it was given (the entries off `F` pass through
+    /// unchanged). `false` if there is no factorization.
+    pub fn apply_inverse(&mut self, v: &mut [f64]) -> bool {
+        self.l.solve(v)
+    }
+
+    /// The diagonal entry `j` of the assembled `∇²Φ`.
+    pub fn diagonal(&self, j: usize) -> f64 {
+        self.h.diagonal(j)
+    }
 }
+
+/// The relative shifts `δ / max|H_ii|` tried, in order.
+pub const SHIFTS: [f64; 7] = [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 1.0];
 
 #[cfg(test)]
 mod tests {

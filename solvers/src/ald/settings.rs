@@ -22,17 +22,27 @@ pub enum Variant {
 #[serde(rename_all = "snake_case")]
 pub enum InnerDirection {
     /// Newton when the problem provides a sparse Lagrangian Hessian (see
-    /// [`hessian_is_sparse`]), L-BFGS otherwise. The default: with a dense
-    /// Hessian (single shooting, whose rollout couples every pair of
+    /// [`hessian_is_sparse`]), preconditioned L-BFGS when it provides a
+    /// dense one, plain L-BFGS when it provides none. The default. With a
+    /// dense Hessian (single shooting, whose rollout couples every pair of
     /// variables) a Newton iteration costs second-order sensitivities
-    /// through the rollout and an O(n³) factorization, and L-BFGS wins on
-    /// time; with a sparse one (multiple shooting, whose augmented
-    /// Lagrangian couples the states through the defects and is badly
-    /// conditioned for L-BFGS) Newton converges where L-BFGS stalls.
+    /// through the rollout and an O(n³) factorization at every step, while
+    /// the preconditioner pays them once per
+    /// [`AldSettings::preconditioner_refresh`] steps and takes 5–20 times
+    /// fewer iterations than Jacobi-scaled L-BFGS on the bundled problems;
+    /// with a sparse one (multiple shooting, whose augmented Lagrangian
+    /// couples the states through the defects and is badly conditioned for
+    /// L-BFGS) Newton converges where L-BFGS stalls.
     #[default]
     Auto,
-    /// L-BFGS (the thesis's method).
+    /// L-BFGS with a diagonal initial matrix (Jacobi scales from the
+    /// Hessian's diagonal when there is one): the thesis's method.
     Lbfgs,
+    /// L-BFGS whose initial matrix is the factored generalized Hessian of
+    /// the augmented Lagrangian on the free variables, refreshed every
+    /// [`AldSettings::preconditioner_refresh`] iterations (when the problem
+    /// provides a Hessian; plain variant only), the Jacobi one otherwise.
+    Preconditioned,
     /// Newton on the free variables with the generalized Hessian of the
     /// augmented Lagrangian (when the problem provides a Hessian; plain
     /// variant only), L-BFGS where it fails.
@@ -46,13 +56,12 @@ impl InnerDirection {
         match self {
             InnerDirection::Auto => {
                 let n = nlp.dims().n_vars;
-                let sparse = nlp
-                    .hessian()
-                    .is_some_and(|h| hessian_is_sparse(n, h.hessian_structure().nnz()));
-                if sparse {
-                    InnerDirection::Newton
-                } else {
-                    InnerDirection::Lbfgs
+                match nlp.hessian() {
+                    Some(h) if hessian_is_sparse(n, h.hessian_structure().nnz()) => {
+                        InnerDirection::Newton
+                    }
+                    Some(_) => InnerDirection::Preconditioned,
+                    None => InnerDirection::Lbfgs,
                 }
             }
             other => other,
@@ -144,8 +153,9 @@ impl Schedule {
     ///   10 lets the first subproblem trade the task away (a terminal
     ///   violation of 0.25 on serial3r-line) and 100 or more conditions the
     ///   subproblems badly from the start. 30 was chosen by a sweep over
-    ///   10, 30, 100, 300 on the bundled problems, the only value of the
-    ///   four with which all of them converge.
+    ///   10, 30, 100, 300 on the bundled problems (with the Jacobi-scaled
+    ///   L-BFGS inner solve, the default then), the only value of the four
+    ///   with which all of them converge.
     pub fn robust() -> Self {
         Self {
             initial_penalty: 30.0,
@@ -206,6 +216,11 @@ pub struct AldSettings {
     pub inner: InnerDirection,
     /// L-BFGS memory `m`.
     pub lbfgs_memory: usize,
+    /// Iterations between two assemblies of the preconditioner
+    /// ([`InnerDirection::Preconditioned`]). 30: on the bundled single-
+    /// shooting problems 15 and 60 took as many or more inner iterations in
+    /// all (pkm-line 986, 900, 1 321; serial3r-line 3 770, 2 817, 4 320).
+    pub preconditioner_refresh: usize,
     /// Outer iterations (multiplier or penalty updates) at most.
     pub max_outer_iterations: usize,
     /// Inner (L-BFGS) iterations per outer iteration at most.
@@ -237,6 +252,7 @@ impl Default for AldSettings {
             schedule: None,
             inner: InnerDirection::Auto,
             lbfgs_memory: 10,
+            preconditioner_refresh: 30,
             max_outer_iterations: 60,
             max_inner_iterations: 5_000,
             max_total_inner_iterations: 50_000,
@@ -306,6 +322,7 @@ impl AldSettings {
         }
         for (name, v) in [
             ("lbfgs_memory", self.lbfgs_memory),
+            ("preconditioner_refresh", self.preconditioner_refresh),
             ("max_outer_iterations", self.max_outer_iterations),
             ("max_inner_iterations", self.max_inner_iterations),
             (

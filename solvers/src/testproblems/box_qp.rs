@@ -32,6 +32,15 @@ impl BoxQp {
     }
 }
 
+impl BoxQp {
+    /// The same quadratic on the box `[lo, hi]` (its [`Reference`]
+    /// solution stays the default box's): on `[−10, 10]²` the unconstrained
+    /// minimizer `(−4.36, 5.64)` is inside.
+    pub fn with_box(lo: [f64; 2], hi: [f64; 2]) -> Self {
+        Self { lo, hi }
+    }
+}
+
 impl Default for BoxQp {
     fn default() -> Self {
         Self::new()
