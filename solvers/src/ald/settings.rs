@@ -28,7 +28,7 @@ pub enum InnerDirection {
     /// variables) a Newton iteration costs second-order sensitivities
     /// through the rollout and an O(n³) factorization at every step, while
     /// the preconditioner pays them once per
-    /// [`AldSettings::preconditioner_refresh`] steps and takes 5–20 times
+    /// [`AldSettings::preconditioner_refresh`] steps and takes 3–21 times
     /// fewer iterations than Jacobi-scaled L-BFGS on the bundled problems;
     /// with a sparse one (multiple shooting, whose augmented Lagrangian
     /// couples the states through the defects and is badly conditioned for
