@@ -412,6 +412,38 @@ mod tests {
     use super::*;
     use crate::testproblems::BoxQp;
 
+    /// Minimizes the box QP's `f` (no constraints) from its initial point
+    /// to `omega` with an inner solver set up by `setup`; the result and
+    /// the final point.
+    fn solve_box_qp(
+        nlp: &BoxQp,
+        scale: f64,
+        omega: f64,
+        setup: impl FnOnce(&mut Inner),
+    ) -> (InnerResult, Vec<f64>) {
+        let mut merit = Merit::new(0, 0, 1.0, true);
+        let mut p = Point::new(2, 0, 0);
+        p.w = nlp.initial_point();
+        merit.value(nlp, &mut p).unwrap();
+        merit.gradient(nlp, &mut p).unwrap();
+        let mut inner = Inner::new(2, 0, 0, 5, &[scale, scale]);
+        setup(&mut inner);
+        let r = inner
+            .solve(
+                nlp,
+                &mut merit,
+                &mut p,
+                omega,
+                50,
+                &AldSettings::default(),
+                &Deadline::new(None),
+                None,
+                1e-12,
+            )
+            .unwrap();
+        (r, p.w)
+    }
+
     /// On the box QP the Newton direction at the start pushes `x₁`, which
     /// sits on its bound with the gradient pointing inward, out of the box.
     /// Held there, the direction on `x₂` alone is the exact minimizer: one
@@ -420,33 +452,10 @@ mod tests {
     #[test]
     fn a_newton_step_pushing_a_free_variable_out_of_its_bound_holds_it() {
         let nlp = BoxQp::new();
-        let mut merit = Merit::new(0, 0, 1.0, true);
-        let mut p = Point::new(2, 0, 0);
-        p.w = nlp.initial_point();
-        merit.value(&nlp, &mut p).unwrap();
-        merit.gradient(&nlp, &mut p).unwrap();
-        let mut inner = Inner::new(2, 0, 0, 5, &[10.0, 10.0]);
-        inner.enable_newton(&nlp);
-        let r = inner
-            .solve(
-                &nlp,
-                &mut merit,
-                &mut p,
-                1e-12,
-                50,
-                &AldSettings::default(),
-                &Deadline::new(None),
-                None,
-                1e-12,
-            )
-            .unwrap();
+        let (r, w) = solve_box_qp(&nlp, 10.0, 1e-12, |inner| inner.enable_newton(&nlp));
         assert_eq!(r.stop, InnerStop::Converged);
         assert_eq!(r.iterations, 1);
-        assert!(
-            (p.w[0]).abs() < 1e-12 && (p.w[1] - 1.5).abs() < 1e-12,
-            "{:?}",
-            p.w
-        );
+        assert!(w[0].abs() < 1e-12 && (w[1] - 1.5).abs() < 1e-12, "{w:?}");
     }
 
     /// With the Hessian as its initial matrix, L-BFGS's first direction on
@@ -458,33 +467,15 @@ mod tests {
         let nlp = BoxQp::with_box([-10.0; 2], [10.0; 2]);
         let x_star = [-1.7 / 0.39, 2.2 / 0.39];
         for preconditioned in [true, false] {
-            let mut merit = Merit::new(0, 0, 1.0, true);
-            let mut p = Point::new(2, 0, 0);
-            p.w = nlp.initial_point();
-            merit.value(&nlp, &mut p).unwrap();
-            merit.gradient(&nlp, &mut p).unwrap();
-            let mut inner = Inner::new(2, 0, 0, 5, &[20.0, 20.0]);
-            if preconditioned {
-                inner.enable_preconditioner(&nlp, 30);
-            }
-            let r = inner
-                .solve(
-                    &nlp,
-                    &mut merit,
-                    &mut p,
-                    1e-10,
-                    50,
-                    &AldSettings::default(),
-                    &Deadline::new(None),
-                    None,
-                    1e-12,
-                )
-                .unwrap();
+            let (r, w) = solve_box_qp(&nlp, 20.0, 1e-10, |inner| {
+                if preconditioned {
+                    inner.enable_preconditioner(&nlp, 30);
+                }
+            });
             assert_eq!(r.stop, InnerStop::Converged);
             assert!(
-                (p.w[0] - x_star[0]).abs() < 1e-9 && (p.w[1] - x_star[1]).abs() < 1e-9,
-                "{:?}",
-                p.w
+                (w[0] - x_star[0]).abs() < 1e-9 && (w[1] - x_star[1]).abs() < 1e-9,
+                "{w:?}"
             );
             if preconditioned {
                 assert_eq!(r.iterations, 1);

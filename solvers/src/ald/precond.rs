@@ -28,8 +28,10 @@ use crate::error::EvalError;
 use crate::nlp::Nlp;
 
 /// Iterations at least between two factorizations for newly freed
-/// variables (each costs `O(n³)`; the set changes at most iterations
-/// of a subproblem near its solution).
+/// variables: each costs `O(n³)`, and the free set changes at most
+/// iterations while the bounds' activity settles. A gap of 1 and of 15
+/// took more inner iterations in all on serial3r-line (4 702 and 3 327
+/// against 2 817) and as many on pkm-line (926, 899 against 900).
 pub const REFACTOR_GAP: usize = 5;
 
 /// The preconditioner's state, allocated once per solve.
