@@ -51,13 +51,9 @@ pub struct Study {
     #[serde(default)]
     pub short_runs: Option<(f64, usize)>,
     /// Passes over the study (1 in studies saved before passes).
-    #[serde(default = "one")]
+    #[serde(default = "run::one")]
     pub passes: usize,
     pub runs: Vec<ScaleRun>,
-}
-
-fn one() -> usize {
-    1
 }
 
 /// The file of the runs inside a study folder.

@@ -60,7 +60,8 @@ pub struct ScaleRun {
     pub timings: PhaseTimings,
 }
 
-fn one() -> usize {
+/// The serde default of counts that older studies did not record.
+pub(super) fn one() -> usize {
     1
 }
 

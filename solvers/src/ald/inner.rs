@@ -260,6 +260,10 @@ impl Inner {
             let newton_ok =
                 tangent.is_none() && self.newton_direction(nlp, p, merit, pg, lo, hi)?;
             if !newton_ok {
+                // The projected variant's directions live in the tangent
+                // space, which the preconditioner does not know of: it
+                // keeps the diagonal initial matrix (as it takes no Newton
+                // directions).
                 let preconditioned = match self.precond.as_mut() {
                     Some(pc) if tangent.is_none() => {
                         pc.update(nlp, p, merit, &self.free, it, &mut self.lbfgs)?

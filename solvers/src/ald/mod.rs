@@ -189,12 +189,9 @@ pub fn solve(
     let mut inner = Inner::new(d.n_vars, d.n_eq, d.n_ineq, settings.lbfgs_memory, &scale);
     match settings.inner.resolve(nlp) {
         InnerDirection::Newton => inner.enable_newton(nlp),
-        // The projected variant's directions live in the tangent space,
-        // which the preconditioner does not know of: Jacobi scales there.
-        InnerDirection::Preconditioned if !projected => {
+        InnerDirection::Preconditioned => {
             inner.enable_preconditioner(nlp, settings.preconditioner_refresh)
         }
-        InnerDirection::Preconditioned => {}
         InnerDirection::Auto | InnerDirection::Lbfgs => {}
     }
     let mut tangent = projected.then(|| Tangent::new(nlp));

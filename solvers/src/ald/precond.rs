@@ -45,9 +45,8 @@ pub struct Preconditioner {
     /// The iteration of the last assembly and of the last factorization.
     assembled_at: usize,
     factored_at: usize,
-    /// Buffers: `v` off the factored free set, and `∇²Φ_jj`.
+    /// `v` off the factored free set (a buffer).
     off: Vec<f64>,
-    diag: Vec<f64>,
 }
 
 impl Preconditioner {
@@ -62,7 +61,6 @@ impl Preconditioner {
             assembled_at: 0,
             factored_at: 0,
             off: vec![0.0; n],
-            diag: vec![0.0; n],
         })
     }
 
@@ -88,9 +86,6 @@ impl Preconditioner {
         let refresh = self.factored.is_empty() || it >= self.assembled_at + self.refresh;
         if refresh {
             self.newton.assemble(nlp, p, merit)?;
-            for (j, d) in self.diag.iter_mut().enumerate() {
-                *d = self.newton.diagonal(j).abs();
-            }
             self.assembled_at = it;
             lbfgs.reset();
         }
@@ -112,14 +107,13 @@ impl Preconditioner {
             newton,
             factored,
             off,
-            diag,
             ..
         } = self;
         let mut ok = true;
         lbfgs.apply_with(q, d, |v| {
             for j in 0..v.len() {
                 off[j] = if free[j] && !factored[j] {
-                    v[j] / diag[j].max(1e-12)
+                    v[j] / newton.diagonal(j).abs().max(1e-12)
                 } else {
                     0.0
                 };

@@ -30,9 +30,7 @@ impl BoxQp {
             hi: [10.0; 2],
         }
     }
-}
 
-impl BoxQp {
     /// The same quadratic on the box `[lo, hi]` (its [`Reference`]
     /// solution stays the default box's): on `[−10, 10]²` the unconstrained
     /// minimizer `(−4.36, 5.64)` is inside.
