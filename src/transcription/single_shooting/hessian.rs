@@ -130,22 +130,37 @@ impl SingleShooting {
             }
             let hc = if shared.is_some() { cols } else { l.h_col(k) };
             hs.t[3 * n * nc + hc] = 1.0;
-            for i in 0..ni {
-                for c in 0..nc {
-                    hs.ht[i * nc + c] = (0..ni).map(|j| hs.hk[i * ni + j] * hs.t[j * nc + c]).sum();
+            // H_k S̃_k, row by row as combinations of S̃_k's rows (contiguous).
+            let (t, ht) = (&hs.t[..ni * nc], &mut hs.ht[..ni * nc]);
+            ht.fill(0.0);
+            for (i, ht_i) in ht.chunks_exact_mut(nc).enumerate() {
+                for (j, t_j) in t.chunks_exact(nc).enumerate() {
+                    let h = hs.hk[i * ni + j];
+                    if h != 0.0 {
+                        ht_i.iter_mut().zip(t_j).for_each(|(a, b)| *a += h * b);
+                    }
                 }
             }
-            for c1 in 0..nc {
-                let g1 = col(c1);
-                for c2 in 0..nc {
-                    let g2 = col(c2);
-                    if g2 > g1 {
+            // The lower triangle of S̃_kᵀ (H_k S̃_k) = Σ_i t_iᵀ (H_k S̃_k)_i,
+            // one row update per nonzero of S̃_k's row i (the rows of v_k,
+            // h_k are unit vectors, and the current step's columns are zero
+            // in the state rows). The shared h is the last variable: its row
+            // takes every column, the others stop at the diagonal.
+            for (t_i, ht_i) in t.chunks_exact(nc).zip(ht.chunks_exact(nc)) {
+                for (c1, &a) in t_i.iter().enumerate() {
+                    if a == 0.0 {
                         continue;
                     }
-                    let v: f64 = (0..ni)
-                        .map(|i| hs.t[i * nc + c1] * hs.ht[i * nc + c2])
-                        .sum();
-                    hs.acc[g1 * nv + g2] += v;
+                    let g1 = col(c1);
+                    let row = &mut hs.acc[g1 * nv..g1 * nv + nv];
+                    let upto = if c1 < cols { c1 + 1 } else { cols };
+                    row[..upto]
+                        .iter_mut()
+                        .zip(&ht_i[..upto])
+                        .for_each(|(r, b)| *r += a * b);
+                    if c1 >= cols {
+                        row[g1] += a * ht_i[c1];
+                    }
                 }
             }
             let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
