@@ -28,6 +28,10 @@ pub struct Newton {
     h: Symmetric,
     /// `∇²Φ + δI` on the free variables, factorized.
     l: Symmetric,
+    /// A second factor, for the shift search.
+    spare: Symmetric,
+    /// The index in [`SHIFTS`] of the last factorization's shift.
+    last_shift: usize,
     /// Where the rows' Gram products land in `h`.
     eq_plan: GramPlan,
     ineq_plan: GramPlan,
@@ -54,6 +58,8 @@ impl Newton {
             jg: vec![0.0; js.ineq.nnz()],
             hs,
             l: h.clone(),
+            spare: h.clone(),
+            last_shift: 0,
             h,
             eq_plan,
             ineq_plan,
@@ -120,17 +126,40 @@ impl Newton {
     /// Factors `H_FF + δI` with the least shift `δ = SHIFTS[k]·max|H_ii|`
     /// that makes it positive definite; `false` if none does (a non-finite
     /// Hessian).
+    ///
+    /// The search starts one below the shift the last factorization needed
+    /// and goes down while the next one factors too, or up until one does:
+    /// the least shift of the sequence, as a search from zero finds it
+    /// (positive definiteness is monotone in `δ`), in two or three
+    /// attempts where the needed shift changes little from one
+    /// factorization to the next instead of up to seven.
     pub fn factor_free(&mut self, free: &[bool]) -> bool {
         let scale = self.h.max_diagonal(|j| free[j], 1e-300);
-        for delta in SHIFTS {
-            self.l.combine(&self.h, 0.0, &self.h, delta * scale);
-            self.l.restrict(free);
-            if self.l.factor() {
-                self.shifted = delta > 0.0;
-                return true;
+        let h = &self.h;
+        let attempt = |k: usize, l: &mut Symmetric| {
+            l.combine(h, 0.0, h, SHIFTS[k] * scale);
+            l.restrict(free);
+            l.factor()
+        };
+        let start = self.last_shift.saturating_sub(1);
+        let found = if attempt(start, &mut self.l) {
+            let mut k = start;
+            while k > 0 && attempt(k - 1, &mut self.spare) {
+                std::mem::swap(&mut self.l, &mut self.spare);
+                k -= 1;
             }
+            Some(k)
+        } else {
+            (start + 1..SHIFTS.len()).find(|&k| attempt(k, &mut self.l))
+        };
+        match found {
+            Some(k) => {
+                self.last_shift = k;
+                self.shifted = SHIFTS[k] > 0.0;
+                true
+            }
+            None => false,
         }
-        false
     }
 
     /// `v_F ← (H_FF + δI)⁻¹ v_F` with the last [`Newton::factor_free`], `F`
@@ -153,6 +182,38 @@ pub const SHIFTS: [f64; 7] = [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 1.0];
 mod tests {
     use super::*;
     use crate::testproblems::Hs071;
+
+    /// The shift search finds the least shift of the sequence whatever
+    /// shift the last factorization needed: for `diag(1, 1, 1, λ)` it is
+    /// the first `δ > −λ` (0 for λ = 0.5, 1e-4 for λ = −1e-5, 1 for
+    /// λ = −0.5), from every starting point; the factor solves the shifted
+    /// system.
+    #[test]
+    fn the_shift_search_finds_the_least_shift_from_any_start() {
+        let nlp = Hs071::new();
+        let mut merit = Merit::new(1, 1, 7.0, true);
+        let mut p = Point::new(4, 1, 1);
+        p.w = vec![1.2, 4.5, 3.9, 1.4];
+        merit.value(&nlp, &mut p).unwrap();
+        let mut nw = Newton::new(&nlp).unwrap();
+        nw.assemble(&nlp, &p, &mut merit).unwrap();
+        let free = [true; 4];
+        for (lambda, least) in [(0.5, 0), (-1e-5, 4), (-0.5, 6)] {
+            for start in 0..SHIFTS.len() {
+                nw.h.fill_zero();
+                for j in 0..4 {
+                    nw.h.add(j, j, if j == 3 { lambda } else { 1.0 }).unwrap();
+                }
+                nw.last_shift = start;
+                assert!(nw.factor_free(&free), "λ = {lambda}, start {start}");
+                assert_eq!(nw.last_shift, least, "λ = {lambda}, start {start}");
+                let mut x = [1.0; 4];
+                assert!(nw.apply_inverse(&mut x));
+                let expected = 1.0 / (lambda + SHIFTS[least]);
+                assert!((x[3] - expected).abs() <= 1e-12 * expected.abs(), "{x:?}");
+            }
+        }
+    }
 
     /// The generalized Hessian of Φ against central differences of ∇Φ, at a
     /// point where no max(0, ·) term changes within the step.
