@@ -3,7 +3,8 @@
 //! the variables held at a bound by the gradient (within
 //! `ε = min(ε̄, ‖w − P(w − ∇Φ)‖)`) are fixed; the L-BFGS direction acts on
 //! the others; an Armijo backtracking search runs along the projected path
-//! `P(w + α d)`. The initial matrix of the two-loop recursion is diagonal
+//! `P(w + α d)`, each trial step the minimizer of a quadratic fitted to `Φ`
+//! along it. The initial matrix of the two-loop recursion is diagonal
 //! (Jacobi scales), or the factored Hessian of `Φ` (`precond.rs`). With
 //! Newton directions, free variables on a bound that the
 //! direction would push out are held too (the direction solved again
@@ -313,7 +314,7 @@ impl Inner {
                     });
                 }
             }
-            // Armijo backtracking along the projected path.
+            // Armijo backtracking along the projected path (`backtrack`).
             let mut alpha = 1.0;
             let mut accepted = false;
             for _ in 0..settings.max_backtracks {
@@ -338,14 +339,26 @@ impl Inner {
                     }
                     None => true,
                 };
-                if ok
-                    && merit.value(nlp, &mut self.trial).is_ok()
-                    && sufficient_decrease(p, &self.trial, settings.armijo)
-                {
+                let evaluated = ok && merit.value(nlp, &mut self.trial).is_ok();
+                // The full step may also stay within Φ's rounding error: near
+                // a minimizer whose curvature is large (the penalty's ρJᵀJ)
+                // the decrease a step can make falls below ε|Φ| before the
+                // projected gradient reaches ω, and a test on values alone
+                // then backtracks to nothing. The gradient decides there.
+                let slack = if alpha == 1.0 {
+                    ROUNDING_SLACK * f64::EPSILON * p.phi.abs()
+                } else {
+                    0.0
+                };
+                if evaluated && sufficient_decrease(p, &self.trial, settings.armijo, slack) {
                     accepted = true;
                     break;
                 }
-                alpha *= 0.5;
+                alpha = if evaluated {
+                    backtrack(p, &self.trial, alpha)
+                } else {
+                    0.5 * alpha
+                };
             }
             // A full step along a direction from a shifted matrix (negative
             // curvature shifted away) may stop short of where Φ keeps
@@ -361,7 +374,7 @@ impl Inner {
                     project_along(&p.w, &self.d, a, lo, hi, &mut self.probe.w);
                     if merit.value(nlp, &mut self.probe).is_err()
                         || !(self.probe.phi < self.trial.phi
-                            && sufficient_decrease(p, &self.probe, settings.armijo))
+                            && sufficient_decrease(p, &self.probe, settings.armijo, 0.0))
                     {
                         break;
                     }
@@ -404,12 +417,33 @@ fn project_along(w: &[f64], d: &[f64], alpha: f64, lo: &[f64], hi: &[f64], out: 
     }
 }
 
-/// Armijo's condition along the projected path:
-/// `Φ(t) ≤ Φ(p) + c ∇Φ(p)ᵀ(w_t − w_p)` (with `Φ(t)` evaluated).
-fn sufficient_decrease(p: &Point, t: &Point, armijo: f64) -> bool {
-    let decrease: f64 = (0..p.w.len()).map(|j| p.grad[j] * (t.w[j] - p.w[j])).sum();
-    t.phi <= p.phi + armijo * decrease
+/// The next trial step after `alpha` failed Armijo's test: the minimizer
+/// of the quadratic through `Φ(p)`, the path's first-order term
+/// `∇Φ(p)ᵀ(w_t − w_p)` and `Φ(t)`, kept within `[0.1, 0.5]·alpha`
+/// (Nocedal & Wright §3.5). Halving instead took five trials or more per
+/// iteration where the augmented Lagrangian's kinks (inequalities that
+/// become active along the step) make the full step far too long.
+fn backtrack(p: &Point, t: &Point, alpha: f64) -> f64 {
+    let linear: f64 = (0..p.w.len()).map(|j| p.grad[j] * (t.w[j] - p.w[j])).sum();
+    let curvature = t.phi - p.phi - linear;
+    let next = if linear < 0.0 && curvature > 0.0 && t.phi.is_finite() {
+        -0.5 * linear / curvature * alpha
+    } else {
+        0.5 * alpha
+    };
+    next.clamp(0.1 * alpha, 0.5 * alpha)
 }
+
+/// Armijo's condition along the projected path:
+/// `Φ(t) ≤ Φ(p) + c ∇Φ(p)ᵀ(w_t − w_p) + slack` (with `Φ(t)` evaluated).
+fn sufficient_decrease(p: &Point, t: &Point, armijo: f64, slack: f64) -> bool {
+    let decrease: f64 = (0..p.w.len()).map(|j| p.grad[j] * (t.w[j] - p.w[j])).sum();
+    t.phi <= p.phi + armijo * decrease + slack
+}
+
+/// The full step's allowance for rounding, in units of `ε|Φ|`: Φ sums
+/// hundreds of terms, each rounded.
+const ROUNDING_SLACK: f64 = 10.0;
 
 #[cfg(test)]
 mod tests {
@@ -448,11 +482,55 @@ mod tests {
         (r, p.w)
     }
 
+    /// A point on `Φ(x) = (x − 1)²` (one variable) at `x`.
+    fn on_parabola(x: f64) -> Point {
+        let mut p = Point::new(1, 0, 0);
+        p.w[0] = x;
+        p.phi = (x - 1.0) * (x - 1.0);
+        p.grad[0] = 2.0 * (x - 1.0);
+        p
+    }
+
+    /// The interpolating backtrack lands on the parabola's minimizer along
+    /// the step in one trial, and stays within [0.1, 0.5]·α: from x = 0 a
+    /// step to 4 (Φ = 9 > 1) goes back to α = 1/4 (x = 1); a step to 40
+    /// would interpolate to 1/40 and is held at 1/10; where Φ(t) is not
+    /// above the linear model (no curvature seen) it halves.
+    #[test]
+    fn the_backtrack_interpolates_the_merit_and_keeps_within_its_bounds() {
+        let p = on_parabola(0.0);
+        assert!((backtrack(&p, &on_parabola(4.0), 1.0) - 0.25).abs() < 1e-15);
+        assert!((backtrack(&p, &on_parabola(40.0), 1.0) - 0.1).abs() < 1e-15);
+        let mut flat = on_parabola(4.0);
+        flat.phi = p.phi + p.grad[0] * 4.0;
+        assert_eq!(backtrack(&p, &flat, 0.5), 0.25);
+    }
+
+    /// Φ = 1e8 + (x − 1)²: the exact step from x = 1 − 1e-6 to 1 lowers Φ
+    /// by 1e-12, far below its rounding (1.5e-8), and a sum of many
+    /// rounded terms may come out an ulp above Φ(p) instead. The plain
+    /// Armijo test refuses that step; with the full step's slack of a few
+    /// ulps of Φ it is taken, and a step that really increases Φ is not.
+    #[test]
+    fn the_full_step_is_allowed_the_rounding_error_of_the_merit() {
+        let offset = 1e8;
+        let mut p = on_parabola(1.0 - 1e-6);
+        p.phi += offset;
+        let mut t = on_parabola(1.0);
+        t.phi = p.phi.next_up();
+        let slack = ROUNDING_SLACK * f64::EPSILON * p.phi.abs();
+        assert!(!sufficient_decrease(&p, &t, 1e-4, 0.0));
+        assert!(sufficient_decrease(&p, &t, 1e-4, slack));
+        let mut worse = on_parabola(1.0 + 2e-3);
+        worse.phi += offset;
+        assert!(!sufficient_decrease(&p, &worse, 1e-4, slack));
+    }
+
     /// On the box QP the Newton direction at the start pushes `x₁`, which
     /// sits on its bound with the gradient pointing inward, out of the box.
     /// Held there, the direction on `x₂` alone is the exact minimizer: one
     /// full step reaches `x*`. Clamped instead, the projected path bends,
-    /// the search backtracks to α = 1/8 and a second step is needed.
+    /// the search backtracks and a second step is needed.
     #[test]
     fn a_newton_step_pushing_a_free_variable_out_of_its_bound_holds_it() {
         let nlp = BoxQp::new();

@@ -229,7 +229,8 @@ pub struct AldSettings {
     pub max_total_inner_iterations: usize,
     /// Sufficient-decrease constant of the Armijo line search.
     pub armijo: f64,
-    /// Backtracking steps of one line search at most.
+    /// Backtracking steps of one line search at most (each to 0.1–0.5 of
+    /// the last step, by quadratic interpolation).
     pub max_backtracks: usize,
     /// The penalty at which an infeasible solve gives up.
     pub max_penalty: f64,
