@@ -424,7 +424,7 @@ fn project_along(w: &[f64], d: &[f64], alpha: f64, lo: &[f64], hi: &[f64], out: 
 /// iteration where the augmented Lagrangian's kinks (inequalities that
 /// become active along the step) make the full step far too long.
 fn backtrack(p: &Point, t: &Point, alpha: f64) -> f64 {
-    let linear: f64 = (0..p.w.len()).map(|j| p.grad[j] * (t.w[j] - p.w[j])).sum();
+    let linear = first_order_change(p, t);
     let curvature = t.phi - p.phi - linear;
     let next = if linear < 0.0 && curvature > 0.0 && t.phi.is_finite() {
         -0.5 * linear / curvature * alpha
@@ -437,8 +437,12 @@ fn backtrack(p: &Point, t: &Point, alpha: f64) -> f64 {
 /// Armijo's condition along the projected path:
 /// `Φ(t) ≤ Φ(p) + c ∇Φ(p)ᵀ(w_t − w_p) + slack` (with `Φ(t)` evaluated).
 fn sufficient_decrease(p: &Point, t: &Point, armijo: f64, slack: f64) -> bool {
-    let decrease: f64 = (0..p.w.len()).map(|j| p.grad[j] * (t.w[j] - p.w[j])).sum();
-    t.phi <= p.phi + armijo * decrease + slack
+    t.phi <= p.phi + armijo * first_order_change(p, t) + slack
+}
+
+/// `∇Φ(p)ᵀ(w_t − w_p)`: the first-order change of `Φ` from `p` to `t`.
+fn first_order_change(p: &Point, t: &Point) -> f64 {
+    (0..p.w.len()).map(|j| p.grad[j] * (t.w[j] - p.w[j])).sum()
 }
 
 /// The full step's allowance for rounding, in units of `ε|Φ|`: Φ sums
