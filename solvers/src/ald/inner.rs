@@ -354,7 +354,11 @@ impl Inner {
                     accepted = true;
                     break;
                 }
-                alpha = if evaluated {
+                // Newton directions keep halving: interpolated, their
+                // steps were cut shorter and multiple shooting took 1.1–1.9
+                // times more iterations (pkm-line-uniform 119 → 172,
+                // serial3r-line-uniform 183 → 343).
+                alpha = if evaluated && !newton_ok {
                     backtrack(p, &self.trial, alpha)
                 } else {
                     0.5 * alpha
