@@ -3,8 +3,9 @@
 //! the variables held at a bound by the gradient (within
 //! `ε = min(ε̄, ‖w − P(w − ∇Φ)‖)`) are fixed; the L-BFGS direction acts on
 //! the others; an Armijo backtracking search runs along the projected path
-//! `P(w + α d)`, each trial step the minimizer of a quadratic fitted to `Φ`
-//! along it. The initial matrix of the two-loop recursion is diagonal
+//! `P(w + α d)`, each trial step of an L-BFGS direction the minimizer of a
+//! quadratic fitted to `Φ` along it (a Newton direction's is halved). The
+//! initial matrix of the two-loop recursion is diagonal
 //! (Jacobi scales), or the factored Hessian of `Φ` (`precond.rs`). With
 //! Newton directions, free variables on a bound that the
 //! direction would push out are held too (the direction solved again

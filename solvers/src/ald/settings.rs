@@ -230,7 +230,8 @@ pub struct AldSettings {
     /// Sufficient-decrease constant of the Armijo line search.
     pub armijo: f64,
     /// Backtracking steps of one line search at most (each to 0.1–0.5 of
-    /// the last step, by quadratic interpolation).
+    /// the last step by quadratic interpolation along an L-BFGS direction,
+    /// to half of it along a Newton direction).
     pub max_backtracks: usize,
     /// The penalty at which an infeasible solve gives up.
     pub max_penalty: f64,
