@@ -40,8 +40,8 @@ pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
 
 /// `Σ_k a_k b_k` over the shorter of the two, in eight interleaved partial
 /// sums: a single running sum is a chain of dependent additions that
-/// neither pipelines nor vectorizes (the factorization's inner loop; 4×
-/// faster on 120 unknowns).
+/// neither pipelines nor vectorizes (the factorizations' and solves' inner
+/// loop).
 #[inline]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     const LANES: usize = 8;
