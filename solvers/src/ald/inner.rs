@@ -347,7 +347,7 @@ impl Inner {
                 // projected gradient reaches ω, and a test on values alone
                 // then backtracks to nothing. The gradient decides there.
                 let slack = if alpha == 1.0 {
-                    ROUNDING_SLACK * f64::EPSILON * p.phi.abs()
+                    rounding_slack(p.phi)
                 } else {
                     0.0
                 };
@@ -450,9 +450,11 @@ fn first_order_change(p: &Point, t: &Point) -> f64 {
     (0..p.w.len()).map(|j| p.grad[j] * (t.w[j] - p.w[j])).sum()
 }
 
-/// The full step's allowance for rounding, in units of `ε|Φ|`: Φ sums
-/// hundreds of terms, each rounded.
-const ROUNDING_SLACK: f64 = 10.0;
+/// The full step's allowance for rounding in Armijo's test, `10 ε|Φ|`: Φ
+/// sums hundreds of terms, each rounded.
+fn rounding_slack(phi: f64) -> f64 {
+    10.0 * f64::EPSILON * phi.abs()
+}
 
 #[cfg(test)]
 mod tests {
@@ -527,7 +529,7 @@ mod tests {
         p.phi += offset;
         let mut t = on_parabola(1.0);
         t.phi = p.phi.next_up();
-        let slack = ROUNDING_SLACK * f64::EPSILON * p.phi.abs();
+        let slack = rounding_slack(p.phi);
         assert!(!sufficient_decrease(&p, &t, 1e-4, 0.0));
         assert!(sufficient_decrease(&p, &t, 1e-4, slack));
         let mut worse = on_parabola(1.0 + 2e-3);
