@@ -13,8 +13,8 @@ pub struct SolveOptions {
     pub max_time: Option<Duration>,
 }
 
-/// A wall-clock deadline.
-#[derive(Debug, Clone, Copy)]
+/// A wall-clock deadline (the default: none).
+#[derive(Debug, Clone, Copy, Default)]
 pub struct Deadline(Option<Instant>);
 
 impl Deadline {
@@ -27,6 +27,15 @@ impl Deadline {
     /// The time left, if there is a limit.
     pub fn remaining(&self) -> Option<Duration> {
         self.0.map(|t| t.saturating_duration_since(Instant::now()))
+    }
+    /// Whether work expected to take `expected` (what the same work took
+    /// last time) still ends before the deadline; always without a limit.
+    /// Work that cannot be interrupted (a Hessian assembly, a dense
+    /// factorization: seconds each at thousands of variables) is started
+    /// only if it does, so that a solve ends near its limit rather than one
+    /// such piece of work after it.
+    pub fn allows(&self, expected: Duration) -> bool {
+        self.remaining().is_none_or(|left| left >= expected)
     }
 }
 
@@ -72,4 +81,21 @@ pub(crate) fn check_warm(
         return Err("the warm-start multipliers are not all finite".into());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_deadline_allows_only_work_that_ends_before_it() {
+        let none = Deadline::new(None);
+        assert!(!none.passed() && none.allows(Duration::from_secs(1_000_000)));
+        let hour = Deadline::new(Some(Duration::from_secs(3600)));
+        assert!(hour.allows(Duration::from_secs(60)));
+        assert!(!hour.allows(Duration::from_secs(7200)));
+        let past = Deadline::new(Some(Duration::ZERO));
+        assert!(past.passed());
+        assert!(!past.allows(Duration::from_nanos(1)));
+    }
 }

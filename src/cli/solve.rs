@@ -62,7 +62,12 @@ pub struct SolveArgs {
     /// or the states too with the rollout as defect constraints.
     #[arg(long, value_enum)]
     pub transcription: Option<TranscriptionKind>,
-    /// Wall-time limit in seconds.
+    /// Wall-time limit in seconds. The solve ends with status `max_time`
+    /// and its best point. Work that cannot be interrupted (a Hessian
+    /// assembly, a factorization, a polish step) is not started if, judged
+    /// by what it took last time, it would end past the limit (the first
+    /// of each kind has no such record); a QP of the SQP stops at the first
+    /// of Clarabel's interior-point iterations that ends past it.
     #[arg(long)]
     pub max_time: Option<f64>,
     /// Print one JSON object (the full record, trajectory included) on

@@ -14,6 +14,8 @@
 //! the direction onto the equalities' tangent space and restores each
 //! trial point.
 
+use std::time::{Duration, Instant};
+
 use super::lbfgs::Lbfgs;
 use super::merit::{Merit, Point};
 use super::newton::Newton;
@@ -58,6 +60,8 @@ pub struct Inner {
     probe: Point,
     /// The Newton direction's workspace, when it is used.
     newton: Option<Newton>,
+    /// What the last Newton direction took (assembly and factorization).
+    newton_time: Duration,
     /// L-BFGS's Hessian preconditioner, when it is used.
     precond: Option<Preconditioner>,
 }
@@ -78,6 +82,7 @@ impl Inner {
             trial: Point::new(n, n_eq, n_ineq),
             probe: Point::new(n, n_eq, n_ineq),
             newton: None,
+            newton_time: Duration::ZERO,
             precond: None,
         }
     }
@@ -242,7 +247,11 @@ impl Inner {
                     stop: InnerStop::MaxIterations,
                 });
             }
-            if deadline.passed() {
+            // A Newton iteration is started only if it ends before the
+            // limit (Deadline::allows): one costs seconds at thousands of
+            // variables.
+            let newton_on = self.newton.is_some() && tangent.is_none();
+            if deadline.passed() || (newton_on && !deadline.allows(self.newton_time)) {
                 return Ok(InnerResult {
                     iterations: it,
                     stop: InnerStop::MaxTime,
@@ -259,8 +268,12 @@ impl Inner {
             }
             let gamma0 = 1e-2 / qmax.max(1e-12) / self.lbfgs.mean_diag();
             // Newton directions when enabled (`enable_newton`).
-            let newton_ok =
-                tangent.is_none() && self.newton_direction(nlp, p, merit, pg, lo, hi)?;
+            let newton_ok = newton_on && {
+                let t = Instant::now();
+                let ok = self.newton_direction(nlp, p, merit, pg, lo, hi)?;
+                self.newton_time = t.elapsed();
+                ok
+            };
             if !newton_ok {
                 // The projected variant's directions live in the tangent
                 // space, which the preconditioner does not know of: it
@@ -268,7 +281,7 @@ impl Inner {
                 // directions).
                 let preconditioned = match self.precond.as_mut() {
                     Some(pc) if tangent.is_none() => {
-                        pc.update(nlp, p, merit, &self.free, it, &mut self.lbfgs)?
+                        pc.update(nlp, p, merit, &self.free, it, &mut self.lbfgs, deadline)?
                             && pc.apply(&mut self.lbfgs, &self.q, &mut self.d, &self.free)
                     }
                     _ => false,
@@ -470,6 +483,16 @@ mod tests {
         omega: f64,
         setup: impl FnOnce(&mut Inner),
     ) -> (InnerResult, Vec<f64>) {
+        solve_box_qp_until(nlp, scale, omega, setup, &Deadline::new(None))
+    }
+
+    fn solve_box_qp_until(
+        nlp: &BoxQp,
+        scale: f64,
+        omega: f64,
+        setup: impl FnOnce(&mut Inner),
+        deadline: &Deadline,
+    ) -> (InnerResult, Vec<f64>) {
         let mut merit = Merit::new(0, 0, 1.0, true);
         let mut p = Point::new(2, 0, 0);
         p.w = nlp.initial_point();
@@ -485,7 +508,7 @@ mod tests {
                 omega,
                 50,
                 &AldSettings::default(),
-                &Deadline::new(None),
+                deadline,
                 None,
                 1e-12,
             )
@@ -549,6 +572,30 @@ mod tests {
         assert_eq!(r.stop, InnerStop::Converged);
         assert_eq!(r.iterations, 1);
         assert!(w[0].abs() < 1e-12 && (w[1] - 1.5).abs() < 1e-12, "{w:?}");
+    }
+
+    /// A Newton iteration that would end after the deadline, judged by
+    /// what the last one took, is not started: with an hour left and two
+    /// taken last time the solve stops at once with `MaxTime`; with the
+    /// same hour and no such record it converges.
+    #[test]
+    fn a_newton_iteration_that_would_end_past_the_deadline_is_not_started() {
+        let nlp = BoxQp::new();
+        let hour = Deadline::new(Some(std::time::Duration::from_secs(3600)));
+        let (r, w) = solve_box_qp_until(
+            &nlp,
+            10.0,
+            1e-12,
+            |inner| {
+                inner.enable_newton(&nlp);
+                inner.newton_time = std::time::Duration::from_secs(7200);
+            },
+            &hour,
+        );
+        assert_eq!((r.stop, r.iterations), (InnerStop::MaxTime, 0));
+        assert_eq!(w, nlp.initial_point());
+        let (r, _) = solve_box_qp_until(&nlp, 10.0, 1e-12, |i| i.enable_newton(&nlp), &hour);
+        assert_eq!((r.stop, r.iterations), (InnerStop::Converged, 1));
     }
 
     /// With the Hessian as its initial matrix, L-BFGS's first direction on

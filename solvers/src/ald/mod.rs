@@ -245,9 +245,16 @@ pub fn solve(
         return Ok(fail_eval(e, &p, iterations, history));
     }
 
+    // What the last Jacobi scaling took (a Hessian evaluation: seconds at
+    // thousands of variables); near the limit the last scales stay.
+    let mut scales_time = std::time::Duration::ZERO;
     loop {
-        if let Some(scale) = jacobi_scales(nlp, &mut merit, &p) {
-            inner.set_scales(&scale);
+        if deadline.allows(scales_time) {
+            let t = Instant::now();
+            if let Some(scale) = jacobi_scales(nlp, &mut merit, &p) {
+                inner.set_scales(&scale);
+            }
+            scales_time = t.elapsed();
         }
         let inner_result = match inner.solve(
             nlp,
@@ -295,6 +302,7 @@ pub fn solve(
         };
         // Polish once multipliers have been estimated (not at the start).
         if settings.polish
+            && !deadline.passed()
             && iterations.outer > 1
             && !done(&est.kkt)
             && est.kkt.primal_infeasibility <= settings.polish_threshold
@@ -306,6 +314,7 @@ pub fn solve(
                 &est.kkt,
                 &tol,
                 settings.polish_steps,
+                &deadline,
             ) {
                 Ok(Some(pol)) if done(&pol.kkt) => {
                     let msg = format!(

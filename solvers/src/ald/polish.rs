@@ -12,10 +12,13 @@
 //! active set is re-identified after each step: an inequality whose
 //! multiplier turns negative leaves it, a violated one enters. A step is
 //! kept only if the common KKT error decreases; the best point is returned.
+//! A step is started only if it ends before the wall-time limit, judged by
+//! what the last one took.
 
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals, Tolerances};
 use crate::nlp::Nlp;
+use crate::options::Deadline;
 use crate::result::Multipliers;
 use crate::symmetric::Symmetric;
 
@@ -174,6 +177,7 @@ pub fn polish(
     kkt0: &KktResiduals,
     tol: &Tolerances,
     max_steps: usize,
+    deadline: &Deadline,
 ) -> Result<Option<Polished>, EvalError> {
     let Some(hess) = nlp.hessian() else {
         return Ok(None);
@@ -213,7 +217,12 @@ pub fn polish(
         kkt: kkt0.clone(),
         steps: 0,
     };
+    let mut step_time = std::time::Duration::ZERO;
     for step in 1..=max_steps {
+        if !deadline.allows(step_time) {
+            break;
+        }
+        let started = std::time::Instant::now();
         nlp.constraints(&w, &mut c, &mut g)?;
         nlp.lagrangian_gradient(&w, 1.0, &lambda, &mu, &mut r)?;
         let free: Vec<usize> = (0..nv)
@@ -317,6 +326,7 @@ pub fn polish(
                 alpha *= 0.5;
             }
         }
+        step_time = started.elapsed();
         if !improved {
             break;
         }

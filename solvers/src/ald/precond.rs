@@ -20,12 +20,19 @@
 //! `1/|∇²Φ_jj|` until the set is factored again, which happens at the next
 //! iteration that finds one at least [`REFACTOR_GAP`] iterations after the
 //! last factorization (or at the next refresh).
+//!
+//! Near a wall-time limit, an assembly or a factorization that would not
+//! end before it (judged by what the last one took) is not started: the
+//! last factorization stays in use ([`Deadline::allows`]).
+
+use std::time::{Duration, Instant};
 
 use super::lbfgs::Lbfgs;
 use super::merit::{Merit, Point};
 use super::newton::Newton;
 use crate::error::EvalError;
 use crate::nlp::Nlp;
+use crate::options::Deadline;
 
 /// Iterations at least between two factorizations for newly freed
 /// variables: each costs `O(n³)`, and the free set changes at most
@@ -47,6 +54,9 @@ pub struct Preconditioner {
     factored_at: usize,
     /// `v` off the factored free set (a buffer).
     off: Vec<f64>,
+    /// What the last assembly and the last factorization took.
+    assembly_time: Duration,
+    factor_time: Duration,
 }
 
 impl Preconditioner {
@@ -61,6 +71,8 @@ impl Preconditioner {
             assembled_at: 0,
             factored_at: 0,
             off: vec![0.0; n],
+            assembly_time: Duration::ZERO,
+            factor_time: Duration::ZERO,
         })
     }
 
@@ -72,8 +84,10 @@ impl Preconditioner {
     /// Makes the preconditioner current for iteration `it` at `p`:
     /// assembles and factors `∇²Φ` at the start of a subproblem and every
     /// `refresh` iterations (clearing the L-BFGS pairs, which belong to the
-    /// old matrix), and factors it again for newly freed variables.
-    /// Returns whether a factorization is usable.
+    /// old matrix), and factors it again for newly freed variables; none of
+    /// this if it would not end before `deadline`. Returns whether a
+    /// factorization is usable.
+    #[allow(clippy::too_many_arguments)]
     pub fn update(
         &mut self,
         nlp: &dyn Nlp,
@@ -82,21 +96,32 @@ impl Preconditioner {
         free: &[bool],
         it: usize,
         lbfgs: &mut Lbfgs,
+        deadline: &Deadline,
     ) -> Result<bool, EvalError> {
-        let refresh = self.factored.is_empty() || it >= self.assembled_at + self.refresh;
+        let due = self.factored.is_empty() || it >= self.assembled_at + self.refresh;
+        let refresh = due && deadline.allows(self.assembly_time + self.factor_time);
         if refresh {
+            let t = Instant::now();
             self.newton.assemble(nlp, p, merit)?;
+            self.assembly_time = t.elapsed();
             self.assembled_at = it;
             lbfgs.reset();
         }
         let newly_freed = free.iter().zip(&self.factored).any(|(&f, &f0)| f && !f0);
-        if refresh || (newly_freed && it >= self.factored_at + REFACTOR_GAP) {
+        if refresh
+            || (newly_freed
+                && it >= self.factored_at + REFACTOR_GAP
+                && deadline.allows(self.factor_time))
+        {
+            let t = Instant::now();
             self.factored.clear();
             self.factored.extend_from_slice(free);
             self.factored_at = it;
             self.usable = self.newton.factor_free(free);
+            self.factor_time = t.elapsed();
         }
-        Ok(self.usable)
+        // A subproblem whose first assembly was not started has none.
+        Ok(self.usable && !self.factored.is_empty())
     }
 
     /// `d = H q` on the free variables (zero elsewhere): the two-loop
@@ -129,5 +154,48 @@ impl Preconditioner {
             }
         });
         ok && d.iter().all(|x| x.is_finite())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testproblems::BoxQp;
+
+    /// Near the deadline a due refresh is skipped and the last
+    /// factorization stays in use; a new subproblem then has none until
+    /// the limit allows an assembly again.
+    #[test]
+    fn a_refresh_that_would_end_past_the_deadline_keeps_the_last_factorization() {
+        let nlp = BoxQp::with_box([-10.0; 2], [10.0; 2]);
+        let mut merit = Merit::new(0, 0, 1.0, true);
+        let mut p = Point::new(2, 0, 0);
+        p.w = nlp.initial_point();
+        merit.value(&nlp, &mut p).unwrap();
+        merit.gradient(&nlp, &mut p).unwrap();
+        let mut lbfgs = Lbfgs::new(5, 2);
+        let free = [true, true];
+        let mut pc = Preconditioner::new(&nlp, 30).unwrap();
+        let none = Deadline::new(None);
+        let hour = Deadline::new(Some(Duration::from_secs(3600)));
+        assert!(pc
+            .update(&nlp, &p, &mut merit, &free, 0, &mut lbfgs, &none)
+            .unwrap());
+        assert_eq!(pc.assembled_at, 0);
+        // The last assembly took two hours: with one left, none is started.
+        pc.assembly_time = Duration::from_secs(7200);
+        assert!(pc
+            .update(&nlp, &p, &mut merit, &free, 30, &mut lbfgs, &hour)
+            .unwrap());
+        assert_eq!(pc.assembled_at, 0, "the due refresh was skipped");
+        pc.reset();
+        assert!(!pc
+            .update(&nlp, &p, &mut merit, &free, 0, &mut lbfgs, &hour)
+            .unwrap());
+        // Without a limit the refresh happens.
+        assert!(pc
+            .update(&nlp, &p, &mut merit, &free, 30, &mut lbfgs, &none)
+            .unwrap());
+        assert_eq!(pc.assembled_at, 30);
     }
 }

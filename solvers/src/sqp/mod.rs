@@ -206,7 +206,7 @@ pub fn solve(
     let mut history = Vec::new();
     let mut iterations = Iterations::default();
     let mut qp_time = std::time::Duration::ZERO;
-    let mut qps = qp::QpWorkspace::default();
+    let mut qps = qp::QpWorkspace::until(deadline);
 
     let finish = |status, message, w: &[f64], m, iterations, history, qp_time| {
         let mut r = SolveResult::finished(status, message, w.to_vec(), m, iterations, history, t0);
@@ -469,6 +469,10 @@ pub fn solve(
             &mut iterations,
         );
         let Some(mut step) = step else {
+            if qps.out_of_time {
+                let msg = format!("the wall-time limit was reached in a QP: {summary}");
+                stop!(Status::MaxTime, msg);
+            }
             let msg = format!("the QP and its elastic relaxation both failed: {summary}");
             stop!(Status::NumericalError, msg);
         };
@@ -602,6 +606,10 @@ pub fn solve(
             last_note.get_or_insert_with(|| "the filter rejected the step; ℓ1 merit".to_string());
         }
         if !accepted {
+            if qps.out_of_time || deadline.passed() {
+                let msg = format!("the wall-time limit was reached in the line search: {summary}");
+                stop!(Status::MaxTime, msg);
+            }
             let msg = format!("the merit line search failed: {summary}");
             stop!(Status::InsufficientProgress, msg);
         }

@@ -14,12 +14,15 @@
 //! `J_c d − p + n = −c`, `J_g d − t ≤ −g`, `p, n, t ≥ 0`, at the cost
 //! `ρ_e Σ(p + n + t)`; it is always feasible.
 
+use std::time::Duration;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
 use crate::nlp::JacobianStructure;
+use crate::options::Deadline;
 use crate::symmetric::Symmetric;
 
 /// The data of one linearization.
@@ -119,9 +122,24 @@ pub struct QpWorkspace {
     /// the tight solve ends `AlmostSolved` after as many iterations as a
     /// full solve — paid twice at every iteration otherwise).
     floor: f64,
+    /// The solve's wall-time limit: each QP gets the time left as
+    /// Clarabel's `time_limit` (checked at every interior-point iteration;
+    /// one QP takes tens of seconds at hundreds of variables in single
+    /// shooting), and one that runs out of it ends the QPs of the step.
+    deadline: Deadline,
+    /// Whether a QP ended for want of time (then `solve` returned `None`).
+    pub out_of_time: bool,
 }
 
 impl QpWorkspace {
+    /// A workspace whose QPs end by `deadline`.
+    pub fn until(deadline: Deadline) -> Self {
+        Self {
+            deadline,
+            ..Self::default()
+        }
+    }
+
     /// Solves the QP to `tolerance` (clamped to
     /// [`TIGHTEST_QP_TOLERANCE`, `DEFAULT_QP_TOLERANCE`] and above the
     /// floor that failed solves set); when a tighter
@@ -146,7 +164,7 @@ impl QpWorkspace {
         };
         for (i, &tol) in tries.iter().enumerate() {
             if self.main.is_some() && tol != self.main_tolerance {
-                let set = settings(max_iter, tol)?;
+                let set = settings(max_iter, tol, None)?;
                 if self.main.as_mut()?.solver.update_settings(set).is_err() {
                     self.main = None;
                 }
@@ -160,12 +178,25 @@ impl QpWorkspace {
                 None,
                 max_iter,
                 tol,
+                &self.deadline,
             );
             if i > 0 {
                 self.retries += 1;
             }
-            if let Some(s) = step.filter(|s| s.status == SolverStatus::Solved) {
-                return Some(s);
+            match step {
+                Some(s) if s.status == SolverStatus::Solved => return Some(s),
+                // Out of time (Clarabel's clock, which counts the build,
+                // may run out a little before the deadline): no retry, no
+                // elastic QP.
+                Some(s) if s.status == SolverStatus::MaxTime => {
+                    self.out_of_time = true;
+                    return None;
+                }
+                _ if self.deadline.passed() => {
+                    self.out_of_time = true;
+                    return None;
+                }
+                _ => {}
             }
             if tol < DEFAULT_QP_TOLERANCE {
                 self.floor = (10.0 * tol).min(DEFAULT_QP_TOLERANCE);
@@ -179,6 +210,7 @@ impl QpWorkspace {
             Some(elastic_penalty),
             max_iter,
             DEFAULT_QP_TOLERANCE,
+            &self.deadline,
         )
         .filter(|s| matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved))
     }
@@ -223,11 +255,17 @@ fn compressed(
 
 /// Clarabel's settings for the QPs: presolve and zero dropping off (the
 /// updates require it), gap and feasibility tolerances `tol`, the KKT
-/// ratio tolerance scaled with it (Clarabel's 1e-6 at the default 1e-8).
-fn settings(max_iter: u32, tol: f64) -> Option<clarabel::solver::DefaultSettings<f64>> {
+/// ratio tolerance scaled with it (Clarabel's 1e-6 at the default 1e-8),
+/// a time limit if given.
+fn settings(
+    max_iter: u32,
+    tol: f64,
+    time_limit: Option<Duration>,
+) -> Option<clarabel::solver::DefaultSettings<f64>> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(max_iter)
+        .time_limit(time_limit.map_or(f64::INFINITY, |t| t.as_secs_f64()))
         .presolve_enable(false)
         .input_sparse_dropzeros(false)
         .tol_gap_abs(tol)
@@ -246,7 +284,13 @@ fn solve_one(
     elastic: Option<f64>,
     max_iter: u32,
     tol: f64,
+    deadline: &Deadline,
 ) -> Option<QpStep> {
+    // Past the deadline not even a build is started (seconds at hundreds
+    // of variables).
+    if deadline.passed() {
+        return None;
+    }
     let n = lin.w.len();
     let (ne, ni) = (lin.c.len(), lin.g.len());
     let extra = if elastic.is_some() { 2 * ne + ni } else { 0 };
@@ -337,7 +381,7 @@ fn solve_one(
     if !updated {
         let (p, p_positions) = compressed(nx, nx, &pi, &pj, &pv)?;
         let (a, a_positions) = compressed(row, nx, &ai, &aj, &av)?;
-        let settings = settings(max_iter, tol)?;
+        let settings = settings(max_iter, tol, None)?;
         let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
         *cached = Some(Cached {
             solver,
@@ -349,6 +393,13 @@ fn solve_one(
         *builds += 1;
     }
     let solver = &mut cached.as_mut()?.solver;
+    // The time left once the solver is built (a build's symbolic analysis
+    // takes seconds at hundreds of variables in single shooting).
+    if let Some(left) = deadline.remaining() {
+        solver
+            .update_settings(settings(max_iter, tol, Some(left))?)
+            .ok()?;
+    }
     solver.solve();
     *interior_iterations += solver.info.iterations as usize;
     let sol = &solver.solution;
@@ -408,6 +459,27 @@ mod tests {
             ineq: SparsityPattern::dense(1, 2),
         };
         (s, [0.0, 0.0], [-1.0, -1.0], [1.0, 1.0])
+    }
+
+    #[test]
+    fn a_qp_past_the_deadline_ends_without_retry_or_elastic_qp() {
+        let (s, w, lo, hi) = one_row_each();
+        let b = dense([2.0, 0.0, 0.0, 1.0]);
+        let lin = qp(&b, &[1.0, -1.0], &[0.2], &[-0.5], &s, &w, &lo, &hi);
+        let mut late = QpWorkspace::until(Deadline::new(Some(Duration::ZERO)));
+        assert!(late.solve(&lin, 1e4, 100, 1e-10).is_none());
+        assert!(late.out_of_time);
+        assert_eq!(late.retries, 0, "no second solve at the default tolerance");
+        assert_eq!(late.builds, 0, "no solver built past the deadline");
+        assert!(late.elastic.is_none(), "no elastic QP");
+        // The same QP with an hour to go, built and then reused.
+        let mut timely = QpWorkspace::until(Deadline::new(Some(Duration::from_secs(3600))));
+        for _ in 0..2 {
+            let step = timely.solve(&lin, 1e4, 100, DEFAULT_QP_TOLERANCE).unwrap();
+            assert_eq!(step.status, SolverStatus::Solved);
+        }
+        assert_eq!(timely.builds, 1);
+        assert!(!timely.out_of_time);
     }
 
     #[test]
