@@ -186,8 +186,8 @@ impl QpWorkspace {
             match step {
                 Some(s) if s.status == SolverStatus::Solved => return Some(s),
                 // Out of time (Clarabel's clock, which counts the build,
-                // may run out a little before the deadline): no retry, no
-                // elastic QP.
+                // runs out up to the build's time before the deadline): no
+                // retry, no elastic QP.
                 Some(s) if s.status == SolverStatus::MaxTime => {
                     self.out_of_time = true;
                     return None;
@@ -394,7 +394,10 @@ fn solve_one(
     }
     let solver = &mut cached.as_mut()?.solver;
     // The time left once the solver is built (a build's symbolic analysis
-    // takes seconds at hundreds of variables in single shooting).
+    // takes seconds at hundreds of variables in single shooting). Clarabel's
+    // clock also counts the build, so a QP stops up to the build's time
+    // early: adding it back let the arm's SQP at N = 300 run a QP to
+    // 66.0 s on a 60 s limit, against 63.5 s without.
     if let Some(left) = deadline.remaining() {
         solver
             .update_settings(settings(max_iter, tol, Some(left))?)
