@@ -29,11 +29,12 @@ impl Deadline {
         self.0.map(|t| t.saturating_duration_since(Instant::now()))
     }
     /// Whether work expected to take `expected` (what the same work took
-    /// last time) still ends before the deadline; always without a limit.
-    /// Work that cannot be interrupted (a Hessian assembly, a dense
-    /// factorization: seconds each at thousands of variables) is started
-    /// only if it does, so that a solve ends near its limit rather than one
-    /// such piece of work after it.
+    /// last time) still ends before the deadline; always without a limit,
+    /// and always for work not timed yet (`expected` zero: callers test
+    /// [`Deadline::passed`] for that). Work that cannot be interrupted (a
+    /// Hessian assembly, a dense factorization: seconds each at thousands
+    /// of variables) is started only if it does, so that a solve ends near
+    /// its limit rather than one such piece of work after it.
     pub fn allows(&self, expected: Duration) -> bool {
         self.remaining().is_none_or(|left| left >= expected)
     }

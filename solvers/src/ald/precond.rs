@@ -47,7 +47,7 @@ pub struct Preconditioner {
     refresh: usize,
     /// The free set of the last factorization (empty: none yet).
     factored: Vec<bool>,
-    /// Whether the last factorization succeeded.
+    /// Whether the subproblem has a factorization, and the last one succeeded.
     usable: bool,
     /// The iteration of the last assembly and of the last factorization.
     assembled_at: usize,
@@ -79,6 +79,7 @@ impl Preconditioner {
     /// Forgets the factorization (a new subproblem starts).
     pub fn reset(&mut self) {
         self.factored.clear();
+        self.usable = false;
     }
 
     /// Makes the preconditioner current for iteration `it` at `p`:
@@ -120,8 +121,7 @@ impl Preconditioner {
             self.usable = self.newton.factor_free(free);
             self.factor_time = t.elapsed();
         }
-        // A subproblem whose first assembly was not started has none.
-        Ok(self.usable && !self.factored.is_empty())
+        Ok(self.usable)
     }
 
     /// `d = H q` on the free variables (zero elsewhere): the two-loop

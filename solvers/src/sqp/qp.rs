@@ -183,16 +183,15 @@ impl QpWorkspace {
             if i > 0 {
                 self.retries += 1;
             }
+            // Out of time (Clarabel's clock, which counts the build, runs
+            // out up to the build's time before the deadline): no retry, no
+            // elastic QP.
+            let timed_out = step
+                .as_ref()
+                .is_some_and(|s| s.status == SolverStatus::MaxTime);
             match step {
                 Some(s) if s.status == SolverStatus::Solved => return Some(s),
-                // Out of time (Clarabel's clock, which counts the build,
-                // runs out up to the build's time before the deadline): no
-                // retry, no elastic QP.
-                Some(s) if s.status == SolverStatus::MaxTime => {
-                    self.out_of_time = true;
-                    return None;
-                }
-                _ if self.deadline.passed() => {
+                _ if timed_out || self.deadline.passed() => {
                     self.out_of_time = true;
                     return None;
                 }
