@@ -172,3 +172,107 @@ fn invalid_files_and_foreign_folders_are_refused_before_anything_runs() {
     assert_eq!(r.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&r.stderr).contains("manifest.json"));
 }
+
+/// `--instances 3`: each problem is also solved from two nearby initial
+/// guesses, saved beside the runs of the file as given; the report gives
+/// the spread over the three and is rebuilt byte for byte; `--instances 0`
+/// is refused before anything runs.
+#[test]
+fn nearby_instances_are_run_saved_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bench");
+    let p = problem("pkm-line-n10");
+    let run = trajbench(&[
+        "bench",
+        p.to_str().unwrap(),
+        "--solvers",
+        "ald",
+        "--repeat",
+        "1",
+        "--instances",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let runs = out.join("runs/pkm-line-n10");
+    let w = |file: &str| -> Vec<f64> {
+        let text = std::fs::read_to_string(runs.join(file)).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        serde_json::from_value(v["w"].clone()).unwrap()
+    };
+    let (w1, w2, w3) = (w("ald-1.json"), w("ald-i2-1.json"), w("ald-i3-1.json"));
+    assert!(
+        w1 != w2 && w2 != w3,
+        "the instances start from different points"
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["instances"], 3);
+    let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let ald = &summary["problems"][0]["backends"][0];
+    assert_eq!(ald["instances"]["instances"], 3, "{ald}");
+    assert_eq!(ald["instances"]["converged"], 3, "{ald}");
+
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("| instances | 3 per problem"), "{report}");
+    let section = report.split("## Nearby instances\n").nth(1).unwrap();
+    assert!(
+        section.contains("| [pkm-line-n10](#pkm-line-n10) | ald | 3 of 3 |"),
+        "{section}"
+    );
+    std::fs::remove_file(out.join("report.md")).unwrap();
+    let again = trajbench(&["report", out.to_str().unwrap()]);
+    assert!(again.status.success());
+    assert_eq!(
+        std::fs::read_to_string(out.join("report.md")).unwrap(),
+        report
+    );
+
+    let none = dir.path().join("none");
+    let r = trajbench(&[
+        "bench",
+        p.to_str().unwrap(),
+        "--instances",
+        "0",
+        "--out",
+        none.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--instances must be at least 1"));
+    assert!(!none.exists());
+}
+
+/// The committed seed report (a bench of one instance, written before
+/// instances existed) is rebuilt from its saved runs byte for byte.
+#[test]
+fn the_committed_seed_report_is_rebuilt_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let seed = Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/seed");
+    let copy = dir.path().join("seed");
+    copy_dir(&seed, &copy);
+    let r = trajbench(&["report", copy.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(
+        std::fs::read_to_string(copy.join("report.md")).unwrap(),
+        std::fs::read_to_string(seed.join("report.md")).unwrap()
+    );
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), &target).unwrap();
+        }
+    }
+}

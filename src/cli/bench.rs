@@ -7,7 +7,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use trajbench::report::write_report;
 use trajbench::suite::{
-    converged, outcome_status, run_bench, BenchError, BenchPlan, Progress, RunOutcome, SolverName,
+    converged, outcome_status, run_bench, BenchError, BenchPlan, Progress, RunId, RunOutcome,
+    SolverName,
 };
 
 use super::check::report_problem_error;
@@ -30,6 +31,13 @@ pub struct BenchArgs {
     /// min–max over them).
     #[arg(long, default_value_t = 5)]
     pub repeat: usize,
+    /// Instances per problem: the file as given, and `instances − 1` nearby
+    /// ones whose initial guess is scaled by 1 + k·1e-12 (k = 1, 2, …). The
+    /// report then gives each backend's spread over them (converged count,
+    /// iterations, wall time, objective): how much of one run's figures is
+    /// rounding's chance. Each instance is run `--repeat` times.
+    #[arg(long, default_value_t = 1)]
+    pub instances: usize,
     /// The bench folder: runs, problem copies, report and figures. A folder
     /// of an earlier bench is replaced; any other non-empty folder is
     /// refused.
@@ -58,17 +66,17 @@ pub struct ReportArgs {
 struct Bar(ProgressBar);
 
 impl Progress for Bar {
-    fn run_started(&mut self, key: &str, solver: SolverName, run: usize) {
-        self.0.set_message(format!("{key} · {solver} · run {run}"));
+    fn run_started(&mut self, key: &str, solver: SolverName, run: RunId) {
+        self.0.set_message(format!("{key} · {solver} · {run}"));
     }
 
-    fn run_finished(&mut self, key: &str, solver: SolverName, run: usize, outcome: &RunOutcome) {
+    fn run_finished(&mut self, key: &str, solver: SolverName, run: RunId, outcome: &RunOutcome) {
         let wall = outcome
             .report()
             .map_or(String::new(), |r| format!(" in {:.3} s", r.wall_time_s));
         let mark = if converged(outcome) { "ok  " } else { "FAIL" };
         let line = format!(
-            "{mark} {key} {solver} run {run}: {}{wall}",
+            "{mark} {key} {solver} {run}: {}{wall}",
             outcome_status(outcome)
         );
         if self.0.is_hidden() {
@@ -88,7 +96,13 @@ pub(super) fn run_bench_cmd(args: &BenchArgs) -> ExitCode {
     let mut solvers = args.solvers.clone();
     solvers.sort();
     solvers.dedup();
-    let plan = match BenchPlan::from_paths(&args.problems, solvers, args.repeat, max_time) {
+    let plan = match BenchPlan::from_paths(
+        &args.problems,
+        solvers,
+        args.repeat,
+        args.instances,
+        max_time,
+    ) {
         Ok(p) => p,
         Err(BenchError::Invalid(errors)) => {
             for e in &errors {
@@ -100,7 +114,7 @@ pub(super) fn run_bench_cmd(args: &BenchArgs) -> ExitCode {
             );
             return ExitCode::from(EXIT_INVALID_PROBLEM);
         }
-        Err(e @ (BenchError::NoRepeat | BenchError::NoSolver)) => {
+        Err(e @ (BenchError::NoRepeat | BenchError::NoInstance | BenchError::NoSolver)) => {
             eprintln!("error: {e}");
             return ExitCode::from(2);
         }

@@ -6,7 +6,7 @@ use crate::suite::{Manifest, SolverName};
 
 use super::format::{pct, sci, secs};
 use super::profile::Profile;
-use super::summary::{BackendSummary, ProblemSummary};
+use super::summary::{BackendSummary, ProblemSummary, Spread};
 
 /// The figure files a report references, relative to its folder.
 pub fn convergence_figure(key: &str) -> String {
@@ -40,6 +40,16 @@ fn setting(out: &mut String, m: &Manifest) {
         "| runs | {} per problem × backend, one solve at a time |",
         m.repeat
     );
+    if m.instances > 1 {
+        let _ = writeln!(
+            out,
+            "| instances | {} per problem: the file as given and {} whose initial guess is scaled by 1 + k·{:e} (k = 1…{}) |",
+            m.instances,
+            m.instances - 1,
+            crate::suite::START_PERTURBATION,
+            m.instances - 1
+        );
+    }
     let _ = writeln!(
         out,
         "| wall-time limit | {} |",
@@ -75,13 +85,7 @@ fn status_cell(b: &BackendSummary<'_>) -> String {
 }
 
 fn wall_cell(b: &BackendSummary<'_>) -> String {
-    b.wall_time_s.map_or("—".into(), |w| {
-        if w.min == w.max {
-            secs(w.median)
-        } else {
-            format!("{} ({}–{})", secs(w.median), secs(w.min), secs(w.max))
-        }
-    })
+    spread_cell(b.wall_time_s, secs)
 }
 
 fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[SolverName]) {
@@ -108,6 +112,72 @@ fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[
             }
         }
         let _ = writeln!(out);
+    }
+    let _ = writeln!(out);
+}
+
+/// `median (min–max)`, or the one value.
+fn spread_cell(s: Option<Spread>, fmt: impl Fn(f64) -> String) -> String {
+    s.map_or("—".into(), |s| {
+        if s.min == s.max {
+            fmt(s.median)
+        } else {
+            format!("{} ({}–{})", fmt(s.median), fmt(s.min), fmt(s.max))
+        }
+    })
+}
+
+fn instances_section(out: &mut String, summaries: &[ProblemSummary<'_>]) {
+    let Some(n) = summaries
+        .iter()
+        .flat_map(|p| &p.backends)
+        .find_map(|b| b.instances.as_ref().map(|i| i.instances))
+    else {
+        return;
+    };
+    let _ = writeln!(
+        out,
+        "## Nearby instances
+"
+    );
+    let _ = writeln!(
+        out,
+        "Each problem was also solved from {} initial guesses that differ from its own by a \
+         relative 1e-12 or a few times that: a change far below every tolerance. What changes \
+         with it is rounding's chance. The figures are each instance's first run (its wall time \
+         the median over its runs), as median (min–max) over the {n} instances; the objective \
+         over the converged ones.\n",
+        n - 1
+    );
+    let _ = writeln!(
+        out,
+        "| problem | backend | converged | outer it. | inner it. | wall (s) | objective |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|");
+    let count = |v: f64| format!("{v:.0}");
+    for p in summaries {
+        for b in &p.backends {
+            let Some(i) = &b.instances else { continue };
+            let objective = i.objective.map_or("—".into(), |o| {
+                if o.min == o.max {
+                    format!("{:.8e}", o.min)
+                } else {
+                    format!("{:.8e} – {:.8e}", o.min, o.max)
+                }
+            });
+            let _ = writeln!(
+                out,
+                "| [{}](#{}) | {} | {} of {} | {} | {} | {} | {objective} |",
+                p.key,
+                p.key,
+                b.solver,
+                i.converged,
+                i.instances,
+                spread_cell(i.iterations_outer, count),
+                spread_cell(i.iterations_inner, count),
+                spread_cell(i.wall_time_s, secs),
+            );
+        }
     }
     let _ = writeln!(out);
 }
@@ -240,6 +310,7 @@ pub fn report(m: &Manifest, summaries: &[ProblemSummary<'_>], profile: &Profile)
     );
     setting(&mut out, m);
     summary_table(&mut out, summaries, &m.solvers);
+    instances_section(&mut out, summaries);
     profile_section(&mut out, profile, &m.solvers);
     super::thesis::section(&mut out, summaries);
     let _ = writeln!(out, "## Problems\n");

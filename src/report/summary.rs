@@ -60,6 +60,66 @@ pub struct BackendSummary<'a> {
     /// stopping point is); `None` when no backend converged.
     pub relative_gap: Option<f64>,
     pub wall_time_s: Option<Spread>,
+    /// Over the problem's instances, when the bench has nearby ones.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub instances: Option<InstancesSummary>,
+}
+
+/// One backend over a problem's instances: the file as given and the
+/// nearby ones of `bench --instances` (each instance's first run; its
+/// wall time the median over its runs).
+#[derive(Debug, Clone, Serialize)]
+pub struct InstancesSummary {
+    pub instances: usize,
+    /// Instances that converged.
+    pub converged: usize,
+    pub iterations_outer: Option<Spread>,
+    pub iterations_inner: Option<Spread>,
+    /// Over the converged instances.
+    pub objective: Option<Spread>,
+    pub wall_time_s: Option<Spread>,
+}
+
+impl InstancesSummary {
+    /// `None` for a bench of one instance.
+    fn of(first: &[RunOutcome], nearby: &[Vec<RunOutcome>]) -> Option<Self> {
+        if nearby.is_empty() {
+            return None;
+        }
+        let all: Vec<&[RunOutcome]> = std::iter::once(first)
+            .chain(nearby.iter().map(Vec::as_slice))
+            .collect();
+        let firsts: Vec<&SolveReport> = all
+            .iter()
+            .filter_map(|runs| runs.first().and_then(RunOutcome::report))
+            .collect();
+        let converged: Vec<&&SolveReport> = firsts
+            .iter()
+            .filter(|r| r.status == Status::Converged)
+            .collect();
+        let of = |f: &dyn Fn(&SolveReport) -> f64| {
+            Spread::of(&firsts.iter().map(|r| f(r)).collect::<Vec<_>>())
+        };
+        let walls: Vec<f64> = all
+            .iter()
+            .filter_map(|runs| {
+                let w: Vec<f64> = runs
+                    .iter()
+                    .filter_map(RunOutcome::report)
+                    .map(|r| r.wall_time_s)
+                    .collect();
+                Spread::of(&w).map(|s| s.median)
+            })
+            .collect();
+        Some(Self {
+            instances: all.len(),
+            converged: converged.len(),
+            iterations_outer: of(&|r| r.iterations_outer as f64),
+            iterations_inner: of(&|r| r.iterations_inner as f64),
+            objective: Spread::of(&converged.iter().map(|r| r.objective).collect::<Vec<_>>()),
+            wall_time_s: Spread::of(&walls),
+        })
+    }
 }
 
 impl BackendSummary<'_> {
@@ -103,7 +163,11 @@ impl<'a> ProblemSummary<'a> {
     }
 }
 
-fn summarize_backend(solver: SolverName, runs: &[RunOutcome]) -> BackendSummary<'_> {
+fn summarize_backend<'a>(
+    solver: SolverName,
+    runs: &'a [RunOutcome],
+    nearby: &[Vec<RunOutcome>],
+) -> BackendSummary<'a> {
     let reports: Vec<&SolveReport> = runs.iter().filter_map(RunOutcome::report).collect();
     let first = runs.first().and_then(RunOutcome::report);
     let statuses: Vec<Status> = reports.iter().map(|r| r.status).collect();
@@ -130,6 +194,7 @@ fn summarize_backend(solver: SolverName, runs: &[RunOutcome]) -> BackendSummary<
         objective: first.map(|r| r.objective),
         relative_gap: None,
         wall_time_s: Spread::of(&reports.iter().map(|r| r.wall_time_s).collect::<Vec<_>>()),
+        instances: InstancesSummary::of(runs, nearby),
     }
 }
 
@@ -138,7 +203,10 @@ pub fn summarize_problem(p: &ProblemRuns) -> ProblemSummary<'_> {
     let mut backends: Vec<BackendSummary> = p
         .runs
         .iter()
-        .map(|(&solver, runs)| summarize_backend(solver, runs))
+        .map(|(&solver, runs)| {
+            let nearby = p.nearby.get(&solver).map_or(&[][..], Vec::as_slice);
+            summarize_backend(solver, runs, nearby)
+        })
         .collect();
     let best_objective = backends
         .iter()

@@ -8,7 +8,9 @@
 //! - `problems/<key>.toml`: a copy of each problem file as it was run, so
 //!   that the report needs nothing outside the folder;
 //! - `runs/<key>/<solver>-<r>.json`: run `r` (1-based) of one backend on one
-//!   problem, the record `trajbench solve --json` prints ([`RunOutcome`]).
+//!   problem, the record `trajbench solve --json` prints ([`RunOutcome`]);
+//!   `runs/<key>/<solver>-i<i>-<r>.json` the same on nearby instance `i ≥ 2`
+//!   ([`perturb_start`]) when the bench has more than one instance.
 
 mod machine;
 mod run;
@@ -16,8 +18,8 @@ mod store;
 
 pub use machine::{utc_timestamp, Machine};
 pub use run::{
-    converged, current_commit, outcome_status, run_bench, BenchError, BenchPlan, PlannedProblem,
-    Progress,
+    converged, current_commit, outcome_status, perturb_start, run_bench, BenchError, BenchPlan,
+    PlannedProblem, Progress, RunId, START_PERTURBATION,
 };
 pub use store::{
     load_bench, BenchData, LoadError, Manifest, ProblemEntry, ProblemRuns, RunOutcome, MANIFEST,

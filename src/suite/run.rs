@@ -28,8 +28,45 @@ pub struct BenchPlan {
     pub problems: Vec<PlannedProblem>,
     pub solvers: Vec<SolverName>,
     pub repeat: usize,
+    /// Instances per problem: the file as given and `instances − 1` nearby
+    /// ones ([`perturb_start`]).
+    pub instances: usize,
     /// Per-run wall-time limit.
     pub max_time: Option<Duration>,
+}
+
+/// The relative change of the initial guess from one instance to the next
+/// ([`perturb_start`]).
+pub const START_PERTURBATION: f64 = 1e-12;
+
+/// The initial guess of instance `instance` (1-based) from the problem's
+/// own `w0`: every entry times `1 + (instance − 1)·1e-12`, so instance 1 is
+/// `w0` bit for bit. The change is far below any tolerance or physical
+/// meaning; what it changes in a backend's iterations and times is the
+/// part of them that is rounding's chance (the ALD's inner iteration counts
+/// on the bundled problems vary by up to a factor of two this way).
+pub fn perturb_start(w0: &mut [f64], instance: usize) {
+    let factor = 1.0 + instance.saturating_sub(1) as f64 * START_PERTURBATION;
+    for w in w0 {
+        *w *= factor;
+    }
+}
+
+/// One run of a bench: `repeat` (1-based) of `instance` (1-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunId {
+    pub instance: usize,
+    pub repeat: usize,
+}
+
+impl std::fmt::Display for RunId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.instance == 1 {
+            write!(f, "run {}", self.repeat)
+        } else {
+            write!(f, "instance {} run {}", self.instance, self.repeat)
+        }
+    }
 }
 
 /// Why a bench cannot start or finish.
@@ -52,6 +89,8 @@ pub enum BenchError {
     },
     #[error("--repeat must be at least 1")]
     NoRepeat,
+    #[error("--instances must be at least 1")]
+    NoInstance,
     #[error("no backend to run")]
     NoSolver,
 }
@@ -71,10 +110,14 @@ impl BenchPlan {
         paths: &[PathBuf],
         solvers: Vec<SolverName>,
         repeat: usize,
+        instances: usize,
         max_time: Option<Duration>,
     ) -> Result<Self, BenchError> {
         if repeat == 0 {
             return Err(BenchError::NoRepeat);
+        }
+        if instances == 0 {
+            return Err(BenchError::NoInstance);
         }
         if solvers.is_empty() {
             return Err(BenchError::NoSolver);
@@ -128,20 +171,21 @@ impl BenchPlan {
             problems,
             solvers,
             repeat,
+            instances,
             max_time,
         })
     }
 
     /// The number of solves.
     pub fn total_runs(&self) -> usize {
-        self.problems.len() * self.solvers.len() * self.repeat
+        self.problems.len() * self.solvers.len() * self.instances * self.repeat
     }
 }
 
 /// Told about each run as the bench goes (a progress bar, a log).
 pub trait Progress {
-    fn run_started(&mut self, key: &str, solver: SolverName, run: usize);
-    fn run_finished(&mut self, key: &str, solver: SolverName, run: usize, outcome: &RunOutcome);
+    fn run_started(&mut self, key: &str, solver: SolverName, run: RunId);
+    fn run_finished(&mut self, key: &str, solver: SolverName, run: RunId, outcome: &RunOutcome);
 }
 
 /// The commit the binary was built from (`git describe --always --dirty`
@@ -200,20 +244,36 @@ pub fn run_bench(
             tolerances: p.problem.tolerances,
             max_time: plan.max_time,
         };
+        // A problem that cannot be transcribed fails each run with the
+        // message `trajbench solve` gives.
+        let nlp = crate::transcription::transcribe(&p.problem);
         for &solver in &plan.solvers {
             let backend = solver.backend(&p.problem);
-            for r in 1..=plan.repeat {
-                progress.run_started(&p.key, solver, r);
-                let outcome = match crate::solve::solve(&p.problem, &backend, &options, &mut Silent)
-                {
-                    Ok(report) => RunOutcome::Solved(Box::new(report)),
-                    Err(e) => RunOutcome::Failed {
-                        error: e.to_string(),
-                    },
-                };
-                let json = serde_json::to_string_pretty(&outcome).expect("serializable");
-                write(&run_path(dir, &p.key, solver, r), &json)?;
-                progress.run_finished(&p.key, solver, r, &outcome);
+            for instance in 1..=plan.instances {
+                for repeat in 1..=plan.repeat {
+                    let id = RunId { instance, repeat };
+                    progress.run_started(&p.key, solver, id);
+                    let solved = nlp.as_ref().map_err(|e| e.to_string()).and_then(|nlp| {
+                        let mut w0 = nlp.initial_point();
+                        perturb_start(&mut w0, instance);
+                        crate::solve::solve_from(
+                            nlp.as_ref(),
+                            &w0,
+                            None,
+                            &backend,
+                            &options,
+                            &mut Silent,
+                        )
+                        .map_err(|e| e.to_string())
+                    });
+                    let outcome = match solved {
+                        Ok(report) => RunOutcome::Solved(Box::new(report)),
+                        Err(error) => RunOutcome::Failed { error },
+                    };
+                    let json = serde_json::to_string_pretty(&outcome).expect("serializable");
+                    write(&run_path(dir, &p.key, solver, instance, repeat), &json)?;
+                    progress.run_finished(&p.key, solver, id, &outcome);
+                }
             }
         }
     }
@@ -223,6 +283,7 @@ pub fn run_bench(
         date: utc_timestamp(started),
         machine: Machine::current(),
         repeat: plan.repeat,
+        instances: plan.instances,
         solvers: plan.solvers.clone(),
         problems: plan
             .problems
@@ -252,4 +313,54 @@ pub fn outcome_status(outcome: &RunOutcome) -> String {
 /// Whether an outcome converged.
 pub fn converged(outcome: &RunOutcome) -> bool {
     matches!(outcome, RunOutcome::Solved(r) if r.status == Status::Converged)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::suite::store::run_path;
+
+    #[test]
+    fn instance_one_starts_from_the_guess_bit_for_bit_and_the_others_nearby() {
+        let w0 = vec![0.3, -2.5, 1e-3, 0.0];
+        let mut w = w0.clone();
+        perturb_start(&mut w, 1);
+        assert!(w.iter().zip(&w0).all(|(a, b)| a.to_bits() == b.to_bits()));
+        let mut w = w0.clone();
+        perturb_start(&mut w, 3);
+        for (a, b) in w.iter().zip(&w0) {
+            assert_eq!(*a, b * (1.0 + 2.0 * START_PERTURBATION));
+            assert!((a - b).abs() <= 3e-12 * b.abs());
+        }
+        assert!(w[0] != w0[0]);
+    }
+
+    #[test]
+    fn the_first_instance_keeps_the_run_file_names_of_a_one_instance_bench() {
+        let dir = Path::new("b");
+        assert_eq!(
+            run_path(dir, "p", SolverName::Ald, 1, 2),
+            Path::new("b/runs/p/ald-2.json")
+        );
+        assert_eq!(
+            run_path(dir, "p", SolverName::Sqp, 4, 1),
+            Path::new("b/runs/p/sqp-i4-1.json")
+        );
+        assert_eq!(
+            RunId {
+                instance: 1,
+                repeat: 2
+            }
+            .to_string(),
+            "run 2"
+        );
+        assert_eq!(
+            RunId {
+                instance: 4,
+                repeat: 1
+            }
+            .to_string(),
+            "instance 4 run 1"
+        );
+    }
 }

@@ -22,12 +22,21 @@ pub struct Manifest {
     /// When the bench started.
     pub date: String,
     pub machine: Machine,
-    /// Runs per problem × backend.
+    /// Runs per problem × backend × instance.
     pub repeat: usize,
+    /// Instances per problem: the file as given and `instances − 1` nearby
+    /// ones ([`crate::suite::perturb_start`]); 1 in a bench folder written
+    /// before instances existed.
+    #[serde(default = "one")]
+    pub instances: usize,
     pub solvers: Vec<SolverName>,
     pub problems: Vec<ProblemEntry>,
     /// The per-run wall-time limit (s), if one was set.
     pub max_time_s: Option<f64>,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// One problem of a bench.
@@ -61,11 +70,15 @@ pub fn problem_copy(dir: &Path, key: &str) -> PathBuf {
     dir.join("problems").join(format!("{key}.toml"))
 }
 
-/// The path of run `r` (1-based) of `solver` on problem `key`.
-pub fn run_path(dir: &Path, key: &str, solver: SolverName, r: usize) -> PathBuf {
-    dir.join("runs")
-        .join(key)
-        .join(format!("{solver}-{r}.json"))
+/// The path of run `r` (1-based) of `solver` on instance `instance`
+/// (1-based; 1 is the problem as given) of problem `key`.
+pub fn run_path(dir: &Path, key: &str, solver: SolverName, instance: usize, r: usize) -> PathBuf {
+    let name = if instance == 1 {
+        format!("{solver}-{r}.json")
+    } else {
+        format!("{solver}-i{instance}-{r}.json")
+    };
+    dir.join("runs").join(key).join(name)
 }
 
 /// Everything saved about one problem.
@@ -73,8 +86,11 @@ pub fn run_path(dir: &Path, key: &str, solver: SolverName, r: usize) -> PathBuf 
 pub struct ProblemRuns {
     pub entry: ProblemEntry,
     pub problem: Problem,
-    /// Per backend, the runs in order.
+    /// Per backend, the runs of the problem as given, in order.
     pub runs: BTreeMap<SolverName, Vec<RunOutcome>>,
+    /// Per backend, the runs of the nearby instances 2, 3, … (one list of
+    /// runs per instance; empty for a bench of one instance).
+    pub nearby: BTreeMap<SolverName, Vec<Vec<RunOutcome>>>,
 }
 
 /// A bench folder read back.
@@ -125,17 +141,26 @@ pub fn load_bench(dir: &Path) -> Result<BenchData, LoadError> {
     for entry in &manifest.problems {
         let copy = problem_copy(dir, &entry.key);
         let problem = crate::problem::load(&copy)?;
-        let mut runs = BTreeMap::new();
+        let (mut runs, mut nearby) = (BTreeMap::new(), BTreeMap::new());
         for &solver in &manifest.solvers {
-            let list = (1..=manifest.repeat)
-                .map(|r| read_json(&run_path(dir, &entry.key, solver, r), "run"))
-                .collect::<Result<Vec<RunOutcome>, _>>()?;
-            runs.insert(solver, list);
+            let instance = |i: usize| {
+                (1..=manifest.repeat)
+                    .map(|r| read_json(&run_path(dir, &entry.key, solver, i, r), "run"))
+                    .collect::<Result<Vec<RunOutcome>, _>>()
+            };
+            runs.insert(solver, instance(1)?);
+            nearby.insert(
+                solver,
+                (2..=manifest.instances)
+                    .map(instance)
+                    .collect::<Result<Vec<_>, _>>()?,
+            );
         }
         problems.push(ProblemRuns {
             entry: entry.clone(),
             problem,
             runs,
+            nearby,
         });
     }
     Ok(BenchData { manifest, problems })
