@@ -248,20 +248,26 @@ fn nearby_instances_are_run_saved_and_reported() {
     assert!(!none.exists());
 }
 
-/// The committed seed report (a bench of one instance, written before
-/// instances existed) is rebuilt from its saved runs byte for byte.
+/// The committed bench reports are rebuilt from their saved runs byte for
+/// byte: the seed report (one instance, written before instances existed)
+/// and the nearby-instances report.
 #[test]
-fn the_committed_seed_report_is_rebuilt_byte_for_byte() {
+fn the_committed_bench_reports_are_rebuilt_byte_for_byte() {
     let dir = tempfile::tempdir().unwrap();
-    let seed = Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/seed");
-    let copy = dir.path().join("seed");
-    copy_dir(&seed, &copy);
-    let r = trajbench(&["report", copy.to_str().unwrap()]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    assert_eq!(
-        std::fs::read_to_string(copy.join("report.md")).unwrap(),
-        std::fs::read_to_string(seed.join("report.md")).unwrap()
-    );
+    for name in ["seed", "instances"] {
+        let committed = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("reports")
+            .join(name);
+        let copy = dir.path().join(name);
+        copy_dir(&committed, &copy);
+        let r = trajbench(&["report", copy.to_str().unwrap()]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        assert_eq!(
+            std::fs::read_to_string(copy.join("report.md")).unwrap(),
+            std::fs::read_to_string(committed.join("report.md")).unwrap(),
+            "reports/{name}"
+        );
+    }
 }
 
 fn copy_dir(from: &Path, to: &Path) {
