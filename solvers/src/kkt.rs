@@ -105,6 +105,34 @@ fn max_positive(values: impl Iterator<Item = f64>) -> (f64, Option<usize>) {
     best
 }
 
+/// The largest violation of `c = 0`, of `g ≤ 0` and of the bounds at `w`,
+/// each with where it is (0 and `None` where nothing is violated).
+struct Violations {
+    eq: (f64, Option<usize>),
+    ineq: (f64, Option<usize>),
+    bound: (f64, Option<usize>),
+}
+
+impl Violations {
+    fn at(lo: &[f64], hi: &[f64], w: &[f64], c: &[f64], g: &[f64]) -> Self {
+        Self {
+            eq: max_positive(c.iter().map(|v| v.abs())),
+            ineq: max_positive(g.iter().copied()),
+            bound: max_positive((0..w.len()).map(|j| (lo[j] - w[j]).max(w[j] - hi[j]))),
+        }
+    }
+
+    fn max(&self) -> f64 {
+        self.eq.0.max(self.ineq.0).max(self.bound.0)
+    }
+}
+
+/// The primal infeasibility of [`evaluate`] at `w` from the constraint
+/// values `c`, `g` there, without the rest of the residuals.
+pub fn primal_infeasibility(nlp: &dyn Nlp, w: &[f64], c: &[f64], g: &[f64]) -> f64 {
+    Violations::at(nlp.lower_bounds(), nlp.upper_bounds(), w, c, g).max()
+}
+
 /// Computes the KKT residuals of `nlp` at `w` with multipliers `m`.
 pub fn evaluate(nlp: &dyn Nlp, w: &[f64], m: &Multipliers) -> Result<KktResiduals, EvalError> {
     let d = nlp.dims();
@@ -152,11 +180,13 @@ pub fn evaluate(nlp: &dyn Nlp, w: &[f64], m: &Multipliers) -> Result<KktResidual
         (l1 / (100.0 * count as f64)).max(1.0)
     };
 
-    // Primal infeasibility.
-    let (max_eq_violation, worst_eq) = max_positive(c.iter().map(|v| v.abs()));
-    let (max_ineq_violation, worst_ineq) = max_positive(g.iter().copied());
-    let (max_bound_violation, worst_bound) =
-        max_positive((0..d.n_vars).map(|j| (lo[j] - w[j]).max(w[j] - hi[j])));
+    let violations = Violations::at(lo, hi, w, &c, &g);
+    let primal_infeasibility = violations.max();
+    let Violations {
+        eq: (max_eq_violation, worst_eq),
+        ineq: (max_ineq_violation, worst_ineq),
+        bound: (max_bound_violation, worst_bound),
+    } = violations;
 
     // Complementarity and multiplier signs.
     let complementarity_ineq =
@@ -185,9 +215,7 @@ pub fn evaluate(nlp: &dyn Nlp, w: &[f64], m: &Multipliers) -> Result<KktResidual
         stationarity: stationarity_unscaled / dual_scaling,
         stationarity_unscaled,
         dual_scaling,
-        primal_infeasibility: max_eq_violation
-            .max(max_ineq_violation)
-            .max(max_bound_violation),
+        primal_infeasibility,
         max_eq_violation,
         max_ineq_violation,
         max_bound_violation,
@@ -256,6 +284,26 @@ mod tests {
         assert_eq!(k.worst_stationarity, Some(0));
         assert_eq!(k.max_ineq_violation, 0.0);
         assert_eq!(k.max_bound_violation, 0.0);
+    }
+
+    /// The primal infeasibility alone (the polish's early rejection) is the
+    /// one of the full residuals: an equality, an inequality and a bound
+    /// violated in turn, each the largest.
+    #[test]
+    fn primal_infeasibility_alone_is_the_residuals_one() {
+        let p = MixedQp::new();
+        let (w0, m) = at_solution(&p);
+        let d = p.dims();
+        for (j, dw) in [(0, 1e-3), (1, -0.02), (2, 0.3)] {
+            let mut w = w0.clone();
+            w[j] += dw;
+            let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
+            p.constraints(&w, &mut c, &mut g).unwrap();
+            let alone = primal_infeasibility(&p, &w, &c, &g);
+            let k = evaluate(&p, &w, &m).unwrap();
+            assert_eq!(alone.to_bits(), k.primal_infeasibility.to_bits(), "x{j}");
+            assert!(alone > 0.0, "x{j}");
+        }
     }
 
     #[test]

@@ -194,6 +194,8 @@ pub fn polish(
         vec![0.0; hs.nnz()],
     );
     let (mut c, mut g, mut r) = (vec![0.0; ne], vec![0.0; ni], vec![0.0; nv]);
+    // The constraints at a trial point.
+    let (mut ct, mut gt) = (vec![0.0; ne], vec![0.0; ni]);
 
     let mut w = w0.to_vec();
     let mut lambda = m0.lambda.clone();
@@ -307,6 +309,16 @@ pub fn polish(
                 }
                 for (k, &i) in rows.iter().enumerate() {
                     mu[i] = mu_base[i] + alpha * x[nf + ne + k];
+                }
+                // The KKT error is at least the primal infeasibility: a trial
+                // point no more feasible than the best error is rejected
+                // before its least-squares multipliers are formed (most
+                // rejected trials are; the decision is the same).
+                let hopeful = nlp.constraints(&w, &mut ct, &mut gt).is_ok()
+                    && kkt::primal_infeasibility(nlp, &w, &ct, &gt) < merit(&best.kkt);
+                if !hopeful {
+                    alpha *= 0.5;
+                    continue;
                 }
                 if let Some(k) = trial(
                     nlp, &w, &active, &free, &js, &mut jc, &mut jg, &mut r, sparse, &mut lsq,
