@@ -244,16 +244,16 @@ pub fn run_bench(
             tolerances: p.problem.tolerances,
             max_time: plan.max_time,
         };
-        // A problem that cannot be transcribed fails each run with the
-        // message `trajbench solve` gives.
-        let nlp = crate::transcription::transcribe(&p.problem);
         for &solver in &plan.solvers {
             let backend = solver.backend(&p.problem);
             for instance in 1..=plan.instances {
                 for repeat in 1..=plan.repeat {
                     let id = RunId { instance, repeat };
                     progress.run_started(&p.key, solver, id);
-                    let solved = nlp.as_ref().map_err(|e| e.to_string()).and_then(|nlp| {
+                    // Each run transcribes the problem afresh, as `trajbench
+                    // solve` does: no run starts with another's caches.
+                    let nlp = crate::transcription::transcribe(&p.problem);
+                    let solved = nlp.map_err(|e| e.to_string()).and_then(|nlp| {
                         let mut w0 = nlp.initial_point();
                         perturb_start(&mut w0, instance);
                         crate::solve::solve_from(
