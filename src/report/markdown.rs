@@ -135,11 +135,7 @@ fn instances_section(out: &mut String, summaries: &[ProblemSummary<'_>]) {
     else {
         return;
     };
-    let _ = writeln!(
-        out,
-        "## Nearby instances
-"
-    );
+    let _ = writeln!(out, "## Nearby instances\n");
     let _ = writeln!(
         out,
         "Each problem was also solved from {} initial guesses that differ from its own by a \
