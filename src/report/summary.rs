@@ -102,14 +102,7 @@ impl InstancesSummary {
         };
         let walls: Vec<f64> = all
             .iter()
-            .filter_map(|runs| {
-                let w: Vec<f64> = runs
-                    .iter()
-                    .filter_map(RunOutcome::report)
-                    .map(|r| r.wall_time_s)
-                    .collect();
-                Spread::of(&w).map(|s| s.median)
-            })
+            .filter_map(|runs| wall_times(runs).map(|s| s.median))
             .collect();
         Some(Self {
             instances: all.len(),
@@ -163,6 +156,16 @@ impl<'a> ProblemSummary<'a> {
     }
 }
 
+/// The wall times of the runs that ran.
+fn wall_times(runs: &[RunOutcome]) -> Option<Spread> {
+    let w: Vec<f64> = runs
+        .iter()
+        .filter_map(RunOutcome::report)
+        .map(|r| r.wall_time_s)
+        .collect();
+    Spread::of(&w)
+}
+
 fn summarize_backend<'a>(
     solver: SolverName,
     runs: &'a [RunOutcome],
@@ -193,7 +196,7 @@ fn summarize_backend<'a>(
         }),
         objective: first.map(|r| r.objective),
         relative_gap: None,
-        wall_time_s: Spread::of(&reports.iter().map(|r| r.wall_time_s).collect::<Vec<_>>()),
+        wall_time_s: wall_times(runs),
         instances: InstancesSummary::of(runs, nearby),
     }
 }
