@@ -29,7 +29,7 @@ pub struct SerialArm {
     pub rotor_damping: Vec<f64>,
 }
 
-/// Links whose joint origins [`SerialArm::rigid_body_torque`] keeps on the
+/// Links whose joint origins [`SerialArm::rigid_body_torque`] and link angles ([`Angles`]) keep on the
 /// stack (longer chains use the heap).
 const ORIGINS_ON_STACK: usize = 8;
 
@@ -43,6 +43,30 @@ struct LinkState<T> {
     force: [T; 2],
 }
 
+/// `(sin θ_i, cos θ_i)` of the absolute link angles `θ_i = q_1 + … + q_i`
+/// of one posture: every kinematic quantity of the arm is built from them,
+/// and a step evaluates several at the same posture (efforts, end-effector
+/// position, manipulability), so they are computed once
+/// ([`SerialArm::angles`]). Chains of up to [`ORIGINS_ON_STACK`] links keep
+/// them on the stack.
+#[derive(Debug, Clone)]
+pub struct Angles<T> {
+    stack: [(T, T); ORIGINS_ON_STACK],
+    heap: Vec<(T, T)>,
+    n: usize,
+}
+
+impl<T: Copy> Angles<T> {
+    /// `(sin θ_i, cos θ_i)`, base to tip.
+    pub fn get(&self) -> &[(T, T)] {
+        if self.n <= ORIGINS_ON_STACK {
+            &self.stack[..self.n]
+        } else {
+            &self.heap
+        }
+    }
+}
+
 #[inline]
 fn cross<T: Real>(a: [T; 2], b: [T; 2]) -> T {
     a[0] * b[1] - a[1] * b[0]
@@ -53,12 +77,40 @@ impl SerialArm {
         self.lengths.len()
     }
 
+    /// The link angles' sines and cosines at `q` ([`Angles`]).
+    pub fn angles<T: Real>(&self, q: &[T]) -> Angles<T> {
+        let z = c::<T>(0.0);
+        let n = self.dof();
+        let mut a = Angles {
+            stack: [(z, z); ORIGINS_ON_STACK],
+            heap: Vec::new(),
+            n,
+        };
+        if n > ORIGINS_ON_STACK {
+            a.heap.resize(n, (z, z));
+        }
+        let slots: &mut [(T, T)] = if n <= ORIGINS_ON_STACK {
+            &mut a.stack[..n]
+        } else {
+            &mut a.heap
+        };
+        let mut th = z;
+        for (slot, qi) in slots.iter_mut().zip(q) {
+            th += *qi;
+            *slot = th.sin_cos();
+        }
+        a
+    }
+
     /// `p(q) = (Σ L_i cos θ_i, Σ L_i sin θ_i)`, `θ_i = q_1 + … + q_i` (T5.1).
     pub fn end_effector<T: Real>(&self, q: &[T]) -> [T; 2] {
-        let (mut th, mut x, mut y) = (c::<T>(0.0), c::<T>(0.0), c::<T>(0.0));
-        for (qi, &l) in q.iter().zip(&self.lengths) {
-            th += *qi;
-            let (s, co) = th.sin_cos();
+        self.end_effector_at(self.angles(q).get())
+    }
+
+    /// [`SerialArm::end_effector`] from the posture's [`Angles`].
+    pub fn end_effector_at<T: Real>(&self, angles: &[(T, T)]) -> [T; 2] {
+        let (mut x, mut y) = (c::<T>(0.0), c::<T>(0.0));
+        for (&(s, co), &l) in angles.iter().zip(&self.lengths) {
             x += co * l;
             y += s * l;
         }
@@ -70,21 +122,20 @@ impl SerialArm {
     /// the inertial forces (the usual Newton–Euler device).
     fn forward<T: Real>(
         &self,
-        q: &[T],
+        angles: &[(T, T)],
         qd: &[T],
         qdd: &[T],
         g: f64,
         mut visit: impl FnMut(usize, &LinkState<T>),
     ) {
         let z = c::<T>(0.0);
-        let (mut th, mut om, mut al) = (z, z, z);
+        let (mut om, mut al) = (z, z);
         let mut o = [z, z];
         let mut a_o = [z, c::<T>(g)];
         for i in 0..self.dof() {
-            th += q[i];
             om += qd[i];
             al += qdd[i];
-            let (s, co) = th.sin_cos();
+            let (s, co) = angles[i];
             let (l, m) = (self.lengths[i], self.masses[i]);
             let e = [co, s];
             let nrm = [-s, co];
@@ -123,6 +174,18 @@ impl SerialArm {
         gravity: bool,
         tau: &mut [T],
     ) {
+        self.rigid_body_torque_at(self.angles(q).get(), qd, qdd, gravity, tau);
+    }
+
+    /// [`SerialArm::rigid_body_torque`] from the posture's [`Angles`].
+    pub fn rigid_body_torque_at<T: Real>(
+        &self,
+        angles: &[(T, T)],
+        qd: &[T],
+        qdd: &[T],
+        gravity: bool,
+        tau: &mut [T],
+    ) {
         let g = if gravity { self.gravity } else { 0.0 };
         let z = c::<T>(0.0);
         let n = self.dof();
@@ -135,7 +198,7 @@ impl SerialArm {
             &mut heap
         };
         let (mut m_pre, mut f_pre) = (z, [z, z]);
-        self.forward(q, qd, qdd, g, |i, s| {
+        self.forward(angles, qd, qdd, g, |i, s| {
             origins[i] = s.o;
             tau[i] = m_pre - cross(s.o, f_pre);
             m_pre += s.moment;
@@ -156,7 +219,19 @@ impl SerialArm {
         friction: bool,
         tau: &mut [T],
     ) {
-        self.rigid_body_torque(q, qd, qdd, true, tau);
+        self.joint_torque_at(self.angles(q).get(), qd, qdd, friction, tau);
+    }
+
+    /// [`SerialArm::joint_torque`] from the posture's [`Angles`].
+    pub fn joint_torque_at<T: Real>(
+        &self,
+        angles: &[(T, T)],
+        qd: &[T],
+        qdd: &[T],
+        friction: bool,
+        tau: &mut [T],
+    ) {
+        self.rigid_body_torque_at(angles, qd, qdd, true, tau);
         if friction {
             for i in 0..self.dof() {
                 tau[i] += qd[i] * self.viscous_friction[i]
@@ -168,7 +243,12 @@ impl SerialArm {
     /// Motor torques `τ_m,i = τ_i/n_i + n_i J_m,i q̈_i + n_i b_m,i q̇_i`
     /// (T5.B4–B8), friction included.
     pub fn motor_torque<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], tau: &mut [T]) {
-        self.joint_torque(q, qd, qdd, true, tau);
+        self.motor_torque_at(self.angles(q).get(), qd, qdd, tau);
+    }
+
+    /// [`SerialArm::motor_torque`] from the posture's [`Angles`].
+    pub fn motor_torque_at<T: Real>(&self, angles: &[(T, T)], qd: &[T], qdd: &[T], tau: &mut [T]) {
+        self.joint_torque_at(angles, qd, qdd, true, tau);
         for i in 0..self.dof() {
             let n = self.gear_ratio[i];
             tau[i] = tau[i] / n
@@ -179,18 +259,22 @@ impl SerialArm {
 
     /// `det(J Jᵀ)` with column j of the EE Jacobian `ẑ × (p − o_j)`.
     pub fn det_jjt<T: Real>(&self, q: &[T]) -> T {
-        let p = self.end_effector(q);
+        self.det_jjt_at(self.angles(q).get())
+    }
+
+    /// [`SerialArm::det_jjt`] from the posture's [`Angles`].
+    pub fn det_jjt_at<T: Real>(&self, angles: &[(T, T)]) -> T {
+        let p = self.end_effector_at(angles);
         let z = c::<T>(0.0);
         let (mut sxx, mut syy, mut sxy) = (z, z, z);
-        let (mut th, mut o) = (z, [z, z]);
+        let mut o = [z, z];
         for i in 0..self.dof() {
             let jx = -(p[1] - o[1]);
             let jy = p[0] - o[0];
             sxx += jx * jx;
             syy += jy * jy;
             sxy += jx * jy;
-            th += q[i];
-            let (s, co) = th.sin_cos();
+            let (s, co) = angles[i];
             o = [o[0] + co * self.lengths[i], o[1] + s * self.lengths[i]];
         }
         sxx * syy - sxy * sxy

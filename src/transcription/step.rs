@@ -102,6 +102,18 @@ impl StepModel<'_> {
     /// The stage cost (T3.13, T4.48, T6.19)
     /// `ℓ = ½τᵀUτ + ½q̇ᵀQq̇ + ι + δϖ(q) + ½(q − q̄)ᵀW(q − q̄)`, `ϖ = 1/det(JJᵀ)`.
     pub fn stage_cost<T: Real>(&self, q: &[T], qd: &[T], tau: &[T]) -> T {
+        self.stage_cost_with(q, qd, tau, || self.robot.manipulability_squared(q))
+    }
+
+    /// [`StepModel::stage_cost`] with `det(JJᵀ)` from `manipulability`
+    /// (called only if the singularity weight is positive).
+    fn stage_cost_with<T: Real>(
+        &self,
+        q: &[T],
+        qd: &[T],
+        tau: &[T],
+        manipulability: impl FnOnce() -> T,
+    ) -> T {
         let c = self.cost;
         let mut l = T::from(c.time_weight);
         for j in 0..q.len() {
@@ -109,7 +121,7 @@ impl StepModel<'_> {
                 + qd[j] * qd[j] * (0.5 * c.rate_weights[j]);
         }
         if c.singularity_weight > 0.0 {
-            l += self.robot.manipulability_squared(q).recip() * c.singularity_weight;
+            l += manipulability().recip() * c.singularity_weight;
         }
         if let Some((w, centre)) = &c.centring {
             for j in 0..q.len() {
@@ -147,33 +159,45 @@ impl StepModel<'_> {
         let (head, tail) = out.split_at_mut(1 + 2 * n);
         let (x1, tail) = tail.split_at_mut(2 * n);
         let (q1, qd1) = x1.split_at(n);
-        // Efforts at both ends of the step, with the step's acceleration (T4.52).
-        self.robot.inverse_dynamics(q0, qd0, v, &mut head[1..1 + n]);
-        let tau1 = &mut head[1 + n..1 + 2 * n];
-        match self.robot {
+        let (cost, taus) = head.split_at_mut(1);
+        let (tau0, tau1) = taus.split_at_mut(n);
+        let trapezoid = self.quadrature == Quadrature::Trapezoid;
+        // Efforts at both ends of the step, with the step's acceleration
+        // (T4.52), the end state's outputs and the stage costs at both ends.
+        let (l0, l1) = match self.robot {
             // The manipulator's end-state outputs share its legs.
             Robot::Parallel(pkm) => {
+                self.robot.inverse_dynamics(q0, qd0, v, tau0);
                 let (margin, d) = pkm.end_of_step(q1, qd1, v, tau1, &mut tail[..n]);
+                let p = self.robot.end_effector(q1);
+                tail[n] = p[0];
+                tail[n + 1] = p[1];
                 tail[n + 2] = margin;
                 tail[n + 3] = d * d;
+                let l0 = self.stage_cost(q0, qd0, tau0);
+                (l0, trapezoid.then(|| self.stage_cost(q1, qd1, tau1)))
             }
-            Robot::Serial(_) => {
-                self.robot.inverse_dynamics(q1, qd1, v, tau1);
+            // Each end's link angles serve its efforts, position and cost.
+            Robot::Serial(arm) => {
+                let (a0, a1) = (arm.angles(q0), arm.angles(q1));
+                let (a0, a1) = (a0.get(), a1.get());
+                arm.motor_torque_at(a0, qd0, v, tau0);
+                arm.motor_torque_at(a1, qd1, v, tau1);
                 self.robot.actuator_rates(q1, qd1, &mut tail[..n]);
+                let p = arm.end_effector_at(a1);
+                tail[n] = p[0];
+                tail[n + 1] = p[1];
                 tail[n + 2] = T::from(0.0);
                 tail[n + 3] = T::from(0.0);
+                let l0 = self.stage_cost_with(q0, qd0, tau0, || arm.det_jjt_at(a0));
+                let l1 =
+                    trapezoid.then(|| self.stage_cost_with(q1, qd1, tau1, || arm.det_jjt_at(a1)));
+                (l0, l1)
             }
-        }
-        let p = self.robot.end_effector(q1);
-        tail[n] = p[0];
-        tail[n + 1] = p[1];
-        let l0 = self.stage_cost(q0, qd0, &head[1..1 + n]);
-        head[Outputs::COST] = match self.quadrature {
-            Quadrature::Trapezoid => {
-                let l1 = self.stage_cost(q1, qd1, &head[1 + n..1 + 2 * n]);
-                h * 0.5 * (l0 + l1)
-            }
-            Quadrature::Left => h * l0,
+        };
+        cost[Outputs::COST] = match l1 {
+            Some(l1) => h * 0.5 * (l0 + l1),
+            None => h * l0,
         };
     }
 }
