@@ -296,9 +296,7 @@ impl SingleShooting {
         for i in 0..nx {
             let d = &dyk[(1 + nx + i) * ni..(2 + nx + i) * ni];
             let row = &mut next[i * nv..(i + 1) * nv];
-            for c in 0..pe {
-                row[c] = chain(d, c);
-            }
+            state_chain(&d[..nx], s, nv, &mut row[..pe]);
             for j in 0..n {
                 row[l.v_col(k, j)] = d[nx + j];
             }
@@ -357,6 +355,26 @@ impl SingleShooting {
         (0..self.layout.steps)
             .map(|k| w[self.layout.h_col(k)])
             .sum()
+    }
+}
+
+/// `out_c = Σ_i d_i S_ic` for the columns `c < out.len()`: one output's
+/// derivative with respect to the earlier controls through the state, `d`
+/// its derivative with respect to the state and `S` the state's
+/// sensitivity (row-major, `nv` columns). The sum runs over `i` in order, as
+/// `Σ` of an iterator would (the same bits), but a row of `S` at a time:
+/// summed a column at a time, with strided reads, the constraint Jacobian
+/// took 111 M of the ALD's 821 M instructions on pkm-line (callgrind), and
+/// 49 M so.
+fn state_chain(d: &[f64], s: &[f64], nv: usize, out: &mut [f64]) {
+    let cols = out.len();
+    out.iter_mut()
+        .zip(&s[..cols])
+        .for_each(|(o, &x)| *o = d[0] * x);
+    for (i, &di) in d.iter().enumerate().skip(1) {
+        out.iter_mut()
+            .zip(&s[i * nv..i * nv + cols])
+            .for_each(|(o, &x)| *o += di * x);
     }
 }
 
@@ -429,9 +447,8 @@ impl Nlp for SingleShooting {
                 };
                 let slope = row.slope();
                 let d = &dyk[o * ni..(o + 1) * ni];
-                for c in 0..pe {
-                    vals[c] = slope * chain(d, c);
-                }
+                state_chain(&d[..nx], s, nv, &mut vals[..pe]);
+                vals[..pe].iter_mut().for_each(|v| *v *= slope);
                 for j in 0..n {
                     vals[pe + j] = slope * d[nx + j];
                 }
@@ -519,5 +536,27 @@ impl Transcription for SingleShooting {
     }
     fn multipliers_from(&self, shared: &SharedMultipliers) -> Multipliers {
         shared.scatter(&self.control_cols, self.layout.n_vars(), Vec::new())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::state_chain;
+
+    /// A row of `S` at a time gives the bits of the column-by-column sum
+    /// over the state (here 6 rows, 10 columns, the first 7 asked for).
+    #[test]
+    fn the_state_chain_is_the_columnwise_sum_bit_for_bit() {
+        let (nx, nv, cols) = (6, 10, 7);
+        let d: Vec<f64> = (0..nx).map(|i| (0.37 * i as f64 + 0.1).sin()).collect();
+        let s: Vec<f64> = (0..nx * nv)
+            .map(|k| (1.3 * k as f64).cos() / (1.0 + k as f64))
+            .collect();
+        let mut out = vec![f64::NAN; cols];
+        state_chain(&d, &s, nv, &mut out);
+        for (c, &o) in out.iter().enumerate() {
+            let naive: f64 = (0..nx).map(|i| d[i] * s[i * nv + c]).sum();
+            assert_eq!(o.to_bits(), naive.to_bits(), "column {c}");
+        }
     }
 }
