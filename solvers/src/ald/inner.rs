@@ -98,9 +98,22 @@ impl Inner {
         self.precond = Preconditioner::new(nlp, refresh);
     }
 
+    /// Whether L-BFGS is preconditioned by the Hessian (which then also
+    /// sets the variable scales, [`Preconditioner::update`]).
+    pub fn has_preconditioner(&self) -> bool {
+        self.precond.is_some()
+    }
+
     /// Sets the variable scales of L-BFGS's initial matrix.
     pub fn set_scales(&mut self, scale: &[f64]) {
         self.lbfgs.set_scales(scale);
+    }
+
+    /// The step `γ₀` of scaled steepest descent along a gradient whose
+    /// largest free entry is `qmax`, from L-BFGS's current variable scales
+    /// (read after the preconditioner's update, which may set them).
+    fn steepest_step(&self, qmax: f64) -> f64 {
+        1e-2 / qmax.max(1e-12) / self.lbfgs.mean_diag()
     }
 
     /// How near its bound a variable counts as on it, given the
@@ -266,7 +279,6 @@ impl Inner {
             if let Some(t) = tangent.as_deref_mut() {
                 t.project(&mut self.q, &self.free);
             }
-            let gamma0 = 1e-2 / qmax.max(1e-12) / self.lbfgs.mean_diag();
             // Newton directions when enabled (`enable_newton`).
             let newton_ok = newton_on && {
                 let t = Instant::now();
@@ -287,6 +299,7 @@ impl Inner {
                     _ => false,
                 };
                 if !preconditioned {
+                    let gamma0 = self.steepest_step(qmax);
                     self.lbfgs.apply(&self.q, &mut self.d, gamma0);
                 }
                 for j in 0..n {
@@ -311,6 +324,7 @@ impl Inner {
             if !(slope < 0.0) || !slope.is_finite() {
                 // Not a descent direction: restart from scaled steepest descent.
                 self.lbfgs.reset();
+                let gamma0 = self.steepest_step(qmax);
                 for j in 0..n {
                     self.d[j] = if self.free[j] {
                         -gamma0 * self.q[j]

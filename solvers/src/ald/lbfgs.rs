@@ -47,6 +47,12 @@ impl Lbfgs {
         }
     }
 
+    /// `D` (for tests).
+    #[cfg(test)]
+    pub(crate) fn diagonal(&self) -> &[f64] {
+        &self.diag
+    }
+
     /// The mean of `D`.
     pub fn mean_diag(&self) -> f64 {
         self.diag.iter().sum::<f64>() / self.n.max(1) as f64

@@ -88,15 +88,22 @@ fn jacobi_scales(nlp: &dyn Nlp, merit: &mut Merit, p: &Point) -> Option<Vec<f64>
             diag[c] += rho * v * v;
         }
     }
+    let mut scale = vec![0.0; d.n_vars];
+    scales_from_diagonal(&diag, &mut scale).then_some(scale)
+}
+
+/// The Jacobi scales `1/sqrt(|diag_j|)` of a Hessian's diagonal, each
+/// diagonal entry floored at `1e-8` of the largest, into `scale`; `false`
+/// (and `scale` untouched) if the largest is not positive and finite.
+pub(crate) fn scales_from_diagonal(diag: &[f64], scale: &mut [f64]) -> bool {
     let top = diag.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     if !(top > 0.0 && top.is_finite()) {
-        return None;
+        return false;
     }
-    Some(
-        diag.iter()
-            .map(|v| 1.0 / v.abs().max(1e-8 * top).sqrt())
-            .collect(),
-    )
+    for (s, v) in scale.iter_mut().zip(diag) {
+        *s = 1.0 / v.abs().max(1e-8 * top).sqrt();
+    }
+    true
 }
 
 /// The multipliers the solve reports at `p`, and their KKT residuals.
@@ -246,10 +253,14 @@ pub fn solve(
     }
 
     // What the last Jacobi scaling took (a Hessian evaluation: seconds at
-    // thousands of variables); near the limit the last scales stay.
+    // thousands of variables); near the limit the last scales stay. With the
+    // Hessian preconditioner (plain variant) the scales come from its first
+    // assembly in each subproblem instead, the same Hessian at the same
+    // point (precond.rs), and no second evaluation is made here.
     let mut scales_time = std::time::Duration::ZERO;
+    let own_scales = inner.has_preconditioner() && tangent.is_none();
     loop {
-        if deadline.allows(scales_time) {
+        if !own_scales && deadline.allows(scales_time) {
             let t = Instant::now();
             if let Some(scale) = jacobi_scales(nlp, &mut merit, &p) {
                 inner.set_scales(&scale);

@@ -57,6 +57,9 @@ pub struct Preconditioner {
     /// What the last assembly and the last factorization took.
     assembly_time: Duration,
     factor_time: Duration,
+    /// The assembled diagonal and its Jacobi scales (buffers).
+    diagonal: Vec<f64>,
+    scales: Vec<f64>,
 }
 
 impl Preconditioner {
@@ -73,6 +76,8 @@ impl Preconditioner {
             off: vec![0.0; n],
             assembly_time: Duration::ZERO,
             factor_time: Duration::ZERO,
+            diagonal: vec![0.0; n],
+            scales: vec![0.0; n],
         })
     }
 
@@ -107,6 +112,16 @@ impl Preconditioner {
             self.assembly_time = t.elapsed();
             self.assembled_at = it;
             lbfgs.reset();
+            // A subproblem's first assembly also gives L-BFGS's Jacobi
+            // scales (for the iterations without a usable factorization).
+            if self.factored.is_empty() {
+                for (j, d) in self.diagonal.iter_mut().enumerate() {
+                    *d = self.newton.diagonal(j);
+                }
+                if super::scales_from_diagonal(&self.diagonal, &mut self.scales) {
+                    lbfgs.set_scales(&self.scales);
+                }
+            }
         }
         let newly_freed = free.iter().zip(&self.factored).any(|(&f, &f0)| f && !f0);
         if refresh
@@ -160,7 +175,40 @@ impl Preconditioner {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testproblems::BoxQp;
+    use crate::testproblems::{BoxQp, Hs071};
+
+    /// A subproblem's first assembly sets L-BFGS's Jacobi scales to those
+    /// the outer loop formed from a Hessian of its own before, bit for bit:
+    /// HS071 with its equality and an active inequality in the diagonal.
+    #[test]
+    fn the_first_assembly_sets_the_jacobi_scales_of_the_same_hessian() {
+        let nlp = Hs071::new();
+        let mut merit = Merit::new(1, 1, 7.0, true);
+        merit.lambda[0] = 0.3;
+        merit.mu[0] = 0.8;
+        let mut p = Point::new(4, 1, 1);
+        p.w = vec![1.2, 4.5, 3.9, 1.4];
+        merit.value(&nlp, &mut p).unwrap();
+        merit.gradient(&nlp, &mut p).unwrap();
+        let expected = super::super::jacobi_scales(&nlp, &mut merit, &p).unwrap();
+        let mut lbfgs = Lbfgs::new(5, 4);
+        let mut pc = Preconditioner::new(&nlp, 30).unwrap();
+        let free = [true; 4];
+        pc.update(
+            &nlp,
+            &p,
+            &mut merit,
+            &free,
+            0,
+            &mut lbfgs,
+            &Deadline::new(None),
+        )
+        .unwrap();
+        for (j, (&d, &s)) in lbfgs.diagonal().iter().zip(&expected).enumerate() {
+            assert_eq!(d.to_bits(), (s * s).to_bits(), "variable {j}");
+        }
+        assert!(expected.iter().any(|&s| s != expected[0]), "{expected:?}");
+    }
 
     /// Near the deadline a due refresh is skipped and the last
     /// factorization stays in use; a new subproblem then has none until
