@@ -29,9 +29,9 @@ pub struct SerialArm {
     pub rotor_damping: Vec<f64>,
 }
 
-/// Links whose joint origins [`SerialArm::rigid_body_torque`] and link angles ([`Angles`]) keep on the
-/// stack (longer chains use the heap).
-const ORIGINS_ON_STACK: usize = 8;
+/// Links whose joint origins ([`SerialArm::rigid_body_torque`]) and link
+/// angles ([`Angles`]) are kept on the stack (longer chains use the heap).
+const LINKS_ON_STACK: usize = 8;
 
 /// One link's kinematics during the forward recursion.
 struct LinkState<T> {
@@ -47,11 +47,11 @@ struct LinkState<T> {
 /// of one posture: every kinematic quantity of the arm is built from them,
 /// and a step evaluates several at the same posture (efforts, end-effector
 /// position, manipulability), so they are computed once
-/// ([`SerialArm::angles`]). Chains of up to [`ORIGINS_ON_STACK`] links keep
+/// ([`SerialArm::angles`]). Chains of up to [`LINKS_ON_STACK`] links keep
 /// them on the stack.
 #[derive(Debug, Clone)]
 pub struct Angles<T> {
-    stack: [(T, T); ORIGINS_ON_STACK],
+    stack: [(T, T); LINKS_ON_STACK],
     heap: Vec<(T, T)>,
     n: usize,
 }
@@ -59,7 +59,7 @@ pub struct Angles<T> {
 impl<T: Copy> Angles<T> {
     /// `(sin θ_i, cos θ_i)`, base to tip.
     pub fn get(&self) -> &[(T, T)] {
-        if self.n <= ORIGINS_ON_STACK {
+        if self.n <= LINKS_ON_STACK {
             &self.stack[..self.n]
         } else {
             &self.heap
@@ -82,14 +82,14 @@ impl SerialArm {
         let z = c::<T>(0.0);
         let n = self.dof();
         let mut a = Angles {
-            stack: [(z, z); ORIGINS_ON_STACK],
+            stack: [(z, z); LINKS_ON_STACK],
             heap: Vec::new(),
             n,
         };
-        if n > ORIGINS_ON_STACK {
+        if n > LINKS_ON_STACK {
             a.heap.resize(n, (z, z));
         }
-        let slots: &mut [(T, T)] = if n <= ORIGINS_ON_STACK {
+        let slots: &mut [(T, T)] = if n <= LINKS_ON_STACK {
             &mut a.stack[..n]
         } else {
             &mut a.heap
@@ -189,9 +189,9 @@ impl SerialArm {
         let g = if gravity { self.gravity } else { 0.0 };
         let z = c::<T>(0.0);
         let n = self.dof();
-        let mut stack = [[z, z]; ORIGINS_ON_STACK];
+        let mut stack = [[z, z]; LINKS_ON_STACK];
         let mut heap = Vec::new();
-        let origins: &mut [[T; 2]] = if n <= ORIGINS_ON_STACK {
+        let origins: &mut [[T; 2]] = if n <= LINKS_ON_STACK {
             &mut stack[..n]
         } else {
             heap.resize(n, [z, z]);

@@ -164,18 +164,14 @@ impl StepModel<'_> {
         let trapezoid = self.quadrature == Quadrature::Trapezoid;
         // Efforts at both ends of the step, with the step's acceleration
         // (T4.52), the end state's outputs and the stage costs at both ends.
-        let (l0, l1) = match self.robot {
+        let (p, margins, l0, l1) = match self.robot {
             // The manipulator's end-state outputs share its legs.
             Robot::Parallel(pkm) => {
                 self.robot.inverse_dynamics(q0, qd0, v, tau0);
                 let (margin, d) = pkm.end_of_step(q1, qd1, v, tau1, &mut tail[..n]);
-                let p = self.robot.end_effector(q1);
-                tail[n] = p[0];
-                tail[n + 1] = p[1];
-                tail[n + 2] = margin;
-                tail[n + 3] = d * d;
                 let l0 = self.stage_cost(q0, qd0, tau0);
-                (l0, trapezoid.then(|| self.stage_cost(q1, qd1, tau1)))
+                let l1 = trapezoid.then(|| self.stage_cost(q1, qd1, tau1));
+                (self.robot.end_effector(q1), [margin, d * d], l0, l1)
             }
             // Each end's link angles serve its efforts, position and cost.
             Robot::Serial(arm) => {
@@ -184,17 +180,17 @@ impl StepModel<'_> {
                 arm.motor_torque_at(a0, qd0, v, tau0);
                 arm.motor_torque_at(a1, qd1, v, tau1);
                 self.robot.actuator_rates(q1, qd1, &mut tail[..n]);
-                let p = arm.end_effector_at(a1);
-                tail[n] = p[0];
-                tail[n + 1] = p[1];
-                tail[n + 2] = T::from(0.0);
-                tail[n + 3] = T::from(0.0);
                 let l0 = self.stage_cost_with(q0, qd0, tau0, || arm.det_jjt_at(a0));
                 let l1 =
                     trapezoid.then(|| self.stage_cost_with(q1, qd1, tau1, || arm.det_jjt_at(a1)));
-                (l0, l1)
+                let zero = T::from(0.0);
+                (arm.end_effector_at(a1), [zero, zero], l0, l1)
             }
         };
+        tail[n] = p[0];
+        tail[n + 1] = p[1];
+        tail[n + 2] = margins[0];
+        tail[n + 3] = margins[1];
         cost[Outputs::COST] = match l1 {
             Some(l1) => h * 0.5 * (l0 + l1),
             None => h * l0,

@@ -89,19 +89,20 @@ fn jacobi_scales(nlp: &dyn Nlp, merit: &mut Merit, p: &Point) -> Option<Vec<f64>
         }
     }
     let mut scale = vec![0.0; d.n_vars];
-    scales_from_diagonal(&diag, &mut scale).then_some(scale)
+    scales_from_diagonal(|j| diag[j], &mut scale).then_some(scale)
 }
 
-/// The Jacobi scales `1/sqrt(|diag_j|)` of a Hessian's diagonal, each
-/// diagonal entry floored at `1e-8` of the largest, into `scale`; `false`
-/// (and `scale` untouched) if the largest is not positive and finite.
-pub(crate) fn scales_from_diagonal(diag: &[f64], scale: &mut [f64]) -> bool {
-    let top = diag.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+/// The Jacobi scales `1/sqrt(|diag(j)|)` of a Hessian's diagonal (entry `j`
+/// given by `diag`, for every `j < scale.len()`), each diagonal entry
+/// floored at `1e-8` of the largest, into `scale`; `false` (and `scale`
+/// untouched) if the largest is not positive and finite.
+pub(crate) fn scales_from_diagonal(diag: impl Fn(usize) -> f64, scale: &mut [f64]) -> bool {
+    let top = (0..scale.len()).fold(0.0f64, |a, j| a.max(diag(j).abs()));
     if !(top > 0.0 && top.is_finite()) {
         return false;
     }
-    for (s, v) in scale.iter_mut().zip(diag) {
-        *s = 1.0 / v.abs().max(1e-8 * top).sqrt();
+    for (j, s) in scale.iter_mut().enumerate() {
+        *s = 1.0 / diag(j).abs().max(1e-8 * top).sqrt();
     }
     true
 }

@@ -57,8 +57,7 @@ pub struct Preconditioner {
     /// What the last assembly and the last factorization took.
     assembly_time: Duration,
     factor_time: Duration,
-    /// The assembled diagonal and its Jacobi scales (buffers).
-    diagonal: Vec<f64>,
+    /// The Jacobi scales of the assembled diagonal (a buffer).
     scales: Vec<f64>,
 }
 
@@ -76,7 +75,6 @@ impl Preconditioner {
             off: vec![0.0; n],
             assembly_time: Duration::ZERO,
             factor_time: Duration::ZERO,
-            diagonal: vec![0.0; n],
             scales: vec![0.0; n],
         })
     }
@@ -114,13 +112,11 @@ impl Preconditioner {
             lbfgs.reset();
             // A subproblem's first assembly also gives L-BFGS's Jacobi
             // scales (for the iterations without a usable factorization).
-            if self.factored.is_empty() {
-                for (j, d) in self.diagonal.iter_mut().enumerate() {
-                    *d = self.newton.diagonal(j);
-                }
-                if super::scales_from_diagonal(&self.diagonal, &mut self.scales) {
-                    lbfgs.set_scales(&self.scales);
-                }
+            let newton = &self.newton;
+            if self.factored.is_empty()
+                && super::scales_from_diagonal(|j| newton.diagonal(j), &mut self.scales)
+            {
+                lbfgs.set_scales(&self.scales);
             }
         }
         let newly_freed = free.iter().zip(&self.factored).any(|(&f, &f0)| f && !f0);
