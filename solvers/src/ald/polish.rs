@@ -8,10 +8,20 @@
 //!
 //! with `H = ∇²L` (exact, from the problem), `r = ∇L` at the current
 //! multipliers, `A` the Jacobian of the equalities and of the active
-//! inequalities, restricted to the variables `F` not held at a bound. The
-//! active set is re-identified after each step: an inequality whose
-//! multiplier turns negative leaves it, a violated one enters. A step is
-//! kept only if the common KKT error decreases; the best point is returned.
+//! inequalities, restricted to the variables `F` not held at a bound. A step
+//! is kept only if the common KKT error decreases; the best point is
+//! returned. After each step the working set is revised: a row whose Newton
+//! multiplier `μ_i + α dy_i` is negative leaves it, a violated row enters.
+//!
+//! * The working set starts from the augmented Lagrangian's multiplier
+//!   estimates and the rows near their limit, and may hold rows that the
+//!   optimal active set does not; a Newton step that keeps them as
+//!   equalities can then fail to lower the error at every damping. Such a
+//!   step is taken again once, from the same point, without the rows its
+//!   undamped solution gives a negative multiplier (on pkm-line the first
+//!   polish then succeeds, and the solve ends three outer iterations
+//!   sooner).
+//!
 //! A step is started only if it ends before the wall-time limit, judged by
 //! what the last one took.
 
@@ -220,6 +230,9 @@ pub fn polish(
         steps: 0,
     };
     let mut step_time = std::time::Duration::ZERO;
+    // Whether the last step failed and is being taken again with a smaller
+    // working set.
+    let mut retried = false;
     for step in 1..=max_steps {
         if !deadline.allows(step_time) {
             break;
@@ -295,10 +308,21 @@ pub fn polish(
         // degenerate reduced Hessian need δ > 0.
         let (w_base, lambda_base, mu_base) = (w.clone(), lambda.clone(), mu.clone());
         let mut improved = false;
+        // The working-set rows with a negative Newton multiplier: at the
+        // undamped full step, replaced by those at the accepted step.
+        let mut leaving: Vec<usize> = Vec::new();
         'damping: for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
             let Some(x) = kkt_matrix.solve(delta * hnorm, &rhs) else {
                 continue;
             };
+            if delta == 0.0 {
+                leaving.extend(
+                    rows.iter()
+                        .enumerate()
+                        .filter(|&(k, &i)| mu_base[i] + x[nf + ne + k] < 0.0)
+                        .map(|(_, &i)| i),
+                );
+            }
             let mut alpha = 1.0;
             for _ in 0..3 {
                 for (k, &j) in free.iter().enumerate() {
@@ -324,6 +348,8 @@ pub fn polish(
                     nlp, &w, &active, &free, &js, &mut jc, &mut jg, &mut r, sparse, &mut lsq,
                 ) {
                     if merit(&k.0) < merit(&best.kkt) {
+                        leaving.clear();
+                        leaving.extend(rows.iter().filter(|&&i| mu[i] < 0.0));
                         best = Polished {
                             w: w.clone(),
                             multipliers: k.1,
@@ -340,25 +366,170 @@ pub fn polish(
         }
         step_time = started.elapsed();
         if !improved {
-            break;
+            if leaving.is_empty() || retried {
+                break;
+            }
+            // Once more from the same point, without the leaving rows.
+            retried = true;
+            w.copy_from_slice(&w_base);
+            lambda.copy_from_slice(&lambda_base);
+            mu.copy_from_slice(&mu_base);
+            for &i in &leaving {
+                active[i] = false;
+                mu[i] = 0.0;
+            }
+            continue;
         }
+        retried = false;
         if best.kkt.is_converged(tol)
             && best.kkt.complementarity <= tol.primal.max(tol.stationarity)
         {
             break;
         }
-        // Re-identify the active set at the new point.
+        // Revise the working set at the new point.
         w.copy_from_slice(&best.w);
         lambda.copy_from_slice(&best.multipliers.lambda);
         nlp.constraints(&w, &mut c, &mut g)?;
+        for &i in &leaving {
+            active[i] = false;
+            mu[i] = 0.0;
+        }
         for i in 0..ni {
-            if active[i] && mu[i] < 0.0 {
-                active[i] = false;
-                mu[i] = 0.0;
-            } else if !active[i] && g[i] > tol.primal {
+            if !active[i] && g[i] > tol.primal {
                 active[i] = true;
             }
         }
     }
     Ok(Some(best))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nlp::{JacobianStructure, LagrangianHessian, NlpDims};
+    use crate::sparse::SparsityPattern;
+
+    /// `min (x − 2)² + (y − 1)²` s.t. `x + y ≤ 2`, `x ≤ 1.6`: the first row
+    /// is active at `(1.5, 0.5)` with `μ₁ = 1`, the second is not (`g₂ = −0.1`).
+    /// With both rows as equalities the Newton step goes to `(1.6, 0.4)`,
+    /// where `μ₂ = −0.4`.
+    struct TwoRows {
+        lo: [f64; 2],
+        hi: [f64; 2],
+    }
+
+    impl Nlp for TwoRows {
+        fn dims(&self) -> NlpDims {
+            NlpDims {
+                n_vars: 2,
+                n_eq: 0,
+                n_ineq: 2,
+            }
+        }
+        fn lower_bounds(&self) -> &[f64] {
+            &self.lo
+        }
+        fn upper_bounds(&self) -> &[f64] {
+            &self.hi
+        }
+        fn initial_point(&self) -> Vec<f64> {
+            vec![0.0; 2]
+        }
+        fn objective(&self, w: &[f64]) -> Result<f64, EvalError> {
+            Ok((w[0] - 2.0).powi(2) + (w[1] - 1.0).powi(2))
+        }
+        fn gradient(&self, w: &[f64], grad: &mut [f64]) -> Result<(), EvalError> {
+            grad[0] = 2.0 * (w[0] - 2.0);
+            grad[1] = 2.0 * (w[1] - 1.0);
+            Ok(())
+        }
+        fn constraints(&self, w: &[f64], _c: &mut [f64], g: &mut [f64]) -> Result<(), EvalError> {
+            g[0] = w[0] + w[1] - 2.0;
+            g[1] = w[0] - 1.6;
+            Ok(())
+        }
+        fn jacobian_structure(&self) -> JacobianStructure {
+            let mut ineq = SparsityPattern::new(2, 2);
+            for (r, c) in [(0, 0), (0, 1), (1, 0)] {
+                ineq.push(r, c);
+            }
+            JacobianStructure {
+                eq: SparsityPattern::new(0, 2),
+                ineq,
+            }
+        }
+        fn jacobian_values(
+            &self,
+            _w: &[f64],
+            _jc: &mut [f64],
+            jg: &mut [f64],
+        ) -> Result<(), EvalError> {
+            jg.fill(1.0);
+            Ok(())
+        }
+        fn hessian(&self) -> Option<&dyn LagrangianHessian> {
+            Some(self)
+        }
+    }
+
+    impl LagrangianHessian for TwoRows {
+        fn hessian_structure(&self) -> SparsityPattern {
+            let mut p = SparsityPattern::new(2, 2);
+            p.push(0, 0);
+            p.push(1, 1);
+            p
+        }
+        fn hessian_values(
+            &self,
+            _w: &[f64],
+            sigma: f64,
+            _lambda: &[f64],
+            _mu: &[f64],
+            values: &mut [f64],
+        ) -> Result<(), EvalError> {
+            values.fill(2.0 * sigma);
+            Ok(())
+        }
+    }
+
+    /// Polishes `TwoRows` from `w0` with the estimates `mu0` and checks that
+    /// it ends at its solution with the second row inactive.
+    fn polishes_to_the_solution(w0: [f64; 2], mu0: [f64; 2]) {
+        let nlp = TwoRows {
+            lo: [f64::NEG_INFINITY; 2],
+            hi: [f64::INFINITY; 2],
+        };
+        let mut m0 = Multipliers::zeros(2, 0, 2);
+        m0.mu.copy_from_slice(&mu0);
+        let kkt0 = kkt::evaluate(&nlp, &w0, &m0).unwrap();
+        let tol = Tolerances::default();
+        assert!(!kkt0.is_converged(&tol));
+        let pol = polish(&nlp, &w0, &m0, &kkt0, &tol, 10, &Deadline::new(None))
+            .unwrap()
+            .unwrap();
+        assert!(pol.kkt.is_converged(&tol), "{:?}", pol.kkt);
+        let at = |w: f64, v: f64| (w - v).abs() < 1e-9;
+        assert!(at(pol.w[0], 1.5) && at(pol.w[1], 0.5), "{:?}", pol.w);
+        assert!(at(pol.multipliers.mu[0], 1.0), "{:?}", pol.multipliers.mu);
+        assert_eq!(pol.multipliers.mu[1], 0.0);
+    }
+
+    /// Near the solution with a positive estimate for the inactive second
+    /// row, the working set starts with both rows. The first step lowers
+    /// the error (the least-squares multiplier of the second row is clipped
+    /// at 0); the second row must then leave, or every later step keeps it
+    /// as an equality and stops at stationarity 0.25.
+    #[test]
+    fn a_row_whose_newton_multiplier_turns_negative_leaves_the_working_set() {
+        polishes_to_the_solution([1.52, 0.47], [1.0, 0.3]);
+    }
+
+    /// At the solution with a small positive estimate for the second row
+    /// (error 1e-4), no step with both rows lowers the error: the step is
+    /// taken again without the second row, whose Newton multiplier is
+    /// negative.
+    #[test]
+    fn a_failed_step_is_taken_again_without_the_rows_it_gives_negative_multipliers() {
+        polishes_to_the_solution([1.5, 0.5], [1.0, 1e-4]);
+    }
 }
