@@ -23,7 +23,7 @@
 //!   sooner).
 //!
 //! A step is started only if it ends before the wall-time limit, judged by
-//! what the last one took.
+//! what the last one took, and so is each of a step's factorizations.
 
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals, Tolerances};
@@ -311,8 +311,18 @@ pub fn polish(
         // The working-set rows with a negative Newton multiplier: at the
         // undamped full step, replaced by those at the accepted step.
         let mut leaving: Vec<usize> = Vec::new();
+        let mut solve_time = std::time::Duration::ZERO;
         'damping: for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
-            let Some(x) = kkt_matrix.solve(delta * hnorm, &rhs) else {
+            // Each damping factorizes anew (seconds for a dense system of
+            // thousands of rows): the next is started only if it ends
+            // before the limit, judged by the last.
+            if !deadline.allows(solve_time) {
+                break;
+            }
+            let solve_started = std::time::Instant::now();
+            let solved = kkt_matrix.solve(delta * hnorm, &rhs);
+            solve_time = solve_started.elapsed();
+            let Some(x) = solved else {
                 continue;
             };
             if delta == 0.0 {
