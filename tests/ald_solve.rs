@@ -386,3 +386,43 @@ fn sqp_reaches_a_kkt_point_of_the_variable_grid_manipulator_n10() {
     );
     assert!((fa - fs).abs() <= 1e-6 * fa.abs(), "ALD {fa} vs SQP {fs}");
 }
+
+/// On serial3r-line-uniform the polish after the third subproblem fails
+/// but ends far closer to a KKT point than the outer iterate: the next
+/// subproblem starts from the polished point (`polish_restart`, the
+/// default), and the solve converges in fewer inner iterations than
+/// without the restart.
+#[test]
+fn a_failed_polish_far_closer_to_a_kkt_point_restarts_the_outer_loop() {
+    use trajbench::solve::solve;
+    use trajbench_solvers::ald::AldSettings;
+    use trajbench_solvers::observer::Silent;
+    use trajbench_solvers::{Backend, Status};
+
+    let p = common::bundled_problem("serial3r-line-uniform");
+    let run = |polish_restart: bool| {
+        let backend = Backend::Ald(AldSettings {
+            polish_restart,
+            ..Default::default()
+        });
+        solve(&p, &backend, &common::options(&p), &mut Silent).unwrap()
+    };
+    let (with, without) = (run(true), run(false));
+    for r in [&with, &without] {
+        assert_eq!(r.status, Status::Converged, "{}", r.message);
+    }
+    let restarted = |r: &trajbench::solve::SolveReport| {
+        r.history.iter().any(|h| {
+            h.note
+                .as_deref()
+                .is_some_and(|n| n.contains("starts from its point"))
+        })
+    };
+    assert!(restarted(&with) && !restarted(&without));
+    assert!(
+        with.iterations_inner < without.iterations_inner,
+        "{} against {}",
+        with.iterations_inner,
+        without.iterations_inner
+    );
+}

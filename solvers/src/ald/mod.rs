@@ -36,7 +36,13 @@ use crate::options::{Deadline, SolveOptions};
 use crate::result::{IterationRecord, Iterations, Multipliers, SolveResult, Status};
 use inner::{Inner, InnerStop};
 use merit::{Merit, Point};
+use polish::kkt_error;
 use tangent::Tangent;
+
+/// A failed polish whose KKT error is below this fraction of the outer
+/// iterate's restarts the outer loop from its point
+/// ([`AldSettings::polish_restart`](settings::AldSettings::polish_restart)).
+pub const RESTART_GAIN: f64 = 1e-2;
 
 /// Bound multipliers read off the gradient `r` of the Lagrangian: a
 /// variable on a bound (to within 1e-12 relative) that `r` pushes against
@@ -309,6 +315,7 @@ pub fn solve(
         history.push(record);
         iterations.outer += 1;
 
+        let mut restart: Option<polish::Polished> = None;
         let done = |k: &KktResiduals| {
             k.is_converged(&tol) && k.complementarity <= tol.stationarity.max(tol.primal)
         };
@@ -342,7 +349,23 @@ pub fn solve(
                     p.w.copy_from_slice(&pol.w);
                     stop!(Status::Converged, msg, pol.multipliers);
                 }
-                // A polish that fails leaves the augmented Lagrangian to go on.
+                // A polish that fails leaves the augmented Lagrangian to go
+                // on, from the polished point if that is far closer to a
+                // KKT point (`polish_restart`).
+                Ok(Some(pol))
+                    if settings.polish_restart
+                        && tangent.is_none()
+                        && kkt_error(&pol.kkt) < RESTART_GAIN * kkt_error(&est.kkt) =>
+                {
+                    if let Some(last) = history.last_mut() {
+                        last.note = Some(format!(
+                            "polish failed at KKT error {:.2e} (from {:.2e}); the next subproblem starts from its point",
+                            kkt_error(&pol.kkt),
+                            kkt_error(&est.kkt)
+                        ));
+                    }
+                    restart = Some(pol);
+                }
                 Ok(_) | Err(_) => {}
             }
         }
@@ -418,6 +441,11 @@ pub fn solve(
             merit.rho = rho;
             omega = (sched.omega_s * rho.powf(-sched.alpha_omega)).max(omega_star);
             eta = (sched.eta_s * rho.powf(-sched.alpha_eta)).max(eta_star);
+        }
+        if let Some(pol) = restart {
+            p.w.copy_from_slice(&pol.w);
+            merit.lambda.copy_from_slice(&pol.multipliers.lambda);
+            merit.mu.copy_from_slice(&pol.multipliers.mu);
         }
         if let Err(e) = merit
             .value(nlp, &mut p)

@@ -49,7 +49,7 @@ fn on_bound(w: f64, b: f64) -> bool {
 }
 
 /// The error a polish step must decrease.
-fn merit(k: &KktResiduals) -> f64 {
+pub(super) fn kkt_error(k: &KktResiduals) -> f64 {
     k.primal_infeasibility
         .max(k.stationarity)
         .max(k.complementarity)
@@ -349,7 +349,7 @@ pub fn polish(
                 // before its least-squares multipliers are formed (most
                 // rejected trials are; the decision is the same).
                 let hopeful = nlp.constraints(&w, &mut ct, &mut gt).is_ok()
-                    && kkt::primal_infeasibility(nlp, &w, &ct, &gt) < merit(&best.kkt);
+                    && kkt::primal_infeasibility(nlp, &w, &ct, &gt) < kkt_error(&best.kkt);
                 if !hopeful {
                     alpha *= 0.5;
                     continue;
@@ -357,7 +357,7 @@ pub fn polish(
                 if let Some(k) = trial(
                     nlp, &w, &active, &free, &js, &mut jc, &mut jg, &mut r, sparse, &mut lsq,
                 ) {
-                    if merit(&k.0) < merit(&best.kkt) {
+                    if kkt_error(&k.0) < kkt_error(&best.kkt) {
                         leaving.clear();
                         leaving.extend(rows.iter().filter(|&&i| mu[i] < 0.0));
                         best = Polished {
