@@ -358,11 +358,15 @@ pub fn solve(
                         && kkt_error(&pol.kkt) < RESTART_GAIN * kkt_error(&est.kkt) =>
                 {
                     if let Some(last) = history.last_mut() {
-                        last.note = Some(format!(
+                        let restart_note = format!(
                             "polish failed at KKT error {:.2e} (from {:.2e}); the next subproblem starts from its point",
                             kkt_error(&pol.kkt),
                             kkt_error(&est.kkt)
-                        ));
+                        );
+                        last.note = Some(match last.note.take() {
+                            Some(inner_stop) => format!("{inner_stop}; {restart_note}"),
+                            None => restart_note,
+                        });
                     }
                     restart = Some(pol);
                 }
