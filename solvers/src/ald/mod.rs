@@ -36,13 +36,19 @@ use crate::options::{Deadline, SolveOptions};
 use crate::result::{IterationRecord, Iterations, Multipliers, SolveResult, Status};
 use inner::{Inner, InnerStop};
 use merit::{Merit, Point};
-use polish::kkt_error;
 use tangent::Tangent;
 
 /// A failed polish whose KKT error is below this fraction of the outer
 /// iterate's restarts the outer loop from its point
 /// ([`AldSettings::polish_restart`](settings::AldSettings::polish_restart)).
 pub const RESTART_GAIN: f64 = 1e-2;
+
+/// Whether `k` is converged and complementary: stricter than the reports'
+/// definition (§2.5), so that a stop at a converged point is a stop at the
+/// optimum.
+pub(crate) fn converged(k: &KktResiduals, tol: &kkt::Tolerances) -> bool {
+    k.is_converged(tol) && k.complementarity <= tol.stationarity.max(tol.primal)
+}
 
 /// Bound multipliers read off the gradient `r` of the Lagrangian: a
 /// variable on a bound (to within 1e-12 relative) that `r` pushes against
@@ -316,9 +322,7 @@ pub fn solve(
         iterations.outer += 1;
 
         let mut restart: Option<polish::Polished> = None;
-        let done = |k: &KktResiduals| {
-            k.is_converged(&tol) && k.complementarity <= tol.stationarity.max(tol.primal)
-        };
+        let done = |k: &KktResiduals| converged(k, &tol);
         // Polish once multipliers have been estimated (not at the start).
         if settings.polish
             && !deadline.passed()
@@ -355,13 +359,13 @@ pub fn solve(
                 Ok(Some(pol))
                     if settings.polish_restart
                         && tangent.is_none()
-                        && kkt_error(&pol.kkt) < RESTART_GAIN * kkt_error(&est.kkt) =>
+                        && pol.kkt.overall_error() < RESTART_GAIN * est.kkt.overall_error() =>
                 {
                     if let Some(last) = history.last_mut() {
                         let restart_note = format!(
                             "polish failed at KKT error {:.2e} (from {:.2e}); the next subproblem starts from its point",
-                            kkt_error(&pol.kkt),
-                            kkt_error(&est.kkt)
+                            pol.kkt.overall_error(),
+                            est.kkt.overall_error()
                         );
                         last.note = Some(match last.note.take() {
                             Some(inner_stop) => format!("{inner_stop}; {restart_note}"),
@@ -373,8 +377,6 @@ pub fn solve(
                 Ok(_) | Err(_) => {}
             }
         }
-        // Stricter than the reports' definition (§2.5): complementarity too,
-        // so that a stop at a converged point is a stop at the optimum.
         if done(&est.kkt) {
             let msg = format!(
                 "primal infeasibility {:.2e}, stationarity {:.2e}",

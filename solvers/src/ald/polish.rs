@@ -48,13 +48,6 @@ fn on_bound(w: f64, b: f64) -> bool {
     b.is_finite() && (w - b).abs() <= 1e-12 * b.abs().max(1.0)
 }
 
-/// The error a polish step must decrease.
-pub(super) fn kkt_error(k: &KktResiduals) -> f64 {
-    k.primal_infeasibility
-        .max(k.stationarity)
-        .max(k.complementarity)
-}
-
 /// The least-squares system of [`trial`] for one working set and set of
 /// free variables.
 struct Lsq {
@@ -349,7 +342,7 @@ pub fn polish(
                 // before its least-squares multipliers are formed (most
                 // rejected trials are; the decision is the same).
                 let hopeful = nlp.constraints(&w, &mut ct, &mut gt).is_ok()
-                    && kkt::primal_infeasibility(nlp, &w, &ct, &gt) < kkt_error(&best.kkt);
+                    && kkt::primal_infeasibility(nlp, &w, &ct, &gt) < best.kkt.overall_error();
                 if !hopeful {
                     alpha *= 0.5;
                     continue;
@@ -357,7 +350,7 @@ pub fn polish(
                 if let Some(k) = trial(
                     nlp, &w, &active, &free, &js, &mut jc, &mut jg, &mut r, sparse, &mut lsq,
                 ) {
-                    if kkt_error(&k.0) < kkt_error(&best.kkt) {
+                    if k.0.overall_error() < best.kkt.overall_error() {
                         leaving.clear();
                         leaving.extend(rows.iter().filter(|&&i| mu[i] < 0.0));
                         best = Polished {
@@ -391,9 +384,7 @@ pub fn polish(
             continue;
         }
         retried = false;
-        if best.kkt.is_converged(tol)
-            && best.kkt.complementarity <= tol.primal.max(tol.stationarity)
-        {
+        if super::converged(&best.kkt, tol) {
             break;
         }
         // Revise the working set at the new point.
