@@ -269,3 +269,51 @@ fn the_variable_count_from_the_layouts_is_the_transcriptions_own() {
         }
     }
 }
+
+/// A point of a uniform grid converts to the variable grid of the same
+/// problem and flies the same trajectory; a variable grid's point does not
+/// convert to a uniform grid, and multipliers convert only between
+/// transcriptions of one problem: those are errors that name both grids,
+/// not a panic or a silently wrong point.
+#[test]
+fn conversions_across_time_grids_are_checked() {
+    use trajbench::ocp::TimeGrid;
+    let variable = bundled_problem("pkm-line");
+    assert_eq!(variable.grid.time_grid, TimeGrid::Variable);
+    let mut uniform = variable.clone();
+    uniform.grid.time_grid = TimeGrid::Uniform;
+    let (sv, su) = (
+        SingleShooting::new(&variable).unwrap(),
+        SingleShooting::new(&uniform).unwrap(),
+    );
+    let mu = MultipleShooting::new(&uniform).unwrap();
+
+    let wu = su.initial_point();
+    let wv = convert(&su, &wu, &sv).unwrap();
+    assert_eq!(wv.len(), sv.dims().n_vars);
+    let (xu, _) = su.samples(&wu).unwrap();
+    let (xv, _) = sv.samples(&wv).unwrap();
+    for (a, b) in xu.iter().zip(&xv) {
+        assert!((a - b).abs() <= 1e-12 * (1.0 + a.abs()), "{a} vs {b}");
+    }
+    // Uniform to uniform across transcriptions still works.
+    assert!(convert(&su, &wu, &mu).is_ok());
+
+    let e = convert(&sv, &sv.initial_point(), &su)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("variable grid") && e.contains("uniform grid"),
+        "{e}"
+    );
+    let m =
+        trajbench_solvers::Multipliers::zeros(su.dims().n_vars, su.dims().n_eq, su.dims().n_ineq);
+    let e = convert_multipliers(&su, &wu, &m, &sv)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("not the same problem") && e.contains("uniform grid, 30 steps"),
+        "{e}"
+    );
+    assert!(convert_multipliers(&su, &wu, &m, &mu).is_ok());
+}

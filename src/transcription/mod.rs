@@ -106,14 +106,41 @@ pub(crate) fn control_columns(
 }
 
 /// The multipliers of `to` that match the multipliers `m` of `from` at `w`
-/// (at a KKT point of one, a KKT point of the other).
+/// (at a KKT point of one, a KKT point of the other). Both must transcribe
+/// the same problem (they may differ in the transcription only); otherwise
+/// an error says how they differ.
 pub fn convert_multipliers(
     from: &dyn Transcription,
     w: &[f64],
     m: &Multipliers,
     to: &dyn Transcription,
 ) -> Result<Multipliers, EvalError> {
+    let (a, b) = (from.problem(), to.problem());
+    let mut same = a.clone();
+    same.grid.transcription = b.grid.transcription;
+    if same != *b {
+        return Err(EvalError::Model(format!(
+            "the multipliers of {} ({}) cannot be converted to {} ({}): they are not the same problem",
+            a.name,
+            describe_grid(a),
+            b.name,
+            describe_grid(b)
+        )));
+    }
     Ok(to.multipliers_from(&from.shared_multipliers(w, m)?))
+}
+
+/// `"variable grid, 30 steps, 3 joints"`, for messages.
+fn describe_grid(p: &Problem) -> String {
+    let grid = match p.grid.time_grid {
+        crate::ocp::TimeGrid::Variable => "variable",
+        crate::ocp::TimeGrid::Uniform => "uniform",
+    };
+    format!(
+        "{grid} grid, {} steps, {} joints",
+        p.grid.steps,
+        p.robot.dof()
+    )
 }
 
 /// Transcribes `problem` as its grid asks (`grid.transcription`).
@@ -134,12 +161,29 @@ pub fn variable_count(problem: &Problem) -> usize {
 }
 
 /// The point of `to` that flies the same trajectory as `w` of `from` (a
-/// warm start across transcriptions).
+/// warm start across transcriptions). Both must have as many joints and
+/// steps, and a uniform grid takes points of a uniform grid only (a
+/// variable grid's step lengths have no uniform equivalent); otherwise an
+/// error says how they differ.
 pub fn convert(
     from: &dyn Transcription,
     w: &[f64],
     to: &dyn Transcription,
 ) -> Result<Vec<f64>, EvalError> {
+    let (a, b) = (from.problem(), to.problem());
+    let fits = a.robot.dof() == b.robot.dof()
+        && a.grid.steps == b.grid.steps
+        && (b.grid.time_grid == crate::ocp::TimeGrid::Variable
+            || a.grid.time_grid == crate::ocp::TimeGrid::Uniform);
+    if !fits {
+        return Err(EvalError::Model(format!(
+            "a point of {} ({}) cannot be converted to {} ({})",
+            a.name,
+            describe_grid(a),
+            b.name,
+            describe_grid(b)
+        )));
+    }
     let (states, _) = from.samples(w)?;
     Ok(to.point(&from.controls(w), &states))
 }
