@@ -11,8 +11,8 @@
 //! direction would push out are held too (the direction solved again
 //! without them), and a full step from a shifted (indefinite) matrix is
 //! extended while `Φ` keeps falling. The projected variant also projects
-//! the direction onto the equalities' tangent space and restores each
-//! trial point.
+//! the direction onto the equalities' tangent space (its preconditioner
+//! restricted to that space) and restores each trial point.
 
 use std::time::{Duration, Instant};
 
@@ -288,15 +288,24 @@ impl Inner {
             };
             if !newton_ok {
                 // The projected variant's directions live in the tangent
-                // space, which the preconditioner does not know of: it
-                // keeps the diagonal initial matrix (as it takes no Newton
-                // directions).
+                // space: its initial matrix is the preconditioner's
+                // restricted to it (`apply_tangent`).
                 let preconditioned = match self.precond.as_mut() {
-                    Some(pc) if tangent.is_none() => {
+                    Some(pc) => {
                         pc.update(nlp, p, merit, &self.free, it, &mut self.lbfgs, deadline)?
-                            && pc.apply(&mut self.lbfgs, &self.q, &mut self.d, &self.free)
+                            && match tangent.as_deref().and_then(|t| t.jacobian()) {
+                                None => pc.apply(&mut self.lbfgs, &self.q, &mut self.d, &self.free),
+                                Some((rows, m)) => pc.apply_tangent(
+                                    &mut self.lbfgs,
+                                    &self.q,
+                                    &mut self.d,
+                                    &self.free,
+                                    rows,
+                                    m,
+                                ),
+                            }
                     }
-                    _ => false,
+                    None => false,
                 };
                 if !preconditioned {
                     let gamma0 = self.steepest_step(qmax);

@@ -267,11 +267,11 @@ pub fn solve(
 
     // What the last Jacobi scaling took (a Hessian evaluation: seconds at
     // thousands of variables); near the limit the last scales stay. With the
-    // Hessian preconditioner (plain variant) the scales come from its first
-    // assembly in each subproblem instead, the same Hessian at the same
-    // point (precond.rs), and no second evaluation is made here.
+    // Hessian preconditioner (either variant) the scales come from its
+    // first assembly in each subproblem instead, the same Hessian at the
+    // same point (precond.rs), and no second evaluation is made here.
     let mut scales_time = std::time::Duration::ZERO;
-    let own_scales = inner.has_preconditioner() && tangent.is_none();
+    let own_scales = inner.has_preconditioner();
     loop {
         if !own_scales && deadline.allows(scales_time) {
             let t = Instant::now();

@@ -30,6 +30,7 @@ use std::time::{Duration, Instant};
 use super::lbfgs::Lbfgs;
 use super::merit::{Merit, Point};
 use super::newton::Newton;
+use crate::dense::{cholesky_in_place, cholesky_solve, dot};
 use crate::error::EvalError;
 use crate::nlp::Nlp;
 use crate::options::Deadline;
@@ -59,6 +60,11 @@ pub struct Preconditioner {
     factor_time: Duration,
     /// The Jacobi scales of the assembled diagonal (a buffer).
     scales: Vec<f64>,
+    /// The projected variant's `B⁻¹Qᵀ` (`m × n`), `QB⁻¹Qᵀ` factored and
+    /// a multiplier buffer: sized at the first use.
+    w: Vec<f64>,
+    s: Vec<f64>,
+    t: Vec<f64>,
 }
 
 impl Preconditioner {
@@ -76,6 +82,9 @@ impl Preconditioner {
             assembly_time: Duration::ZERO,
             factor_time: Duration::ZERO,
             scales: vec![0.0; n],
+            w: Vec::new(),
+            s: Vec::new(),
+            t: Vec::new(),
         })
     }
 
@@ -147,25 +156,102 @@ impl Preconditioner {
         } = self;
         let mut ok = true;
         lbfgs.apply_with(q, d, |v| {
-            for j in 0..v.len() {
-                off[j] = if free[j] && !factored[j] {
-                    v[j] / newton.diagonal(j).abs().max(1e-12)
-                } else {
-                    0.0
-                };
-                if !(free[j] && factored[j]) {
-                    v[j] = 0.0;
-                }
+            ok = inverse(newton, factored, free, off, v);
+        });
+        ok && d.iter().all(|x| x.is_finite())
+    }
+
+    /// The projected variant's `d = H q`: the two-loop recursion with the
+    /// initial matrix `M = B⁻¹ − B⁻¹Qᵀ(QB⁻¹Qᵀ)⁻¹QB⁻¹`, `B⁻¹` that of
+    /// [`Preconditioner::apply`] and `Q` the equalities' Jacobian on the
+    /// free variables (`q_rows`, `m × n`). `M v` is the step that
+    /// minimizes `½ dᵀBd − vᵀd` on the tangent space `Qd = 0`: the
+    /// preconditioner's curvature within the space the directions of ALDP
+    /// live in. `false` if a solve fails.
+    pub fn apply_tangent(
+        &mut self,
+        lbfgs: &mut Lbfgs,
+        q: &[f64],
+        d: &mut [f64],
+        free: &[bool],
+        q_rows: &[f64],
+        m: usize,
+    ) -> bool {
+        let n = q.len();
+        let Self {
+            newton,
+            factored,
+            off,
+            w,
+            s,
+            t,
+            ..
+        } = self;
+        // W = B⁻¹Qᵀ (row i: B⁻¹ q_i) and the Schur complement S = QW.
+        w.resize(m * n, 0.0);
+        s.resize(m * m, 0.0);
+        t.resize(m, 0.0);
+        for i in 0..m {
+            let wi = &mut w[i * n..(i + 1) * n];
+            wi.copy_from_slice(&q_rows[i * n..(i + 1) * n]);
+            if !inverse(newton, factored, free, off, wi) {
+                return false;
             }
-            ok = newton.apply_inverse(v);
-            for j in 0..v.len() {
-                if !(free[j] && factored[j]) {
-                    v[j] = off[j];
+        }
+        for a in 0..m {
+            for b in 0..=a {
+                let v = dot(&q_rows[a * n..(a + 1) * n], &w[b * n..(b + 1) * n]);
+                s[a * m + b] = v;
+                s[b * m + a] = v;
+            }
+        }
+        if !cholesky_in_place(s, m) {
+            return false;
+        }
+        let mut ok = true;
+        lbfgs.apply_with(q, d, |v| {
+            ok = inverse(newton, factored, free, off, v);
+            for (i, ti) in t.iter_mut().enumerate() {
+                *ti = dot(&q_rows[i * n..(i + 1) * n], v);
+            }
+            cholesky_solve(s, m, t);
+            for (i, &ti) in t.iter().enumerate() {
+                for (vj, wj) in v.iter_mut().zip(&w[i * n..(i + 1) * n]) {
+                    *vj -= ti * wj;
                 }
             }
         });
         ok && d.iter().all(|x| x.is_finite())
     }
+}
+
+/// `v ← B⁻¹ v` on the free variables (zero elsewhere): the factor of the
+/// last factorization on the free variables it covers, the Jacobi scaling
+/// `1/|∇²Φ_jj|` on those freed since. `false` if the solve fails.
+fn inverse(
+    newton: &mut Newton,
+    factored: &[bool],
+    free: &[bool],
+    off: &mut [f64],
+    v: &mut [f64],
+) -> bool {
+    for j in 0..v.len() {
+        off[j] = if free[j] && !factored[j] {
+            v[j] / newton.diagonal(j).abs().max(1e-12)
+        } else {
+            0.0
+        };
+        if !(free[j] && factored[j]) {
+            v[j] = 0.0;
+        }
+    }
+    let ok = newton.apply_inverse(v);
+    for j in 0..v.len() {
+        if !(free[j] && factored[j]) {
+            v[j] = off[j];
+        }
+    }
+    ok
 }
 
 #[cfg(test)]
@@ -204,6 +290,44 @@ mod tests {
             assert_eq!(d.to_bits(), (s * s).to_bits(), "variable {j}");
         }
         assert!(expected.iter().any(|&s| s != expected[0]), "{expected:?}");
+    }
+
+    /// With no L-BFGS pairs, the projected variant's direction `M v` is
+    /// the minimizer of `½dᵀHd − vᵀd` on the tangent space `Qd = 0`. On the
+    /// box quadratic (`H = [[2, 1.9], [1.9, 2]]`) with `Q = (1, 2)` the
+    /// space is spanned by `z = (2, −1)`, so `M v = z (zᵀv)/(zᵀHz)`; the
+    /// plain direction `H⁻¹v` projected orthogonally onto it is not that.
+    #[test]
+    fn the_projected_variants_direction_minimizes_the_hessians_model_on_the_tangent_space() {
+        let nlp = BoxQp::with_box([-10.0; 2], [10.0; 2]);
+        let mut merit = Merit::new(0, 0, 1.0, false);
+        let mut p = Point::new(2, 0, 0);
+        p.w = nlp.initial_point();
+        merit.value(&nlp, &mut p).unwrap();
+        merit.gradient(&nlp, &mut p).unwrap();
+        let mut lbfgs = Lbfgs::new(5, 2);
+        let free = [true, true];
+        let mut pc = Preconditioner::new(&nlp, 30).unwrap();
+        let none = Deadline::new(None);
+        assert!(pc
+            .update(&nlp, &p, &mut merit, &free, 0, &mut lbfgs, &none)
+            .unwrap());
+        let (q_rows, v) = ([1.0, 2.0], [0.7, -0.3]);
+        let mut d = [0.0; 2];
+        assert!(pc.apply_tangent(&mut lbfgs, &v, &mut d, &free, &q_rows, 1));
+        let z = [2.0, -1.0];
+        let zhz = 2.0 * 4.0 - 2.0 * 1.9 * 2.0 + 2.0;
+        let t = (z[0] * v[0] + z[1] * v[1]) / zhz;
+        for j in 0..2 {
+            assert!((d[j] - t * z[j]).abs() < 1e-12, "{d:?}");
+        }
+        assert!((d[0] + 2.0 * d[1]).abs() < 1e-12);
+        // The plain direction, projected orthogonally onto Qd = 0, differs.
+        let mut plain = [0.0; 2];
+        assert!(pc.apply(&mut lbfgs, &v, &mut plain, &free));
+        let s = (plain[0] + 2.0 * plain[1]) / 5.0;
+        let projected = [plain[0] - s, plain[1] - 2.0 * s];
+        assert!((projected[0] - d[0]).abs() > 1e-3, "{projected:?} {d:?}");
     }
 
     /// Near the deadline a due refresh is skipped and the last

@@ -41,7 +41,8 @@ pub enum InnerDirection {
     /// L-BFGS whose initial matrix is the factored generalized Hessian of
     /// the augmented Lagrangian on the free variables, refreshed every
     /// [`AldSettings::preconditioner_refresh`] iterations (when the problem
-    /// provides a Hessian; plain variant only), the Jacobi one otherwise.
+    /// provides a Hessian; in the projected variant restricted to the
+    /// equalities' tangent space), the Jacobi one otherwise.
     Preconditioned,
     /// Newton on the free variables with the generalized Hessian of the
     /// augmented Lagrangian (when the problem provides a Hessian; plain

@@ -95,6 +95,12 @@ impl Tangent {
         }
     }
 
+    /// `Q` of the last refresh (`m × n` row-major, zero off the free
+    /// columns) and `m`, if `QQᵀ` factored.
+    pub fn jacobian(&self) -> Option<(&[f64], usize)> {
+        (self.factored && self.m > 0).then_some((&self.q[..], self.m))
+    }
+
     /// Projects `d` onto the tangent space: `d ← P d` on the free columns.
     pub fn project(&mut self, d: &mut [f64], free: &[bool]) {
         if self.factored && self.m > 0 {
