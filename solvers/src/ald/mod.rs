@@ -154,6 +154,28 @@ fn estimate(
     })
 }
 
+/// A violation below this many times the primal tolerance that stops
+/// falling as the penalty grows is a stall, not evidence of infeasibility.
+pub const STALL_FACTOR: f64 = 10.0;
+
+/// The status and message of an outer loop whose violation `inf` no
+/// longer falls (`why`: as the penalty grows, or at its limit):
+/// `Infeasible` (locally) unless `inf` is within [`STALL_FACTOR`] times
+/// the tolerance `tol`, where the solve stalled short of it.
+fn stagnation(inf: f64, tol: f64, why: &str) -> (Status, String) {
+    if inf <= STALL_FACTOR * tol {
+        (
+            Status::InsufficientProgress,
+            format!("the violation stays at {inf:.2e}, just above the tolerance {tol:.1e}, {why}"),
+        )
+    } else {
+        (
+            Status::Infeasible,
+            format!("the violation stays at {inf:.2e} {why}"),
+        )
+    }
+}
+
 /// Solves `nlp` from `w0` (projected into the bounds), the augmented
 /// Lagrangian's multipliers starting at `warm` when given (else zero).
 pub fn solve(
@@ -429,19 +451,14 @@ pub fn solve(
             let stagnant = rho >= 1e6
                 && violations_at_increase.len() >= 3
                 && violation > 0.99 * violations_at_increase[violations_at_increase.len() - 3];
-            if stagnant {
-                let msg = format!(
-                    "the violation stays at {:.2e} as the penalty grows to {:.1e}",
-                    est.kkt.primal_infeasibility, rho
-                );
-                stop!(Status::Infeasible, msg, est.multipliers);
-            }
-            if rho >= settings.max_penalty {
-                let msg = format!(
-                    "the violation stays at {:.2e} with the penalty at its limit {:.1e}",
-                    est.kkt.primal_infeasibility, rho
-                );
-                stop!(Status::Infeasible, msg, est.multipliers);
+            if stagnant || rho >= settings.max_penalty {
+                let why = if stagnant {
+                    format!("as the penalty grows to {rho:.1e}")
+                } else {
+                    format!("with the penalty at its limit {rho:.1e}")
+                };
+                let (status, msg) = stagnation(est.kkt.primal_infeasibility, tol.primal, &why);
+                stop!(status, msg, est.multipliers);
             }
             rho = (rho * sched.penalty_factor).min(settings.max_penalty);
             merit.rho = rho;
@@ -459,5 +476,23 @@ pub fn solve(
         {
             return Ok(fail_eval(e, &p, iterations, history));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A violation that stops falling far above the tolerance is reported
+    /// as infeasibility; one within ten times the tolerance as a stall,
+    /// with both figures in the message.
+    #[test]
+    fn a_stalled_violation_near_the_tolerance_is_not_called_infeasible() {
+        let (s, msg) = stagnation(0.3, 1e-6, "as the penalty grows to 1.0e6");
+        assert_eq!(s, Status::Infeasible);
+        assert!(msg.contains("3.00e-1"), "{msg}");
+        let (s, msg) = stagnation(1.62e-6, 1e-6, "as the penalty grows to 3.0e6");
+        assert_eq!(s, Status::InsufficientProgress);
+        assert!(msg.contains("1.62e-6") && msg.contains("1.0e-6"), "{msg}");
     }
 }
