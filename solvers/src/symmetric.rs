@@ -333,6 +333,14 @@ impl Symmetric {
         self.shift(delta);
     }
 
+    /// `self += delta · D` with `D_jj = max(|self_jj|, floor)`: a shift
+    /// relative to each variable's own curvature.
+    pub fn shift_by_diagonal(&mut self, delta: f64, floor: f64) {
+        for &d in &self.diag {
+            self.values[d] += delta * self.values[d].abs().max(floor);
+        }
+    }
+
     /// `self += delta · I`.
     pub fn shift(&mut self, delta: f64) {
         for &d in &self.diag {

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use super::lbfgs::Lbfgs;
 use super::merit::{Merit, Point};
-use super::newton::Newton;
+use super::newton::{Newton, ShiftScale};
 use super::precond::Preconditioner;
 use super::settings::AldSettings;
 use super::tangent::Tangent;
@@ -89,7 +89,7 @@ impl Inner {
 
     /// Uses Newton directions (where `nlp` provides a Hessian).
     pub fn enable_newton(&mut self, nlp: &dyn Nlp) {
-        self.newton = Newton::new(nlp);
+        self.newton = Newton::new(nlp, ShiftScale::Largest);
     }
 
     /// Preconditions L-BFGS by the augmented Lagrangian's Hessian, assembled

@@ -7,8 +7,9 @@
 //! ```
 //!
 //! restricted to the free variables of the two-metric projection and made
-//! positive definite by the smallest shift `δ·max|H_ii|` of a sequence when
-//! it is not. Quadratically convergent where L-BFGS takes thousands of
+//! positive definite by the smallest shift `δ·D` of a sequence when it is
+//! not ([`ShiftScale`]: `D = max|H_ii|·I` for Newton directions, the
+//! diagonal's own magnitudes for the L-BFGS preconditioner). Quadratically convergent where L-BFGS takes thousands of
 //! steps on the ill-conditioned subproblems; one factorization per step,
 //! dense or sparse as the Hessian is ([`Symmetric::for_problem`]).
 
@@ -40,12 +41,27 @@ pub struct Newton {
     /// Whether the last direction needed a shift (`∇²Φ` was not positive
     /// definite on the free variables).
     pub shifted: bool,
+    scale: ShiftScale,
+}
+
+/// What a shift `δ` of [`SHIFTS`] multiplies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShiftScale {
+    /// `δ·max_i |H_ii|·I`: the Newton directions' rule (multiple shooting
+    /// takes more iterations with [`ShiftScale::Own`]: pkm-line-uniform
+    /// 119 → 139, serial3r-line-uniform 183 → 219, pkm-line 1 744 →
+    /// 3 752).
+    Largest,
+    /// `δ·D`, `D_jj = max(|H_jj|, SHIFT_FLOOR·max_i |H_ii|)`: relative to
+    /// each variable's own curvature, for the preconditioner
+    /// ([`SHIFT_FLOOR`] says why).
+    Own,
 }
 
 impl Newton {
     /// `None` when the problem provides no Hessian (or its patterns are
     /// unusable).
-    pub fn new(nlp: &dyn Nlp) -> Option<Self> {
+    pub fn new(nlp: &dyn Nlp, scale: ShiftScale) -> Option<Self> {
         let hs = nlp.hessian()?.hessian_structure();
         let js = nlp.jacobian_structure();
         let n = nlp.dims().n_vars;
@@ -66,6 +82,7 @@ impl Newton {
             active: vec![false; nlp.dims().n_ineq],
             rhs: vec![0.0; n],
             shifted: false,
+            scale,
         })
     }
 
@@ -123,9 +140,9 @@ impl Newton {
         d.iter().all(|x| x.is_finite())
     }
 
-    /// Factors `H_FF + δI` with the least shift `δ = SHIFTS[k]·max|H_ii|`
-    /// that makes it positive definite; `false` if none does (a non-finite
-    /// Hessian).
+    /// Factors `H_FF + δD` with the least `δ = SHIFTS[k]` that makes it
+    /// positive definite, `D` by the [`ShiftScale`]; `false` if none does
+    /// (a non-finite Hessian).
     ///
     /// The search starts one below the shift the last factorization needed
     /// and goes down while the next one factors too, or up until one does:
@@ -135,9 +152,15 @@ impl Newton {
     /// factorization to the next instead of up to seven.
     pub fn factor_free(&mut self, free: &[bool]) -> bool {
         let scale = self.h.max_diagonal(|j| free[j], 1e-300);
-        let h = &self.h;
+        let (h, rule) = (&self.h, self.scale);
         let attempt = |k: usize, l: &mut Symmetric| {
-            l.combine(h, 0.0, h, SHIFTS[k] * scale);
+            match rule {
+                ShiftScale::Largest => l.combine(h, 0.0, h, SHIFTS[k] * scale),
+                ShiftScale::Own => {
+                    l.combine(h, 0.0, h, 0.0);
+                    l.shift_by_diagonal(SHIFTS[k], SHIFT_FLOOR * scale);
+                }
+            }
             l.restrict(free);
             l.factor()
         };
@@ -175,8 +198,30 @@ impl Newton {
     }
 }
 
-/// The relative shifts `δ / max|H_ii|` tried, in order.
-pub const SHIFTS: [f64; 7] = [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 1.0];
+/// The shifts `δ` tried, in order (with [`ShiftScale::Own`], `δ > 1`
+/// makes a negative diagonal entry positive).
+pub const SHIFTS: [f64; 8] = [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 1.0, 1e2];
+
+/// With [`ShiftScale::Own`], the least diagonal magnitude a shift is
+/// relative to, as a fraction of the largest:
+/// `D_jj = max(|H_jj|, SHIFT_FLOOR·max_i |H_ii|)`.
+///
+/// A shift of the identity scaled by `max|H_ii|` (the Newton rule) is, on
+/// the variable grids, dominated by the step lengths' diagonal (up to
+/// 4e4 on pkm-line against O(1) for the accelerations): the `δ = 1e-2`
+/// that serial3r-line's Hessian needs at ρ = 30 near its solution then
+/// swamps the accelerations' curvature, and the preconditioned L-BFGS
+/// loses it. Relative to each variable's own diagonal the shift keeps
+/// it. On the nine instances of the twelve bundled problems (`bench
+/// --instances 9`), mean inner iterations with the Newton rule → this
+/// one: serial3r-line 2 921 → 2 109, serial3r-via 7 686 → 3 934,
+/// serial3r-energy-only 3 926 → 1 383, serial3r-heavy 3 911 → 3 214,
+/// pkm-via 3 317 → 1 922, pkm-line 776 → 675; more only on pkm-line-n20
+/// (414 → 514) and pkm-line-uniform (105 → 107). All 108 converge
+/// either way. Floors of 1e-2, 1e-4 and 1e-6 (tried with this rule for
+/// the Newton directions too) did less well on the arm in all, 0.1 and
+/// 0.3 worse than the Newton rule.
+pub const SHIFT_FLOOR: f64 = 1e-3;
 
 #[cfg(test)]
 mod tests {
@@ -185,9 +230,11 @@ mod tests {
 
     /// The shift search finds the least shift of the sequence whatever
     /// shift the last factorization needed: for `diag(1, 1, 1, λ)` it is
-    /// the first `δ > −λ` (0 for λ = 0.5, 1e-4 for λ = −1e-5, 1 for
-    /// λ = −0.5), from every starting point; the factor solves the shifted
-    /// system.
+    /// the first `δ` with `λ + δ > 0` by the largest diagonal (0 for
+    /// λ = 0.5, 1e-4 for λ = −1e-5, 1 for λ = −0.5) and with
+    /// `λ + δ·max(|λ|, 1e-3) > 0` by each variable's own (0, 1e-2 for
+    /// λ = −1e-6, 1e2 for λ = −0.5), from every starting point; the
+    /// factor solves the shifted system.
     #[test]
     fn the_shift_search_finds_the_least_shift_from_any_start() {
         let nlp = Hs071::new();
@@ -195,10 +242,17 @@ mod tests {
         let mut p = Point::new(4, 1, 1);
         p.w = vec![1.2, 4.5, 3.9, 1.4];
         merit.value(&nlp, &mut p).unwrap();
-        let mut nw = Newton::new(&nlp).unwrap();
-        nw.assemble(&nlp, &p, &mut merit).unwrap();
         let free = [true; 4];
-        for (lambda, least) in [(0.5, 0), (-1e-5, 4), (-0.5, 6)] {
+        for (rule, lambda, least) in [
+            (ShiftScale::Largest, 0.5, 0),
+            (ShiftScale::Largest, -1e-5, 4),
+            (ShiftScale::Largest, -0.5, 6),
+            (ShiftScale::Own, 0.5, 0),
+            (ShiftScale::Own, -1e-6, 5),
+            (ShiftScale::Own, -0.5, 7),
+        ] {
+            let mut nw = Newton::new(&nlp, rule).unwrap();
+            nw.assemble(&nlp, &p, &mut merit).unwrap();
             for start in 0..SHIFTS.len() {
                 nw.h.fill_zero();
                 for j in 0..4 {
@@ -209,7 +263,11 @@ mod tests {
                 assert_eq!(nw.last_shift, least, "λ = {lambda}, start {start}");
                 let mut x = [1.0; 4];
                 assert!(nw.apply_inverse(&mut x));
-                let expected = 1.0 / (lambda + SHIFTS[least]);
+                let d = match rule {
+                    ShiftScale::Largest => 1.0,
+                    ShiftScale::Own => f64::abs(lambda).max(SHIFT_FLOOR),
+                };
+                let expected = 1.0 / (lambda + SHIFTS[least] * d);
                 assert!((x[3] - expected).abs() <= 1e-12 * expected.abs(), "{x:?}");
             }
         }
@@ -227,7 +285,7 @@ mod tests {
             let mut p = Point::new(4, 1, 1);
             p.w = vec![1.2, 4.5, 3.9, 1.4];
             merit.value(&nlp, &mut p).unwrap();
-            let mut nw = Newton::new(&nlp).unwrap();
+            let mut nw = Newton::new(&nlp, ShiftScale::Largest).unwrap();
             nw.assemble(&nlp, &p, &mut merit).unwrap();
             let h = 1e-6;
             for j in 0..4 {

@@ -29,7 +29,7 @@ use std::time::{Duration, Instant};
 
 use super::lbfgs::Lbfgs;
 use super::merit::{Merit, Point};
-use super::newton::Newton;
+use super::newton::{Newton, ShiftScale};
 use crate::dense::{cholesky_in_place, cholesky_solve, dot};
 use crate::error::EvalError;
 use crate::nlp::Nlp;
@@ -72,7 +72,7 @@ impl Preconditioner {
     pub fn new(nlp: &dyn Nlp, refresh: usize) -> Option<Self> {
         let n = nlp.dims().n_vars;
         Some(Self {
-            newton: Newton::new(nlp)?,
+            newton: Newton::new(nlp, ShiftScale::Own)?,
             refresh: refresh.max(1),
             factored: Vec::with_capacity(n),
             usable: false,
