@@ -201,7 +201,7 @@ impl QpWorkspace {
                 self.floor = (10.0 * tol).min(DEFAULT_QP_TOLERANCE);
             }
         }
-        solve_one(
+        let step = solve_one(
             &mut self.elastic,
             &mut self.builds,
             &mut self.interior_iterations,
@@ -210,8 +210,26 @@ impl QpWorkspace {
             max_iter,
             DEFAULT_QP_TOLERANCE,
             &self.deadline,
-        )
-        .filter(|s| matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved))
+        );
+        let (step, out_of_time) = elastic_outcome(step, self.deadline.passed());
+        self.out_of_time |= out_of_time;
+        step
+    }
+}
+
+/// What the elastic QP's result `step` gives the SQP: the step if Clarabel
+/// solved it (or almost), and whether the QPs ended for want of time —
+/// Clarabel stopped at its time limit or the deadline has `passed` — which
+/// the SQP reports as the limit, not as a failed QP.
+fn elastic_outcome(step: Option<QpStep>, passed: bool) -> (Option<QpStep>, bool) {
+    match step {
+        Some(s) if matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved) => {
+            (Some(s), false)
+        }
+        s => (
+            None,
+            passed || s.is_some_and(|s| s.status == SolverStatus::MaxTime),
+        ),
     }
 }
 
@@ -482,6 +500,32 @@ mod tests {
         }
         assert_eq!(timely.builds, 1);
         assert!(!timely.out_of_time);
+    }
+
+    /// An elastic QP that Clarabel stops at its time limit, or that fails
+    /// once the deadline has passed, ends the QPs for want of time; one
+    /// that fails with time left is a failure; a solved one is the step.
+    #[test]
+    fn an_elastic_qp_that_runs_out_of_time_is_the_limit_not_a_failure() {
+        let step = |status| {
+            Some(QpStep {
+                d: vec![0.0],
+                lambda: Vec::new(),
+                mu: Vec::new(),
+                status,
+                elastic: true,
+            })
+        };
+        let (s, late) = elastic_outcome(step(SolverStatus::MaxTime), false);
+        assert!(s.is_none() && late);
+        let (s, late) = elastic_outcome(step(SolverStatus::NumericalError), true);
+        assert!(s.is_none() && late);
+        let (s, late) = elastic_outcome(None, true);
+        assert!(s.is_none() && late);
+        let (s, late) = elastic_outcome(step(SolverStatus::NumericalError), false);
+        assert!(s.is_none() && !late);
+        let (s, late) = elastic_outcome(step(SolverStatus::AlmostSolved), true);
+        assert!(s.is_some() && !late);
     }
 
     #[test]
