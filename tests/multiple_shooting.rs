@@ -16,7 +16,7 @@ use trajbench::transcription::{
 };
 use trajbench_solvers::ald::InnerDirection;
 use trajbench_solvers::observer::Silent;
-use trajbench_solvers::{Backend, Nlp, SolveOptions, Status};
+use trajbench_solvers::{Backend, Nlp, SolveOptions, Status, Tolerances};
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
@@ -208,10 +208,13 @@ fn converted_multipliers_keep_a_kkt_point() {
 }
 
 /// On the uniform grids, solved cold from the initial guess, both
-/// transcriptions reach the same optimum (1e-6 relative) with every
-/// backend that converges on both — at least the ALD on both problems and
-/// the SQP on the manipulator (in single shooting the SQP stops short of
-/// the tolerance on the arm, issue 5).
+/// transcriptions reach the same optimum with every backend that converges
+/// on both — at least the ALD and the SQP on both problems. Each solve is
+/// to 1e-9 and they must agree to 1e-8 (relative): within the default
+/// tolerances (1e-6) a converged point may lie further from the optimum in
+/// objective than 1e-6 (the ALD ends serial3r-line-uniform at 1.3209951
+/// with stationarity 2.7e-7 in single shooting, the optimum being
+/// 1.3209915), so agreement at those tolerances says little.
 #[test]
 fn cold_solves_of_both_transcriptions_agree_on_the_uniform_grids() {
     for name in ["pkm-line-uniform", "serial3r-line-uniform"] {
@@ -219,7 +222,11 @@ fn cold_solves_of_both_transcriptions_agree_on_the_uniform_grids() {
         let mut agreeing = Vec::new();
         for solver in [SolverName::Ald, SolverName::Sqp, SolverName::Penalty] {
             let run = |kind| -> SolveReport {
-                let p = with(&problem, kind);
+                let mut p = with(&problem, kind);
+                p.tolerances = Tolerances {
+                    primal: 1e-9,
+                    stationarity: 1e-9,
+                };
                 solve(&p, &solver.backend(&p), &options(&p), &mut Silent).unwrap()
             };
             let (s, m) = (
@@ -230,7 +237,7 @@ fn cold_solves_of_both_transcriptions_agree_on_the_uniform_grids() {
             if s.status == Status::Converged && m.status == Status::Converged {
                 let e = rel(s.objective, m.objective);
                 assert!(
-                    e <= 1e-6,
+                    e <= 1e-8,
                     "{name}, {solver}: {:.12e} (single) against {:.12e} (multiple)",
                     s.objective,
                     m.objective
@@ -238,11 +245,7 @@ fn cold_solves_of_both_transcriptions_agree_on_the_uniform_grids() {
                 agreeing.push(solver);
             }
         }
-        let expected: &[SolverName] = if name.starts_with("pkm") {
-            &[SolverName::Ald, SolverName::Sqp]
-        } else {
-            &[SolverName::Ald]
-        };
+        let expected = [SolverName::Ald, SolverName::Sqp];
         assert!(
             expected.iter().all(|s| agreeing.contains(s)),
             "{name}: only {agreeing:?} converged on both transcriptions"
