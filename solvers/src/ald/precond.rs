@@ -292,6 +292,20 @@ mod tests {
         assert!(expected.iter().any(|&s| s != expected[0]), "{expected:?}");
     }
 
+    /// The box QP on `[−10, 10]²` at its initial point with `Φ` and `∇Φ`
+    /// evaluated (the equality terms on or off), an empty L-BFGS memory and
+    /// a preconditioner refreshed every 30 iterations.
+    fn at_the_box_qps_start(equalities: bool) -> (BoxQp, Merit, Point, Lbfgs, Preconditioner) {
+        let nlp = BoxQp::with_box([-10.0; 2], [10.0; 2]);
+        let mut merit = Merit::new(0, 0, 1.0, equalities);
+        let mut p = Point::new(2, 0, 0);
+        p.w = nlp.initial_point();
+        merit.value(&nlp, &mut p).unwrap();
+        merit.gradient(&nlp, &mut p).unwrap();
+        let pc = Preconditioner::new(&nlp, 30).unwrap();
+        (nlp, merit, p, Lbfgs::new(5, 2), pc)
+    }
+
     /// With no L-BFGS pairs, the projected variant's direction `M v` is
     /// the minimizer of `½dᵀHd − vᵀd` on the tangent space `Qd = 0`. On the
     /// box quadratic (`H = [[2, 1.9], [1.9, 2]]`) with `Q = (1, 2)` the
@@ -299,15 +313,8 @@ mod tests {
     /// plain direction `H⁻¹v` projected orthogonally onto it is not that.
     #[test]
     fn the_projected_variants_direction_minimizes_the_hessians_model_on_the_tangent_space() {
-        let nlp = BoxQp::with_box([-10.0; 2], [10.0; 2]);
-        let mut merit = Merit::new(0, 0, 1.0, false);
-        let mut p = Point::new(2, 0, 0);
-        p.w = nlp.initial_point();
-        merit.value(&nlp, &mut p).unwrap();
-        merit.gradient(&nlp, &mut p).unwrap();
-        let mut lbfgs = Lbfgs::new(5, 2);
+        let (nlp, mut merit, p, mut lbfgs, mut pc) = at_the_box_qps_start(false);
         let free = [true, true];
-        let mut pc = Preconditioner::new(&nlp, 30).unwrap();
         let none = Deadline::new(None);
         assert!(pc
             .update(&nlp, &p, &mut merit, &free, 0, &mut lbfgs, &none)
@@ -335,15 +342,8 @@ mod tests {
     /// the limit allows an assembly again.
     #[test]
     fn a_refresh_that_would_end_past_the_deadline_keeps_the_last_factorization() {
-        let nlp = BoxQp::with_box([-10.0; 2], [10.0; 2]);
-        let mut merit = Merit::new(0, 0, 1.0, true);
-        let mut p = Point::new(2, 0, 0);
-        p.w = nlp.initial_point();
-        merit.value(&nlp, &mut p).unwrap();
-        merit.gradient(&nlp, &mut p).unwrap();
-        let mut lbfgs = Lbfgs::new(5, 2);
+        let (nlp, mut merit, p, mut lbfgs, mut pc) = at_the_box_qps_start(true);
         let free = [true, true];
-        let mut pc = Preconditioner::new(&nlp, 30).unwrap();
         let none = Deadline::new(None);
         let hour = Deadline::new(Some(Duration::from_secs(3600)));
         assert!(pc
