@@ -172,6 +172,14 @@ fn trial(
     Some((k, m))
 }
 
+/// A row that left the working set (its Newton multiplier negative)
+/// enters it again only once its violation exceeds this many times what it
+/// was when it left. Without it such a row, still violated after the step
+/// taken without it, entered again at once, and the next step failed and
+/// was taken again without it: on pkm-line four of the polish's ten steps
+/// failed so (two of eight now, ending at the same point).
+const ENTRY_GROWTH: f64 = 2.0;
+
 /// Polishes `(w, m)`; `None` if the problem has no Hessian.
 pub fn polish(
     nlp: &dyn Nlp,
@@ -226,6 +234,9 @@ pub fn polish(
     // Whether the last step failed and is being taken again with a smaller
     // working set.
     let mut retried = false;
+    // The violation of each row when it last left the working set (zero if
+    // it never did).
+    let mut left_at = vec![0.0; ni];
     for step in 1..=max_steps {
         if !deadline.allows(step_time) {
             break;
@@ -380,6 +391,7 @@ pub fn polish(
             for &i in &leaving {
                 active[i] = false;
                 mu[i] = 0.0;
+                left_at[i] = g[i].max(0.0);
             }
             continue;
         }
@@ -394,10 +406,12 @@ pub fn polish(
         for &i in &leaving {
             active[i] = false;
             mu[i] = 0.0;
+            left_at[i] = g[i].max(0.0);
         }
         for i in 0..ni {
-            if !active[i] && g[i] > tol.primal {
+            if !active[i] && g[i] > tol.primal && g[i] > ENTRY_GROWTH * left_at[i] {
                 active[i] = true;
+                left_at[i] = 0.0;
             }
         }
     }
