@@ -9,7 +9,8 @@
 //! restricted to the free variables of the two-metric projection and made
 //! positive definite by the smallest shift `δ·D` of a sequence when it is
 //! not ([`ShiftScale`]: `D = max|H_ii|·I` for Newton directions, the
-//! diagonal's own magnitudes for the L-BFGS preconditioner). Quadratically convergent where L-BFGS takes thousands of
+//! diagonal's own magnitudes for the L-BFGS preconditioner). Quadratically
+//! convergent where L-BFGS takes thousands of
 //! steps on the ill-conditioned subproblems; one factorization per step,
 //! dense or sparse as the Hessian is ([`Symmetric::for_problem`]).
 
@@ -56,6 +57,18 @@ pub enum ShiftScale {
     /// each variable's own curvature, for the preconditioner
     /// ([`SHIFT_FLOOR`] says why).
     Own,
+}
+
+impl ShiftScale {
+    /// The floor of `D_jj = max(|H_jj|, floor·max_i |H_ii|)`: with 1 every
+    /// free `D_jj` is `max_i |H_ii|` (the rows off the free set are the
+    /// identity's after the shift).
+    fn floor(self) -> f64 {
+        match self {
+            ShiftScale::Largest => 1.0,
+            ShiftScale::Own => SHIFT_FLOOR,
+        }
+    }
 }
 
 impl Newton {
@@ -152,15 +165,10 @@ impl Newton {
     /// factorization to the next instead of up to seven.
     pub fn factor_free(&mut self, free: &[bool]) -> bool {
         let scale = self.h.max_diagonal(|j| free[j], 1e-300);
-        let (h, rule) = (&self.h, self.scale);
+        let (h, floor) = (&self.h, self.scale.floor() * scale);
         let attempt = |k: usize, l: &mut Symmetric| {
-            match rule {
-                ShiftScale::Largest => l.combine(h, 0.0, h, SHIFTS[k] * scale),
-                ShiftScale::Own => {
-                    l.combine(h, 0.0, h, 0.0);
-                    l.shift_by_diagonal(SHIFTS[k], SHIFT_FLOOR * scale);
-                }
-            }
+            l.combine(h, 0.0, h, 0.0);
+            l.shift_by_diagonal(SHIFTS[k], floor);
             l.restrict(free);
             l.factor()
         };

@@ -11,7 +11,9 @@
 //! inequalities, restricted to the variables `F` not held at a bound. A step
 //! is kept only if the common KKT error decreases; the best point is
 //! returned. After each step the working set is revised: a row whose Newton
-//! multiplier `μ_i + α dy_i` is negative leaves it, a violated row enters.
+//! multiplier `μ_i + α dy_i` is negative leaves it, a violated row enters
+//! (one that left, only once its violation has grown [`ENTRY_GROWTH`]
+//! times).
 //!
 //! * The working set starts from the augmented Lagrangian's multiplier
 //!   estimates and the rows near their limit, and may hold rows that the
@@ -179,6 +181,16 @@ fn trial(
 /// was taken again without it: on pkm-line four of the polish's ten steps
 /// failed so (two of eight now, ending at the same point).
 const ENTRY_GROWTH: f64 = 2.0;
+
+/// Takes the rows `leaving` out of the working set `active`, their
+/// multipliers to zero, and records their violation `g` as they leave.
+fn leave(leaving: &[usize], g: &[f64], active: &mut [bool], mu: &mut [f64], left_at: &mut [f64]) {
+    for &i in leaving {
+        active[i] = false;
+        mu[i] = 0.0;
+        left_at[i] = g[i].max(0.0);
+    }
+}
 
 /// Polishes `(w, m)`; `None` if the problem has no Hessian.
 pub fn polish(
@@ -388,11 +400,7 @@ pub fn polish(
             w.copy_from_slice(&w_base);
             lambda.copy_from_slice(&lambda_base);
             mu.copy_from_slice(&mu_base);
-            for &i in &leaving {
-                active[i] = false;
-                mu[i] = 0.0;
-                left_at[i] = g[i].max(0.0);
-            }
+            leave(&leaving, &g, &mut active, &mut mu, &mut left_at);
             continue;
         }
         retried = false;
@@ -403,11 +411,7 @@ pub fn polish(
         w.copy_from_slice(&best.w);
         lambda.copy_from_slice(&best.multipliers.lambda);
         nlp.constraints(&w, &mut c, &mut g)?;
-        for &i in &leaving {
-            active[i] = false;
-            mu[i] = 0.0;
-            left_at[i] = g[i].max(0.0);
-        }
+        leave(&leaving, &g, &mut active, &mut mu, &mut left_at);
         for i in 0..ni {
             if !active[i] && g[i] > tol.primal && g[i] > ENTRY_GROWTH * left_at[i] {
                 active[i] = true;
