@@ -389,6 +389,11 @@ pub fn polish(
                 }
                 alpha *= 0.5;
             }
+            // The undamped step failed with rows whose Newton multipliers
+            // are negative: take it again without them before damping.
+            if delta == 0.0 && !leaving.is_empty() && !retried {
+                break 'damping;
+            }
         }
         step_time = started.elapsed();
         if !improved {
