@@ -29,6 +29,29 @@ pub(crate) fn c<T: Real>(v: f64) -> T {
     T::from(v)
 }
 
+/// `tanh(x)` from two real exponentials: the Taylor expansion
+/// `t + t′δ + ½t″δ²` about the real part `r` (`δ = x − r`), exact for the
+/// scalars the model is evaluated in — reals, first-order duals (gradients,
+/// Jacobians) and hyper-duals (Hessians), where `δ³ = 0`. With
+/// `e = exp(−2|r|)` and `m = expm1(−2|r|)`: `|t| = −m/(2 + m)` and
+/// `t′ = sech² r = 4e/(1 + e)²`, both accurate to a few ulps at every `r`
+/// (`1 − t²` and `1 + m` are not, for large `|r|`), and finite where `cosh`
+/// overflows. num-dual's `tanh` of a dual is
+/// `sinh/cosh`: four libm calls and a dual division, 13 % of serial3r-line's
+/// ALD solve (perf). Higher-order scalars take num-dual's.
+pub(crate) fn tanh<T: Real>(x: T) -> T {
+    if T::NDERIV > 2 {
+        return x.tanh();
+    }
+    let r = x.re();
+    let (e, m) = ((-2.0 * r.abs()).exp(), (-2.0 * r.abs()).exp_m1());
+    let t = (-m / (2.0 + m)).copysign(r);
+    let d1 = 4.0 * e / ((1.0 + e) * (1.0 + e));
+    let d2 = -2.0 * t * d1;
+    let delta = x - r;
+    T::from(t) + delta * d1 + delta * delta * (0.5 * d2)
+}
+
 /// The robots of the thesis.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Robot {
@@ -142,5 +165,52 @@ impl Robot {
             }
         }
         m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use num_dual::{Dual64, DualNum, HyperDual64};
+
+    /// The expansion agrees with num-dual's `sinh/cosh` in value and in
+    /// first and second derivatives, and stays finite where `cosh`
+    /// overflows (|x| > 710; the smoothed sign's argument is `q̇/ε_c`). At
+    /// x = −5.99 it matches 40-digit values (mpmath) to 2 ulps, where
+    /// num-dual's derivatives are off by 7e-12 relative (`sinh/cosh`
+    /// differentiated); hence the looser tolerance against num-dual.
+    #[test]
+    fn the_expanded_tanh_agrees_with_num_duals_in_value_and_two_derivatives() {
+        for k in -40..=40 {
+            let x = 0.15 * f64::from(k) + 0.01;
+            let close = |u: f64, v: f64| (u - v).abs() <= 1e-10 * v.abs();
+            let (a, b) = (super::tanh(x), x.tanh());
+            assert!(close(a, b), "{x}: {a} vs {b}");
+            let (a, b) = (super::tanh(Dual64::new(x, 1.0)), Dual64::new(x, 1.0).tanh());
+            assert!(
+                close(a.re, b.re) && close(a.eps, b.eps),
+                "{x}: {a:?} vs {b:?}"
+            );
+            let h = HyperDual64::new(x, 1.0, 1.0, 0.0);
+            let (a, b) = (super::tanh(h), h.tanh());
+            for (u, v) in [
+                (a.re, b.re),
+                (a.eps1, b.eps1),
+                (a.eps2, b.eps2),
+                (a.eps1eps2, b.eps1eps2),
+            ] {
+                assert!(close(u, v), "{x}: {a:?} vs {b:?}");
+            }
+        }
+        let exact = super::tanh(HyperDual64::new(-5.99, 1.0, 1.0, 0.0));
+        for (u, v) in [
+            (exact.re, -0.999_987_463_411_230_972_8),
+            (exact.eps1, 2.507_302_037_199_643_8e-5),
+            (exact.eps1eps2, 5.014_541_208_370_167_4e-5),
+        ] {
+            assert!((u - v).abs() <= 4.5e-16 * v.abs(), "{u} vs {v}");
+        }
+        let far = super::tanh(HyperDual64::new(-800.0, 1.0, 1.0, 0.0));
+        assert_eq!((far.re, far.eps1, far.eps1eps2), (-1.0, 0.0, 0.0));
+        assert!(HyperDual64::new(-800.0, 1.0, 1.0, 0.0).tanh().re.is_nan());
     }
 }

@@ -235,7 +235,7 @@ impl SerialArm {
         if friction {
             for i in 0..self.dof() {
                 tau[i] += qd[i] * self.viscous_friction[i]
-                    + (qd[i] / self.coulomb_smoothing).tanh() * self.coulomb_friction[i];
+                    + super::tanh(qd[i] / self.coulomb_smoothing) * self.coulomb_friction[i];
             }
         }
     }
