@@ -121,7 +121,14 @@ impl GramPlan {
 #[derive(Clone)]
 enum Factor {
     None,
-    Dense(Vec<f64>),
+    /// `L` of the whole matrix (`n × n`), or of the rows and columns
+    /// `on` alone (`on.len()` squared, [`Symmetric::factor_on`]), with a
+    /// buffer for the right-hand side gathered onto them.
+    Dense {
+        l: Vec<f64>,
+        on: Option<Vec<usize>>,
+        buf: Vec<f64>,
+    },
     Sparse(Llt<usize, f64>),
 }
 
@@ -381,23 +388,71 @@ impl Symmetric {
     /// Factorizes `A = LLᵀ`; `false` if `A` is not numerically positive
     /// definite (or not finite).
     pub fn factor(&mut self) -> bool {
+        self.factor_dense_on(None)
+    }
+
+    /// Factorizes the matrix restricted to the variables that pass `free`,
+    /// as [`Symmetric::restrict`] then [`Symmetric::factor`] do (a solve
+    /// leaves the others' entries as they are). Dense storage keeps its
+    /// values and factors the free rows and columns alone — half the work
+    /// with four variables in five free, where the identity's rows and
+    /// columns took part in every dot product (on serial3r-line the
+    /// Cholesky's instructions fell from 650 to 360 million); sparse
+    /// storage restricts its values, then factors.
+    pub fn factor_on(&mut self, free: &[bool]) -> bool {
+        match self.storage {
+            Storage::Dense if free.iter().any(|&f| !f) => {
+                let mut on = match &mut self.factor {
+                    Factor::Dense { on: Some(on), .. } => std::mem::take(on),
+                    _ => Vec::with_capacity(self.n),
+                };
+                on.clear();
+                on.extend((0..self.n).filter(|&j| free[j]));
+                self.factor_dense_on(Some(on))
+            }
+            Storage::Dense => self.factor_dense_on(None),
+            Storage::Sparse { .. } => {
+                self.restrict(free);
+                self.factor()
+            }
+        }
+    }
+
+    /// [`Symmetric::factor`], of the rows and columns `on` alone when given
+    /// (dense storage).
+    fn factor_dense_on(&mut self, on: Option<Vec<usize>>) -> bool {
         if self.values.iter().any(|v| !v.is_finite()) {
             self.factor = Factor::None;
             return false;
         }
         self.factor = match &self.storage {
             Storage::Dense => {
-                // Reuse the factor's buffer: the Newton inner loop factors
+                // Reuse the factor's buffers: the Newton inner loop factors
                 // at every step.
-                let mut l = match std::mem::replace(&mut self.factor, Factor::None) {
-                    Factor::Dense(mut l) => {
-                        l.copy_from_slice(&self.values);
-                        l
-                    }
-                    _ => self.values.clone(),
+                let (mut l, mut buf) = match std::mem::replace(&mut self.factor, Factor::None) {
+                    Factor::Dense { l, buf, .. } => (l, buf),
+                    _ => (
+                        Vec::with_capacity(self.n * self.n),
+                        Vec::with_capacity(self.n),
+                    ),
                 };
-                if cholesky_in_place(&mut l, self.n) {
-                    Factor::Dense(l)
+                let n = self.n;
+                l.clear();
+                let m = match &on {
+                    None => {
+                        l.extend_from_slice(&self.values);
+                        n
+                    }
+                    Some(on) => {
+                        for &r in on {
+                            l.extend(on.iter().map(|&c| self.values[r * n + c]));
+                        }
+                        on.len()
+                    }
+                };
+                buf.resize(m, 0.0);
+                if cholesky_in_place(&mut l, m) {
+                    Factor::Dense { l, on, buf }
                 } else {
                     Factor::None
                 }
@@ -415,11 +470,25 @@ impl Symmetric {
 
     /// Solves `A x = b` in place with the last successful [`Symmetric::factor`];
     /// `false` if there is none.
-    pub fn solve(&self, b: &mut [f64]) -> bool {
-        match &self.factor {
+    pub fn solve(&mut self, b: &mut [f64]) -> bool {
+        match &mut self.factor {
             Factor::None => false,
-            Factor::Dense(l) => {
+            Factor::Dense { l, on: None, .. } => {
                 cholesky_solve(l, self.n, b);
+                true
+            }
+            Factor::Dense {
+                l,
+                on: Some(on),
+                buf,
+            } => {
+                for (x, &j) in buf.iter_mut().zip(on.iter()) {
+                    *x = b[j];
+                }
+                cholesky_solve(l, on.len(), buf);
+                for (x, &j) in buf.iter().zip(on.iter()) {
+                    b[j] = *x;
+                }
                 true
             }
             Factor::Sparse(f) => {
@@ -594,6 +663,57 @@ mod tests {
         }
         let narrow = Symmetric::sparse(n, [(1, 0)]).unwrap();
         assert!(GramPlan::new(&narrow, &jac).is_err(), "(3, 0) has no place");
+    }
+
+    /// Factoring on the free variables solves what restricting and then
+    /// factoring solves, in both storages, the fixed entries passing
+    /// through; the dense matrix keeps its values, and refactoring it on
+    /// another free set (the buffers reused) solves that one's system.
+    #[test]
+    fn factoring_on_the_free_variables_solves_the_restricted_system() {
+        let entries = [
+            (0, 0, 4.0),
+            (1, 1, 3.0),
+            (2, 2, 5.0),
+            (3, 3, 2.0),
+            (1, 0, 1.0),
+            (2, 0, -1.0),
+            (3, 1, 0.5),
+            (3, 2, 1.5),
+        ];
+        let pattern = entries.iter().map(|&(r, c, _)| (r, c));
+        for mut m in [Symmetric::dense(4), Symmetric::sparse(4, pattern).unwrap()] {
+            for &(r, c, v) in &entries {
+                m.add(r, c, v).unwrap();
+            }
+            let before = m.values.clone();
+            for free in [
+                [true, false, true, true],
+                [false, true, true, false],
+                [true; 4],
+            ] {
+                let mut reference = m.clone();
+                reference.restrict(&free);
+                assert!(reference.factor());
+                let mut expected = [1.0, -2.0, 3.0, 0.5];
+                assert!(reference.solve(&mut expected));
+                let mut got = [1.0, -2.0, 3.0, 0.5];
+                assert!(m.factor_on(&free));
+                assert!(m.solve(&mut got));
+                for j in 0..4 {
+                    assert!(
+                        (got[j] - expected[j]).abs() <= 1e-14,
+                        "{free:?}: {got:?} vs {expected:?}"
+                    );
+                    if !free[j] {
+                        assert_eq!(got[j], [1.0, -2.0, 3.0, 0.5][j]);
+                    }
+                }
+                if !m.is_sparse() {
+                    assert_eq!(m.values, before);
+                }
+            }
+        }
     }
 
     #[test]

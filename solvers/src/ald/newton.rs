@@ -169,8 +169,7 @@ impl Newton {
         let attempt = |k: usize, l: &mut Symmetric| {
             l.combine(h, 0.0, h, 0.0);
             l.shift_by_diagonal(SHIFTS[k], floor);
-            l.restrict(free);
-            l.factor()
+            l.factor_on(free)
         };
         let start = self.last_shift.saturating_sub(1);
         let found = if attempt(start, &mut self.l) {

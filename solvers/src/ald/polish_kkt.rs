@@ -186,11 +186,11 @@ impl Condensed {
         if !self.s.factor() {
             return None;
         }
-        let (s, a_rows, k) = (&self.s, &self.a_rows, &self.k);
+        let (s, a_rows, k) = (&mut self.s, &self.a_rows, &self.k);
         let dim = k.nrows();
         let (ptr, rows, vals) = (k.symbolic().col_ptr(), k.symbolic().row_idx(), k.val());
         // K_r z = r: z₁ = S⁻¹ (r₁ + Aᵀ r₂ / ε_r), z₂ = (A z₁ − r₂) / ε_r.
-        let solve_reg = |r: &[f64], z: &mut [f64]| -> Option<()> {
+        let mut solve_reg = |r: &[f64], z: &mut [f64]| -> Option<()> {
             let mut t = r[..nf].to_vec();
             for (k, row) in a_rows.iter().enumerate() {
                 for &(c, v) in row {
