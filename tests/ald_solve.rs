@@ -387,11 +387,13 @@ fn sqp_reaches_a_kkt_point_of_the_variable_grid_manipulator_n10() {
     assert!((fa - fs).abs() <= 1e-6 * fa.abs(), "ALD {fa} vs SQP {fs}");
 }
 
-/// On serial3r-line-uniform the polish after the third subproblem fails
-/// but ends far closer to a KKT point than the outer iterate: the next
-/// subproblem starts from the polished point (`polish_restart`, the
-/// default), and the solve converges in fewer inner iterations than
-/// without the restart.
+/// On serial3r-energy-only a polish fails but ends far closer to a KKT
+/// point than the outer iterate: the next subproblem starts from the
+/// polished point (`polish_restart`, the default), and the solve converges
+/// in fewer inner iterations than without the restart (1 199 against
+/// 1 263). Which problem's path meets such a polish depends on rounding:
+/// serial3r-line-uniform's did until its friction's `tanh` was computed
+/// differently.
 #[test]
 fn a_failed_polish_far_closer_to_a_kkt_point_restarts_the_outer_loop() {
     use trajbench::solve::solve;
@@ -399,7 +401,7 @@ fn a_failed_polish_far_closer_to_a_kkt_point_restarts_the_outer_loop() {
     use trajbench_solvers::observer::Silent;
     use trajbench_solvers::{Backend, Status};
 
-    let p = common::bundled_problem("serial3r-line-uniform");
+    let p = common::bundled_problem("serial3r-energy-only");
     let run = |polish_restart: bool| {
         let backend = Backend::Ald(AldSettings {
             polish_restart,
