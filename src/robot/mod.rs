@@ -36,9 +36,9 @@ pub(crate) fn c<T: Real>(v: f64) -> T {
 /// `e = exp(−2|r|)` and `m = expm1(−2|r|)`: `|t| = −m/(2 + m)` and
 /// `t′ = sech² r = 4e/(1 + e)²`, both accurate to a few ulps at every `r`
 /// (`1 − t²` and `1 + m` are not, for large `|r|`), and finite where `cosh`
-/// overflows. num-dual's `tanh` of a dual is
-/// `sinh/cosh`: four libm calls and a dual division, 13 % of serial3r-line's
-/// ALD solve (perf). Higher-order scalars take num-dual's.
+/// overflows. num-dual's `tanh` of a dual is `sinh/cosh`: four libm calls
+/// and a dual division, 13 % of serial3r-line's ALD solve (perf).
+/// Higher-order scalars take num-dual's.
 pub(crate) fn tanh<T: Real>(x: T) -> T {
     if T::NDERIV > 2 {
         return x.tanh();
@@ -175,9 +175,10 @@ mod tests {
     /// The expansion agrees with num-dual's `sinh/cosh` in value and in
     /// first and second derivatives, and stays finite where `cosh`
     /// overflows (|x| > 710; the smoothed sign's argument is `q̇/ε_c`). At
-    /// x = −5.99 it matches 40-digit values (mpmath) to 2 ulps, where
-    /// num-dual's derivatives are off by 7e-12 relative (`sinh/cosh`
-    /// differentiated); hence the looser tolerance against num-dual.
+    /// x = −5.99 it matches the doubles nearest 40-digit values (mpmath) to
+    /// 2 ulps, where num-dual's derivatives are off by 7e-12 relative
+    /// (`sinh/cosh` differentiated); hence the looser tolerance against
+    /// num-dual.
     #[test]
     fn the_expanded_tanh_agrees_with_num_duals_in_value_and_two_derivatives() {
         for k in -40..=40 {
@@ -203,9 +204,9 @@ mod tests {
         }
         let exact = super::tanh(HyperDual64::new(-5.99, 1.0, 1.0, 0.0));
         for (u, v) in [
-            (exact.re, -0.999_987_463_411_230_972_8),
+            (exact.re, -0.999_987_463_411_231),
             (exact.eps1, 2.507_302_037_199_643_8e-5),
-            (exact.eps1eps2, 5.014_541_208_370_167_4e-5),
+            (exact.eps1eps2, 5.014_541_208_370_168e-5),
         ] {
             assert!((u - v).abs() <= 4.5e-16 * v.abs(), "{u} vs {v}");
         }
