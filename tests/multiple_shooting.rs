@@ -212,9 +212,9 @@ fn converted_multipliers_keep_a_kkt_point() {
 /// on both — at least the ALD and the SQP on both problems. Each solve is
 /// to 1e-9 and they must agree to 1e-8 (relative): within the default
 /// tolerances (1e-6) a converged point may lie further from the optimum in
-/// objective than 1e-6 (the ALD ends serial3r-line-uniform at 1.3209951
-/// with stationarity 2.7e-7 in single shooting, the optimum being
-/// 1.3209915), so agreement at those tolerances says little.
+/// objective than 1e-6 (at 7bf1ac2 the ALD ended serial3r-line-uniform at
+/// 1.3209951 with stationarity 2.7e-7 in single shooting, the optimum
+/// being 1.3209915), so agreement at those tolerances says little.
 #[test]
 fn cold_solves_of_both_transcriptions_agree_on_the_uniform_grids() {
     for name in ["pkm-line-uniform", "serial3r-line-uniform"] {

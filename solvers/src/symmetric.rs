@@ -332,6 +332,11 @@ impl Symmetric {
             .fold(floor, f64::max)
     }
 
+    /// `self = a` (both of one storage and pattern).
+    pub fn copy_from(&mut self, a: &Symmetric) {
+        self.values.copy_from_slice(&a.values);
+    }
+
     /// `self = a + rho · b + delta · I` (all three of one storage and pattern).
     pub fn combine(&mut self, a: &Symmetric, rho: f64, b: &Symmetric, delta: f64) {
         for ((s, &x), &y) in self.values.iter_mut().zip(&a.values).zip(&b.values) {

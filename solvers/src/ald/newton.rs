@@ -167,7 +167,7 @@ impl Newton {
         let scale = self.h.max_diagonal(|j| free[j], 1e-300);
         let (h, floor) = (&self.h, self.scale.floor() * scale);
         let attempt = |k: usize, l: &mut Symmetric| {
-            l.combine(h, 0.0, h, 0.0);
+            l.copy_from(h);
             l.shift_by_diagonal(SHIFTS[k], floor);
             l.factor_on(free)
         };

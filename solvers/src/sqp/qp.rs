@@ -186,12 +186,10 @@ impl QpWorkspace {
             // Out of time (Clarabel's clock, which counts the build, runs
             // out up to the build's time before the deadline): no retry, no
             // elastic QP.
-            let timed_out = step
-                .as_ref()
-                .is_some_and(|s| s.status == SolverStatus::MaxTime);
+            let timed_out = ran_out(&step, self.deadline.passed());
             match step {
                 Some(s) if s.status == SolverStatus::Solved => return Some(s),
-                _ if timed_out || self.deadline.passed() => {
+                _ if timed_out => {
                     self.out_of_time = true;
                     return None;
                 }
@@ -226,11 +224,20 @@ fn elastic_outcome(step: Option<QpStep>, passed: bool) -> (Option<QpStep>, bool)
         Some(s) if matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved) => {
             (Some(s), false)
         }
-        s => (
-            None,
-            passed || s.is_some_and(|s| s.status == SolverStatus::MaxTime),
-        ),
+        s => {
+            let late = ran_out(&s, passed);
+            (None, late)
+        }
     }
+}
+
+/// Whether a QP that did not give a step ended for want of time: Clarabel
+/// stopped at its time limit, or the deadline has `passed`.
+fn ran_out(step: &Option<QpStep>, passed: bool) -> bool {
+    passed
+        || step
+            .as_ref()
+            .is_some_and(|s| s.status == SolverStatus::MaxTime)
 }
 
 /// A built Clarabel solver and where each entry of the QP's assembly
