@@ -33,12 +33,16 @@ fn sqp_to_file(problem: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
 }
 
+/// Solves `problem` with the ALD (and the `extra` arguments) into a file
+/// of its own: its name holds the arguments, since the tests run in
+/// parallel and solve the same problems.
 fn solve_to_file(problem: &Path, extra: &[&str]) -> Value {
     let dir = std::env::temp_dir().join(format!("trajbench-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join(format!(
-        "{}.json",
-        problem.file_stem().unwrap().to_str().unwrap()
+        "{}{}.json",
+        problem.file_stem().unwrap().to_str().unwrap(),
+        extra.concat()
     ));
     let status = Command::new(env!("CARGO_BIN_EXE_trajbench"))
         .arg("solve")
@@ -338,6 +342,26 @@ fn the_projected_variant_and_the_thesis_preset_run_end_to_end() {
             "{extra:?}: {reported:.2e}: {}",
             r["message"]
         );
+    }
+}
+
+/// The projected variant (ALDP) converges on every bundled problem too,
+/// and its saved solutions re-evaluate independently within the
+/// tolerance. It starts by restoring the guess onto the equalities
+/// (serial3r-via's is 0.14 off its via points).
+#[test]
+fn the_projected_variant_converges_on_every_bundled_problem() {
+    for path in common::bundled() {
+        let p = common::load(&path);
+        let r = solve_to_file(&path, &["--variant", "projected"]);
+        assert_eq!(r["status"], "converged", "{}: {}", p.name, r["message"]);
+        let (worst, at) = independent_violation(&p, &r["trajectory"]);
+        assert!(
+            worst <= p.tolerances.primal,
+            "{}: {worst:.3e} at {at}",
+            p.name
+        );
+        assert!(r["kkt_stationarity"].as_f64().unwrap() <= p.tolerances.stationarity);
     }
 }
 

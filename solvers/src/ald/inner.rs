@@ -244,6 +244,13 @@ impl Inner {
             let measure = match tangent.as_deref_mut() {
                 Some(t) => {
                     t.refresh(nlp, &p.w, &self.free)?;
+                    t.track_multipliers(
+                        &mut merit.lambda,
+                        &p.c,
+                        &mut p.phi,
+                        &mut p.grad,
+                        &self.free,
+                    );
                     self.tangent_measure(p, lo, hi, t)
                 }
                 None => pg,
@@ -443,6 +450,16 @@ impl Inner {
             for j in 0..n {
                 self.s[j] = self.trial.w[j] - p.w[j];
                 self.y[j] = self.trial.grad[j] - p.grad[j];
+            }
+            // The projected variant's pairs are taken in the tangent space
+            // its directions live in (the restoration adds a normal part
+            // to `s`). On the nine instances of the twelve problems the
+            // mean inner iterations sum to 10 901 over the twelve, against
+            // 14 788 with unprojected pairs (pkm-line-n10 854 against
+            // 5 567; the arm's three variable-grid problems 15–20 % more).
+            if let Some(t) = tangent.as_deref_mut() {
+                t.project(&mut self.s, &self.free);
+                t.project(&mut self.y, &self.free);
             }
             self.lbfgs.push(&self.s, &self.y);
             std::mem::swap(p, &mut self.trial);

@@ -5,8 +5,17 @@
 //! ∇Φ(w) = ∇f + J_cᵀ(λ + ρc) + J_gᵀ max(0, μ + ρg)
 //! ```
 //!
-//! With `equalities = false` (the projected variant) the `c` terms are left
-//! out: the equalities are then kept by projection.
+//! With `equalities = false` (the projected variant) the equalities are
+//! kept by projection, and their penalty is left out: `Φ` keeps only
+//! `λᵀc`, `λ` the least-squares multipliers that the inner loop tracks
+//! (`Tangent::track_multipliers`). On `c = 0` that term vanishes; it
+//! matters between points restored to slightly different residuals —
+//! without it, a trial point restored from the iterate's `‖c‖ ≈ 1e-8` to
+//! 1e-16 changes `Φ` by the first-order term of that normal move, which
+//! the line search's model along the tangent direction does not see, and
+//! the search backtracks to nothing — and in `∇Φ`, whose differences (the
+//! L-BFGS pairs) then carry the curvature `Σ λ_i ∇²c_i` of the constraint
+//! surface.
 
 use crate::error::EvalError;
 use crate::nlp::Nlp;
@@ -62,10 +71,9 @@ impl Merit {
         nlp.constraints(&p.w, &mut p.c, &mut p.g)?;
         let rho = self.rho;
         let mut phi = p.f;
-        if self.equalities {
-            for (l, c) in self.lambda.iter().zip(&p.c) {
-                phi += l * c + 0.5 * rho * c * c;
-            }
+        let penalty = if self.equalities { 0.5 * rho } else { 0.0 };
+        for (l, c) in self.lambda.iter().zip(&p.c) {
+            phi += l * c + penalty * c * c;
         }
         for (m, g) in self.mu.iter().zip(&p.g) {
             let t = (m + rho * g).max(0.0);
@@ -87,15 +95,16 @@ impl Merit {
         nlp.lagrangian_gradient(&p.w, 1.0, &self.y_eq, &self.y_ineq, &mut p.grad)
     }
 
-    /// The first-order multiplier estimates `λ + ρc`, `max(0, μ + ρg)` at
-    /// `c, g`, kept in the scratch and returned.
+    /// The first-order multiplier estimates `λ + ρc` (`λ` in the projected
+    /// variant), `max(0, μ + ρg)` at `c, g`, kept in the scratch and
+    /// returned.
     pub fn first_order_multipliers(&mut self, c: &[f64], g: &[f64]) -> (&[f64], &[f64]) {
         let rho = self.rho;
         for i in 0..c.len() {
             self.y_eq[i] = if self.equalities {
                 self.lambda[i] + rho * c[i]
             } else {
-                0.0
+                self.lambda[i]
             };
         }
         for i in 0..g.len() {

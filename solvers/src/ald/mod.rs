@@ -140,9 +140,14 @@ fn estimate(
         m.mu.copy_from_slice(mu);
     }
     if let Some(t) = tangent {
-        // ALDP: least-squares multipliers of the projected equalities.
+        // ALDP: least-squares multipliers of the projected equalities (the
+        // tracked ones, corrected at this point: `∇Φ` holds `J_cᵀλ`).
         t.refresh(nlp, &p.w, free)?;
-        t.multipliers(&p.grad, free, &mut m.lambda);
+        let mut increment = vec![0.0; d.n_eq];
+        t.multipliers(&p.grad, free, &mut increment);
+        for (l, dl) in m.lambda.iter_mut().zip(&increment) {
+            *l += dl;
+        }
     }
     let mut r = vec![0.0; d.n_vars];
     nlp.lagrangian_gradient(&p.w, 1.0, &m.lambda, &m.mu, &mut r)?;
@@ -153,6 +158,10 @@ fn estimate(
         kkt,
     })
 }
+
+/// Gauss–Newton steps at most of the projected variant's restoration of
+/// the start (six restore serial3r-via's guess).
+pub const START_RESTORATION_STEPS: usize = 50;
 
 /// A violation below this many times the primal tolerance that stops
 /// falling as the penalty grows is a stall, not evidence of infeasibility.
@@ -267,24 +276,40 @@ pub fn solve(
     }
 
     // The starting point: restored onto c = 0 for ALDP, then evaluated.
-    let start = (|| -> Result<(), EvalError> {
+    let restore_tol = (eta_star * 1e-2).max(1e-12);
+    let start = (|| -> Result<bool, EvalError> {
+        let mut restored = true;
         if let Some(t) = tangent.as_mut() {
             nlp.constraints(&p.w, &mut p.c, &mut p.g)?;
-            let free = vec![true; d.n_vars];
-            let tol = (eta_star * 1e-2).max(1e-12);
-            // Gauss–Newton from the guess: refresh the Jacobian every 5 steps.
-            for _ in 0..10 {
-                t.refresh(nlp, &p.w, &free)?;
-                if t.restore(nlp, &mut p.w, &mut p.c, lo, hi, &free, tol, 5)? {
-                    break;
-                }
-            }
+            restored = t.restore_start(
+                nlp,
+                &mut p.w,
+                &mut p.c,
+                lo,
+                hi,
+                restore_tol,
+                START_RESTORATION_STEPS,
+            )?;
         }
         merit.value(nlp, &mut p)?;
-        merit.gradient(nlp, &mut p)
+        merit.gradient(nlp, &mut p)?;
+        Ok(restored)
     })();
-    if let Err(e) = start {
-        return Ok(fail_eval(e, &p, iterations, history));
+    match start {
+        Err(e) => return Ok(fail_eval(e, &p, iterations, history)),
+        Ok(false) => {
+            let worst = p.c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            stop!(
+                Status::InsufficientProgress,
+                format!(
+                    "the projected variant could not restore the start onto the equalities \
+                     (|c| = {worst:.2e} after at most {START_RESTORATION_STEPS} Gauss–Newton steps); \
+                     the plain variant needs no feasible start"
+                ),
+                Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq)
+            );
+        }
+        Ok(true) => {}
     }
 
     // What the last Jacobi scaling took (a Hessian evaluation: seconds at
@@ -316,7 +341,7 @@ pub fn solve(
             settings,
             &deadline,
             tangent.as_mut(),
-            (eta_star * 1e-2).max(1e-12),
+            restore_tol,
         ) {
             Ok(r) => r,
             Err(e) => return Ok(fail_eval(e, &p, iterations, history)),
@@ -464,6 +489,9 @@ pub fn solve(
             merit.rho = rho;
             omega = (sched.omega_s * rho.powf(-sched.alpha_omega)).max(omega_star);
             eta = (sched.eta_s * rho.powf(-sched.alpha_eta)).max(eta_star);
+        }
+        if tangent.is_some() {
+            merit.lambda.copy_from_slice(&est.multipliers.lambda);
         }
         if let Some(pol) = restart {
             p.w.copy_from_slice(&pol.w);

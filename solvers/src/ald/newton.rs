@@ -6,6 +6,8 @@
 //!       + ρ J_cᵀ J_c + ρ Σ_{μ_i + ρg_i > 0} ∇g_i ∇g_iᵀ,
 //! ```
 //!
+//! (in the projected variant `λ` stands for `λ + ρc`, and `ρ J_cᵀ J_c` is
+//! kept for the preconditioner's sake: [`Newton::assemble`]),
 //! restricted to the free variables of the two-metric projection and made
 //! positive definite by the smallest shift `δ·D` of a sequence when it is
 //! not ([`ShiftScale`]: `D = max|H_ii|·I` for Newton directions, the
@@ -107,7 +109,6 @@ impl Newton {
         merit: &mut Merit,
     ) -> Result<(), EvalError> {
         let rho = merit.rho;
-        let equalities = merit.equalities;
         let (ye, yi) = merit.first_order_multipliers(&p.c, &p.g);
         let hess = nlp
             .hessian()
@@ -120,9 +121,16 @@ impl Newton {
         self.h.fill_zero();
         self.h.add_lower(&self.hs, &self.hv).map_err(pattern)?;
         nlp.jacobian_values(&p.w, &mut self.jc, &mut self.jg)?;
-        if equalities {
-            self.h.add_gram(&self.eq_plan, &self.jc, |_| true, rho);
-        }
+        // `ρ J_cᵀJ_c` is the equalities' penalty curvature in the plain
+        // variant. The projected one has no such penalty, but its
+        // preconditioner takes the term too: restricted to the tangent
+        // space `J_c d = 0` (where its directions live) it is zero, so the
+        // model there is unchanged, while across that space it makes the
+        // matrix positive definite wherever the reduced Hessian is
+        // (Finsler's lemma), so no shift is needed that would distort the
+        // tangent curvature. Without it serial3r-line-uniform took 5 484
+        // inner iterations instead of 535 (before the restoration's fixes).
+        self.h.add_gram(&self.eq_plan, &self.jc, |_| true, rho);
         let active = &self.active;
         self.h
             .add_gram(&self.ineq_plan, &self.jg, |i| active[i], rho);

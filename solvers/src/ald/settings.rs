@@ -13,7 +13,10 @@ pub enum Variant {
     /// every iterate by projecting the search direction onto their tangent
     /// space, `P = I − Qᵀ(QQᵀ)⁻¹Q`, and restoring feasibility by
     /// Gauss–Newton steps; only the inequalities enter the augmented
-    /// Lagrangian.
+    /// Lagrangian. The start is first restored onto the equalities (the
+    /// solve stops with `insufficient_progress` if it cannot be), and the
+    /// equalities' least-squares multipliers are tracked at every inner
+    /// iteration (`tangent.rs`).
     Projected,
 }
 
