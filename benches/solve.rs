@@ -1,7 +1,7 @@
 //! Full solves per problem × backend on the four straight-line problems
 //! (both robots, variable and uniform grids; not the SQP on serial3r-line),
-//! plus the ALD's projected variant where it converges and the ALD and
-//! the SQP in multiple shooting on the uniform grids. Ten samples each,
+//! plus the ALD's projected variant (ALDP) and the ALD and the SQP in
+//! multiple shooting on the uniform grids. Ten samples each,
 //! a short warm-up: about five minutes on this 2-core machine, so that the
 //! whole `cargo bench` takes about eight (measured 9 min 50 s with the SQP
 //! on serial3r-line). Every bundled problem × backend is timed by the
@@ -39,13 +39,11 @@ fn bench(c: &mut Criterion) {
             .filter(|&&s| !(name == "serial3r-line" && s == SolverName::Sqp))
             .map(|s| (s.to_string(), s.backend(&p)))
             .collect();
-        // The projected variant takes over a minute on the arm and does not
-        // converge on pkm-line; it is timed on pkm-line-uniform only.
-        if name == "pkm-line-uniform" {
-            let mut s = p.solver.ald.clone();
-            s.variant = Variant::Projected;
-            backends.push(("ald-projected".into(), Backend::Ald(s)));
-        }
+        // The projected variant, in single shooting (in multiple shooting
+        // every defect is an equality it projects: far slower).
+        let mut s = p.solver.ald.clone();
+        s.variant = Variant::Projected;
+        backends.push(("ald-projected".into(), Backend::Ald(s)));
         for (label, backend) in &backends {
             g.bench_function(label.as_str(), |b| {
                 b.iter(|| solve(&p, backend, &options, &mut Silent).unwrap())
