@@ -1,8 +1,8 @@
 //! The ALD on the bank of reference NLPs: each reaches its known optimum.
 
 use trajbench_solvers::ald::{AldSettings, InnerDirection, Preset, Variant};
-use trajbench_solvers::testproblems::{all, Reference};
-use trajbench_solvers::{Backend, History, Nlp, SolveOptions, Status};
+use trajbench_solvers::testproblems::{all, Hs071, Reference};
+use trajbench_solvers::{Backend, History, SolveOptions, Status};
 
 fn run(p: &dyn Reference, settings: AldSettings) -> trajbench_solvers::SolveResult {
     let mut h = History::default();
@@ -91,72 +91,20 @@ fn invalid_settings_are_an_error_not_a_panic() {
     assert!(e.unwrap_err().contains("lbfgs_memory"));
 }
 
-/// HS071 in the box `[1, 2]⁴`, where `x·x ≤ 16` cannot reach its equality
-/// `x·x = 40`.
-struct Hs071InSmallBox {
-    inner: trajbench_solvers::testproblems::Hs071,
-    lo: Vec<f64>,
-    hi: Vec<f64>,
-}
-
-impl Nlp for Hs071InSmallBox {
-    fn dims(&self) -> trajbench_solvers::NlpDims {
-        self.inner.dims()
-    }
-    fn lower_bounds(&self) -> &[f64] {
-        &self.lo
-    }
-    fn upper_bounds(&self) -> &[f64] {
-        &self.hi
-    }
-    fn initial_point(&self) -> Vec<f64> {
-        vec![1.5; 4]
-    }
-    fn objective(&self, w: &[f64]) -> Result<f64, trajbench_solvers::EvalError> {
-        self.inner.objective(w)
-    }
-    fn gradient(&self, w: &[f64], g: &mut [f64]) -> Result<(), trajbench_solvers::EvalError> {
-        self.inner.gradient(w, g)
-    }
-    fn constraints(
-        &self,
-        w: &[f64],
-        c: &mut [f64],
-        g: &mut [f64],
-    ) -> Result<(), trajbench_solvers::EvalError> {
-        self.inner.constraints(w, c, g)
-    }
-    fn jacobian_structure(&self) -> trajbench_solvers::JacobianStructure {
-        self.inner.jacobian_structure()
-    }
-    fn jacobian_values(
-        &self,
-        w: &[f64],
-        jc: &mut [f64],
-        jg: &mut [f64],
-    ) -> Result<(), trajbench_solvers::EvalError> {
-        self.inner.jacobian_values(w, jc, jg)
-    }
-}
-
 /// The projected variant needs a start on the equalities. Where its
 /// restoration cannot reach them within the bounds it stops at once with
 /// a status that is neither `converged` nor a claim of infeasibility, and
 /// says why; the plain variant runs and finds the problem infeasible.
 #[test]
 fn a_start_the_projected_variant_cannot_restore_is_reported_not_iterated_on() {
-    let nlp = Hs071InSmallBox {
-        inner: trajbench_solvers::testproblems::Hs071::new(),
-        lo: vec![1.0; 4],
-        hi: vec![2.0; 4],
-    };
+    let nlp = Hs071::with_box([1.0; 4], [2.0; 4]);
     let solve = |variant| {
         let mut h = History::default();
         Backend::Ald(AldSettings {
             variant,
             ..Default::default()
         })
-        .solve(&nlp, &nlp.initial_point(), &SolveOptions::default(), &mut h)
+        .solve(&nlp, &[1.5; 4], &SolveOptions::default(), &mut h)
         .unwrap()
     };
     let r = solve(Variant::Projected);

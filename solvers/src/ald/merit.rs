@@ -141,3 +141,18 @@ impl Merit {
             .fold(0.0f64, |a, v| a.max(v.abs()))
     }
 }
+
+/// The unit tests' point: HS071 at `w = (1.2, 4.5, 3.9, 1.4)` with
+/// `λ = 0.3`, `μ = 0.8`, `ρ = 7` (the inequality active in `Φ`), `Φ` and
+/// `∇Φ` evaluated, the equalities penalized or not (`equalities`).
+#[cfg(test)]
+pub fn hs071_test_point(nlp: &crate::testproblems::Hs071, equalities: bool) -> (Merit, Point) {
+    let mut merit = Merit::new(1, 1, 7.0, equalities);
+    merit.lambda[0] = 0.3;
+    merit.mu[0] = 0.8;
+    let mut p = Point::new(4, 1, 1);
+    p.w = vec![1.2, 4.5, 3.9, 1.4];
+    merit.value(nlp, &mut p).unwrap();
+    merit.gradient(nlp, &mut p).unwrap();
+    (merit, p)
+}

@@ -265,13 +265,7 @@ mod tests {
     #[test]
     fn the_first_assembly_sets_the_jacobi_scales_of_the_same_hessian() {
         let nlp = Hs071::new();
-        let mut merit = Merit::new(1, 1, 7.0, true);
-        merit.lambda[0] = 0.3;
-        merit.mu[0] = 0.8;
-        let mut p = Point::new(4, 1, 1);
-        p.w = vec![1.2, 4.5, 3.9, 1.4];
-        merit.value(&nlp, &mut p).unwrap();
-        merit.gradient(&nlp, &mut p).unwrap();
+        let (mut merit, p) = super::super::merit::hs071_test_point(&nlp, true);
         let expected = super::super::jacobi_scales(&nlp, &mut merit, &p).unwrap();
         let mut lbfgs = Lbfgs::new(5, 4);
         let mut pc = Preconditioner::new(&nlp, 30).unwrap();

@@ -367,7 +367,7 @@ fn norm2(c: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ald::merit::{Merit, Point};
+    use crate::ald::merit::{hs071_test_point, Point};
     use crate::testproblems::Hs071;
 
     /// HS071's `x·x = 40` from `(5, 1, 1, 1)` (`c = −12`): the correction
@@ -400,13 +400,7 @@ mod tests {
     #[test]
     fn tracked_multipliers_leave_the_gradient_in_the_tangent_space() {
         let nlp = Hs071::new();
-        let mut merit = Merit::new(1, 1, 7.0, false);
-        merit.lambda[0] = 0.3;
-        merit.mu[0] = 0.8;
-        let mut p = Point::new(4, 1, 1);
-        p.w = vec![1.2, 4.5, 3.9, 1.4];
-        merit.value(&nlp, &mut p).unwrap();
-        merit.gradient(&nlp, &mut p).unwrap();
+        let (mut merit, mut p) = hs071_test_point(&nlp, false);
         let free = [true; 4];
         let mut t = Tangent::new(&nlp);
         assert!(t.refresh(&nlp, &p.w, &free).unwrap());

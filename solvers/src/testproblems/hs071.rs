@@ -28,6 +28,13 @@ impl Hs071 {
             hi: [5.0; 4],
         }
     }
+
+    /// The same functions on the box `[lo, hi]` (its [`Reference`]
+    /// solution stays the default box's): on `[1, 2]⁴`, where `x·x ≤ 16`,
+    /// the equality `x·x = 40` cannot be met.
+    pub fn with_box(lo: [f64; 4], hi: [f64; 4]) -> Self {
+        Self { lo, hi }
+    }
 }
 
 impl Default for Hs071 {
