@@ -1,6 +1,7 @@
 //! Every gradient, Jacobian and Lagrangian Hessian of every bundled problem,
 //! in both transcriptions, agrees with central finite differences at random
-//! points (FORMULATION §2.4; issue: relative error ≤ 1e-6).
+//! points (FORMULATION §2.4; issue: relative error ≤ 1e-6); the equalities
+//! evaluated alone agree with the full evaluation.
 
 mod common;
 
@@ -261,4 +262,35 @@ fn the_element_wise_convexified_hessian_is_positive_semidefinite_and_above_the_e
         indefinite >= 10,
         "only {indefinite} indefinite exact Hessians"
     );
+}
+
+/// The equalities alone (`Nlp::equality_constraints`: in single shooting
+/// the rollout without the efforts' inverse dynamics) are those of the
+/// full evaluation, bit for bit, in both transcriptions, at the guess and
+/// at random points: first with nothing cached, then with the point in
+/// the cache.
+#[test]
+fn the_equalities_alone_are_those_of_the_full_evaluation_bit_for_bit() {
+    let mut rng = SplitMix64::new(18);
+    for path in bundled() {
+        let problem = load(&path);
+        for (nlp, w) in points(&problem, &mut rng) {
+            let d = nlp.dims();
+            let eval = |full: bool| {
+                let (mut c, mut g) = (vec![f64::NAN; d.n_eq], vec![0.0; d.n_ineq]);
+                if full {
+                    nlp.constraints(&w, &mut c, &mut g).unwrap();
+                } else {
+                    nlp.equality_constraints(&w, &mut c, &mut g).unwrap();
+                }
+                c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            };
+            let alone = eval(false);
+            let full = eval(true);
+            let cached = eval(false);
+            let label = nlp.kind().label();
+            assert_eq!(alone, full, "{} ({label})", problem.name);
+            assert_eq!(cached, full, "{} ({label})", problem.name);
+        }
+    }
 }

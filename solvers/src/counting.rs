@@ -76,6 +76,19 @@ impl Nlp for Counted<'_> {
         check_finite(Quantity::Equalities, c)?;
         check_finite(Quantity::Inequalities, g)
     }
+    /// Counted as a constraint evaluation.
+    fn equality_constraints(
+        &self,
+        w: &[f64],
+        c: &mut [f64],
+        g: &mut [f64],
+    ) -> Result<(), EvalError> {
+        self.timed(
+            |k| k.constraints += 1,
+            || self.inner.equality_constraints(w, c, g),
+        )?;
+        check_finite(Quantity::Equalities, c)
+    }
     fn jacobian_structure(&self) -> JacobianStructure {
         self.inner.jacobian_structure()
     }

@@ -54,6 +54,22 @@ pub trait Nlp {
     /// The constraint values `c(w)` and `g(w)`.
     fn constraints(&self, w: &[f64], c: &mut [f64], g: &mut [f64]) -> Result<(), EvalError>;
 
+    /// The equalities `c(w)` alone, with `g` (of the inequalities' length)
+    /// as scratch, which the default fills by [`Nlp::constraints`]. The
+    /// ALD's projected variant evaluates only `c` at every step of its
+    /// Gauss–Newton restorations. A problem whose equalities cost far less
+    /// than its inequalities overrides this: in single shooting the
+    /// end-state equalities need the rollout alone, the efforts the
+    /// inverse dynamics of every step.
+    fn equality_constraints(
+        &self,
+        w: &[f64],
+        c: &mut [f64],
+        g: &mut [f64],
+    ) -> Result<(), EvalError> {
+        self.constraints(w, c, g)
+    }
+
     /// The Jacobian sparsity patterns (asked for once).
     fn jacobian_structure(&self) -> JacobianStructure;
 

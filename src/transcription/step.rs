@@ -152,10 +152,7 @@ impl StepModel<'_> {
         let (v, h) = rest.split_at(n);
         let h = h[0];
         // Exact double-integrator step (T4.54).
-        for j in 0..n {
-            out[o.q_next(j)] = q0[j] + h * qd0[j] + h * h * v[j] * 0.5;
-            out[o.qd_next(j)] = qd0[j] + h * v[j];
-        }
+        double_integrator(z, &mut out[o.q_next(0)..o.rate_next(0)]);
         let (head, tail) = out.split_at_mut(1 + 2 * n);
         let (x1, tail) = tail.split_at_mut(2 * n);
         let (q1, qd1) = x1.split_at(n);
@@ -195,6 +192,21 @@ impl StepModel<'_> {
             Some(l1) => h * 0.5 * (l0 + l1),
             None => h * l0,
         };
+    }
+}
+
+/// The end state `x_{k+1} = (q_{k+1}, q̇_{k+1})` of a step from its inputs
+/// `z = (q_k, q̇_k, v_k, h_k)`: the exact double-integrator step (T4.54),
+/// `q_{k+1} = q_k + h q̇_k + ½ h² v_k`, `q̇_{k+1} = q̇_k + h v_k`.
+pub(crate) fn double_integrator<T: Real>(z: &[T], next: &mut [T]) {
+    let n = (z.len() - 1) / 3;
+    let (q0, rest) = z.split_at(n);
+    let (qd0, rest) = rest.split_at(n);
+    let (v, h) = rest.split_at(n);
+    let h = h[0];
+    for j in 0..n {
+        next[j] = q0[j] + h * qd0[j] + h * h * v[j] * 0.5;
+        next[n + j] = qd0[j] + h * v[j];
     }
 }
 

@@ -365,7 +365,11 @@ impl Inner {
                 project_along(&p.w, &self.d, alpha, lo, hi, &mut self.trial.w);
                 let ok = match tangent.as_deref_mut() {
                     Some(t) => {
-                        match nlp.constraints(&self.trial.w, &mut self.trial.c, &mut self.trial.g) {
+                        match nlp.equality_constraints(
+                            &self.trial.w,
+                            &mut self.trial.c,
+                            &mut self.trial.g,
+                        ) {
                             Ok(()) => t
                                 .restore(
                                     nlp,

@@ -280,7 +280,7 @@ pub fn solve(
     let start = (|| -> Result<bool, EvalError> {
         let mut restored = true;
         if let Some(t) = tangent.as_mut() {
-            nlp.constraints(&p.w, &mut p.c, &mut p.g)?;
+            nlp.equality_constraints(&p.w, &mut p.c, &mut p.g)?;
             restored = t.restore_start(
                 nlp,
                 &mut p.w,

@@ -215,7 +215,7 @@ impl Tangent {
             for j in 0..self.n {
                 w[j] = (w[j] + self.delta[j]).clamp(lo[j], hi[j]);
             }
-            nlp.constraints(w, c, &mut self.g_scratch)?;
+            nlp.equality_constraints(w, c, &mut self.g_scratch)?;
         }
         Ok(within(c, tol))
     }
@@ -268,7 +268,7 @@ impl Tangent {
                     trial_w[j] = (w[j] + alpha * self.delta[j]).clamp(lo[j], hi[j]);
                 }
                 let evaluated = nlp
-                    .constraints(&trial_w, &mut trial_c, &mut self.g_scratch)
+                    .equality_constraints(&trial_w, &mut trial_c, &mut self.g_scratch)
                     .is_ok();
                 if evaluated && norm2(&trial_c) < (1.0 - 1e-4 * alpha) * norm {
                     improved = true;

@@ -19,8 +19,8 @@ use trajbench_solvers::{EvalError, JacobianStructure, Nlp, NlpDims, Quantity, Sp
 mod hessian;
 
 use super::layout::Layout;
-use super::rows::{self, Rows, Source};
-use super::step::{JacobianScratch, Outputs, StepModel};
+use super::rows::{self, Row, Rows, Source};
+use super::step::{self, JacobianScratch, Outputs, StepModel};
 use super::{
     control_bounds, control_columns, shared, BoundRole, SharedMultipliers, Transcription,
     TranscriptionError,
@@ -53,6 +53,9 @@ pub(super) struct Workspace {
     pub(super) adj: Vec<f64>,
     pub(super) omega: Vec<f64>,
     pub(super) gz: Vec<f64>,
+    /// The states of [`Nlp::equality_constraints`]'s own rollout (which
+    /// leaves the cache above as it is).
+    pub(super) x_eq: Vec<f64>,
 }
 
 /// A problem transcribed by single shooting.
@@ -156,6 +159,7 @@ impl SingleShooting {
             have_values: false,
             have_derivatives: false,
             x: vec![0.0; (steps + 1) * 2 * n],
+            x_eq: vec![0.0; (steps + 1) * 2 * n],
             y: vec![0.0; steps * m],
             dy: vec![0.0; steps * m * ni],
             z: vec![0.0; ni],
@@ -416,6 +420,63 @@ impl Nlp for SingleShooting {
             Source::Local { step, output } => row.value(ws.y[step * m + output]),
             Source::TotalTime => row.value(total),
         })
+    }
+
+    /// From the rollout alone where every equality is an end state's
+    /// coordinate, rate or tip position (the bundled problems'), with the
+    /// step function's own arithmetic, so the values are those of
+    /// [`Nlp::constraints`] bit for bit; the efforts' inverse dynamics,
+    /// most of an evaluation, are skipped. Otherwise, or where the cache
+    /// holds `w`, as [`Nlp::constraints`].
+    fn equality_constraints(
+        &self,
+        w: &[f64],
+        c: &mut [f64],
+        g: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let o = self.outputs;
+        let n = self.layout.n;
+        let state_output = |row: &Row| match row.source {
+            Source::Local { output, .. } => {
+                output >= o.q_next(0) && output < o.rate_next(0)
+                    || output == o.ee_next(0)
+                    || output == o.ee_next(1)
+            }
+            Source::TotalTime => false,
+        };
+        let cached = {
+            let ws = self.ws.borrow();
+            ws.have_values && ws.point == w
+        };
+        if cached || !self.rows.eq.iter().all(state_output) {
+            return self.constraints(w, c, g);
+        }
+        check_len(Quantity::Variables, self.layout.n_vars(), w.len())?;
+        check_finite(Quantity::Variables, w)?;
+        check_len(Quantity::Equalities, self.rows.eq.len(), c.len())?;
+        let mut guard = self.ws.borrow_mut();
+        let ws = &mut *guard;
+        let nx = 2 * n;
+        ws.x_eq[..n].copy_from_slice(&self.problem.task.start);
+        ws.x_eq[n..nx].fill(0.0);
+        for k in 0..self.layout.steps {
+            self.fill_z(&mut ws.z, &ws.x_eq, w, k);
+            let next = &mut ws.x_eq[(k + 1) * nx..(k + 2) * nx];
+            step::double_integrator(&ws.z, next);
+        }
+        for (row, ci) in self.rows.eq.iter().zip(c.iter_mut()) {
+            let Source::Local { step, output } = row.source else {
+                unreachable!("checked by state_output");
+            };
+            let x1 = &ws.x_eq[(step + 1) * nx..(step + 2) * nx];
+            let y = if output < o.rate_next(0) {
+                x1[output - o.q_next(0)]
+            } else {
+                self.problem.robot.end_effector(&x1[..n])[output - o.ee_next(0)]
+            };
+            *ci = row.value(y);
+        }
+        check_finite(Quantity::Equalities, c)
     }
 
     fn jacobian_structure(&self) -> JacobianStructure {
