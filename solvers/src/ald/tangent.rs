@@ -184,8 +184,8 @@ impl Tangent {
     /// `‖c‖_∞ ≤ tol` was reached within `max_steps`.
     ///
     /// A chord iteration: the Jacobian of the last refresh (the current
-    /// iterate's) serves every step, and each step costs one constraint
-    /// evaluation. (Scaled by the bound ranges as the start's restoration
+    /// iterate's) serves every step, and each step costs one evaluation
+    /// of the equalities ([`Nlp::equality_constraints`]). (Scaled by the bound ranges as the start's restoration
     /// is, it did worse: 8 of 9 serial3r-line instances converged and none
     /// of serial3r-heavy's.)
     #[allow(clippy::too_many_arguments)]

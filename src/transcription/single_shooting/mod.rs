@@ -422,8 +422,8 @@ impl Nlp for SingleShooting {
         })
     }
 
-    /// From the rollout alone where every equality is an end state's
-    /// coordinate, rate or tip position (the bundled problems'), with the
+    /// From the rollout alone where every equality reads an end state's
+    /// `q`, `q̇` or tip position (the bundled problems' all do), with the
     /// step function's own arithmetic, so the values are those of
     /// [`Nlp::constraints`] bit for bit; the efforts' inverse dynamics,
     /// most of an evaluation, are skipped. Otherwise, or where the cache
