@@ -263,6 +263,11 @@ fn fuzz_nlp_evaluation() {
             .map(|x| x + spread * next() * x.abs().max(1.0))
             .collect();
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        // The equalities alone first, before anything caches `w`.
+        let (mut c, mut gi) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
+        if nlp.equality_constraints(&w, &mut c, &mut gi).is_ok() {
+            prop_assert!(finite(&c), "equalities");
+        }
         if let Ok(f) = nlp.objective(&w) {
             prop_assert!(f.is_finite());
         }
@@ -271,7 +276,6 @@ fn fuzz_nlp_evaluation() {
             evaluated.fetch_add(1, Ordering::Relaxed);
             prop_assert!(finite(&g), "gradient");
         }
-        let (mut c, mut gi) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
         if nlp.constraints(&w, &mut c, &mut gi).is_ok() {
             prop_assert!(finite(&c) && finite(&gi), "constraints");
         }
