@@ -248,6 +248,72 @@ fn nearby_instances_are_run_saved_and_reported() {
     assert!(!none.exists());
 }
 
+/// Both ALD variants in one bench (`--solvers ald,aldp`): the projected
+/// variant's runs are saved under its own name with its settings, both
+/// converge, the report gives each its row, and `report` rebuilds it byte
+/// for byte. `solve --solver aldp --variant plain` is refused.
+#[test]
+fn both_ald_variants_are_benchmarked_side_by_side() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bench");
+    let p = problem("pkm-line-uniform");
+    let run = trajbench(&[
+        "bench",
+        p.to_str().unwrap(),
+        "--solvers",
+        "ald,aldp",
+        "--repeat",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let record = |file: &str| -> serde_json::Value {
+        let path = out.join("runs/pkm-line-uniform").join(file);
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    };
+    let (plain, projected) = (record("ald-1.json"), record("aldp-1.json"));
+    assert_eq!(
+        plain["settings"]["ald"]["variant"], "plain",
+        "{}",
+        plain["settings"]
+    );
+    assert_eq!(
+        projected["settings"]["ald"]["variant"], "projected",
+        "{}",
+        projected["settings"]
+    );
+    for r in [&plain, &projected] {
+        assert_eq!(r["status"], "converged", "{}", r["message"]);
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for name in ["| ald |", "| aldp |"] {
+        assert!(report.contains(name), "{name} in {report}");
+    }
+    std::fs::remove_file(out.join("report.md")).unwrap();
+    let again = trajbench(&["report", out.to_str().unwrap()]);
+    assert!(again.status.success());
+    assert_eq!(
+        std::fs::read_to_string(out.join("report.md")).unwrap(),
+        report
+    );
+
+    let refused = trajbench(&[
+        "solve",
+        p.to_str().unwrap(),
+        "--solver",
+        "aldp",
+        "--variant",
+        "plain",
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--solver aldp"));
+}
+
 /// The committed bench reports are rebuilt from their saved runs byte for
 /// byte: the seed report (one instance, written before instances existed)
 /// and the nearby-instances report.

@@ -110,6 +110,13 @@ fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
 }
 
 pub(super) fn run(args: &SolveArgs) -> ExitCode {
+    if args.solver == SolverName::Aldp && args.variant == Some(VariantArg::Plain) {
+        eprintln!(
+            "error: --solver aldp is the ALD's projected variant; --variant plain contradicts it \
+             (the plain variant is --solver ald)"
+        );
+        return ExitCode::from(2);
+    }
     let mut problem = match load(&args.problem, args.json) {
         Ok(p) => p,
         Err(code) => return code,

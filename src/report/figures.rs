@@ -17,6 +17,7 @@ pub fn solver_color(s: SolverName) -> plotters::style::RGBColor {
         SolverName::Ald => COLORS[0],
         SolverName::Sqp => COLORS[1],
         SolverName::Penalty => COLORS[2],
+        SolverName::Aldp => COLORS[3],
     }
 }
 

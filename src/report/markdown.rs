@@ -56,9 +56,14 @@ fn setting(out: &mut String, m: &Manifest) {
         m.max_time_s
             .map_or("none".to_string(), |t| format!("{} s per run", secs(t)))
     );
+    let aldp = if m.solvers.contains(&SolverName::Aldp) {
+        "; aldp: `[solver.ald]` with `variant = \"projected\"`"
+    } else {
+        ""
+    };
     let _ = writeln!(
         out,
-        "| backends | {} (each with the settings of the problem file's `[solver.*]` table) |\n",
+        "| backends | {} (each with the settings of the problem file's `[solver.*]` table{aldp}) |\n",
         m.solvers
             .iter()
             .map(|s| s.as_str())

@@ -48,6 +48,10 @@ use crate::ocp::Problem;
 pub enum SolverName {
     /// The augmented Lagrangian with L-BFGS and gradient projection.
     Ald,
+    /// The same backend's projected variant (the thesis's ALDP): the
+    /// problem file's `[solver.ald]` settings with `variant = "projected"`.
+    /// Not among the default backends.
+    Aldp,
     /// Line-search SQP whose QPs Clarabel solves.
     Sqp,
     /// Quadratic penalty minimized by argmin's L-BFGS (the baseline).
@@ -55,22 +59,27 @@ pub enum SolverName {
 }
 
 impl SolverName {
-    /// Every backend, in the report's order.
+    /// The three backends (the suite's default), in the report's order.
     pub const ALL: [SolverName; 3] = [SolverName::Ald, SolverName::Sqp, SolverName::Penalty];
 
     pub fn as_str(self) -> &'static str {
         match self {
             SolverName::Ald => "ald",
+            SolverName::Aldp => "aldp",
             SolverName::Sqp => "sqp",
             SolverName::Penalty => "penalty",
         }
     }
 
     /// The backend with the settings of the problem file's
-    /// `[solver.<name>]` table.
+    /// `[solver.<name>]` table (`[solver.ald]` for ALDP).
     pub fn backend(self, problem: &Problem) -> Backend {
         match self {
             SolverName::Ald => Backend::Ald(problem.solver.ald.clone()),
+            SolverName::Aldp => Backend::Ald(trajbench_solvers::ald::AldSettings {
+                variant: trajbench_solvers::ald::Variant::Projected,
+                ..problem.solver.ald.clone()
+            }),
             SolverName::Sqp => Backend::Sqp(problem.solver.sqp.clone()),
             SolverName::Penalty => Backend::Penalty(problem.solver.penalty.clone()),
         }
