@@ -320,3 +320,39 @@ fn conversions_across_time_grids_are_checked() {
     );
     assert!(convert_multipliers(&su, &wu, &m, &mu).is_ok());
 }
+
+/// The projected variant (ALDP) in multiple shooting projects the end and
+/// via conditions only — the defects, the dynamics, stay in its augmented
+/// Lagrangian, as single shooting's rollout satisfies them — and takes the
+/// Hessian preconditioner where the plain variant would take Newton
+/// directions. It converges on the via problems of both robots.
+#[test]
+fn the_projected_variant_projects_the_end_conditions_not_the_defects() {
+    for name in ["pkm-via", "serial3r-via"] {
+        let problem = with(&bundled_problem(name), TranscriptionKind::MultipleShooting);
+        let ms = MultipleShooting::new(&problem).unwrap();
+        let projected = ms.projected_equalities();
+        for (row, &p) in ms.rows().eq.iter().zip(&projected) {
+            assert_eq!(p, row.family != Family::Defect, "{name}: {:?}", row.family);
+        }
+        assert!(projected.iter().any(|&p| p) && !projected.iter().all(|&p| p));
+        let ss = SingleShooting::new(&problem).unwrap();
+        assert!(ss.projected_equalities().iter().all(|&p| p));
+
+        let mut settings = problem.solver.ald.clone();
+        settings.variant = trajbench_solvers::ald::Variant::Projected;
+        assert_eq!(
+            settings.inner_direction(&ms),
+            InnerDirection::Preconditioned
+        );
+        let r = solve(
+            &problem,
+            &Backend::Ald(settings),
+            &options(&problem),
+            &mut Silent,
+        )
+        .unwrap();
+        assert_eq!(r.status, Status::Converged, "{name}: {}", r.message);
+        assert!(r.kkt.primal_infeasibility <= problem.tolerances.primal);
+    }
+}

@@ -41,7 +41,7 @@ impl Backend {
         match self {
             Backend::Ald(s) => {
                 let mut s = s.clone();
-                s.inner = s.inner.resolve(nlp);
+                s.inner = s.inner_direction(nlp);
                 Backend::Ald(s)
             }
             other => other.clone(),

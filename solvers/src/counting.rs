@@ -76,6 +76,9 @@ impl Nlp for Counted<'_> {
         check_finite(Quantity::Equalities, c)?;
         check_finite(Quantity::Inequalities, g)
     }
+    fn projected_equalities(&self) -> Vec<bool> {
+        self.inner.projected_equalities()
+    }
     /// Counted as a constraint evaluation.
     fn equality_constraints(
         &self,

@@ -70,6 +70,16 @@ pub trait Nlp {
         self.constraints(w, c, g)
     }
 
+    /// Which equalities the ALD's projected variant keeps satisfied at
+    /// every iterate by projection (`true`); the others stay in its
+    /// augmented Lagrangian. By default all. The thesis's ALDP projects the
+    /// end conditions, not the dynamics: a transcription whose equalities
+    /// include the dynamics (multiple shooting's defects) marks those
+    /// `false`.
+    fn projected_equalities(&self) -> Vec<bool> {
+        vec![true; self.dims().n_eq]
+    }
+
     /// The Jacobian sparsity patterns (asked for once).
     fn jacobian_structure(&self) -> JacobianStructure;
 

@@ -5,8 +5,8 @@
 //! ∇Φ(w) = ∇f + J_cᵀ(λ + ρc) + J_gᵀ max(0, μ + ρg)
 //! ```
 //!
-//! With `equalities = false` (the projected variant) the equalities are
-//! kept by projection, and their penalty is left out: `Φ` keeps only
+//! In the projected variant the equalities it projects
+//! ([`Merit::projected`]) have their penalty left out: `Φ` keeps only
 //! `λᵀc`, `λ` the least-squares multipliers that the inner loop tracks
 //! (`Tangent::track_multipliers`). On `c = 0` that term vanishes; it
 //! matters between points restored to slightly different residuals —
@@ -25,7 +25,9 @@ pub struct Merit {
     pub rho: f64,
     pub lambda: Vec<f64>,
     pub mu: Vec<f64>,
-    pub equalities: bool,
+    /// The equalities kept by projection (the projected variant), which
+    /// have no penalty term: all `false` in the plain variant.
+    pub projected: Vec<bool>,
     y_eq: Vec<f64>,
     y_ineq: Vec<f64>,
 }
@@ -54,12 +56,13 @@ impl Point {
 }
 
 impl Merit {
+    /// Every equality penalized (`equalities`) or every one projected.
     pub fn new(n_eq: usize, n_ineq: usize, rho: f64, equalities: bool) -> Self {
         Self {
             rho,
             lambda: vec![0.0; n_eq],
             mu: vec![0.0; n_ineq],
-            equalities,
+            projected: vec![!equalities; n_eq],
             y_eq: vec![0.0; n_eq],
             y_ineq: vec![0.0; n_ineq],
         }
@@ -71,8 +74,8 @@ impl Merit {
         nlp.constraints(&p.w, &mut p.c, &mut p.g)?;
         let rho = self.rho;
         let mut phi = p.f;
-        let penalty = if self.equalities { 0.5 * rho } else { 0.0 };
-        for (l, c) in self.lambda.iter().zip(&p.c) {
+        for ((l, c), &projected) in self.lambda.iter().zip(&p.c).zip(&self.projected) {
+            let penalty = if projected { 0.0 } else { 0.5 * rho };
             phi += l * c + penalty * c * c;
         }
         for (m, g) in self.mu.iter().zip(&p.g) {
@@ -101,10 +104,10 @@ impl Merit {
     pub fn first_order_multipliers(&mut self, c: &[f64], g: &[f64]) -> (&[f64], &[f64]) {
         let rho = self.rho;
         for i in 0..c.len() {
-            self.y_eq[i] = if self.equalities {
-                self.lambda[i] + rho * c[i]
-            } else {
+            self.y_eq[i] = if self.projected[i] {
                 self.lambda[i]
+            } else {
+                self.lambda[i] + rho * c[i]
             };
         }
         for i in 0..g.len() {

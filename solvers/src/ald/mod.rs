@@ -90,8 +90,8 @@ fn jacobi_scales(nlp: &dyn Nlp, merit: &mut Merit, p: &Point) -> Option<Vec<f64>
     let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
     nlp.jacobian_values(&p.w, &mut jc, &mut jg).ok()?;
     let rho = merit.rho;
-    if merit.equalities {
-        for (&c, &v) in js.eq.cols.iter().zip(&jc) {
+    for ((&r, &c), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(&jc) {
+        if !merit.projected[r] {
             diag[c] += rho * v * v;
         }
     }
@@ -143,11 +143,7 @@ fn estimate(
         // ALDP: least-squares multipliers of the projected equalities (the
         // tracked ones, corrected at this point: `∇Φ` holds `J_cᵀλ`).
         t.refresh(nlp, &p.w, free)?;
-        let mut increment = vec![0.0; d.n_eq];
-        t.multipliers(&p.grad, free, &mut increment);
-        for (l, dl) in m.lambda.iter_mut().zip(&increment) {
-            *l += dl;
-        }
+        t.add_multipliers(&p.grad, free, &mut m.lambda);
     }
     let mut r = vec![0.0; d.n_vars];
     nlp.lagrangian_gradient(&p.w, 1.0, &m.lambda, &m.mu, &mut r)?;
@@ -205,7 +201,8 @@ pub fn solve(
     let omega_star = sched.final_omega.unwrap_or(tol.stationarity);
     let eta_star = sched.final_eta.unwrap_or(tol.primal);
     let deadline = Deadline::new(options.max_time);
-    let projected = settings.variant == Variant::Projected && d.n_eq > 0;
+    let projected_rows = nlp.projected_equalities();
+    let projected = settings.variant == Variant::Projected && projected_rows.iter().any(|&p| p);
 
     let mut rho = sched.initial_penalty;
     let mut omega = sched
@@ -216,7 +213,10 @@ pub fn solve(
         .initial_eta
         .unwrap_or(sched.eta_s * rho.powf(-sched.alpha_eta))
         .max(eta_star);
-    let mut merit = Merit::new(d.n_eq, d.n_ineq, rho, !projected);
+    let mut merit = Merit::new(d.n_eq, d.n_ineq, rho, true);
+    if projected {
+        merit.projected = projected_rows;
+    }
     if let Some(m) = warm {
         merit.lambda.copy_from_slice(&m.lambda);
         merit
@@ -238,7 +238,7 @@ pub fn solve(
         })
         .collect();
     let mut inner = Inner::new(d.n_vars, d.n_eq, d.n_ineq, settings.lbfgs_memory, &scale);
-    match settings.inner.resolve(nlp) {
+    match settings.inner_direction(nlp) {
         InnerDirection::Newton => inner.enable_newton(nlp),
         InnerDirection::Preconditioned => {
             inner.enable_preconditioner(nlp, settings.preconditioner_refresh)
@@ -490,8 +490,12 @@ pub fn solve(
             omega = (sched.omega_s * rho.powf(-sched.alpha_omega)).max(omega_star);
             eta = (sched.eta_s * rho.powf(-sched.alpha_eta)).max(eta_star);
         }
-        if tangent.is_some() {
-            merit.lambda.copy_from_slice(&est.multipliers.lambda);
+        // The projected equalities' multipliers are the least-squares ones
+        // (the others follow the schedule above).
+        for (i, l) in est.multipliers.lambda.iter().enumerate() {
+            if merit.projected[i] {
+                merit.lambda[i] = *l;
+            }
         }
         if let Some(pol) = restart {
             p.w.copy_from_slice(&pol.w);

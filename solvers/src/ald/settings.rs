@@ -9,14 +9,17 @@ pub enum Variant {
     /// Powell–Hestenes–Rockafellar augmented Lagrangian over `c` and `g`.
     #[default]
     Plain,
-    /// The thesis's ALDP (annex A): the equalities are kept satisfied at
-    /// every iterate by projecting the search direction onto their tangent
-    /// space, `P = I − Qᵀ(QQᵀ)⁻¹Q`, and restoring feasibility by
-    /// Gauss–Newton steps; only the inequalities enter the augmented
-    /// Lagrangian. The start is first restored onto the equalities (the
-    /// solve stops with `insufficient_progress` if it cannot be), and the
-    /// equalities' least-squares multipliers are tracked at every inner
-    /// iteration (`tangent.rs`).
+    /// The thesis's ALDP (annex A): the end and via conditions
+    /// ([`Nlp::projected_equalities`](crate::nlp::Nlp::projected_equalities))
+    /// are kept satisfied at every iterate by projecting the search
+    /// direction onto their tangent space, `P = I − Qᵀ(QQᵀ)⁻¹Q`, and
+    /// restoring feasibility by Gauss–Newton steps; the inequalities (and
+    /// in multiple shooting the defects) enter the augmented Lagrangian.
+    /// The start is first restored onto the projected equalities (the
+    /// solve stops with `insufficient_progress` if it cannot be), and
+    /// their least-squares multipliers are tracked at every inner
+    /// iteration (`tangent.rs`). It has no Newton directions
+    /// ([`AldSettings::inner_direction`]).
     Projected,
 }
 
@@ -281,6 +284,23 @@ impl Default for AldSettings {
 }
 
 impl AldSettings {
+    /// The inner direction that runs on `nlp`: `auto` resolved
+    /// ([`InnerDirection::resolve`]), except that the projected variant has
+    /// no Newton directions (they would need the KKT system of the tangent
+    /// space): where Newton's would be taken (asked for, or `auto` on a
+    /// sparse Hessian: multiple shooting) it takes the Hessian
+    /// preconditioner.
+    pub fn inner_direction(&self, nlp: &dyn crate::nlp::Nlp) -> InnerDirection {
+        let direction = self.inner.resolve(nlp);
+        let projected =
+            self.variant == Variant::Projected && nlp.projected_equalities().iter().any(|&p| p);
+        if projected && direction == InnerDirection::Newton {
+            InnerDirection::Preconditioned
+        } else {
+            direction
+        }
+    }
+
     /// The schedule in force.
     pub fn schedule(&self) -> Schedule {
         self.schedule.unwrap_or_else(|| Schedule::of(self.preset))

@@ -21,6 +21,9 @@ pub struct Tangent {
     qqt: Vec<f64>,
     t: Vec<f64>,
     g_scratch: Vec<f64>,
+    /// The projected equalities' indices in `c` ([`Nlp::projected_equalities`]),
+    /// `m` of them: `Q`'s rows.
+    rows: Vec<usize>,
     m: usize,
     factored: bool,
     /// `Q` of the last refresh on every column (`m × n`).
@@ -37,16 +40,20 @@ pub struct Tangent {
 
 impl Tangent {
     pub fn new(nlp: &dyn Nlp) -> Self {
-        let m = nlp.dims().n_eq;
+        let rows: Vec<usize> = (nlp.projected_equalities().iter().enumerate())
+            .filter_map(|(i, &p)| p.then_some(i))
+            .collect();
+        let m = rows.len();
         let n = nlp.dims().n_vars;
         Self {
-            unit: vec![0.0; m],
+            unit: vec![0.0; nlp.dims().n_eq],
             zeros_ineq: vec![0.0; nlp.dims().n_ineq],
             q: vec![0.0; m * n],
             n,
             qqt: vec![0.0; m * m],
             t: vec![0.0; m],
             g_scratch: vec![0.0; nlp.dims().n_ineq],
+            rows,
             m,
             factored: false,
             q_full: vec![0.0; m * n],
@@ -67,7 +74,7 @@ impl Tangent {
         let (m, n) = (self.m, self.n);
         for i in 0..m {
             self.unit.fill(0.0);
-            self.unit[i] = 1.0;
+            self.unit[self.rows[i]] = 1.0;
             nlp.lagrangian_gradient(
                 w,
                 0.0,
@@ -129,9 +136,20 @@ impl Tangent {
         }
     }
 
-    /// Least-squares multipliers of the equalities at the last refresh:
-    /// `λ = −(QQᵀ)⁻¹ Q r` for the residual gradient `r` (free columns).
-    pub fn multipliers(&mut self, r: &[f64], free: &[bool], lambda: &mut [f64]) {
+    /// Adds to `lambda` (all equalities) the least-squares multipliers of
+    /// the projected ones at the last refresh, `−(QQᵀ)⁻¹ Q r` for the
+    /// residual gradient `r` (free columns).
+    pub fn add_multipliers(&mut self, r: &[f64], free: &[bool], lambda: &mut [f64]) {
+        let mut dl = std::mem::take(&mut self.dl);
+        self.multipliers(r, free, &mut dl);
+        for (&i, d) in self.rows.iter().zip(&dl) {
+            lambda[i] += d;
+        }
+        self.dl = dl;
+    }
+
+    /// `−(QQᵀ)⁻¹ Q r` (one entry per projected equality).
+    fn multipliers(&mut self, r: &[f64], free: &[bool], lambda: &mut [f64]) {
         lambda.fill(0.0);
         if !self.factored || self.m == 0 {
             return;
@@ -170,8 +188,9 @@ impl Tangent {
         self.multipliers(grad, free, &mut dl);
         let n = self.n;
         for (i, &d) in dl.iter().enumerate() {
-            lambda[i] += d;
-            *phi += d * c[i];
+            let row = self.rows[i];
+            lambda[row] += d;
+            *phi += d * c[row];
             for (g, q) in grad.iter_mut().zip(&self.q_full[i * n..(i + 1) * n]) {
                 *g += d * q;
             }
@@ -201,12 +220,12 @@ impl Tangent {
         max_steps: usize,
     ) -> Result<bool, EvalError> {
         if !self.factored {
-            return Ok(within(c, tol));
+            return Ok(self.within(c, tol));
         }
         self.mask.copy_from_slice(free);
         let mut own = false;
         for _ in 0..max_steps {
-            if within(c, tol) {
+            if self.within(c, tol) {
                 return Ok(true);
             }
             if !self.correction(w, c, lo, hi, &mut own) {
@@ -217,7 +236,7 @@ impl Tangent {
             }
             nlp.equality_constraints(w, c, &mut self.g_scratch)?;
         }
-        Ok(within(c, tol))
+        Ok(self.within(c, tol))
     }
 
     /// Restores the starting point onto `c(w) = 0` within the bounds, `c`
@@ -245,12 +264,12 @@ impl Tangent {
     ) -> Result<bool, EvalError> {
         let n = self.n;
         let all = vec![true; n];
-        let (mut trial_w, mut trial_c) = (vec![0.0; n], vec![0.0; self.m]);
+        let (mut trial_w, mut trial_c) = (vec![0.0; n], vec![0.0; c.len()]);
         for j in 0..n {
             let r = hi[j] - lo[j];
             self.weight[j] = if r.is_finite() && r > 0.0 { r * r } else { 1.0 };
         }
-        let mut restored = within(c, tol);
+        let mut restored = self.within(c, tol);
         for _ in 0..max_steps {
             if restored || !self.refresh(nlp, w, &all)? {
                 break;
@@ -260,7 +279,7 @@ impl Tangent {
             if !self.factor_mask() || !self.correction(w, c, lo, hi, &mut own) {
                 break;
             }
-            let norm = norm2(c);
+            let norm = self.norm2(c);
             let mut alpha = 1.0;
             let mut improved = false;
             while alpha >= MIN_START_STEP {
@@ -270,7 +289,7 @@ impl Tangent {
                 let evaluated = nlp
                     .equality_constraints(&trial_w, &mut trial_c, &mut self.g_scratch)
                     .is_ok();
-                if evaluated && norm2(&trial_c) < (1.0 - 1e-4 * alpha) * norm {
+                if evaluated && self.norm2(&trial_c) < (1.0 - 1e-4 * alpha) * norm {
                     improved = true;
                     break;
                 }
@@ -281,7 +300,7 @@ impl Tangent {
             }
             w.copy_from_slice(&trial_w);
             c.copy_from_slice(&trial_c);
-            restored = within(c, tol);
+            restored = self.within(c, tol);
         }
         self.weight.fill(1.0);
         Ok(restored)
@@ -297,7 +316,9 @@ impl Tangent {
     fn correction(&mut self, w: &[f64], c: &[f64], lo: &[f64], hi: &[f64], own: &mut bool) -> bool {
         let (m, n) = (self.m, self.n);
         loop {
-            self.t.copy_from_slice(c);
+            for (t, &i) in self.t.iter_mut().zip(&self.rows) {
+                *t = c[i];
+            }
             cholesky_solve(
                 if *own { &self.mask_qqt } else { &self.qqt },
                 m,
@@ -354,14 +375,16 @@ const BOUND_SLACK: f64 = 1e-12;
 /// The shortest fraction of a start-restoration step tried.
 const MIN_START_STEP: f64 = 1e-6;
 
-/// `‖c‖_∞ ≤ tol`.
-fn within(c: &[f64], tol: f64) -> bool {
-    c.iter().all(|v| v.abs() <= tol)
-}
+impl Tangent {
+    /// `|c_i| ≤ tol` on the projected equalities.
+    fn within(&self, c: &[f64], tol: f64) -> bool {
+        self.rows.iter().all(|&i| c[i].abs() <= tol)
+    }
 
-/// `‖c‖₂`.
-fn norm2(c: &[f64]) -> f64 {
-    c.iter().map(|v| v * v).sum::<f64>().sqrt()
+    /// `‖c‖₂` over the projected equalities.
+    fn norm2(&self, c: &[f64]) -> f64 {
+        self.rows.iter().map(|&i| c[i] * c[i]).sum::<f64>().sqrt()
+    }
 }
 
 #[cfg(test)]

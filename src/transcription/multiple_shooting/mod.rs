@@ -345,6 +345,17 @@ impl Nlp for MultipleShooting {
         &self.hi
     }
 
+    /// The end and via conditions; the defects (the dynamics) stay in the
+    /// projected variant's augmented Lagrangian, as in single shooting,
+    /// where the rollout satisfies them.
+    fn projected_equalities(&self) -> Vec<bool> {
+        self.rows
+            .eq
+            .iter()
+            .map(|r| r.family != Family::Defect)
+            .collect()
+    }
+
     /// The initial guess's controls and the states of their rollout
     /// (FORMULATION §3).
     fn initial_point(&self) -> Vec<f64> {
