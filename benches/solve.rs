@@ -39,8 +39,8 @@ fn bench(c: &mut Criterion) {
             .filter(|&&s| !(name == "serial3r-line" && s == SolverName::Sqp))
             .map(|s| (s.to_string(), s.backend(&p)))
             .collect();
-        // The projected variant, in single shooting (in multiple shooting
-        // every defect is an equality it projects: far slower).
+        // The projected variant, in single shooting (like every backend
+        // above; multiple shooting follows for two of them).
         let mut s = p.solver.ald.clone();
         s.variant = Variant::Projected;
         backends.push(("ald-projected".into(), Backend::Ald(s)));
