@@ -19,6 +19,18 @@ fn trajbench(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// Runs `trajbench` with `args` and asserts that it succeeded (its stderr
+/// in the message otherwise).
+fn trajbench_ok(args: &[&str]) -> std::process::Output {
+    let out = trajbench(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// The markdown image targets of a report.
 fn figures(report: &str) -> Vec<String> {
     report
@@ -35,7 +47,7 @@ fn a_bench_writes_a_complete_report_that_report_rebuilds_byte_for_byte() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bench");
     let (a, b) = (problem("pkm-line-uniform"), problem("pkm-line-n10"));
-    let run = trajbench(&[
+    let run = trajbench_ok(&[
         "bench",
         a.to_str().unwrap(),
         b.to_str().unwrap(),
@@ -45,11 +57,6 @@ fn a_bench_writes_a_complete_report_that_report_rebuilds_byte_for_byte() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     assert_eq!(summary["problems"].as_array().unwrap().len(), 2);
 
@@ -81,12 +88,7 @@ fn a_bench_writes_a_complete_report_that_report_rebuilds_byte_for_byte() {
 
     let svg_before = std::fs::read(out.join(&figs[1])).unwrap();
     std::fs::remove_file(out.join("report.md")).unwrap();
-    let again = trajbench(&["report", out.to_str().unwrap()]);
-    assert!(
-        again.status.success(),
-        "{}",
-        String::from_utf8_lossy(&again.stderr)
-    );
+    trajbench_ok(&["report", out.to_str().unwrap()]);
     assert_eq!(
         std::fs::read_to_string(out.join("report.md")).unwrap(),
         report
@@ -105,7 +107,7 @@ fn a_bench_writes_a_complete_report_that_report_rebuilds_byte_for_byte() {
     );
 
     // Benching again into the same folder replaces the earlier bench.
-    let rerun = trajbench(&[
+    trajbench_ok(&[
         "bench",
         a.to_str().unwrap(),
         "--solvers",
@@ -115,11 +117,6 @@ fn a_bench_writes_a_complete_report_that_report_rebuilds_byte_for_byte() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(
-        rerun.status.success(),
-        "{}",
-        String::from_utf8_lossy(&rerun.stderr)
-    );
     assert!(!out.join("runs/pkm-line-n10").exists());
 }
 
@@ -182,7 +179,7 @@ fn nearby_instances_are_run_saved_and_reported() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bench");
     let p = problem("pkm-line-n10");
-    let run = trajbench(&[
+    let run = trajbench_ok(&[
         "bench",
         p.to_str().unwrap(),
         "--solvers",
@@ -195,11 +192,6 @@ fn nearby_instances_are_run_saved_and_reported() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let runs = out.join("runs/pkm-line-n10");
     let w = |file: &str| -> Vec<f64> {
         let text = std::fs::read_to_string(runs.join(file)).unwrap();
@@ -257,7 +249,7 @@ fn both_ald_variants_are_benchmarked_side_by_side() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bench");
     let p = problem("pkm-line-uniform");
-    let run = trajbench(&[
+    trajbench_ok(&[
         "bench",
         p.to_str().unwrap(),
         "--solvers",
@@ -267,11 +259,6 @@ fn both_ald_variants_are_benchmarked_side_by_side() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let record = |file: &str| -> serde_json::Value {
         let path = out.join("runs/pkm-line-uniform").join(file);
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
