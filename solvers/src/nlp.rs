@@ -58,9 +58,9 @@ pub trait Nlp {
     /// as scratch, which the default fills by [`Nlp::constraints`]. The
     /// ALD's projected variant evaluates only `c` at every step of its
     /// Gauss–Newton restorations. A problem whose equalities cost far less
-    /// than its inequalities overrides this: in single shooting the
-    /// end-state equalities need the rollout alone, the efforts the
-    /// inverse dynamics of every step.
+    /// than its inequalities overrides this: in both transcriptions the
+    /// equalities (end and via conditions, defects) need the steps' end
+    /// states alone, the efforts the inverse dynamics of every step.
     fn equality_constraints(
         &self,
         w: &[f64],

@@ -88,6 +88,24 @@ impl Outputs {
     pub fn n_inputs(&self) -> usize {
         3 * self.n + 1
     }
+
+    /// Whether `output` follows from the step's end state alone (`q_{k+1}`,
+    /// `q̇_{k+1}`, the tip position), without the inverse dynamics.
+    pub fn is_end_state(&self, output: usize) -> bool {
+        (self.q_next(0)..self.rate_next(0)).contains(&output)
+            || output == self.ee_next(0)
+            || output == self.ee_next(1)
+    }
+
+    /// Output `output` (one [`Outputs::is_end_state`] accepts) from the end
+    /// state `x1 = (q_{k+1}, q̇_{k+1})`, as the step function computes it.
+    pub fn from_end_state(&self, output: usize, x1: &[f64], robot: &Robot) -> f64 {
+        if output < self.rate_next(0) {
+            x1[output - self.q_next(0)]
+        } else {
+            robot.end_effector(&x1[..self.n])[output - self.ee_next(0)]
+        }
+    }
 }
 
 /// What the step function needs of the problem.

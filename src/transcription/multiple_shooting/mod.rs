@@ -28,7 +28,7 @@ mod layout;
 pub use layout::MsLayout;
 
 use super::rows::{self, Family, Row, Rows, Source};
-use super::step::{JacobianScratch, Outputs, StepModel};
+use super::step::{self, JacobianScratch, Outputs, StepModel};
 use super::{
     control_bounds, control_columns, shared, BoundRole, SharedMultipliers, Transcription,
     TranscriptionError, MAX_JACOBIAN_NNZ,
@@ -50,6 +50,9 @@ struct Workspace {
     jd: JacobianScratch,
     omega: Vec<f64>,
     gz: Vec<f64>,
+    /// The steps' end states of [`Nlp::equality_constraints`], `N × 2n`
+    /// (the cache above stays as it is).
+    x_eq: Vec<f64>,
 }
 
 /// A problem transcribed by multiple shooting.
@@ -190,6 +193,7 @@ impl MultipleShooting {
             jd: JacobianScratch::new(ni, m),
             omega: vec![0.0; m],
             gz: vec![0.0; ni],
+            x_eq: vec![0.0; steps * 2 * n],
         };
         Ok(Self {
             problem: problem.clone(),
@@ -388,6 +392,55 @@ impl Nlp for MultipleShooting {
             }
             Source::TotalTime => row.value(total),
         })
+    }
+
+    /// From the steps' double-integrator end states alone where every
+    /// equality reads an end state's `q`, `q̇` or tip position (the defects,
+    /// the end and via conditions of the bundled problems all do), with
+    /// the step function's own arithmetic, so the values are those of
+    /// [`Nlp::constraints`] bit for bit; otherwise, or where the cache holds
+    /// `w`, as [`Nlp::constraints`].
+    fn equality_constraints(
+        &self,
+        w: &[f64],
+        c: &mut [f64],
+        g: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let o = self.outputs;
+        let state_output = |row: &Row| match row.source {
+            Source::Local { output, .. } => o.is_end_state(output),
+            Source::TotalTime => false,
+        };
+        let cached = {
+            let ws = self.ws.borrow();
+            ws.have_values && ws.point == w
+        };
+        if cached || !self.rows.eq.iter().all(state_output) {
+            return self.constraints(w, c, g);
+        }
+        check_len(Quantity::Variables, self.layout.n_vars(), w.len())?;
+        check_finite(Quantity::Variables, w)?;
+        check_len(Quantity::Equalities, self.rows.eq.len(), c.len())?;
+        let mut guard = self.ws.borrow_mut();
+        let ws = &mut *guard;
+        let nx = 2 * self.layout.n;
+        for k in 0..self.layout.steps {
+            self.fill_z(&mut ws.z, w, k);
+            step::double_integrator(&ws.z, &mut ws.x_eq[k * nx..(k + 1) * nx]);
+        }
+        for (row, ci) in self.rows.eq.iter().zip(c.iter_mut()) {
+            let Source::Local { step, output } = row.source else {
+                unreachable!("checked by state_output");
+            };
+            let x1 = &ws.x_eq[step * nx..(step + 1) * nx];
+            let y = o.from_end_state(output, x1, &self.problem.robot);
+            *ci = if row.family == Family::Defect {
+                self.defect_value(row, y, w)
+            } else {
+                row.value(y)
+            };
+        }
+        check_finite(Quantity::Equalities, c)
     }
 
     fn jacobian_structure(&self) -> JacobianStructure {

@@ -437,11 +437,7 @@ impl Nlp for SingleShooting {
         let o = self.outputs;
         let n = self.layout.n;
         let state_output = |row: &Row| match row.source {
-            Source::Local { output, .. } => {
-                output >= o.q_next(0) && output < o.rate_next(0)
-                    || output == o.ee_next(0)
-                    || output == o.ee_next(1)
-            }
+            Source::Local { output, .. } => o.is_end_state(output),
             Source::TotalTime => false,
         };
         let cached = {
@@ -469,12 +465,7 @@ impl Nlp for SingleShooting {
                 unreachable!("checked by state_output");
             };
             let x1 = &ws.x_eq[(step + 1) * nx..(step + 2) * nx];
-            let y = if output < o.rate_next(0) {
-                x1[output - o.q_next(0)]
-            } else {
-                self.problem.robot.end_effector(&x1[..n])[output - o.ee_next(0)]
-            };
-            *ci = row.value(y);
+            *ci = row.value(o.from_end_state(output, x1, &self.problem.robot));
         }
         check_finite(Quantity::Equalities, c)
     }
