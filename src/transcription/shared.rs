@@ -30,6 +30,16 @@ pub(super) fn objective(y: &[f64], m: usize, steps: usize) -> Result<f64, EvalEr
     Ok(f)
 }
 
+/// Whether every equality of `rows` reads an output that follows from its
+/// step's end state alone ([`Outputs::is_end_state`]): then
+/// `Nlp::equality_constraints` needs no inverse dynamics.
+pub(super) fn equalities_from_end_states(rows: &Rows, outputs: Outputs) -> bool {
+    rows.eq.iter().all(|row| match row.source {
+        Source::Local { output, .. } => outputs.is_end_state(output),
+        Source::TotalTime => false,
+    })
+}
+
 /// `c` and `g`, each row's value given by `value`.
 pub(super) fn constraints(
     rows: &Rows,

@@ -407,15 +407,11 @@ impl Nlp for MultipleShooting {
         g: &mut [f64],
     ) -> Result<(), EvalError> {
         let o = self.outputs;
-        let state_output = |row: &Row| match row.source {
-            Source::Local { output, .. } => o.is_end_state(output),
-            Source::TotalTime => false,
-        };
         let cached = {
             let ws = self.ws.borrow();
             ws.have_values && ws.point == w
         };
-        if cached || !self.rows.eq.iter().all(state_output) {
+        if cached || !shared::equalities_from_end_states(&self.rows, o) {
             return self.constraints(w, c, g);
         }
         check_len(Quantity::Variables, self.layout.n_vars(), w.len())?;
@@ -430,7 +426,7 @@ impl Nlp for MultipleShooting {
         }
         for (row, ci) in self.rows.eq.iter().zip(c.iter_mut()) {
             let Source::Local { step, output } = row.source else {
-                unreachable!("checked by state_output");
+                unreachable!("checked by equalities_from_end_states");
             };
             let x1 = &ws.x_eq[step * nx..(step + 1) * nx];
             let y = o.from_end_state(output, x1, &self.problem.robot);

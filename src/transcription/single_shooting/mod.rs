@@ -19,7 +19,7 @@ use trajbench_solvers::{EvalError, JacobianStructure, Nlp, NlpDims, Quantity, Sp
 mod hessian;
 
 use super::layout::Layout;
-use super::rows::{self, Row, Rows, Source};
+use super::rows::{self, Rows, Source};
 use super::step::{self, JacobianScratch, Outputs, StepModel};
 use super::{
     control_bounds, control_columns, shared, BoundRole, SharedMultipliers, Transcription,
@@ -436,15 +436,11 @@ impl Nlp for SingleShooting {
     ) -> Result<(), EvalError> {
         let o = self.outputs;
         let n = self.layout.n;
-        let state_output = |row: &Row| match row.source {
-            Source::Local { output, .. } => o.is_end_state(output),
-            Source::TotalTime => false,
-        };
         let cached = {
             let ws = self.ws.borrow();
             ws.have_values && ws.point == w
         };
-        if cached || !self.rows.eq.iter().all(state_output) {
+        if cached || !shared::equalities_from_end_states(&self.rows, o) {
             return self.constraints(w, c, g);
         }
         check_len(Quantity::Variables, self.layout.n_vars(), w.len())?;
@@ -462,7 +458,7 @@ impl Nlp for SingleShooting {
         }
         for (row, ci) in self.rows.eq.iter().zip(c.iter_mut()) {
             let Source::Local { step, output } = row.source else {
-                unreachable!("checked by state_output");
+                unreachable!("checked by equalities_from_end_states");
             };
             let x1 = &ws.x_eq[(step + 1) * nx..(step + 2) * nx];
             *ci = row.value(o.from_end_state(output, x1, &self.problem.robot));
