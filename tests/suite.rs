@@ -31,6 +31,17 @@ fn trajbench_ok(args: &[&str]) -> std::process::Output {
     out
 }
 
+/// Deletes the bench folder `out`'s report, rebuilds it with
+/// `trajbench report` and asserts that it is `report` again, byte for byte.
+fn assert_report_rebuilds(out: &Path, report: &str) {
+    std::fs::remove_file(out.join("report.md")).unwrap();
+    trajbench_ok(&["report", out.to_str().unwrap()]);
+    assert_eq!(
+        std::fs::read_to_string(out.join("report.md")).unwrap(),
+        report
+    );
+}
+
 /// The markdown image targets of a report.
 fn figures(report: &str) -> Vec<String> {
     report
@@ -87,12 +98,7 @@ fn a_bench_writes_a_complete_report_that_report_rebuilds_byte_for_byte() {
     assert!(report.contains("| ald | 1.00 |"), "{report}");
 
     let svg_before = std::fs::read(out.join(&figs[1])).unwrap();
-    std::fs::remove_file(out.join("report.md")).unwrap();
-    trajbench_ok(&["report", out.to_str().unwrap()]);
-    assert_eq!(
-        std::fs::read_to_string(out.join("report.md")).unwrap(),
-        report
-    );
+    assert_report_rebuilds(&out, &report);
     assert_eq!(std::fs::read(out.join(&figs[1])).unwrap(), svg_before);
 
     // A damaged run is named, not skipped.
@@ -218,13 +224,7 @@ fn nearby_instances_are_run_saved_and_reported() {
         section.contains("| [pkm-line-n10](#pkm-line-n10) | ald | 3 of 3 |"),
         "{section}"
     );
-    std::fs::remove_file(out.join("report.md")).unwrap();
-    let again = trajbench(&["report", out.to_str().unwrap()]);
-    assert!(again.status.success());
-    assert_eq!(
-        std::fs::read_to_string(out.join("report.md")).unwrap(),
-        report
-    );
+    assert_report_rebuilds(&out, &report);
 
     let none = dir.path().join("none");
     let r = trajbench(&[
@@ -281,13 +281,7 @@ fn both_ald_variants_are_benchmarked_side_by_side() {
     for name in ["| ald |", "| aldp |"] {
         assert!(report.contains(name), "{name} in {report}");
     }
-    std::fs::remove_file(out.join("report.md")).unwrap();
-    let again = trajbench(&["report", out.to_str().unwrap()]);
-    assert!(again.status.success());
-    assert_eq!(
-        std::fs::read_to_string(out.join("report.md")).unwrap(),
-        report
-    );
+    assert_report_rebuilds(&out, &report);
 
     let refused = trajbench(&[
         "solve",

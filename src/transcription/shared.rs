@@ -8,6 +8,7 @@ use trajbench_solvers::{EvalError, Quantity};
 
 use super::rows::{Row, Rows, Source};
 use super::step::Outputs;
+use crate::robot::Robot;
 
 /// For each step, the rows fed by its outputs: `(output, is_eq, row)`.
 pub(super) fn step_rows(rows: &Rows, steps: usize) -> Vec<Vec<(usize, bool, usize)>> {
@@ -38,6 +39,27 @@ pub(super) fn equalities_from_end_states(rows: &Rows, outputs: Outputs) -> bool 
         Source::Local { output, .. } => outputs.is_end_state(output),
         Source::TotalTime => false,
     })
+}
+
+/// `c` from end states alone (rows [`equalities_from_end_states`] accepts):
+/// row `r` reads its output from `end_state(step)`, the state `x_{k+1}`
+/// of its step, and `value(r, y)` scales it.
+pub(super) fn equalities_at_end_states<'a>(
+    rows: &Rows,
+    outputs: Outputs,
+    robot: &Robot,
+    c: &mut [f64],
+    end_state: impl Fn(usize) -> &'a [f64],
+    value: impl Fn(&Row, f64) -> f64,
+) -> Result<(), EvalError> {
+    check_len(Quantity::Equalities, rows.eq.len(), c.len())?;
+    for (row, ci) in rows.eq.iter().zip(c.iter_mut()) {
+        let Source::Local { step, output } = row.source else {
+            unreachable!("checked by equalities_from_end_states");
+        };
+        *ci = value(row, outputs.from_end_state(output, end_state(step), robot));
+    }
+    check_finite(Quantity::Equalities, c)
 }
 
 /// `c` and `g`, each row's value given by `value`.

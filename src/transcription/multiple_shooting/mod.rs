@@ -416,7 +416,6 @@ impl Nlp for MultipleShooting {
         }
         check_len(Quantity::Variables, self.layout.n_vars(), w.len())?;
         check_finite(Quantity::Variables, w)?;
-        check_len(Quantity::Equalities, self.rows.eq.len(), c.len())?;
         let mut guard = self.ws.borrow_mut();
         let ws = &mut *guard;
         let nx = 2 * self.layout.n;
@@ -424,19 +423,21 @@ impl Nlp for MultipleShooting {
             self.fill_z(&mut ws.z, w, k);
             step::double_integrator(&ws.z, &mut ws.x_eq[k * nx..(k + 1) * nx]);
         }
-        for (row, ci) in self.rows.eq.iter().zip(c.iter_mut()) {
-            let Source::Local { step, output } = row.source else {
-                unreachable!("checked by equalities_from_end_states");
-            };
-            let x1 = &ws.x_eq[step * nx..(step + 1) * nx];
-            let y = o.from_end_state(output, x1, &self.problem.robot);
-            *ci = if row.family == Family::Defect {
-                self.defect_value(row, y, w)
-            } else {
-                row.value(y)
-            };
-        }
-        check_finite(Quantity::Equalities, c)
+        let x = &ws.x_eq;
+        shared::equalities_at_end_states(
+            &self.rows,
+            o,
+            &self.problem.robot,
+            c,
+            |step| &x[step * nx..(step + 1) * nx],
+            |row, y| {
+                if row.family == Family::Defect {
+                    self.defect_value(row, y, w)
+                } else {
+                    row.value(y)
+                }
+            },
+        )
     }
 
     fn jacobian_structure(&self) -> JacobianStructure {

@@ -445,7 +445,6 @@ impl Nlp for SingleShooting {
         }
         check_len(Quantity::Variables, self.layout.n_vars(), w.len())?;
         check_finite(Quantity::Variables, w)?;
-        check_len(Quantity::Equalities, self.rows.eq.len(), c.len())?;
         let mut guard = self.ws.borrow_mut();
         let ws = &mut *guard;
         let nx = 2 * n;
@@ -456,14 +455,15 @@ impl Nlp for SingleShooting {
             let next = &mut ws.x_eq[(k + 1) * nx..(k + 2) * nx];
             step::double_integrator(&ws.z, next);
         }
-        for (row, ci) in self.rows.eq.iter().zip(c.iter_mut()) {
-            let Source::Local { step, output } = row.source else {
-                unreachable!("checked by equalities_from_end_states");
-            };
-            let x1 = &ws.x_eq[(step + 1) * nx..(step + 2) * nx];
-            *ci = row.value(o.from_end_state(output, x1, &self.problem.robot));
-        }
-        check_finite(Quantity::Equalities, c)
+        let x = &ws.x_eq;
+        shared::equalities_at_end_states(
+            &self.rows,
+            o,
+            &self.problem.robot,
+            c,
+            |step| &x[(step + 1) * nx..(step + 2) * nx],
+            |row, y| row.value(y),
+        )
     }
 
     fn jacobian_structure(&self) -> JacobianStructure {
