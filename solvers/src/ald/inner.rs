@@ -457,8 +457,8 @@ impl Inner {
             }
             // The projected variant's pairs are taken in the tangent space
             // its directions live in (the restoration adds a normal part
-            // to `s`). On the nine instances of the twelve problems the
-            // mean inner iterations sum to 10 901 over the twelve, against
+            // to `s`). On the nine instances of the twelve problems (at
+            // 197e3dd) the mean inner iterations sum to 10 901, against
             // 14 788 with unprojected pairs (pkm-line-n10 854 against
             // 5 567; the arm's three variable-grid problems 15–20 % more).
             if let Some(t) = tangent.as_deref_mut() {
