@@ -452,3 +452,53 @@ fn a_failed_polish_far_closer_to_a_kkt_point_restarts_the_outer_loop() {
         without.iterations_inner
     );
 }
+
+/// A limit reached just after a polish that failed but ended far nearer a
+/// KKT point than the outer iterate returns the polished point, not the
+/// iterate: serial3r-energy-only's solve, limited to end at the outer
+/// iteration where its polish restarts the loop (the test above).
+#[test]
+fn a_limit_reached_after_a_better_polish_returns_the_polished_point() {
+    use trajbench::solve::solve;
+    use trajbench_solvers::ald::AldSettings;
+    use trajbench_solvers::observer::Silent;
+    use trajbench_solvers::{Backend, Status};
+
+    let p = common::bundled_problem("serial3r-energy-only");
+    let run = |max_outer_iterations: usize| {
+        let backend = Backend::Ald(AldSettings {
+            max_outer_iterations,
+            ..Default::default()
+        });
+        solve(&p, &backend, &common::options(&p), &mut Silent).unwrap()
+    };
+    let full = run(AldSettings::default().max_outer_iterations);
+    let k = full
+        .history
+        .iter()
+        .position(|h| {
+            h.note
+                .as_deref()
+                .is_some_and(|n| n.contains("starts from its point"))
+        })
+        .expect("the full solve restarts from a polished point");
+    let limited = run(k + 1);
+    assert_eq!(
+        limited.backend_status,
+        Status::MaxIterations,
+        "{}",
+        limited.message
+    );
+    assert!(
+        limited.message.contains("last polish's point"),
+        "{}",
+        limited.message
+    );
+    let iterate = &limited.history[k];
+    let iterate_error = iterate.primal_infeasibility.max(iterate.stationarity);
+    assert!(
+        limited.kkt.overall_error() < 0.1 * iterate_error,
+        "KKT error {:.3e} at the returned point, {iterate_error:.3e} at the outer iterate",
+        limited.kkt.overall_error()
+    );
+}

@@ -181,6 +181,31 @@ fn stagnation(inf: f64, tol: f64, why: &str) -> (Status, String) {
     }
 }
 
+/// The point a stop short of convergence returns: the iterate `p`, or
+/// the last failed polish's point if that ended nearer a KKT point (its
+/// overall KKT error lower), written into `p.w` — a wall-time or iteration
+/// limit reached just after such a polish keeps the best point found, not
+/// the worse outer iterate. Returns the point's multipliers, its KKT
+/// residuals and, for a polished point, what the message adds.
+fn stop_point(
+    p: &mut Point,
+    est: Estimate,
+    polished: Option<polish::Polished>,
+) -> (Multipliers, KktResiduals, String) {
+    match polished {
+        Some(pol) => {
+            p.w.copy_from_slice(&pol.w);
+            let note = format!(
+                " (at the last polish's point: KKT error {:.2e} against the outer iterate's {:.2e})",
+                pol.kkt.overall_error(),
+                est.kkt.overall_error()
+            );
+            (pol.multipliers, pol.kkt, note)
+        }
+        None => (est.multipliers, est.kkt, String::new()),
+    }
+}
+
 /// Solves `nlp` from `w0` (projected into the bounds), the augmented
 /// Lagrangian's multipliers starting at `warm` when given (else zero).
 pub fn solve(
@@ -368,7 +393,10 @@ pub fn solve(
         history.push(record);
         iterations.outer += 1;
 
-        let mut restart: Option<polish::Polished> = None;
+        // A failed polish that ended nearer a KKT point than the iterate:
+        // the point a stop below returns, and (`polish_restart`) the next
+        // subproblem's start.
+        let mut polished: Option<(polish::Polished, bool)> = None;
         let done = |k: &KktResiduals| converged(k, &tol);
         // Polish once multipliers have been estimated (not at the start).
         if settings.polish
@@ -403,23 +431,24 @@ pub fn solve(
                 // A polish that fails leaves the augmented Lagrangian to go
                 // on, from the polished point if that is far closer to a
                 // KKT point (`polish_restart`).
-                Ok(Some(pol))
-                    if settings.polish_restart
+                Ok(Some(pol)) if pol.kkt.overall_error() < est.kkt.overall_error() => {
+                    let restarts = settings.polish_restart
                         && tangent.is_none()
-                        && pol.kkt.overall_error() < RESTART_GAIN * est.kkt.overall_error() =>
-                {
-                    if let Some(last) = history.last_mut() {
-                        let restart_note = format!(
-                            "polish failed at KKT error {:.2e} (from {:.2e}); the next subproblem starts from its point",
-                            pol.kkt.overall_error(),
-                            est.kkt.overall_error()
-                        );
-                        last.note = Some(match last.note.take() {
-                            Some(inner_stop) => format!("{inner_stop}; {restart_note}"),
-                            None => restart_note,
-                        });
+                        && pol.kkt.overall_error() < RESTART_GAIN * est.kkt.overall_error();
+                    if restarts {
+                        if let Some(last) = history.last_mut() {
+                            let restart_note = format!(
+                                "polish failed at KKT error {:.2e} (from {:.2e}); the next subproblem starts from its point",
+                                pol.kkt.overall_error(),
+                                est.kkt.overall_error()
+                            );
+                            last.note = Some(match last.note.take() {
+                                Some(inner_stop) => format!("{inner_stop}; {restart_note}"),
+                                None => restart_note,
+                            });
+                        }
                     }
-                    restart = Some(pol);
+                    polished = Some((pol, restarts));
                 }
                 Ok(_) | Err(_) => {}
             }
@@ -450,18 +479,12 @@ pub fn solve(
             None
         };
         if let Some((status, msg)) = stop {
+            let (multipliers, kkt, note) = stop_point(&mut p, est, polished.map(|(pol, _)| pol));
             let msg = format!(
-                "{msg}: primal infeasibility {:.2e}, stationarity {:.2e}",
-                est.kkt.primal_infeasibility, est.kkt.stationarity
+                "{msg}: primal infeasibility {:.2e}, stationarity {:.2e}{note}",
+                kkt.primal_infeasibility, kkt.stationarity
             );
-            return Ok(finish(
-                status,
-                msg,
-                &p,
-                est.multipliers,
-                iterations,
-                history,
-            ));
+            return Ok(finish(status, msg, &p, multipliers, iterations, history));
         }
 
         if violation <= eta {
@@ -483,7 +506,8 @@ pub fn solve(
                     format!("with the penalty at its limit {rho:.1e}")
                 };
                 let (status, msg) = stagnation(est.kkt.primal_infeasibility, tol.primal, &why);
-                stop!(status, msg, est.multipliers);
+                let (multipliers, _, note) = stop_point(&mut p, est, polished.map(|(pol, _)| pol));
+                stop!(status, format!("{msg}{note}"), multipliers);
             }
             rho = (rho * sched.penalty_factor).min(settings.max_penalty);
             merit.rho = rho;
@@ -497,7 +521,7 @@ pub fn solve(
                 merit.lambda[i] = *l;
             }
         }
-        if let Some(pol) = restart {
+        if let Some((pol, true)) = polished {
             p.w.copy_from_slice(&pol.w);
             merit.lambda.copy_from_slice(&pol.multipliers.lambda);
             merit.mu.copy_from_slice(&pol.multipliers.mu);

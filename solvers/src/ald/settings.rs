@@ -246,7 +246,10 @@ pub struct AldSettings {
     pub max_restoration_steps: usize,
     /// Polish with Newton steps on the active set's KKT system (when the
     /// problem provides a Hessian) once the primal infeasibility is below
-    /// `polish_threshold`.
+    /// `polish_threshold`. A polish that fails but ends nearer a KKT point
+    /// than the outer iterate (a lower overall KKT error) gives the point
+    /// that a stop at the next limit check returns (wall time, outer or
+    /// total inner iterations, or a stalled penalty).
     pub polish: bool,
     pub polish_threshold: f64,
     /// Newton steps per polish attempt at most.
