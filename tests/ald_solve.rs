@@ -411,6 +411,24 @@ fn sqp_reaches_a_kkt_point_of_the_variable_grid_manipulator_n10() {
     assert!((fa - fs).abs() <= 1e-6 * fa.abs(), "ALD {fa} vs SQP {fs}");
 }
 
+/// serial3r-energy-only solved by the ALD with `settings`, in process.
+fn energy_only_ald(settings: trajbench_solvers::ald::AldSettings) -> trajbench::solve::SolveReport {
+    let p = common::bundled_problem("serial3r-energy-only");
+    let backend = trajbench_solvers::Backend::Ald(settings);
+    let mut silent = trajbench_solvers::observer::Silent;
+    trajbench::solve::solve(&p, &backend, &common::options(&p), &mut silent).unwrap()
+}
+
+/// The outer iteration after which a failed polish restarted the loop
+/// from its point (its record's note says so), if any.
+fn restart_outer_iteration(r: &trajbench::solve::SolveReport) -> Option<usize> {
+    r.history.iter().position(|h| {
+        h.note
+            .as_deref()
+            .is_some_and(|n| n.contains("starts from its point"))
+    })
+}
+
 /// On serial3r-energy-only a polish fails but ends far closer to a KKT
 /// point than the outer iterate: the next subproblem starts from the
 /// polished point (`polish_restart`, the default), and the solve converges
@@ -420,31 +438,21 @@ fn sqp_reaches_a_kkt_point_of_the_variable_grid_manipulator_n10() {
 /// differently.
 #[test]
 fn a_failed_polish_far_closer_to_a_kkt_point_restarts_the_outer_loop() {
-    use trajbench::solve::solve;
     use trajbench_solvers::ald::AldSettings;
-    use trajbench_solvers::observer::Silent;
-    use trajbench_solvers::{Backend, Status};
+    use trajbench_solvers::Status;
 
-    let p = common::bundled_problem("serial3r-energy-only");
     let run = |polish_restart: bool| {
-        let backend = Backend::Ald(AldSettings {
+        energy_only_ald(AldSettings {
             polish_restart,
             ..Default::default()
-        });
-        solve(&p, &backend, &common::options(&p), &mut Silent).unwrap()
+        })
     };
     let (with, without) = (run(true), run(false));
     for r in [&with, &without] {
         assert_eq!(r.status, Status::Converged, "{}", r.message);
     }
-    let restarted = |r: &trajbench::solve::SolveReport| {
-        r.history.iter().any(|h| {
-            h.note
-                .as_deref()
-                .is_some_and(|n| n.contains("starts from its point"))
-        })
-    };
-    assert!(restarted(&with) && !restarted(&without));
+    assert!(restart_outer_iteration(&with).is_some());
+    assert!(restart_outer_iteration(&without).is_none());
     assert!(
         with.iterations_inner < without.iterations_inner,
         "{} against {}",
@@ -459,29 +467,17 @@ fn a_failed_polish_far_closer_to_a_kkt_point_restarts_the_outer_loop() {
 /// iteration where its polish restarts the loop (the test above).
 #[test]
 fn a_limit_reached_after_a_better_polish_returns_the_polished_point() {
-    use trajbench::solve::solve;
     use trajbench_solvers::ald::AldSettings;
-    use trajbench_solvers::observer::Silent;
-    use trajbench_solvers::{Backend, Status};
+    use trajbench_solvers::Status;
 
-    let p = common::bundled_problem("serial3r-energy-only");
     let run = |max_outer_iterations: usize| {
-        let backend = Backend::Ald(AldSettings {
+        energy_only_ald(AldSettings {
             max_outer_iterations,
             ..Default::default()
-        });
-        solve(&p, &backend, &common::options(&p), &mut Silent).unwrap()
+        })
     };
     let full = run(AldSettings::default().max_outer_iterations);
-    let k = full
-        .history
-        .iter()
-        .position(|h| {
-            h.note
-                .as_deref()
-                .is_some_and(|n| n.contains("starts from its point"))
-        })
-        .expect("the full solve restarts from a polished point");
+    let k = restart_outer_iteration(&full).expect("the full solve restarts from a polished point");
     let limited = run(k + 1);
     assert_eq!(
         limited.backend_status,
