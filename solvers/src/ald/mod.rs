@@ -394,9 +394,10 @@ pub fn solve(
         iterations.outer += 1;
 
         // A failed polish that ended nearer a KKT point than the iterate:
-        // the point a stop below returns, and (`polish_restart`) the next
-        // subproblem's start.
-        let mut polished: Option<(polish::Polished, bool)> = None;
+        // the point a stop below returns, and if `restart` (far nearer,
+        // `polish_restart`) the next subproblem's start.
+        let mut polished: Option<polish::Polished> = None;
+        let mut restart = false;
         let done = |k: &KktResiduals| converged(k, &tol);
         // Polish once multipliers have been estimated (not at the start).
         if settings.polish
@@ -432,10 +433,10 @@ pub fn solve(
                 // on, from the polished point if that is far closer to a
                 // KKT point (`polish_restart`).
                 Ok(Some(pol)) if pol.kkt.overall_error() < est.kkt.overall_error() => {
-                    let restarts = settings.polish_restart
+                    restart = settings.polish_restart
                         && tangent.is_none()
                         && pol.kkt.overall_error() < RESTART_GAIN * est.kkt.overall_error();
-                    if restarts {
+                    if restart {
                         if let Some(last) = history.last_mut() {
                             let restart_note = format!(
                                 "polish failed at KKT error {:.2e} (from {:.2e}); the next subproblem starts from its point",
@@ -448,7 +449,7 @@ pub fn solve(
                             });
                         }
                     }
-                    polished = Some((pol, restarts));
+                    polished = Some(pol);
                 }
                 Ok(_) | Err(_) => {}
             }
@@ -479,7 +480,7 @@ pub fn solve(
             None
         };
         if let Some((status, msg)) = stop {
-            let (multipliers, kkt, note) = stop_point(&mut p, est, polished.map(|(pol, _)| pol));
+            let (multipliers, kkt, note) = stop_point(&mut p, est, polished);
             let msg = format!(
                 "{msg}: primal infeasibility {:.2e}, stationarity {:.2e}{note}",
                 kkt.primal_infeasibility, kkt.stationarity
@@ -506,7 +507,7 @@ pub fn solve(
                     format!("with the penalty at its limit {rho:.1e}")
                 };
                 let (status, msg) = stagnation(est.kkt.primal_infeasibility, tol.primal, &why);
-                let (multipliers, _, note) = stop_point(&mut p, est, polished.map(|(pol, _)| pol));
+                let (multipliers, _, note) = stop_point(&mut p, est, polished);
                 stop!(status, format!("{msg}{note}"), multipliers);
             }
             rho = (rho * sched.penalty_factor).min(settings.max_penalty);
@@ -521,7 +522,7 @@ pub fn solve(
                 merit.lambda[i] = *l;
             }
         }
-        if let Some((pol, true)) = polished {
+        if let Some(pol) = polished.filter(|_| restart) {
             p.w.copy_from_slice(&pol.w);
             merit.lambda.copy_from_slice(&pol.multipliers.lambda);
             merit.mu.copy_from_slice(&pol.multipliers.mu);
