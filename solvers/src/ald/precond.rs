@@ -37,9 +37,12 @@ use crate::options::Deadline;
 
 /// Iterations at least between two factorizations for newly freed
 /// variables: each costs `O(n³)`, and the free set changes at most
-/// iterations while the bounds' activity settles. A gap of 1 and of 15
-/// took more inner iterations in all on serial3r-line (4 702 and 3 327
-/// against 2 817) and as many on pkm-line (926, 899 against 900).
+/// iterations while the bounds' activity settles. Over nine nearby starts
+/// of each bundled problem (`bench --instances 9`, at 45744b8) no gap was
+/// clearly better: 1, 10, 15 and 30 took 15 204, 14 670, 14 229 and
+/// 14 853 inner iterations (the twelve means summed) against 15 346, in
+/// 2.19–2.47 s against 2.29 s (the twelve median wall times summed): less
+/// than the drift between runs of one setting on that machine (2.22–2.94 s).
 pub const REFACTOR_GAP: usize = 5;
 
 /// The preconditioner's state, allocated once per solve.

@@ -34,8 +34,10 @@ pub enum InnerDirection {
     /// variables) a Newton iteration costs second-order sensitivities
     /// through the rollout and an O(n³) factorization at every step, while
     /// the preconditioner pays them once per
-    /// [`AldSettings::preconditioner_refresh`] steps and takes 3–21 times
-    /// fewer iterations than Jacobi-scaled L-BFGS on the bundled problems;
+    /// [`AldSettings::preconditioner_refresh`] steps and takes 6.8–24 times
+    /// fewer iterations than Jacobi-scaled L-BFGS on the bundled problems
+    /// (single runs from their own starts at 45744b8: serial3r-via 3 713
+    /// against 25 149, serial3r-line-uniform 191 against 4 606);
     /// with a sparse one (multiple shooting, whose augmented Lagrangian
     /// couples the states through the defects and is badly conditioned for
     /// L-BFGS) Newton converges where L-BFGS stalls.
@@ -224,9 +226,14 @@ pub struct AldSettings {
     /// L-BFGS memory `m`.
     pub lbfgs_memory: usize,
     /// Iterations between two assemblies of the preconditioner
-    /// ([`InnerDirection::Preconditioned`]). 30: on the bundled single-
-    /// shooting problems 15 and 60 took as many or more inner iterations in
-    /// all (pkm-line 986, 900, 1 321; serial3r-line 3 770, 2 817, 4 320).
+    /// ([`InnerDirection::Preconditioned`]). 30: over nine nearby starts of
+    /// each bundled problem (`bench --instances 9`, at 45744b8), 15 took
+    /// fewer inner iterations (the twelve means sum to 12 835 against
+    /// 15 346) but longer, each refresh costing a Hessian and a
+    /// factorization, and 60 took more iterations (18 796). In two rounds
+    /// of the three run back to back in opposite orders, 30 was the fastest
+    /// in both, narrowly in the first: the twelve median wall times sum to 2.29 and 2.94 s, against
+    /// 2.31 and 3.29 s (15) and 2.69 and 2.99 s (60).
     pub preconditioner_refresh: usize,
     /// Outer iterations (multiplier or penalty updates) at most.
     pub max_outer_iterations: usize,
