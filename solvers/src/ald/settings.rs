@@ -232,8 +232,9 @@ pub struct AldSettings {
     /// 15 346) but longer, each refresh costing a Hessian and a
     /// factorization, and 60 took more iterations (18 796). In two rounds
     /// of the three run back to back in opposite orders, 30 was the fastest
-    /// in both, narrowly in the first: the twelve median wall times sum to 2.29 and 2.94 s, against
-    /// 2.31 and 3.29 s (15) and 2.69 and 2.99 s (60).
+    /// in both, narrowly in the first: the twelve median wall times sum to
+    /// 2.29 and 2.94 s, against 2.31 and 3.29 s (15) and 2.69 and 2.99 s
+    /// (60).
     pub preconditioner_refresh: usize,
     /// Outer iterations (multiplier or penalty updates) at most.
     pub max_outer_iterations: usize,
