@@ -35,7 +35,7 @@ pub use counting::Counted;
 pub use error::{EvalError, Quantity};
 pub use kkt::{KktResiduals, Tolerances};
 pub use nlp::{JacobianStructure, LagrangianHessian, Nlp, NlpDims};
-pub use observer::{History, Observer};
+pub use observer::{History, InnerRecord, Observer};
 pub use options::SolveOptions;
 pub use result::{
     EvalCounts, IterationRecord, Iterations, Multipliers, Phase, PhaseTimings, SolveResult, Status,

@@ -119,3 +119,79 @@ fn a_start_the_projected_variant_cannot_restore_is_reported_not_iterated_on() {
     let plain = solve(Variant::Plain);
     assert_eq!(plain.status, Status::Infeasible, "{}", plain.message);
 }
+
+/// Keeps every outer and inner record.
+#[derive(Default)]
+struct Recorder {
+    outer: Vec<trajbench_solvers::IterationRecord>,
+    inner: Vec<trajbench_solvers::InnerRecord>,
+}
+
+impl trajbench_solvers::Observer for Recorder {
+    fn observe(&mut self, record: &trajbench_solvers::IterationRecord) {
+        self.outer.push(record.clone());
+    }
+    fn observe_inner(&mut self, record: &trajbench_solvers::InnerRecord) {
+        self.inner.push(*record);
+    }
+}
+
+/// The inner records tell each subproblem's steps in order, as many as its
+/// outer record counts: each starts from a point whose measure is above
+/// the tolerance (else the subproblem would have stopped), with a positive
+/// step, at least one trial point and no more free variables than there
+/// are; in the plain variant `Φ` does not rise within a subproblem beyond
+/// Armijo's rounding allowance (the projected one moves its multipliers,
+/// and so `Φ`, between steps).
+#[test]
+fn the_inner_records_tell_every_accepted_step_of_each_subproblem() {
+    for (variant, inner) in [
+        (Variant::Plain, InnerDirection::Lbfgs),
+        (Variant::Plain, InnerDirection::Preconditioned),
+        (Variant::Plain, InnerDirection::Newton),
+        (Variant::Projected, InnerDirection::Lbfgs),
+    ] {
+        for p in all() {
+            let mut rec = Recorder::default();
+            let settings = AldSettings {
+                variant,
+                inner,
+                ..Default::default()
+            };
+            let r = Backend::Ald(settings)
+                .solve(
+                    p.nlp(),
+                    &p.initial_point(),
+                    &SolveOptions::default(),
+                    &mut rec,
+                )
+                .unwrap();
+            let label = format!("{} {variant:?} {inner:?}", p.name());
+            assert_eq!(r.status, Status::Converged, "{label}: {}", r.message);
+            assert_eq!(rec.inner.len(), r.iterations.inner, "{label}");
+            assert!(!rec.inner.is_empty(), "{label}");
+            let n = p.initial_point().len();
+            for o in &rec.outer {
+                let steps: Vec<_> = rec.inner.iter().filter(|i| i.outer == o.outer).collect();
+                assert_eq!(steps.len(), o.inner, "{label}, outer {}", o.outer);
+                for (k, s) in steps.iter().enumerate() {
+                    assert_eq!(s.iteration, k, "{label}: {s:?}");
+                    assert!(
+                        s.measure > s.tolerance && s.tolerance > 0.0,
+                        "{label}: {s:?}"
+                    );
+                    assert!(
+                        s.step > 0.0 && s.trials >= 1 && s.free <= n,
+                        "{label}: {s:?}"
+                    );
+                }
+                if variant == Variant::Plain {
+                    for w in steps.windows(2) {
+                        let slack = 10.0 * f64::EPSILON * w[0].merit.abs();
+                        assert!(w[1].merit <= w[0].merit + slack, "{label}: {w:?}");
+                    }
+                }
+            }
+        }
+    }
+}

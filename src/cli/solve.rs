@@ -77,9 +77,13 @@ pub struct SolveArgs {
     /// Also write the JSON record to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Print a table of the outer iterations on stderr while solving.
-    #[arg(long, short)]
-    pub verbose: bool,
+    /// Print a table of the outer iterations on stderr while solving;
+    /// given twice (`-vv`), the ALD's inner iterations too: for each
+    /// accepted step the merit `Φ`, the measure it started from and the
+    /// tolerance `ω` it must reach, the step length, the trial points of
+    /// the line search and the free variables.
+    #[arg(long, short, action = clap::ArgAction::Count)]
+    pub verbose: u8,
 }
 
 fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
@@ -134,8 +138,11 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
     };
     let backend = backend(args, &problem);
     let mut printer = TablePrinter::new(std::io::stderr());
+    if args.verbose > 1 {
+        printer = printer.with_inner();
+    }
     let mut silent = Silent;
-    let observer: &mut dyn Observer = if args.verbose {
+    let observer: &mut dyn Observer = if args.verbose > 0 {
         &mut printer
     } else {
         &mut silent

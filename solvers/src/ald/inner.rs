@@ -24,6 +24,7 @@ use super::settings::AldSettings;
 use super::tangent::Tangent;
 use crate::error::EvalError;
 use crate::nlp::Nlp;
+use crate::observer::{InnerRecord, Observer};
 use crate::options::Deadline;
 
 /// Why an inner solve stopped.
@@ -217,7 +218,9 @@ impl Inner {
         m
     }
 
-    /// Minimizes `Φ` from `p` (with `Φ`, `∇Φ` evaluated) to the measure `omega`.
+    /// Minimizes `Φ` from `p` (with `Φ`, `∇Φ` evaluated) to the measure
+    /// `omega`, handing each accepted step to `observer` as a record of
+    /// outer iteration `outer`.
     #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &mut self,
@@ -230,6 +233,7 @@ impl Inner {
         deadline: &Deadline,
         mut tangent: Option<&mut Tangent>,
         restore_tol: f64,
+        (outer, observer): (usize, &mut dyn Observer),
     ) -> Result<InnerResult, EvalError> {
         let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
         let n = p.w.len();
@@ -361,7 +365,9 @@ impl Inner {
             // Armijo backtracking along the projected path (`backtrack`).
             let mut alpha = 1.0;
             let mut accepted = false;
+            let mut trials = 0;
             for _ in 0..settings.max_backtracks {
+                trials += 1;
                 project_along(&p.w, &self.d, alpha, lo, hi, &mut self.trial.w);
                 let ok = match tangent.as_deref_mut() {
                     Some(t) => {
@@ -423,6 +429,7 @@ impl Inner {
                 let mut a = 1.0;
                 for _ in 0..6 {
                     a *= 2.0;
+                    trials += 1;
                     project_along(&p.w, &self.d, a, lo, hi, &mut self.probe.w);
                     if merit.value(nlp, &mut self.probe).is_err()
                         || !(self.probe.phi < self.trial.phi
@@ -431,6 +438,7 @@ impl Inner {
                         break;
                     }
                     std::mem::swap(&mut self.trial, &mut self.probe);
+                    alpha = a;
                 }
             }
             if !accepted {
@@ -466,6 +474,16 @@ impl Inner {
                 t.project(&mut self.y, &self.free);
             }
             self.lbfgs.push(&self.s, &self.y);
+            observer.observe_inner(&InnerRecord {
+                outer,
+                iteration: it,
+                merit: self.trial.phi,
+                measure,
+                tolerance: omega,
+                step: alpha,
+                trials,
+                free: self.free.iter().filter(|&&f| f).count(),
+            });
             std::mem::swap(p, &mut self.trial);
             it += 1;
         }
@@ -555,6 +573,7 @@ mod tests {
                 deadline,
                 None,
                 1e-12,
+                (0, &mut crate::observer::Silent),
             )
             .unwrap();
         (r, p.w)

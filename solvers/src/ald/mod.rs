@@ -367,6 +367,7 @@ pub fn solve(
             &deadline,
             tangent.as_mut(),
             restore_tol,
+            (iterations.outer, &mut *observer),
         ) {
             Ok(r) => r,
             Err(e) => return Ok(fail_eval(e, &p, iterations, history)),
