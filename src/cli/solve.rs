@@ -66,8 +66,10 @@ pub struct SolveArgs {
     /// and its best point. Work that cannot be interrupted (a Hessian
     /// assembly, a factorization, a polish step) is not started if, judged
     /// by what it took last time, it would end past the limit (the first
-    /// of each kind has no such record); a QP of the SQP stops at the first
-    /// of Clarabel's interior-point iterations that ends past it.
+    /// of each kind has no such record, except the ALD's first polish step,
+    /// judged by its last Hessian evaluation and factorization); a QP of
+    /// the SQP stops at the first of Clarabel's interior-point iterations
+    /// that ends past it.
     #[arg(long)]
     pub max_time: Option<f64>,
     /// Print one JSON object (the full record, trajectory included) on

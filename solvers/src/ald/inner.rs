@@ -105,6 +105,16 @@ impl Inner {
         self.precond.is_some()
     }
 
+    /// What the last Hessian assembly and factorization took (a Newton
+    /// direction's, or the preconditioner's; zero if none was made).
+    pub fn second_order_time(&self) -> Duration {
+        let pc = self
+            .precond
+            .as_ref()
+            .map_or(Duration::ZERO, |pc| pc.last_cost());
+        pc.max(self.newton_time)
+    }
+
     /// Sets the variable scales of L-BFGS's initial matrix.
     pub fn set_scales(&mut self, scale: &[f64]) {
         self.lbfgs.set_scales(scale);

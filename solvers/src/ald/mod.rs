@@ -415,6 +415,10 @@ pub fn solve(
                 &tol,
                 settings.polish_steps,
                 &deadline,
+                // A polish step evaluates the Hessian and factorizes a
+                // larger matrix: at least what the inner solver's or the
+                // Jacobi scaling's last Hessian took.
+                inner.second_order_time().max(scales_time),
             ) {
                 Ok(Some(pol)) if done(&pol.kkt) => {
                     let msg = format!(

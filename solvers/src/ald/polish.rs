@@ -31,7 +31,8 @@
 //!   41–44 to 36–37 ms in two alternating passes).
 //!
 //! A step is started only if it ends before the wall-time limit, judged by
-//! what the last one took, and so is each of a step's factorizations.
+//! what the last one took (the first by what the caller expects one to
+//! take), and so is each of a step's factorizations.
 
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals, Tolerances};
@@ -198,7 +199,12 @@ fn leave(leaving: &[usize], g: &[f64], active: &mut [bool], mu: &mut [f64], left
     }
 }
 
-/// Polishes `(w, m)`; `None` if the problem has no Hessian.
+/// Polishes `(w, m)`; `None` if the problem has no Hessian. `first_step`
+/// is what a step is expected to take before one has been timed (it
+/// evaluates the Hessian and factorizes a matrix larger than the Hessian:
+/// at least what the caller's last Hessian evaluation and factorization
+/// took), so that a polish is not started too near the wall-time limit.
+#[allow(clippy::too_many_arguments)]
 pub fn polish(
     nlp: &dyn Nlp,
     w0: &[f64],
@@ -207,6 +213,7 @@ pub fn polish(
     tol: &Tolerances,
     max_steps: usize,
     deadline: &Deadline,
+    first_step: std::time::Duration,
 ) -> Result<Option<Polished>, EvalError> {
     let Some(hess) = nlp.hessian() else {
         return Ok(None);
@@ -248,7 +255,7 @@ pub fn polish(
         kkt: kkt0.clone(),
         steps: 0,
     };
-    let mut step_time = std::time::Duration::ZERO;
+    let mut step_time = first_step;
     // Whether the last step failed and is being taken again with a smaller
     // working set.
     let mut retried = false;
@@ -438,6 +445,9 @@ mod tests {
     use super::*;
     use crate::nlp::{JacobianStructure, LagrangianHessian, NlpDims};
     use crate::sparse::SparsityPattern;
+    use std::time::Duration;
+
+    const ZERO: Duration = Duration::ZERO;
 
     /// `min (x − 2)² + (y − 1)²` s.t. `x + y ≤ 2`, `x ≤ 1.6`: the first row
     /// is active at `(1.5, 0.5)` with `μ₁ = 1`, the second is not (`g₂ = −0.1`).
@@ -534,7 +544,7 @@ mod tests {
         let kkt0 = kkt::evaluate(&nlp, &w0, &m0).unwrap();
         let tol = Tolerances::default();
         assert!(!kkt0.is_converged(&tol));
-        let pol = polish(&nlp, &w0, &m0, &kkt0, &tol, 10, &Deadline::new(None))
+        let pol = polish(&nlp, &w0, &m0, &kkt0, &tol, 10, &Deadline::new(None), ZERO)
             .unwrap()
             .unwrap();
         assert!(pol.kkt.is_converged(&tol), "{:?}", pol.kkt);
@@ -542,6 +552,38 @@ mod tests {
         assert!(at(pol.w[0], 1.5) && at(pol.w[1], 0.5), "{:?}", pol.w);
         assert!(at(pol.multipliers.mu[0], 1.0), "{:?}", pol.multipliers.mu);
         assert_eq!(pol.multipliers.mu[1], 0.0);
+    }
+
+    /// With less time left than a first step is expected to take, no step
+    /// is started and the starting point comes back; with enough, the
+    /// polish reaches the solution as above.
+    #[test]
+    fn no_step_is_started_that_the_expected_first_step_would_take_past_the_limit() {
+        let nlp = TwoRows {
+            lo: [f64::NEG_INFINITY; 2],
+            hi: [f64::INFINITY; 2],
+        };
+        let w0 = [1.52, 0.47];
+        let mut m0 = Multipliers::zeros(2, 0, 2);
+        m0.mu.copy_from_slice(&[1.0, 0.3]);
+        let kkt0 = kkt::evaluate(&nlp, &w0, &m0).unwrap();
+        let tol = Tolerances::default();
+        let hour = Deadline::new(Some(Duration::from_secs(3600)));
+        for (first_step, steps) in [(Duration::from_secs(7200), 0), (Duration::from_secs(1), 1)] {
+            let pol = polish(&nlp, &w0, &m0, &kkt0, &tol, 10, &hour, first_step)
+                .unwrap()
+                .unwrap();
+            if steps == 0 {
+                assert_eq!(pol.steps, 0);
+                assert_eq!(pol.w, w0);
+            } else {
+                assert!(
+                    pol.steps >= 1 && pol.kkt.is_converged(&tol),
+                    "{:?}",
+                    pol.kkt
+                );
+            }
+        }
     }
 
     /// Near the solution with a positive estimate for the inactive second

@@ -91,6 +91,11 @@ impl Preconditioner {
         })
     }
 
+    /// What the last assembly and factorization took together.
+    pub fn last_cost(&self) -> Duration {
+        self.assembly_time + self.factor_time
+    }
+
     /// Forgets the factorization (a new subproblem starts).
     pub fn reset(&mut self) {
         self.factored.clear();
