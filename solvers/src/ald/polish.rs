@@ -569,11 +569,14 @@ mod tests {
         let kkt0 = kkt::evaluate(&nlp, &w0, &m0).unwrap();
         let tol = Tolerances::default();
         let hour = Deadline::new(Some(Duration::from_secs(3600)));
-        for (first_step, steps) in [(Duration::from_secs(7200), 0), (Duration::from_secs(1), 1)] {
+        for (first_step, fits) in [
+            (Duration::from_secs(7200), false),
+            (Duration::from_secs(1), true),
+        ] {
             let pol = polish(&nlp, &w0, &m0, &kkt0, &tol, 10, &hour, first_step)
                 .unwrap()
                 .unwrap();
-            if steps == 0 {
+            if !fits {
                 assert_eq!(pol.steps, 0);
                 assert_eq!(pol.w, w0);
             } else {
