@@ -18,3 +18,4 @@ pub mod solve;
 pub mod suite;
 pub mod trajectory;
 pub mod transcription;
+pub mod warm;

@@ -5,8 +5,10 @@ use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
 use trajbench::ocp::TranscriptionKind;
-use trajbench::solve::{solve, SolveReport};
+use trajbench::solve::{solve_from, SolveReport};
 use trajbench::suite::SolverName;
+use trajbench::transcription::transcribe;
+use trajbench::warm::{load_record, warm_start};
 use trajbench_solvers::ald::{InnerDirection, Preset, Variant};
 use trajbench_solvers::observer::{Silent, TablePrinter};
 use trajbench_solvers::{Backend, Observer, SolveOptions};
@@ -72,6 +74,16 @@ pub struct SolveArgs {
     /// that ends past it.
     #[arg(long)]
     pub max_time: Option<f64>,
+    /// Start from a saved solve instead of the problem's initial guess: a
+    /// record that `solve --out` or `--json` wrote, or a run file of
+    /// `bench`. Its trajectory's accelerations and step lengths (and, in
+    /// multiple shooting, its states) give the start, so the record may be
+    /// of either transcription, or of another problem with as many joints
+    /// and steps (a uniform grid takes a uniform record only). Its
+    /// multipliers are carried over when it is of this problem (same name,
+    /// same rows); otherwise they start at zero, and stderr says why.
+    #[arg(long, value_name = "RECORD")]
+    pub warm_start: Option<PathBuf>,
     /// Print one JSON object (the full record, trajectory included) on
     /// stdout instead of the summary.
     #[arg(long)]
@@ -149,7 +161,36 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
     } else {
         &mut silent
     };
-    let report = match solve(&problem, &backend, &options, observer) {
+    let nlp = match transcribe(&problem) {
+        Ok(nlp) => nlp,
+        Err(e) => {
+            eprintln!("error: {}: {e}", args.problem.display());
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    let (w0, warm) = match &args.warm_start {
+        None => (nlp.initial_point(), None),
+        Some(path) => match load_record(path).and_then(|r| warm_start(&r, path, nlp.as_ref())) {
+            Ok(start) => {
+                for note in &start.notes {
+                    eprintln!("note: --warm-start {}: {note}", path.display());
+                }
+                (start.w, start.multipliers)
+            }
+            Err(e) => {
+                eprintln!("error: --warm-start: {e}");
+                return ExitCode::from(EXIT_FAILURE);
+            }
+        },
+    };
+    let report = match solve_from(
+        nlp.as_ref(),
+        &w0,
+        warm.as_ref(),
+        &backend,
+        &options,
+        observer,
+    ) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {}: {e}", args.problem.display());
