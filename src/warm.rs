@@ -93,18 +93,19 @@ pub struct WarmStart {
     pub notes: Vec<String>,
 }
 
-/// The start for `to` from `record` (read from `path`, named in errors).
-pub fn warm_start(
-    record: &SolveReport,
-    path: &Path,
-    to: &dyn Transcription,
-) -> Result<WarmStart, WarmStartError> {
-    let problem = to.problem();
-    let incompatible = |reason: String| WarmStartError::Incompatible {
+/// The start for `to` from the record in the file `path`.
+pub fn warm_start(path: &Path, to: &dyn Transcription) -> Result<WarmStart, WarmStartError> {
+    let record = load_record(path)?;
+    start_from(&record, to).map_err(|reason| WarmStartError::Incompatible {
         path: path.to_path_buf(),
-        problem: problem.name.clone(),
+        problem: to.problem().name.clone(),
         reason,
-    };
+    })
+}
+
+/// The start for `to` from `record`, or why the record cannot give one.
+pub fn start_from(record: &SolveReport, to: &dyn Transcription) -> Result<WarmStart, String> {
+    let problem = to.problem();
     let (n, steps) = (problem.robot.dof(), problem.grid.steps);
     let tr = &record.trajectory;
     let rows_of = |rows: &[Vec<f64>]| rows.iter().all(|r| r.len() == n);
@@ -117,11 +118,11 @@ pub fn warm_start(
         || !rows_of(&tr.qd)
     {
         let joints = tr.v.first().map_or(0, Vec::len);
-        return Err(incompatible(format!(
+        return Err(format!(
             "its trajectory ({}) has {} steps of {joints} joints, the problem {steps} steps of {n} joints",
             record.problem,
             tr.v.len()
-        )));
+        ));
     }
     if let Some(bad) =
         tr.v.iter()
@@ -131,9 +132,7 @@ pub fn warm_start(
             .chain(&tr.h)
             .find(|x| !x.is_finite())
     {
-        return Err(incompatible(format!(
-            "its trajectory holds a non-finite value ({bad})"
-        )));
+        return Err(format!("its trajectory holds a non-finite value ({bad})"));
     }
     if problem.grid.time_grid == TimeGrid::Uniform {
         let (lo, hi) =
@@ -142,9 +141,9 @@ pub fn warm_start(
                     (a.min(h), b.max(h))
                 });
         if hi - lo > UNIFORM_SPREAD * hi.abs() {
-            return Err(incompatible(format!(
+            return Err(format!(
                 "its step lengths range from {lo:.6e} to {hi:.6e} s, and the problem's uniform grid has one"
-            )));
+            ));
         }
     }
     let controls = Controls {

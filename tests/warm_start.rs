@@ -11,7 +11,7 @@ use trajbench::ocp::{Problem, TranscriptionKind};
 use trajbench::solve::{solve, solve_from, SolveReport};
 use trajbench::suite::{RunOutcome, SolverName};
 use trajbench::transcription::transcribe;
-use trajbench::warm::{load_record, warm_start, WarmStart, WarmStartError};
+use trajbench::warm::{start_from, warm_start, WarmStart, WarmStartError};
 use trajbench_solvers::observer::Silent;
 use trajbench_solvers::Status;
 
@@ -35,8 +35,7 @@ fn save_report(dir: &Path, r: &SolveReport) -> PathBuf {
 }
 
 fn start(path: &Path, p: &Problem) -> Result<WarmStart, WarmStartError> {
-    let nlp = transcribe(p).unwrap();
-    warm_start(&load_record(path)?, path, nlp.as_ref())
+    warm_start(path, transcribe(p).unwrap().as_ref())
 }
 
 fn solve_warm(p: &Problem, start: &WarmStart) -> SolveReport {
@@ -160,15 +159,13 @@ fn a_record_that_cannot_start_the_problem_is_refused_with_the_reason() {
     let e = refusal(&path, &arm);
     assert!(e.contains("2 joints") && e.contains("3 joints"), "{e}");
 
+    // JSON has no NaN (serde writes null, which a record refuses as
+    // malformed), but a record built in code may hold one.
     let mut holed = variable.clone();
     holed.trajectory.h[3] = f64::NAN;
-    let nan = save(
-        dir.path(),
-        "nan.json",
-        &serde_json::to_string(&holed).unwrap(),
-    );
-    let e = refusal(&nan, &common::bundled_problem("pkm-line"));
-    assert!(e.contains("nan.json"), "{e}");
+    let pkm = transcribe(&common::bundled_problem("pkm-line")).unwrap();
+    let e = start_from(&holed, pkm.as_ref()).unwrap_err();
+    assert!(e.contains("non-finite"), "{e}");
 
     let failed = RunOutcome::Failed {
         error: "the problem could not be transcribed".into(),

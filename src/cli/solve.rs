@@ -8,7 +8,7 @@ use trajbench::ocp::TranscriptionKind;
 use trajbench::solve::{solve_from, SolveReport};
 use trajbench::suite::SolverName;
 use trajbench::transcription::transcribe;
-use trajbench::warm::{load_record, warm_start};
+use trajbench::warm::warm_start;
 use trajbench_solvers::ald::{InnerDirection, Preset, Variant};
 use trajbench_solvers::observer::{Silent, TablePrinter};
 use trajbench_solvers::{Backend, Observer, SolveOptions};
@@ -170,7 +170,7 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
     };
     let (w0, warm) = match &args.warm_start {
         None => (nlp.initial_point(), None),
-        Some(path) => match load_record(path).and_then(|r| warm_start(&r, path, nlp.as_ref())) {
+        Some(path) => match warm_start(path, nlp.as_ref()) {
             Ok(start) => {
                 for note in &start.notes {
                     eprintln!("note: --warm-start {}: {note}", path.display());
