@@ -79,7 +79,7 @@ pub struct SolveArgs {
     /// `bench`. Its trajectory's accelerations and step lengths (and, in
     /// multiple shooting, its states) give the start, so the record may be
     /// of either transcription, or of another problem with as many joints
-    /// and steps (a uniform grid takes a uniform record only). Its
+    /// and steps (a uniform grid only one whose step lengths are equal). Its
     /// multipliers are carried over when it is of this problem (same name,
     /// same rows); otherwise they start at zero, and stderr says why.
     #[arg(long, value_name = "RECORD")]
