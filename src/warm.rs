@@ -59,25 +59,32 @@ pub enum WarmStartError {
 
 /// Reads a solve record: a `SolveReport` as `trajbench solve --out` or
 /// `--json` writes it, or a run file of `trajbench bench` (whose failed
-/// runs hold no point).
+/// runs hold no point). A file that is neither is refused with the record's
+/// own parse error (the field, line and column), not the run file's.
 pub fn load_record(path: &Path) -> Result<SolveReport, WarmStartError> {
     let text = std::fs::read_to_string(path).map_err(|source| WarmStartError::Read {
         path: path.to_path_buf(),
         source,
     })?;
-    let outcome: RunOutcome = serde_json::from_str(&text).map_err(|e| WarmStartError::Parse {
+    let e = match serde_json::from_str::<SolveReport>(&text) {
+        Ok(report) => return Ok(report),
+        Err(e) => e,
+    };
+    if let Ok(RunOutcome::Failed { error }) = serde_json::from_str::<RunOutcome>(&text) {
+        return Err(WarmStartError::FailedRun {
+            path: path.to_path_buf(),
+            error,
+        });
+    }
+    // serde_json's message ends with the position, which the error gives first.
+    let message = e.to_string();
+    let at = format!(" at line {} column {}", e.line(), e.column());
+    Err(WarmStartError::Parse {
         path: path.to_path_buf(),
         line: e.line(),
         column: e.column(),
-        message: e.to_string(),
-    })?;
-    match outcome {
-        RunOutcome::Solved(report) => Ok(*report),
-        RunOutcome::Failed { error } => Err(WarmStartError::FailedRun {
-            path: path.to_path_buf(),
-            error,
-        }),
-    }
+        message: message.strip_suffix(&at).unwrap_or(&message).to_string(),
+    })
 }
 
 /// A start for `to` from a saved record.

@@ -183,7 +183,17 @@ fn a_record_that_cannot_start_the_problem_is_refused_with_the_reason() {
 
     let broken = save(dir.path(), "broken.json", "{\n  \"problem\": 1\n");
     let e = refusal(&broken, &uniform);
-    assert!(e.contains("broken.json:"), "{e}");
+    assert!(e.contains("broken.json:2:"), "{e}");
+
+    // A record without its trajectory: the error names the missing field.
+    let mut record: serde_json::Value = serde_json::to_value(&variable).unwrap();
+    record.as_object_mut().unwrap().remove("trajectory");
+    let cut = save(dir.path(), "cut.json", &record.to_string());
+    let e = refusal(&cut, &uniform);
+    assert!(
+        e.contains("cut.json:1:") && e.contains("`trajectory`"),
+        "{e}"
+    );
 
     let e = refusal(&dir.path().join("absent.json"), &uniform);
     assert!(e.contains("absent.json"), "{e}");
