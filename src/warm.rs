@@ -29,6 +29,11 @@ use crate::transcription::{convert_multipliers, transcribe, Transcription};
 /// gives equal steps up to round-off.
 const UNIFORM_SPREAD: f64 = 1e-9;
 
+/// The largest distance of the saved trajectory's first state from the
+/// problem's start (rad, rad/s) that is not worth a note: a record of the
+/// same start holds it to the digits JSON keeps.
+const START_GAP: f64 = 1e-9;
+
 /// Why a record cannot start a solve.
 #[derive(Debug, thiserror::Error)]
 pub enum WarmStartError {
@@ -170,7 +175,7 @@ pub fn start_from(record: &SolveReport, to: &dyn Transcription) -> Result<WarmSt
     let start_gap = q_gap
         .chain(tr.qd[0].iter().copied())
         .fold(0.0, |g, d| d.abs().max(g));
-    if start_gap > 1e-9 {
+    if start_gap > START_GAP {
         notes.push(format!(
             "the saved trajectory starts {start_gap:.3e} (rad, rad/s) away from the problem's start state"
         ));
