@@ -202,7 +202,7 @@ fn a_record_that_cannot_start_the_problem_is_refused_with_the_reason() {
 #[test]
 fn the_cli_solves_from_a_record_and_fails_with_the_reason_on_a_bad_one() {
     let dir = tempfile::tempdir().unwrap();
-    let problem = |name: &str| format!("{}/problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let problem = |name: &str| common::bundled_path(name).to_str().unwrap().to_string();
     let record = dir.path().join("record.json");
     let run = |args: &[&str]| {
         Command::new(env!("CARGO_BIN_EXE_trajbench"))

@@ -22,12 +22,15 @@ pub fn load(path: &Path) -> Problem {
     trajbench::problem::load(path).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The path of the bundled problem file `name`.
+pub fn bundled_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("problems")
+        .join(format!("{name}.toml"))
+}
+
 pub fn bundled_problem(name: &str) -> Problem {
-    load(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("problems")
-            .join(format!("{name}.toml")),
-    )
+    load(&bundled_path(name))
 }
 
 /// The solve options of `p`: its own tolerances, no wall-time limit.
