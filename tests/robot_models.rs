@@ -2,26 +2,16 @@
 //! the symbolic derivation for the manipulator) and against the structural
 //! properties every rigid-body model has.
 
+mod common;
+
+use common::{floats, reference};
 use nalgebra::{DMatrix, DVector};
 use num_dual::Dual64;
 use serde_json::Value;
 use trajbench::robot::{ParallelManipulator, Robot, SerialArm};
 
-fn load(name: &str) -> Value {
-    let path = format!("{}/tests/data/reference/{name}", env!("CARGO_MANIFEST_DIR"));
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn vecf(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
-
 fn matf(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().flat_map(vecf).collect()
+    v.as_array().unwrap().iter().flat_map(floats).collect()
 }
 
 fn assert_close(what: &str, got: &[f64], want: &[f64], tol: f64) {
@@ -35,13 +25,13 @@ fn assert_close(what: &str, got: &[f64], want: &[f64], tol: f64) {
 }
 
 fn arm(params: &Value, g: f64) -> SerialArm {
-    let n = vecf(&params["L"]).len();
+    let n = floats(&params["L"]).len();
     SerialArm {
-        lengths: vecf(&params["L"]),
-        masses: vecf(&params["m"]),
-        inertias: vecf(&params["I"]),
-        viscous_friction: vecf(&params["Fv"]),
-        coulomb_friction: vecf(&params["Fc"]),
+        lengths: floats(&params["L"]),
+        masses: floats(&params["m"]),
+        inertias: floats(&params["I"]),
+        viscous_friction: floats(&params["Fv"]),
+        coulomb_friction: floats(&params["Fc"]),
         coulomb_smoothing: 0.01,
         gravity: g,
         gear_ratio: vec![1.0; n],
@@ -51,7 +41,7 @@ fn arm(params: &Value, g: f64) -> SerialArm {
 }
 
 fn pkm(gravity: f64) -> ParallelManipulator {
-    let d = load("pkm_test_vectors.json");
+    let d = reference("pkm_test_vectors.json");
     ParallelManipulator {
         platform_radius: d["geometry"]["r"].as_f64().unwrap(),
         base_radius: d["geometry"]["R"].as_f64().unwrap(),
@@ -108,27 +98,27 @@ fn gf(robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
 
 #[test]
 fn serial_arm_matches_pinocchio() {
-    let d = load("rrr_test_vectors.json");
+    let d = reference("rrr_test_vectors.json");
     for (set, s) in d["sets"].as_object().unwrap() {
         let g = s["g"].as_f64().unwrap();
         let a = arm(&s["params"], g);
         let a0 = arm(&s["params"], 0.0);
         let robot = Robot::Serial(a.clone());
         for v in s["vectors"].as_array().unwrap() {
-            let (q, qd, qdd) = (vecf(&v["q"]), vecf(&v["qd"]), vecf(&v["qdd"]));
+            let (q, qd, qdd) = (floats(&v["q"]), floats(&v["qd"]), floats(&v["qdd"]));
             let mut tau = vec![0.0; 3];
             a.rigid_body_torque(&q, &qd, &qdd, true, &mut tau);
             assert_close(
                 &format!("{set} tau_rnea"),
                 &tau,
-                &vecf(&v["tau_rnea"]),
+                &floats(&v["tau_rnea"]),
                 1e-9,
             );
             a0.rigid_body_torque(&q, &qd, &qdd, true, &mut tau);
             assert_close(
                 &format!("{set} tau_rnea_g0"),
                 &tau,
-                &vecf(&v["tau_rnea_g0"]),
+                &floats(&v["tau_rnea_g0"]),
                 1e-9,
             );
             // Coulomb sign smoothed by tanh(q̇/0.01): identical to sgn for |q̇| ≥ 0.5.
@@ -136,14 +126,14 @@ fn serial_arm_matches_pinocchio() {
             assert_close(
                 &format!("{set} tau_total"),
                 &tau,
-                &vecf(&v["tau_total"]),
+                &floats(&v["tau_total"]),
                 1e-9,
             );
             let zero = [0.0; 3];
             assert_close(
                 &format!("{set} G"),
                 &gf(&robot, &q, &zero, &zero),
-                &vecf(&v["G"]),
+                &floats(&v["G"]),
                 1e-9,
             );
             let cqd: Vec<f64> = gf(&robot, &q, &qd, &zero)
@@ -151,7 +141,7 @@ fn serial_arm_matches_pinocchio() {
                 .zip(gf(&robot, &q, &zero, &zero))
                 .map(|(a, b)| a - b)
                 .collect();
-            assert_close(&format!("{set} Cqd"), &cqd, &vecf(&v["Cqd"]), 1e-9);
+            assert_close(&format!("{set} Cqd"), &cqd, &floats(&v["Cqd"]), 1e-9);
             assert_close(
                 &format!("{set} M"),
                 &robot.mass_matrix(&q),
@@ -161,7 +151,7 @@ fn serial_arm_matches_pinocchio() {
             assert_close(
                 &format!("{set} tip"),
                 &robot.end_effector(&q),
-                &vecf(&v["tip"]),
+                &floats(&v["tip"]),
                 1e-12,
             );
         }
@@ -170,22 +160,22 @@ fn serial_arm_matches_pinocchio() {
 
 #[test]
 fn parallel_manipulator_matches_symbolic_model() {
-    let d = load("pkm_test_vectors.json");
+    let d = reference("pkm_test_vectors.json");
     let p = pkm(9.81);
     let robot = Robot::Parallel(p.clone());
     let robot0 = Robot::Parallel(pkm(0.0));
     for v in d["vectors"].as_array().unwrap() {
-        let (q, qd, qdd) = (vecf(&v["p"]), vecf(&v["pd"]), vecf(&v["pdd"]));
+        let (q, qd, qdd) = (floats(&v["p"]), floats(&v["pd"]), floats(&v["pdd"]));
         let e = &v["exact"];
         assert_close(
             "y_sliders",
             &p.slider_positions(&q),
-            &vecf(&e["y_sliders"]),
+            &floats(&e["y_sliders"]),
             1e-12,
         );
         let mut yd = [0.0; 2];
         robot.actuator_rates(&q, &qd, &mut yd);
-        assert_close("yd_sliders", &yd, &vecf(&e["yd_sliders"]), 1e-12);
+        assert_close("yd_sliders", &yd, &floats(&e["yd_sliders"]), 1e-12);
         // ÿ = d/dt (J ṗ): propagate (q, q̇) along (q̇, q̈) with dual numbers.
         let qdual: Vec<Dual64> = (0..2).map(|i| Dual64::new(q[i], qd[i])).collect();
         let qddual: Vec<Dual64> = (0..2).map(|i| Dual64::new(qd[i], qdd[i])).collect();
@@ -194,7 +184,7 @@ fn parallel_manipulator_matches_symbolic_model() {
         assert_close(
             "ydd_sliders",
             &[ydd[0].eps, ydd[1].eps],
-            &vecf(&e["ydd_sliders"]),
+            &floats(&e["ydd_sliders"]),
             1e-12,
         );
         // J: columns are the rates of unit platform velocities.
@@ -210,19 +200,19 @@ fn parallel_manipulator_matches_symbolic_model() {
         let zero = [0.0; 2];
         assert_close("M", &robot.mass_matrix(&q), &matf(&e["M"]), 1e-9);
         let g = gf(&robot, &q, &zero, &zero);
-        assert_close("G", &g, &vecf(&e["G"]), 1e-9);
+        assert_close("G", &g, &floats(&e["G"]), 1e-9);
         let cpd: Vec<f64> = gf(&robot, &q, &qd, &zero)
             .iter()
             .zip(&g)
             .map(|(a, b)| a - b)
             .collect();
-        assert_close("Cpd", &cpd, &vecf(&e["Cpd"]), 1e-9);
-        assert_close("F", &gf(&robot, &q, &qd, &qdd), &vecf(&e["F"]), 1e-9);
+        assert_close("Cpd", &cpd, &floats(&e["Cpd"]), 1e-9);
+        assert_close("F", &gf(&robot, &q, &qd, &qdd), &floats(&e["F"]), 1e-9);
         let mut tau = [0.0; 2];
         robot.inverse_dynamics(&q, &qd, &qdd, &mut tau);
-        assert_close("tau", &tau, &vecf(&e["tau"]), 1e-9);
+        assert_close("tau", &tau, &floats(&e["tau"]), 1e-9);
         robot0.inverse_dynamics(&q, &qd, &qdd, &mut tau);
-        assert_close("tau_g0", &tau, &vecf(&e["tau_g0"]), 1e-9);
+        assert_close("tau_g0", &tau, &floats(&e["tau_g0"]), 1e-9);
     }
 }
 
@@ -252,7 +242,7 @@ fn samples(robot: &Robot) -> Vec<(Vec<f64>, Vec<f64>)> {
 }
 
 fn robots() -> Vec<(&'static str, Robot)> {
-    let d = load("rrr_test_vectors.json");
+    let d = reference("rrr_test_vectors.json");
     let s = &d["sets"]["table5_1"];
     let mut arm2 = arm5();
     for v in [

@@ -106,8 +106,16 @@ def stage_cost(q, qd, tau):
 def transcribe(uniform, multiple_shooting):
     """The NLP of FORMULATION §2.1–§2.4 with its scaled rows; variables in
     trajbench's order (v_k, h_k per step; a uniform grid's one h last; the
-    states x_1..x_{N-1} after each step in multiple shooting)."""
+    states x_1..x_{N-1} after each step in multiple shooting), and the rows
+    again in trajbench's one-sided form, as a function of w."""
     w, lbw, ubw, g, lbg, ubg = [], [], [], [], [], []
+    # The same rows in trajbench's form (FORMULATION §2.4, src/transcription/rows.rs):
+    # equalities `c = 0`, each limit a one-sided row `g ≤ 0`.
+    eq, ineq = [], []
+
+    def upper_and_lower(scaled):
+        ineq.extend([scaled - 1, -scaled - 1])
+
     h_uniform = ca.SX.sym("h")
     q, qd, cost, total_time = list(START), [0.0] * N, 0, 0
     for k in range(STEPS):
@@ -132,6 +140,8 @@ def transcribe(uniform, multiple_shooting):
             g += [tau0[i] / TAU_MAX[i], tau1[i] / TAU_MAX[i], qd1[i] / RATE_MAX]
             lbg += [-1, -1, -1]
             ubg += [1, 1, 1]
+            for scaled in g[-3:]:
+                upper_and_lower(scaled)
         if multiple_shooting and k < STEPS - 1:
             x = ca.SX.sym(f"x{k + 1}", 2 * N)
             w.append(x)
@@ -139,6 +149,7 @@ def transcribe(uniform, multiple_shooting):
             ubw += [ca.inf] * 2 * N
             g += [x[i] - q1[i] for i in range(N)]
             g += [(x[N + i] - qd1[i]) / RATE_MAX for i in range(N)]
+            eq += g[-2 * N:]
             lbg += [0] * 2 * N
             ubg += [0] * 2 * N
             q, qd = [x[i] for i in range(N)], [x[N + i] for i in range(N)]
@@ -153,10 +164,14 @@ def transcribe(uniform, multiple_shooting):
     g += [qd[i] / RATE_MAX for i in range(N)]
     lbg += [0] * (N + 2)
     ubg += [0] * (N + 2)
+    eq += g[-(N + 2):]
     g.append(total_time / T_MAX)
     lbg.append(-ca.inf)
     ubg.append(1)
-    return ca.vertcat(*w), lbw, ubw, cost, ca.vertcat(*g), lbg, ubg
+    ineq.append(total_time / T_MAX - 1)
+    w = ca.vertcat(*w)
+    rows = ca.Function("rows", [w], [ca.vertcat(*eq), ca.vertcat(*ineq)])
+    return w, lbw, ubw, cost, ca.vertcat(*g), lbg, ubg, rows
 
 
 def start_point(record, uniform, multiple_shooting):
@@ -178,7 +193,14 @@ def main():
     ap.add_argument("record", help="a trajbench record (solve --out / --json) of serial3r-line")
     ap.add_argument("--grid", choices=["variable", "uniform"], help="default: the record's problem's")
     ap.add_argument("--transcription", choices=["single-shooting", "multiple-shooting"], default="single-shooting")
+    ap.add_argument("--tol", type=float, default=1e-10, help="IPOPT's tol (its scaled NLP error)")
     ap.add_argument("--print-level", type=int, default=0, help="IPOPT's print_level (5: its iteration table)")
+    ap.add_argument(
+        "--write-vector",
+        metavar="FILE",
+        help="write IPOPT's solution (single shooting only) with this script's objective and rows at it, "
+        "as tests/data/reference/ipopt_serial3r_line*.json are",
+    )
     args = ap.parse_args()
     record = json.load(open(args.record))
     grids = {"serial3r-line": "variable", "serial3r-line-uniform": "uniform"}
@@ -186,14 +208,21 @@ def main():
         sys.exit(f"{args.record} is a record of {record['problem']}, not of serial3r-line(-uniform)")
     grid = args.grid or grids[record["problem"]]
     uniform, ms = grid == "uniform", args.transcription == "multiple-shooting"
-    w, lbw, ubw, cost, g, lbg, ubg = transcribe(uniform, ms)
+    w, lbw, ubw, cost, g, lbg, ubg, rows = transcribe(uniform, ms)
     x0 = start_point(record, uniform, ms)
     mine = float(ca.Function("f", [w], [cost])(x0))
     same_problem = grids[record["problem"]] == grid
     print(f"objective at the record's point: {mine!r} (trajbench: {record['objective']!r})")
     if same_problem and abs(mine - record["objective"]) > 1e-12 * abs(record["objective"]):
         sys.exit("the objectives differ: this script does not transcribe the same problem")
-    opts = {"ipopt.tol": 1e-8, "ipopt.print_level": args.print_level, "print_time": False}
+    # IPOPT relaxes every bound by 1e-8 (relative) unless told otherwise,
+    # which lets its solution beat the exact problem's optimum by as much.
+    opts = {
+        "ipopt.tol": args.tol,
+        "ipopt.bound_relax_factor": 0.0,
+        "ipopt.print_level": args.print_level,
+        "print_time": False,
+    }
     solver = ca.nlpsol("ipopt", "ipopt", {"x": w, "f": cost, "g": g}, opts)
     t0 = time.perf_counter()
     r = solver(x0=x0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
@@ -204,6 +233,25 @@ def main():
         f"{st['iter_count']} iterations, objective {float(r['f']):.10f}, wall {wall:.2f} s "
         f"(CasADi's expression graphs, not compiled)"
     )
+    if args.write_vector:
+        if ms:
+            sys.exit("--write-vector: single shooting only (trajbench's test evaluates that transcription)")
+        x = [float(v) for v in ca.DM(r["x"]).full().ravel()]
+        c, gi = (list(ca.DM(v).full().ravel()) for v in rows(x))
+        vector = {
+            "source": f"docs/ipopt/serial3r_line.py --grid {grid}, from a record of {record['problem']} "
+            f"(status {record['status']}, objective {record['objective']!r}): CasADi {ca.__version__}, "
+            f"IPOPT (tol {args.tol:g}) {st['return_status']} after {st['iter_count']} iterations",
+            "problem": "serial3r-line-uniform" if uniform else "serial3r-line",
+            "w": x,
+            "objective": float(ca.Function("f", [w], [cost])(x)),
+            "eq": [float(v) for v in c],
+            "ineq": [float(v) for v in gi],
+        }
+        with open(args.write_vector, "w") as out:
+            json.dump(vector, out, indent=1)
+            out.write("\n")
+        print(f"wrote {args.write_vector}")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,94 @@
+//! serial3r-line against a second transcription of it written apart from
+//! trajbench: `docs/ipopt/serial3r_line.py` writes the problem again in
+//! CasADi from FORMULATION.md (its own Newton–Euler, friction, gearing,
+//! trapezoid quadrature, singularity term and row scales), solves it with
+//! IPOPT and saves IPOPT's solution with the script's objective and rows
+//! there (`tests/data/reference/ipopt_serial3r_line*.json`).
+//!
+//! At those points, which trajbench never computed, trajbench's objective
+//! and rows must be the script's; and on the uniform grid, where the
+//! optimum from the bundled guess is unique (FORMULATION §2.2), the ALD
+//! must reach IPOPT's optimum.
+
+mod common;
+
+use common::{bundled_problem, floats, options, reference};
+use serde_json::Value;
+use trajbench::solve::solve;
+use trajbench::suite::SolverName;
+use trajbench::transcription::SingleShooting;
+use trajbench_solvers::observer::Silent;
+use trajbench_solvers::{Nlp, Status, Tolerances};
+
+/// The two reference points and the bundled problem each is of.
+const POINTS: [(&str, &str); 2] = [
+    ("ipopt_serial3r_line.json", "serial3r-line"),
+    ("ipopt_serial3r_line_uniform.json", "serial3r-line-uniform"),
+];
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-300)
+}
+
+/// The rows sorted: the script orders them its own way, and a multiset
+/// compares them without relying on trajbench's order.
+fn sorted(mut v: Vec<f64>) -> Vec<f64> {
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+fn assert_rows_agree(what: &str, got: Vec<f64>, reference: &Value) {
+    let (got, want) = (sorted(got), sorted(floats(reference)));
+    assert_eq!(got.len(), want.len(), "{what}: row count");
+    for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+        assert!(
+            (g - w).abs() <= 1e-12,
+            "{what}: sorted row {i}: trajbench {g:.15e}, CasADi {w:.15e}"
+        );
+    }
+}
+
+#[test]
+fn the_objective_and_rows_at_ipopts_solutions_are_the_independent_scripts() {
+    for (file, name) in POINTS {
+        let r = reference(file);
+        assert_eq!(r["problem"], name, "{file}");
+        let nlp = SingleShooting::new(&bundled_problem(name)).unwrap();
+        let d = nlp.dims();
+        let w = floats(&r["w"]);
+        assert_eq!(w.len(), d.n_vars, "{file}: variables");
+
+        let f = nlp.objective(&w).unwrap();
+        let want = r["objective"].as_f64().unwrap();
+        assert!(
+            rel(f, want) <= 1e-12,
+            "{name}: objective {f:.15e}, CasADi {want:.15e}"
+        );
+
+        let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
+        nlp.constraints(&w, &mut c, &mut g).unwrap();
+        assert_rows_agree(&format!("{name}: equalities"), c, &r["eq"]);
+        assert_rows_agree(&format!("{name}: inequalities"), g, &r["ineq"]);
+    }
+}
+
+/// Both solved tighter than the defaults (the ALD to 1e-9; IPOPT to its
+/// `tol` of 1e-8): within 1e-6 a converged point may lie further from the
+/// optimum in objective than 1e-6 (see tests/multiple_shooting.rs).
+#[test]
+fn the_ald_reaches_ipopts_optimum_on_the_uniform_grid() {
+    let r = reference("ipopt_serial3r_line_uniform.json");
+    let want = r["objective"].as_f64().unwrap();
+    let mut p = bundled_problem("serial3r-line-uniform");
+    p.tolerances = Tolerances {
+        primal: 1e-9,
+        stationarity: 1e-9,
+    };
+    let run = solve(&p, &SolverName::Ald.backend(&p), &options(&p), &mut Silent).unwrap();
+    assert_eq!(run.status, Status::Converged, "{}", run.message);
+    assert!(
+        rel(run.objective, want) <= 1e-8,
+        "the ALD's {:.12e} against IPOPT's {want:.12e}",
+        run.objective
+    );
+}
