@@ -1,12 +1,13 @@
-//! serial3r-line against a second transcription of it written apart from
-//! trajbench: `docs/ipopt/serial3r_line.py` writes the problem again in
-//! CasADi from FORMULATION.md (its own Newton–Euler, friction, gearing,
-//! trapezoid quadrature, singularity term and row scales), solves it with
-//! IPOPT and saves IPOPT's solution with the script's objective and rows
-//! there (`tests/data/reference/ipopt_serial3r_line*.json`).
+//! serial3r-line and pkm-line against a second transcription of each,
+//! written apart from trajbench: `docs/ipopt/` writes both problems again
+//! in CasADi from FORMULATION.md (its own Newton–Euler for the arm with
+//! friction and gearing, the manipulator's Lagrange model, the trapezoid
+//! quadrature, the singularity term, every row and its scale), solves them
+//! with IPOPT and saves IPOPT's solutions with the script's objective and
+//! rows there (`tests/data/reference/ipopt_*.json`).
 //!
 //! At those points, which trajbench never computed, trajbench's objective
-//! and rows must be the script's; and on the uniform grid, where the
+//! and rows must be the script's; and on the uniform grids, where the
 //! optimum from the bundled guess is unique (FORMULATION §2.2), the ALD
 //! must reach IPOPT's optimum.
 
@@ -20,10 +21,12 @@ use trajbench::transcription::SingleShooting;
 use trajbench_solvers::observer::Silent;
 use trajbench_solvers::{Nlp, Status, Tolerances};
 
-/// The two reference points and the bundled problem each is of.
-const POINTS: [(&str, &str); 2] = [
+/// The reference points and the bundled problem each is of.
+const POINTS: [(&str, &str); 4] = [
     ("ipopt_serial3r_line.json", "serial3r-line"),
     ("ipopt_serial3r_line_uniform.json", "serial3r-line-uniform"),
+    ("ipopt_pkm_line.json", "pkm-line"),
+    ("ipopt_pkm_line_uniform.json", "pkm-line-uniform"),
 ];
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -73,22 +76,26 @@ fn the_objective_and_rows_at_ipopts_solutions_are_the_independent_scripts() {
 }
 
 /// Both solved tighter than the defaults (the ALD to 1e-9; IPOPT to its
-/// `tol` of 1e-8): within 1e-6 a converged point may lie further from the
+/// `tol` of 1e-10): within 1e-6 a converged point may lie further from the
 /// optimum in objective than 1e-6 (see tests/multiple_shooting.rs).
 #[test]
-fn the_ald_reaches_ipopts_optimum_on_the_uniform_grid() {
-    let r = reference("ipopt_serial3r_line_uniform.json");
-    let want = r["objective"].as_f64().unwrap();
-    let mut p = bundled_problem("serial3r-line-uniform");
-    p.tolerances = Tolerances {
-        primal: 1e-9,
-        stationarity: 1e-9,
-    };
-    let run = solve(&p, &SolverName::Ald.backend(&p), &options(&p), &mut Silent).unwrap();
-    assert_eq!(run.status, Status::Converged, "{}", run.message);
-    assert!(
-        rel(run.objective, want) <= 1e-8,
-        "the ALD's {:.12e} against IPOPT's {want:.12e}",
-        run.objective
-    );
+fn the_ald_reaches_ipopts_optimum_on_the_uniform_grids() {
+    for (file, name) in POINTS {
+        if !name.ends_with("-uniform") {
+            continue;
+        }
+        let want = reference(file)["objective"].as_f64().unwrap();
+        let mut p = bundled_problem(name);
+        p.tolerances = Tolerances {
+            primal: 1e-9,
+            stationarity: 1e-9,
+        };
+        let run = solve(&p, &SolverName::Ald.backend(&p), &options(&p), &mut Silent).unwrap();
+        assert_eq!(run.status, Status::Converged, "{name}: {}", run.message);
+        assert!(
+            rel(run.objective, want) <= 1e-8,
+            "{name}: the ALD's {:.12e} against IPOPT's {want:.12e}",
+            run.objective
+        );
+    }
 }
