@@ -33,8 +33,11 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
 }
 
-/// The rows sorted: the script orders them its own way, and a multiset
-/// compares them without relying on trajbench's order.
+/// The rows sorted: the script orders them its own way, so they compare as
+/// a multiset. That checks every row's value (the NLP's feasible set does
+/// not depend on their order), not which row is which, i.e. not the family
+/// and sample a message names (tests/ald_solve.rs's re-evaluation checks
+/// each limit on the saved trajectory by its own meaning).
 fn sorted(mut v: Vec<f64>) -> Vec<f64> {
     v.sort_by(f64::total_cmp);
     v
