@@ -9,10 +9,12 @@
 //! The two storages differ only in where an entry lives; every operation
 //! works on whole value arrays, so the convexification logic is written once.
 
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use std::sync::Arc;
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::Side;
+use faer::{get_global_parallelism, Conj, MatMut, Side};
 
 use crate::dense::{cholesky_in_place, cholesky_solve};
 use crate::nlp::JacobianStructure;
@@ -25,8 +27,47 @@ enum Storage {
     Sparse {
         /// Column pointers and (sorted) row indices of the lower triangle.
         pattern: SymbolicSparseColMat<usize>,
-        symbolic: SymbolicLlt<usize>,
+        /// Shared by the copies of a matrix (a Newton matrix and its shifted
+        /// copies), as faer's `SymbolicLlt` shares it.
+        symbolic: Arc<SymbolicCholesky<usize>>,
+        work: SparseWork,
     },
+}
+
+/// The sparse factor's numbers and faer's scratch for its factorization
+/// and solves, made with the storage: the Newton inner loop factors and
+/// solves at every step, and faer's convenience types (`Llt`, its
+/// `solve_in_place`) allocate both each time.
+struct SparseWork {
+    /// `L`'s values, in the symbolic factor's layout.
+    numeric: Vec<f64>,
+    scratch: MemBuffer,
+    req: StackReq,
+}
+
+impl SparseWork {
+    fn new(symbolic: &SymbolicCholesky<usize>) -> Self {
+        let par = get_global_parallelism();
+        let req = StackReq::any_of(&[
+            symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, par),
+        ]);
+        Self {
+            numeric: vec![0.0; symbolic.len_val()],
+            scratch: MemBuffer::new(req),
+            req,
+        }
+    }
+}
+
+impl Clone for SparseWork {
+    fn clone(&self) -> Self {
+        Self {
+            numeric: self.numeric.clone(),
+            scratch: MemBuffer::new(self.req),
+            req: self.req,
+        }
+    }
 }
 
 /// A symmetric `n × n` matrix.
@@ -121,6 +162,14 @@ impl GramPlan {
 #[derive(Clone)]
 enum Factor {
     None,
+    /// No factorization, but the dense buffers of the last attempt (one that
+    /// failed: the matrix was not positive definite), kept for the next, so
+    /// that a search for a shift does not allocate.
+    Buffers {
+        l: Vec<f64>,
+        on: Option<Vec<usize>>,
+        buf: Vec<f64>,
+    },
     /// `L` of the whole matrix (`n × n`), or of the rows and columns
     /// `on` alone (`on.len()` squared, [`Symmetric::factor_on`]), with a
     /// buffer for the right-hand side gathered onto them.
@@ -129,7 +178,8 @@ enum Factor {
         on: Option<Vec<usize>>,
         buf: Vec<f64>,
     },
-    Sparse(Llt<usize, f64>),
+    /// The storage's [`SparseWork`] holds `L`.
+    Sparse,
 }
 
 /// Whether a Hessian pattern of `nnz` lower-triangle entries on `n`
@@ -178,11 +228,22 @@ impl Symmetric {
         }
         let nnz = row_idx.len();
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        let symbolic = SymbolicLlt::try_new(pattern.as_ref(), Side::Lower)
-            .map_err(|e| format!("the symbolic Cholesky analysis failed: {e:?}"))?;
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+        .map_err(|e| format!("the symbolic Cholesky analysis failed: {e:?}"))?;
+        let work = SparseWork::new(&symbolic);
+        let symbolic = Arc::new(symbolic);
         Ok(Self {
             n,
-            storage: Storage::Sparse { pattern, symbolic },
+            storage: Storage::Sparse {
+                pattern,
+                symbolic,
+                work,
+            },
             values: vec![0.0; nnz],
             diag,
             factor: Factor::None,
@@ -408,7 +469,9 @@ impl Symmetric {
         match self.storage {
             Storage::Dense if free.iter().any(|&f| !f) => {
                 let mut on = match &mut self.factor {
-                    Factor::Dense { on: Some(on), .. } => std::mem::take(on),
+                    Factor::Dense { on: Some(on), .. } | Factor::Buffers { on: Some(on), .. } => {
+                        std::mem::take(on)
+                    }
                     _ => Vec::with_capacity(self.n),
                 };
                 on.clear();
@@ -426,16 +489,13 @@ impl Symmetric {
     /// [`Symmetric::factor`], of the rows and columns `on` alone when given
     /// (dense storage).
     fn factor_dense_on(&mut self, on: Option<Vec<usize>>) -> bool {
-        if self.values.iter().any(|v| !v.is_finite()) {
-            self.factor = Factor::None;
-            return false;
-        }
-        self.factor = match &self.storage {
+        let finite = self.values.iter().all(|v| v.is_finite());
+        self.factor = match &mut self.storage {
             Storage::Dense => {
                 // Reuse the factor's buffers: the Newton inner loop factors
-                // at every step.
+                // at every step, and the shift search after every failure.
                 let (mut l, mut buf) = match std::mem::replace(&mut self.factor, Factor::None) {
-                    Factor::Dense { l, buf, .. } => (l, buf),
+                    Factor::Dense { l, buf, .. } | Factor::Buffers { l, buf, .. } => (l, buf),
                     _ => (
                         Vec::with_capacity(self.n * self.n),
                         Vec::with_capacity(self.n),
@@ -456,28 +516,44 @@ impl Symmetric {
                     }
                 };
                 buf.resize(m, 0.0);
-                if cholesky_in_place(&mut l, m) {
+                if finite && cholesky_in_place(&mut l, m) {
                     Factor::Dense { l, on, buf }
                 } else {
-                    Factor::None
+                    Factor::Buffers { l, on, buf }
                 }
             }
-            Storage::Sparse { pattern, symbolic } => {
+            Storage::Sparse { .. } if !finite => Factor::None,
+            Storage::Sparse {
+                pattern,
+                symbolic,
+                work,
+            } => {
+                // As faer's `Llt::try_new_with_symbolic` factors, in the
+                // storage's buffers.
+                let par = get_global_parallelism();
                 let mat = SparseColMatRef::new(pattern.as_ref(), &self.values);
-                match Llt::try_new_with_symbolic(symbolic.clone(), mat, Side::Lower) {
-                    Ok(f) => Factor::Sparse(f),
+                match symbolic.factorize_numeric_llt::<f64>(
+                    &mut work.numeric,
+                    mat,
+                    Side::Lower,
+                    Default::default(),
+                    par,
+                    MemStack::new(&mut work.scratch),
+                    Default::default(),
+                ) {
+                    Ok(_) => Factor::Sparse,
                     Err(_) => Factor::None,
                 }
             }
         };
-        !matches!(self.factor, Factor::None)
+        !matches!(self.factor, Factor::None | Factor::Buffers { .. })
     }
 
     /// Solves `A x = b` in place with the last successful [`Symmetric::factor`];
     /// `false` if there is none.
     pub fn solve(&mut self, b: &mut [f64]) -> bool {
         match &mut self.factor {
-            Factor::None => false,
+            Factor::None | Factor::Buffers { .. } => false,
             Factor::Dense { l, on: None, .. } => {
                 cholesky_solve(l, self.n, b);
                 true
@@ -496,12 +572,17 @@ impl Symmetric {
                 }
                 true
             }
-            Factor::Sparse(f) => {
-                let mut rhs = faer::Mat::<f64>::from_fn(self.n, 1, |i, _| b[i]);
-                f.solve_in_place(rhs.as_mut());
-                for (i, x) in b.iter_mut().enumerate() {
-                    *x = rhs[(i, 0)];
-                }
+            Factor::Sparse => {
+                let Storage::Sparse { symbolic, work, .. } = &mut self.storage else {
+                    return false;
+                };
+                let n = self.n;
+                LltRef::<usize, f64>::new(symbolic, &work.numeric).solve_in_place_with_conj(
+                    Conj::No,
+                    MatMut::from_column_major_slice_mut(b, n, 1),
+                    get_global_parallelism(),
+                    MemStack::new(&mut work.scratch),
+                );
                 true
             }
         }
