@@ -14,7 +14,7 @@ use std::sync::Arc;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{get_global_parallelism, Conj, MatMut, Side};
+use faer::{get_global_parallelism, Conj, MatMut, Par, Side};
 
 use crate::dense::{cholesky_in_place, cholesky_solve};
 use crate::nlp::JacobianStructure;
@@ -43,6 +43,9 @@ struct SparseWork {
     numeric: Vec<f64>,
     scratch: MemBuffer,
     req: StackReq,
+    /// faer's global parallelism when the storage was made, which the
+    /// scratch is sized for and every factorization and solve then uses.
+    par: Par,
 }
 
 impl SparseWork {
@@ -56,6 +59,7 @@ impl SparseWork {
             numeric: vec![0.0; symbolic.len_val()],
             scratch: MemBuffer::new(req),
             req,
+            par,
         }
     }
 }
@@ -66,6 +70,7 @@ impl Clone for SparseWork {
             numeric: self.numeric.clone(),
             scratch: MemBuffer::new(self.req),
             req: self.req,
+            par: self.par,
         }
     }
 }
@@ -530,14 +535,13 @@ impl Symmetric {
             } => {
                 // As faer's `Llt::try_new_with_symbolic` factors, in the
                 // storage's buffers.
-                let par = get_global_parallelism();
                 let mat = SparseColMatRef::new(pattern.as_ref(), &self.values);
                 match symbolic.factorize_numeric_llt::<f64>(
                     &mut work.numeric,
                     mat,
                     Side::Lower,
                     Default::default(),
-                    par,
+                    work.par,
                     MemStack::new(&mut work.scratch),
                     Default::default(),
                 ) {
@@ -580,7 +584,7 @@ impl Symmetric {
                 LltRef::<usize, f64>::new(symbolic, &work.numeric).solve_in_place_with_conj(
                     Conj::No,
                     MatMut::from_column_major_slice_mut(b, n, 1),
-                    get_global_parallelism(),
+                    work.par,
                     MemStack::new(&mut work.scratch),
                 );
                 true
