@@ -30,13 +30,15 @@ enum Storage {
         /// Shared by the copies of a matrix (a Newton matrix and its shifted
         /// copies), as faer's `SymbolicLlt` shares it.
         symbolic: Arc<SymbolicCholesky<usize>>,
-        work: SparseWork,
+        /// Made at the first factorization (a matrix that is only copied
+        /// from, as a Newton matrix before its shift, never needs one).
+        work: Option<SparseWork>,
     },
 }
 
 /// The sparse factor's numbers and faer's scratch for its factorization
-/// and solves, made with the storage: the Newton inner loop factors and
-/// solves at every step, and faer's convenience types (`Llt`, its
+/// and solves, made once per matrix and kept: the Newton inner loop factors
+/// and solves at every step, and faer's convenience types (`Llt`, its
 /// `solve_in_place`) allocate both each time.
 struct SparseWork {
     /// `L`'s values, in the symbolic factor's layout.
@@ -240,14 +242,13 @@ impl Symmetric {
             Default::default(),
         )
         .map_err(|e| format!("the symbolic Cholesky analysis failed: {e:?}"))?;
-        let work = SparseWork::new(&symbolic);
         let symbolic = Arc::new(symbolic);
         Ok(Self {
             n,
             storage: Storage::Sparse {
                 pattern,
                 symbolic,
-                work,
+                work: None,
             },
             values: vec![0.0; nnz],
             diag,
@@ -535,6 +536,7 @@ impl Symmetric {
             } => {
                 // As faer's `Llt::try_new_with_symbolic` factors, in the
                 // storage's buffers.
+                let work = work.get_or_insert_with(|| SparseWork::new(symbolic));
                 let mat = SparseColMatRef::new(pattern.as_ref(), &self.values);
                 match symbolic.factorize_numeric_llt::<f64>(
                     &mut work.numeric,
@@ -577,7 +579,12 @@ impl Symmetric {
                 true
             }
             Factor::Sparse => {
-                let Storage::Sparse { symbolic, work, .. } = &mut self.storage else {
+                let Storage::Sparse {
+                    symbolic,
+                    work: Some(work),
+                    ..
+                } = &mut self.storage
+                else {
                     return false;
                 };
                 let n = self.n;
