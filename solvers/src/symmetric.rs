@@ -14,7 +14,7 @@ use std::sync::Arc;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{get_global_parallelism, Conj, MatMut, Par, Side};
+use faer::{Conj, MatMut, Par, Side};
 
 use crate::dense::{cholesky_in_place, cholesky_solve};
 use crate::nlp::JacobianStructure;
@@ -45,14 +45,18 @@ struct SparseWork {
     numeric: Vec<f64>,
     scratch: MemBuffer,
     req: StackReq,
-    /// faer's global parallelism when the storage was made, which the
-    /// scratch is sized for and every factorization and solve then uses.
+    /// Sequential, which the scratch is sized for. faer's global default
+    /// is Rayon on every thread; a solve here is single-threaded, and
+    /// callers run solves in parallel (`dataset`). faer did not split these
+    /// factorizations anyway: pkm-line-uniform at N = 1000 in multiple
+    /// shooting took as much user time as wall time with the default, and
+    /// the same iterates bit for bit as sequentially.
     par: Par,
 }
 
 impl SparseWork {
     fn new(symbolic: &SymbolicCholesky<usize>) -> Self {
-        let par = get_global_parallelism();
+        let par = Par::Seq;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, par),
