@@ -1,6 +1,6 @@
 //! The TOML problem file as it is written (`docs/problem-format.md` is the
 //! reference page). These structs are read with serde, every table with
-//! `deny_unknown_fields`; [`super::validate`] then turns them into a checked
+//! `deny_unknown_fields`; `problem::validate::validate` then turns them into a checked
 //! [`crate::ocp::Problem`]. Units are SI; angles are in radians.
 //!
 //! Points and pairs are read as vectors, not `[f64; 2]`: the TOML

@@ -14,7 +14,7 @@ mod parallel;
 mod serial;
 
 pub use parallel::ParallelManipulator;
-pub use serial::SerialArm;
+pub use serial::{Angles, SerialArm};
 
 use num_dual::DualNum;
 

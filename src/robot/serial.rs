@@ -47,7 +47,7 @@ struct LinkState<T> {
 /// of one posture: every kinematic quantity of the arm is built from them,
 /// and a step evaluates several at the same posture (efforts, end-effector
 /// position, manipulability), so they are computed once
-/// ([`SerialArm::angles`]). Chains of up to [`LINKS_ON_STACK`] links keep
+/// ([`SerialArm::angles`]). Chains of up to `LINKS_ON_STACK` links keep
 /// them on the stack.
 #[derive(Debug, Clone)]
 pub struct Angles<T> {

@@ -77,7 +77,7 @@ pub trait Transcription: Nlp {
 pub struct SharedMultipliers {
     pub lambda: Vec<f64>,
     pub mu: Vec<f64>,
-    /// On the controls, in the order of [`control_columns`].
+    /// On the controls, in the order of `control_columns`.
     pub z_lo: Vec<f64>,
     pub z_hi: Vec<f64>,
     /// `a_1..a_N`, `2n` each.

@@ -3,12 +3,12 @@
 //! Written by hand: no optimization crate inside.
 //!
 //! Outer loop: Powell–Hestenes–Rockafellar augmented Lagrangian `Φ` over
-//! `c = 0` and `g ≤ 0` ([`merit`]); each subproblem `min Φ` over the bounds
-//! is solved by projected L-BFGS ([`inner`]) to the tolerance `ω`; then the
+//! `c = 0` and `g ≤ 0` (`merit.rs`); each subproblem `min Φ` over the bounds
+//! is solved by projected L-BFGS (`inner.rs`) to the tolerance `ω`; then the
 //! multipliers are updated if the violation is within `η`, the penalty is
 //! raised otherwise, and both tolerances shrink ([`settings::Schedule`]).
 //! The projected variant (ALDP) keeps the equalities satisfied at every
-//! iterate ([`tangent`]).
+//! iterate (`tangent.rs`).
 //!
 //! Convergence is decided by the common KKT evaluator, at the multipliers
 //! `λ + ρc`, `max(0, μ + ρg)` and the bound multipliers read off the

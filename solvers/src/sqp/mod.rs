@@ -1,5 +1,5 @@
 //! SQP on Clarabel (FORMULATION §4, item 3): a line-search SQP whose QP
-//! subproblems ([`qp`]) Clarabel solves, globalized by a filter
+//! subproblems (`qp.rs`) Clarabel solves, globalized by a filter
 //! (`filter.rs`) backed by the ℓ1 merit function
 //! `φ_ν = f + ν(‖c‖₁ + ‖max(g, 0)‖₁)` with Armijo backtracking (or by the
 //! merit alone), with an elastic (ℓ1-relaxed) QP whenever a QP is not
