@@ -13,12 +13,10 @@
 
 mod common;
 
-use common::{bundled_problem, floats, options, reference};
+use common::{bundled_problem, floats, reference, rel, solve_with};
 use serde_json::Value;
-use trajbench::solve::solve;
 use trajbench::suite::SolverName;
 use trajbench::transcription::SingleShooting;
-use trajbench_solvers::observer::Silent;
 use trajbench_solvers::{Nlp, Status, Tolerances};
 
 /// The reference points and the bundled problem each is of.
@@ -28,10 +26,6 @@ const POINTS: [(&str, &str); 4] = [
     ("ipopt_pkm_line.json", "pkm-line"),
     ("ipopt_pkm_line_uniform.json", "pkm-line-uniform"),
 ];
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs().max(1e-300)
-}
 
 /// The rows sorted: the script orders them its own way, so they compare as
 /// a multiset. That checks every row's value (the NLP's feasible set does
@@ -93,7 +87,7 @@ fn the_ald_reaches_ipopts_optimum_on_the_uniform_grids() {
             primal: 1e-9,
             stationarity: 1e-9,
         };
-        let run = solve(&p, &SolverName::Ald.backend(&p), &options(&p), &mut Silent).unwrap();
+        let run = solve_with(&p, SolverName::Ald);
         assert_eq!(run.status, Status::Converged, "{name}: {}", run.message);
         assert!(
             rel(run.objective, want) <= 1e-8,

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{bundled, bundled_problem, load, options};
+use common::{bundled, bundled_problem, load, options, rel, solve_with};
 use trajbench::ocp::{Problem, TranscriptionKind};
 use trajbench::solve::{solve, solve_from, SolveReport};
 use trajbench::suite::SolverName;
@@ -17,10 +17,6 @@ use trajbench::transcription::{
 use trajbench_solvers::ald::InnerDirection;
 use trajbench_solvers::observer::Silent;
 use trajbench_solvers::{Backend, Nlp, SolveOptions, Status, Tolerances};
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
-}
 
 fn with(problem: &Problem, kind: TranscriptionKind) -> Problem {
     let mut p = problem.clone();
@@ -227,7 +223,7 @@ fn cold_solves_of_both_transcriptions_agree_on_the_uniform_grids() {
                     primal: 1e-9,
                     stationarity: 1e-9,
                 };
-                solve(&p, &solver.backend(&p), &options(&p), &mut Silent).unwrap()
+                solve_with(&p, solver)
             };
             let (s, m) = (
                 run(TranscriptionKind::SingleShooting),

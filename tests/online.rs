@@ -2,24 +2,15 @@
 //! dataset, training, a plan in the solve's trajectory schema, and the
 //! evaluation report.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn problem() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line-n10.toml")
-}
+use common::trajbench_ok;
 
-fn run(args: &[&str]) -> std::process::Output {
-    let o = Command::new(env!("CARGO_BIN_EXE_trajbench"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    o
+fn problem() -> PathBuf {
+    common::bundled_path("pkm-line-n10")
 }
 
 #[test]
@@ -29,7 +20,7 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     let model = dir.path().join("model.json");
     let p = problem();
     let p = p.to_str().unwrap();
-    run(&[
+    trajbench_ok(&[
         "dataset",
         p,
         "--tasks",
@@ -39,7 +30,7 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
         "--out",
         data.to_str().unwrap(),
     ]);
-    let out = run(&[
+    let out = trajbench_ok(&[
         "nefumop",
         "train",
         data.to_str().unwrap(),
@@ -62,7 +53,7 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     );
     assert!(last < 0.2, "the network fits the data: RMS {last}");
 
-    let plan = run(&[
+    let plan = trajbench_ok(&[
         "nefumop",
         "plan",
         model.to_str().unwrap(),

@@ -3,33 +3,11 @@
 //! rebuilt byte for byte from the saved JSON, and bad folders or files get
 //! a named error before anything is solved.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn problem(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("problems")
-        .join(format!("{name}.toml"))
-}
+use std::path::Path;
 
-fn trajbench(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_trajbench"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-/// Runs `trajbench` with `args` and asserts that it succeeded (its stderr
-/// in the message otherwise).
-fn trajbench_ok(args: &[&str]) -> std::process::Output {
-    let out = trajbench(args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
+use common::{bundled_path, trajbench, trajbench_ok};
 
 /// Deletes the bench folder `out`'s report, rebuilds it with
 /// `trajbench report` and asserts that it is `report` again, byte for byte.
@@ -57,7 +35,10 @@ fn figures(report: &str) -> Vec<String> {
 fn a_bench_writes_a_complete_report_that_report_rebuilds_byte_for_byte() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bench");
-    let (a, b) = (problem("pkm-line-uniform"), problem("pkm-line-n10"));
+    let (a, b) = (
+        bundled_path("pkm-line-uniform"),
+        bundled_path("pkm-line-n10"),
+    );
     let run = trajbench_ok(&[
         "bench",
         a.to_str().unwrap(),
@@ -132,7 +113,7 @@ fn invalid_files_and_foreign_folders_are_refused_before_anything_runs() {
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, "[robot]\nkind = \"serial\"\nlengths = [1.0, -2.0]\n").unwrap();
     let out = dir.path().join("out");
-    let good = problem("pkm-line-uniform");
+    let good = bundled_path("pkm-line-uniform");
     let r = trajbench(&[
         "bench",
         good.to_str().unwrap(),
@@ -184,7 +165,7 @@ fn invalid_files_and_foreign_folders_are_refused_before_anything_runs() {
 fn nearby_instances_are_run_saved_and_reported() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bench");
-    let p = problem("pkm-line-n10");
+    let p = bundled_path("pkm-line-n10");
     let run = trajbench_ok(&[
         "bench",
         p.to_str().unwrap(),
@@ -248,7 +229,7 @@ fn nearby_instances_are_run_saved_and_reported() {
 fn both_ald_variants_are_benchmarked_side_by_side() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bench");
-    let p = problem("pkm-line-uniform");
+    let p = bundled_path("pkm-line-uniform");
     trajbench_ok(&[
         "bench",
         p.to_str().unwrap(),

@@ -5,10 +5,10 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
+use common::{solve_with, trajbench, trajbench_ok};
 use trajbench::ocp::{Problem, TranscriptionKind};
-use trajbench::solve::{solve, solve_from, SolveReport};
+use trajbench::solve::{solve_from, SolveReport};
 use trajbench::suite::{RunOutcome, SolverName};
 use trajbench::transcription::transcribe;
 use trajbench::warm::{start_from, warm_start, WarmStart, WarmStartError};
@@ -16,8 +16,7 @@ use trajbench_solvers::observer::Silent;
 use trajbench_solvers::Status;
 
 fn cold(p: &Problem) -> SolveReport {
-    let backend = SolverName::Ald.backend(p);
-    solve(p, &backend, &common::options(p), &mut Silent).unwrap()
+    solve_with(p, SolverName::Ald)
 }
 
 fn save(dir: &Path, name: &str, json: &str) -> PathBuf {
@@ -204,35 +203,19 @@ fn the_cli_solves_from_a_record_and_fails_with_the_reason_on_a_bad_one() {
     let dir = tempfile::tempdir().unwrap();
     let problem = |name: &str| common::bundled_path(name).to_str().unwrap().to_string();
     let record = dir.path().join("record.json");
-    let run = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_trajbench"))
-            .args(args)
-            .output()
-            .unwrap()
-    };
-    let out = run(&[
+    trajbench_ok(&[
         "solve",
         &problem("pkm-line-uniform"),
         "--out",
         record.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = run(&[
+    let out = trajbench_ok(&[
         "solve",
         &problem("pkm-line-uniform"),
         "--warm-start",
         record.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(r["status"], "converged");
     assert!(
@@ -241,7 +224,7 @@ fn the_cli_solves_from_a_record_and_fails_with_the_reason_on_a_bad_one() {
         r["iterations_inner"]
     );
 
-    let out = run(&[
+    let out = trajbench(&[
         "solve",
         &problem("serial3r-line"),
         "--warm-start",

@@ -2,8 +2,12 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 use trajbench::ocp::Problem;
+use trajbench::solve::{solve, SolveReport};
+use trajbench::suite::SolverName;
+use trajbench_solvers::observer::Silent;
 use trajbench_solvers::SolveOptions;
 
 /// The bundled problem files, sorted.
@@ -31,6 +35,37 @@ pub fn bundled_path(name: &str) -> PathBuf {
 
 pub fn bundled_problem(name: &str) -> Problem {
     load(&bundled_path(name))
+}
+
+/// Runs the `trajbench` binary with `args`.
+pub fn trajbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_trajbench"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Runs `trajbench` with `args` and asserts that it succeeded (the
+/// arguments and its stderr in the message otherwise).
+pub fn trajbench_ok(args: &[&str]) -> Output {
+    let out = trajbench(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// `p` solved by `solver`'s backend (the problem file's settings) from
+/// its initial guess, with [`options`].
+pub fn solve_with(p: &Problem, solver: SolverName) -> SolveReport {
+    solve(p, &solver.backend(p), &options(p), &mut Silent).unwrap()
+}
+
+/// The relative difference `|a − b| / max(|a|, |b|)`.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
 }
 
 /// A reference file of `tests/data/reference/` (JSON).
