@@ -31,7 +31,7 @@ FV = [0.7, 0.6, 0.5]
 FC = [0.3, 0.5, 0.6]
 EPS_C = 0.01
 GRAVITY = 9.81
-GEAR = [7.0, 7.0, 7.0]
+GEAR = [7.0, 7.0, 7.0]  # no rotor inertia or damping (FORMULATION §1.1: zero unless the file sets them)
 N = 3
 
 
