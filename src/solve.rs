@@ -86,6 +86,11 @@ pub struct SolveReport {
     /// solve` it is the solve's peak.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub peak_memory_mib: Option<f64>,
+    /// The `--set KEY=VALUE` that `trajbench solve` read the problem file
+    /// with (absent when none; a bench folder's problem copies have them
+    /// written in instead).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub overrides: Vec<String>,
 }
 
 /// Why a solve could not run at all.
@@ -203,5 +208,6 @@ pub fn report(
         w: result.w,
         multipliers: result.multipliers,
         peak_memory_mib: crate::memory::peak_resident_mib(),
+        overrides: Vec::new(),
     })
 }

@@ -50,6 +50,10 @@ pub struct BenchArgs {
     /// Print a JSON summary of every problem × backend on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Applied to every problem file; the copies the bench folder keeps
+    /// have them written in.
+    #[command(flatten)]
+    pub set: super::Sets,
 }
 
 #[derive(Debug, Args)]
@@ -102,6 +106,7 @@ pub(super) fn run_bench_cmd(args: &BenchArgs) -> ExitCode {
         args.repeat,
         args.instances,
         max_time,
+        &args.set.overrides,
     ) {
         Ok(p) => p,
         Err(BenchError::Invalid(errors)) => {

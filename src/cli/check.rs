@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use serde::Serialize;
 use trajbench::metrics::{summarize, PointSummary};
 use trajbench::ocp::{Problem, TimeGrid};
-use trajbench::problem::{self, ProblemError};
+use trajbench::problem::{self, Override, ProblemError};
 use trajbench::robot::Robot;
 use trajbench::transcription::transcribe;
 
@@ -47,9 +47,14 @@ pub(super) fn report_problem_error(e: &ProblemError, json: bool) -> ExitCode {
     ExitCode::from(EXIT_INVALID_PROBLEM)
 }
 
-/// Loads a problem file, or reports why it cannot be used.
-pub(super) fn load(path: &Path, json: bool) -> Result<Problem, ExitCode> {
-    problem::load(path).map_err(|e| report_problem_error(&e, json))
+/// Loads a problem file with its `--set` overrides, or reports why it
+/// cannot be used; also returns the text read, the overrides written in.
+pub(super) fn load(
+    path: &Path,
+    overrides: &[Override],
+    json: bool,
+) -> Result<(Problem, String), ExitCode> {
+    problem::load_with(path, overrides).map_err(|e| report_problem_error(&e, json))
 }
 
 fn failure(msg: String, json: bool) -> ExitCode {
@@ -61,9 +66,9 @@ fn failure(msg: String, json: bool) -> ExitCode {
     ExitCode::from(EXIT_FAILURE)
 }
 
-pub(super) fn run(path: &Path, json: bool) -> ExitCode {
-    let problem = match load(path, json) {
-        Ok(p) => p,
+pub(super) fn run(path: &Path, overrides: &[Override], json: bool) -> ExitCode {
+    let problem = match load(path, overrides, json) {
+        Ok((p, _)) => p,
         Err(code) => return code,
     };
     let nlp = match transcribe(&problem) {

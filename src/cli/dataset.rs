@@ -58,6 +58,8 @@ pub struct GenerateArgs {
     /// Wall-time limit per task, in seconds.
     #[arg(long)]
     pub max_time: Option<f64>,
+    #[command(flatten)]
+    pub set: super::Sets,
     /// The dataset (CSV); failed tasks go to `<stem>.failures.csv` beside it.
     #[arg(long, default_value = "data.csv")]
     pub out: PathBuf,
@@ -84,8 +86,8 @@ pub(super) fn run(args: &DatasetArgs) -> ExitCode {
 
 fn generate(args: &GenerateArgs) -> ExitCode {
     let path = args.problem.as_ref().expect("clap requires it");
-    let base = match load(path, false) {
-        Ok(p) => p,
+    let (base, text) = match load(path, &args.set.overrides, false) {
+        Ok(loaded) => loaded,
         Err(code) => return code,
     };
     let max_time = match super::max_time(args.max_time) {
@@ -96,13 +98,6 @@ fn generate(args: &GenerateArgs) -> ExitCode {
         eprintln!("error: --tasks must be at least 1");
         return ExitCode::from(2);
     }
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) => {
-            eprintln!("error: {}: {e}", path.display());
-            return ExitCode::from(EXIT_FAILURE);
-        }
-    };
     let all = match sample(
         &text,
         &path.display().to_string(),

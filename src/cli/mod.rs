@@ -12,7 +12,8 @@ mod solve;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
+use trajbench::problem::Override;
 
 /// Exit code of a problem file that cannot be used.
 pub const EXIT_INVALID_PROBLEM: u8 = 3;
@@ -46,6 +47,8 @@ pub enum Command {
         /// too are then a JSON object, on stderr).
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        set: Sets,
     },
     /// Solve a problem file with one backend and print a summary: status,
     /// objective, total time, energy, the KKT block of the common
@@ -87,6 +90,23 @@ pub enum Command {
     Scale(scale::ScaleArgs),
 }
 
+/// `--set KEY=VALUE`, repeatable: fields of the problem file given on the
+/// command line.
+#[derive(Debug, Clone, Default, Args)]
+pub struct Sets {
+    /// Set a field of the problem file, as if the file said `KEY = VALUE`
+    /// (repeatable; a later one wins): `KEY` a dotted path
+    /// (`solver.ald.schedule.initial_penalty`, `grid.steps`,
+    /// `limits.effort_max`), `VALUE` a TOML value (`300`, `true`,
+    /// `[550, 700]`) or else a string (`projected`). Missing tables are
+    /// made; an array is set whole. The result is validated as a file is,
+    /// and a mistake in a field set here names its `--set`. `solve`'s
+    /// `--variant`, `--preset`, `--inner` and `--transcription` apply after
+    /// it, and win.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<Override>,
+}
+
 /// Reads `--max-time`: `None`, or a positive finite number of seconds;
 /// anything else is a usage error (exit 2) said on stderr.
 pub(crate) fn max_time(seconds: Option<f64>) -> Result<Option<std::time::Duration>, ExitCode> {
@@ -103,7 +123,7 @@ pub(crate) fn max_time(seconds: Option<f64>) -> Result<Option<std::time::Duratio
 /// Runs the CLI and maps the outcome to an exit code.
 pub fn run(cli: Cli) -> ExitCode {
     match cli.command {
-        Command::Check { problem, json } => check::run(&problem, json),
+        Command::Check { problem, json, set } => check::run(&problem, &set.overrides, json),
         Command::Solve(args) => solve::run(&args),
         Command::Bench(args) => bench::run_bench_cmd(&args),
         Command::Report(args) => bench::run_report_cmd(&args),

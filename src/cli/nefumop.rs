@@ -202,13 +202,9 @@ fn evaluate_cmd(
         Ok(d) => d,
         Err(e) => return fail(e),
     };
-    let base = match load(problem, false) {
-        Ok(p) => p,
+    let (base, text) = match load(problem, &[], false) {
+        Ok(loaded) => loaded,
         Err(code) => return code,
-    };
-    let text = match std::fs::read_to_string(problem) {
-        Ok(t) => t,
-        Err(e) => return fail(format!("{}: {e}", problem.display())),
     };
     let all = match trajbench::online::tasks::sample(
         &text,
@@ -284,8 +280,8 @@ fn plan_cmd(
         Ok(m) => m,
         Err(e) => return fail(e),
     };
-    let base = match load(problem, false) {
-        Ok(p) => p,
+    let (base, text) = match load(problem, &[], false) {
+        Ok(loaded) => loaded,
         Err(code) => return code,
     };
     let start = match &base.robot {
@@ -305,10 +301,6 @@ fn plan_cmd(
             "--from ({}, {}) m is out of the arm's reach",
             from[0], from[1]
         ));
-    };
-    let text = match std::fs::read_to_string(problem) {
-        Ok(t) => t,
-        Err(e) => return fail(format!("{}: {e}", problem.display())),
     };
     let doc = match document(&text) {
         Ok(d) => d,

@@ -64,6 +64,8 @@ pub struct SolveArgs {
     /// or the states too with the rollout as defect constraints.
     #[arg(long, value_enum)]
     pub transcription: Option<TranscriptionKind>,
+    #[command(flatten)]
+    pub set: super::Sets,
     /// Wall-time limit in seconds. The solve ends with status `max_time`
     /// and its best point. Work that cannot be interrupted (a Hessian
     /// assembly, a factorization, a polish step) is not started if, judged
@@ -135,8 +137,8 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
         );
         return ExitCode::from(2);
     }
-    let mut problem = match load(&args.problem, args.json) {
-        Ok(p) => p,
+    let mut problem = match load(&args.problem, &args.set.overrides, args.json) {
+        Ok((p, _)) => p,
         Err(code) => return code,
     };
     if let Some(t) = args.transcription {
@@ -183,7 +185,7 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
             }
         },
     };
-    let report = match solve_from(
+    let mut report = match solve_from(
         nlp.as_ref(),
         &w0,
         warm.as_ref(),
@@ -197,6 +199,7 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
             return ExitCode::from(EXIT_FAILURE);
         }
     };
+    report.overrides = args.set.overrides.iter().map(|o| o.to_string()).collect();
     let json = serde_json::to_string_pretty(&report).expect("serializable");
     if let Some(out) = &args.out {
         if let Err(e) = std::fs::write(out, &json) {
@@ -228,6 +231,9 @@ fn print_summary(r: &SolveReport, backend: &Backend) {
         r.solver,
         r.transcription.label()
     );
+    if !r.overrides.is_empty() {
+        println!("set          {}", r.overrides.join(", "));
+    }
     println!("status       {}: {}", r.status, r.message);
     println!("objective    {:.10e}", r.objective);
     println!("total time   {:.6} s", r.total_time);

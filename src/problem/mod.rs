@@ -5,9 +5,11 @@ mod checker;
 mod error;
 pub mod file;
 mod locate;
+mod overrides;
 mod validate;
 
 pub use error::{Issue, IssueKind, ProblemError};
+pub use overrides::{Override, OverrideSyntax};
 pub use validate::{default_via_indices, MAX_STEPS};
 
 use std::path::Path;
@@ -16,6 +18,12 @@ use crate::ocp::Problem;
 
 /// Reads and validates the problem file at `path`.
 pub fn load(path: &Path) -> Result<Problem, ProblemError> {
+    load_with(path, &[]).map(|(p, _)| p)
+}
+
+/// Reads the problem file at `path` with `overrides` applied (`--set`), and
+/// validates it; also returns the text read, the overrides written into it.
+pub fn load_with(path: &Path, overrides: &[Override]) -> Result<(Problem, String), ProblemError> {
     let display = path.display().to_string();
     let src = std::fs::read_to_string(path).map_err(|e| ProblemError {
         file: display.clone(),
@@ -30,12 +38,25 @@ pub fn load(path: &Path) -> Result<Problem, ProblemError> {
     let stem = path
         .file_stem()
         .map_or("problem".into(), |s| s.to_string_lossy().into_owned());
-    parse(&src, &display, &stem)
+    parse_with(&src, &display, &stem, overrides)
 }
 
 /// Parses and validates problem-file text; `file` names it in errors and
 /// `default_name` names the problem if the file does not.
 pub fn parse(src: &str, file: &str, default_name: &str) -> Result<Problem, ProblemError> {
+    parse_with(src, file, default_name, &[]).map(|(p, _)| p)
+}
+
+/// [`parse`] with `overrides` written into the text first. A mistake in a
+/// field that an override set names the `--set` instead of a line; any
+/// other keeps its line and column in `src`. Returns the problem and the
+/// text it was read from (`src` itself without overrides).
+pub fn parse_with(
+    src: &str,
+    file: &str,
+    default_name: &str,
+    overrides: &[Override],
+) -> Result<(Problem, String), ProblemError> {
     let err = |issues| ProblemError {
         file: file.to_string(),
         issues,
@@ -53,28 +74,68 @@ pub fn parse(src: &str, file: &str, default_name: &str) -> Result<Problem, Probl
             }]));
         }
     };
-    let raw: file::ProblemFile = match toml::from_str(src) {
+    let text = if overrides.is_empty() {
+        src.to_string()
+    } else {
+        let mut edited: toml_edit::DocumentMut = doc.clone().into_mut();
+        for o in overrides {
+            o.apply(&mut edited).map_err(|reason| {
+                err(vec![Issue {
+                    kind: IssueKind::Schema,
+                    line: None,
+                    column: None,
+                    field: Some(o.key()),
+                    reason,
+                }])
+            })?;
+        }
+        edited.to_string()
+    };
+    // Where an issue at `field` (or, lacking one, at byte `offset` of
+    // `text`) is: the override that set the field, or the file's line.
+    let place = |field: Option<&str>, offset: Option<usize>, reason: String| {
+        if let Some(o) = field.and_then(|f| overrides.iter().find(|o| o.covers(f))) {
+            return (None, format!("{reason} (given by --set {o})"));
+        }
+        // `offset` is in `text`, which is `src` unless overridden.
+        let at = match (offset, field) {
+            (Some(o), _) if overrides.is_empty() => Some(o),
+            (_, Some(f)) => locate::span_of(&doc, f).map(|s| s.start),
+            _ => None,
+        };
+        (at.map(|o| locate::line_col(src, o)), reason)
+    };
+    let raw: file::ProblemFile = match toml::from_str(&text) {
         Ok(raw) => raw,
         Err(e) => {
             let span = e.span();
-            let (line, column) = span.clone().map(|s| locate::line_col(src, s.start)).unzip();
-            let field = span.and_then(|s| locate::field_at(&doc, s.start));
+            let field =
+                span.clone()
+                    .and_then(|s| match toml_edit::Document::parse(text.as_str()) {
+                        Ok(d) => locate::field_at(&d, s.start),
+                        Err(_) => None,
+                    });
+            let (at, reason) = place(
+                field.as_deref(),
+                span.map(|s| s.start),
+                e.message().trim().to_string(),
+            );
+            let (line, column) = at.unzip();
             return Err(err(vec![Issue {
                 kind: IssueKind::Schema,
                 line,
                 column,
                 field,
-                reason: e.message().trim().to_string(),
+                reason,
             }]));
         }
     };
-    validate::validate(raw, default_name).map_err(|issues| {
+    let problem = validate::validate(raw, default_name).map_err(|issues| {
         err(issues
             .into_iter()
             .map(|(field, reason)| {
-                let (line, column) = locate::span_of(&doc, &field)
-                    .map(|s| locate::line_col(src, s.start))
-                    .unzip();
+                let (at, reason) = place(Some(&field), None, reason);
+                let (line, column) = at.unzip();
                 Issue {
                     kind: IssueKind::Invalid,
                     line,
@@ -84,5 +145,6 @@ pub fn parse(src: &str, file: &str, default_name: &str) -> Result<Problem, Probl
                 }
             })
             .collect())
-    })
+    })?;
+    Ok((problem, text))
 }

@@ -112,6 +112,7 @@ impl BenchPlan {
         repeat: usize,
         instances: usize,
         max_time: Option<Duration>,
+        overrides: &[crate::problem::Override],
     ) -> Result<Self, BenchError> {
         if repeat == 0 {
             return Err(BenchError::NoRepeat);
@@ -154,8 +155,8 @@ impl BenchPlan {
                 });
             }
             let text = std::fs::read_to_string(&f).map_err(io(&f))?;
-            match crate::problem::parse(&text, &f.display().to_string(), &key) {
-                Ok(problem) => problems.push(PlannedProblem {
+            match crate::problem::parse_with(&text, &f.display().to_string(), &key, overrides) {
+                Ok((problem, text)) => problems.push(PlannedProblem {
                     key,
                     source: f,
                     text,
