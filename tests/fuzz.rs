@@ -227,6 +227,92 @@ fn fuzz_problem_files() {
     );
 }
 
+/// Arbitrary `--set KEY=VALUE` arguments on the bundled files: each is
+/// refused as an argument, or the file answers with a problem or errors
+/// whose every issue in a set field names its `--set` and has no line.
+#[test]
+fn fuzz_set_overrides() {
+    let files = bundled();
+    let keys = prop_oneof![
+        3 => prop::sample::select(vec![
+            "name",
+            "grid.steps",
+            "grid.time_grid",
+            "grid.transcription",
+            "task.start",
+            "task.target_position",
+            "robot.masses",
+            "robot.kind",
+            "limits.effort_max",
+            "limits.step_min",
+            "tolerances.primal",
+            "solver.ald.schedule.initial_penalty",
+            "solver.ald.variant",
+            "solver.sqp.hessian",
+            "solver",
+        ])
+        .prop_map(String::from),
+        1 => "[a-z_]{1,8}(\\.[a-z_]{1,8}){0,2}",
+        1 => "[a-z_.\\[\\] ]{0,24}",
+    ];
+    let values = prop_oneof![
+        2 => prop::sample::select(vec![
+            "0", "-1", "40", "1e-3", "1e400", "nan", "inf", "true", "uniform", "\"\"",
+            "[]", "[1.0]", "[1.0, 2.0]", "[0.0, 0.5, 0.5]", "{}", "{ a = 1 }",
+        ])
+        .prop_map(String::from),
+        1 => "[-0-9a-z.,\\[\\]\\{\\} \"=+]{0,14}",
+    ];
+    let arg = (keys, values).prop_map(|(k, v)| format!("{k}={v}"));
+    let strategy = (0..files.len(), proptest::collection::vec(arg, 1..4));
+    let (valid, invalid, refused) = (
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+    );
+    fuzz("--set", strategy, 256, |(file, args)| {
+        let (name, text) = &files[file];
+        let Ok(sets) = args
+            .iter()
+            .map(|a| a.parse::<trajbench::problem::Override>())
+            .collect::<Result<Vec<_>, _>>()
+        else {
+            refused.fetch_add(1, Ordering::Relaxed);
+            return Ok(());
+        };
+        match trajbench::problem::parse_with(text, "fuzz.toml", name, &sets) {
+            Ok(_) => {
+                valid.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(e) => {
+                invalid.fetch_add(1, Ordering::Relaxed);
+                prop_assert!(!e.issues.is_empty());
+                for issue in &e.issues {
+                    let set = issue
+                        .field
+                        .as_deref()
+                        .is_some_and(|f| sets.iter().any(|s| s.covers(f)));
+                    if set {
+                        prop_assert!(issue.line.is_none(), "{issue:?}");
+                        prop_assert!(issue.reason.contains("--set"), "{issue:?}");
+                    }
+                }
+            }
+        }
+        Ok(())
+    });
+    let (valid, invalid, refused) = (
+        valid.into_inner(),
+        invalid.into_inner(),
+        refused.into_inner(),
+    );
+    eprintln!("--set: {valid} valid, {invalid} rejected files, {refused} refused arguments");
+    assert!(
+        valid > 0 && invalid > 0 && refused > 0,
+        "the arguments must reach all three answers"
+    );
+}
+
 /// Arbitrary finite points of every bundled problem: every evaluation
 /// returns finite values or a typed error.
 #[test]
