@@ -76,20 +76,37 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
             && (start[1].as_f64().unwrap() + 1.0).abs() < 1e-12
     );
     assert!(r["final_position_error"].as_f64().unwrap().is_finite());
+    // The base problem takes `--set`s, as everywhere.
+    let plan = trajbench_ok(&[
+        "nefumop",
+        "plan",
+        model.to_str().unwrap(),
+        "--problem",
+        p,
+        "--from",
+        "-0.6,-1.0",
+        "--to",
+        "0.5,-1.5",
+        "--set",
+        "grid.steps=12",
+    ]);
+    let r: serde_json::Value = serde_json::from_slice(&plan.stdout).unwrap();
+    assert_eq!(r["trajectory"]["h"].as_array().unwrap().len(), 12);
 
     let report = dir.path().join("report");
     let wrong = dir.path().join("wrong");
     // `nefumop evaluate` of this model and dataset with `seed` into `out`.
-    let evaluate = |seed: &str, out: &Path| {
+    let evaluate = |seed: &str, out: &Path, extra: &[&str]| {
         Command::new(env!("CARGO_BIN_EXE_trajbench"))
             .args(["nefumop", "evaluate", model.to_str().unwrap(), "--data"])
             .arg(&data)
             .args(["--problem", p, "--tasks", "20", "--seed", seed, "--out"])
             .arg(out)
+            .args(extra)
             .output()
             .unwrap()
     };
-    let o = evaluate("3", &report);
+    let o = evaluate("3", &report, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
     assert!(md.contains("Tables 5.3/5.4"), "{md}");
@@ -100,7 +117,16 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     assert!(report.join("rms.svg").is_file());
 
     // A wrong seed is caught: its held-out targets differ from the data's.
-    let o = evaluate("4", &wrong);
+    let o = evaluate("4", &wrong, &[]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("give the dataset's own settings"));
+    // So is a `--set` the dataset was not made with, when it moves the box
+    // the tasks are drawn in.
+    let o = evaluate(
+        "3",
+        &wrong,
+        &["--set", "limits.workspace_min=[-0.7, -1.65]"],
+    );
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("give the dataset's own settings"));
 }

@@ -9,6 +9,7 @@ use trajbench::online::clustering::ClusteringSettings;
 use trajbench::online::plan::plan;
 use trajbench::online::tasks::{document, with_task};
 use trajbench::online::train::{train, Dataset, Model, TrainSettings};
+use trajbench::problem::Override;
 use trajbench::robot::Robot;
 
 use super::check::{load, report_problem_error};
@@ -63,34 +64,44 @@ pub enum NefumopCommand {
         /// Also write the JSON to this file.
         #[arg(long)]
         out: Option<PathBuf>,
+        #[command(flatten)]
+        set: super::Sets,
     },
     /// Write the evaluation report: RMS errors on the training, test and
     /// 5 %-perturbed test rows beside the thesis's tables, training and
     /// query times, and every held-out task (every tenth) planned online
-    /// and solved offline. Give the same base, `--tasks` and `--seed` as
-    /// the `dataset` run.
-    Evaluate {
-        /// The model (JSON).
-        model: PathBuf,
-        /// The dataset it was trained on.
-        #[arg(long)]
-        data: PathBuf,
-        /// The dataset's base problem file.
-        #[arg(long)]
-        problem: PathBuf,
-        /// The dataset's `--tasks`.
-        #[arg(long, default_value_t = 100)]
-        tasks: usize,
-        /// The dataset's `--seed`.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// The backend that solves the held-out tasks offline.
-        #[arg(long, value_enum, default_value = "ald")]
-        solver: trajbench::suite::SolverName,
-        /// The report's folder (`report.md`, `rms.svg`, `evaluation.json`).
-        #[arg(long, default_value = "reports/online")]
-        out: PathBuf,
-    },
+    /// and solved offline. Give the same base, `--tasks`, `--seed` and
+    /// `--set`s as the `dataset` run.
+    Evaluate(EvaluateArgs),
+}
+
+/// `nefumop evaluate`.
+#[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    /// The model (JSON).
+    pub model: PathBuf,
+    /// The dataset it was trained on.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The dataset's base problem file.
+    #[arg(long)]
+    pub problem: PathBuf,
+    /// The dataset's `--tasks`.
+    #[arg(long, default_value_t = 100)]
+    pub tasks: usize,
+    /// The dataset's `--seed`.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    // The dataset's `--set`s, if any: the same tasks are drawn only from
+    // the same base.
+    #[command(flatten)]
+    pub set: super::Sets,
+    /// The backend that solves the held-out tasks offline.
+    #[arg(long, value_enum, default_value = "ald")]
+    pub solver: trajbench::suite::SolverName,
+    /// The report's folder (`report.md`, `rms.svg`, `evaluation.json`).
+    #[arg(long, default_value = "reports/online")]
+    pub out: PathBuf,
 }
 
 fn parse_point(s: &str) -> Result<[f64; 2], String> {
@@ -159,16 +170,9 @@ pub(super) fn run(args: &NefumopArgs) -> ExitCode {
             from,
             to,
             out,
-        } => plan_cmd(model, problem, *from, *to, out.as_ref()),
-        NefumopCommand::Evaluate {
-            model,
-            data,
-            problem,
-            tasks,
-            seed,
-            solver,
-            out,
-        } => evaluate_cmd(model, data, problem, *tasks, *seed, *solver, out),
+            set,
+        } => plan_cmd(model, problem, &set.overrides, *from, *to, out.as_ref()),
+        NefumopCommand::Evaluate(args) => evaluate_cmd(args),
     }
 }
 
@@ -185,15 +189,18 @@ fn read_model(path: &Path) -> Result<Model, String> {
         .map_err(|e| format!("{}: not a model: {e}", path.display()))
 }
 
-fn evaluate_cmd(
-    model: &Path,
-    data: &Path,
-    problem: &Path,
-    tasks: usize,
-    seed: u64,
-    solver: trajbench::suite::SolverName,
-    out: &Path,
-) -> ExitCode {
+fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
+    let EvaluateArgs {
+        model,
+        data,
+        problem,
+        tasks,
+        seed,
+        solver,
+        out,
+        set,
+    } = args;
+    let (tasks, seed) = (*tasks, *seed);
     let model = match read_model(model) {
         Ok(m) => m,
         Err(e) => return fail(e),
@@ -202,7 +209,7 @@ fn evaluate_cmd(
         Ok(d) => d,
         Err(e) => return fail(e),
     };
-    let (base, text) = match load(problem, &[], false) {
+    let (base, text) = match load(problem, &set.overrides, false) {
         Ok(loaded) => loaded,
         Err(code) => return code,
     };
@@ -235,12 +242,17 @@ fn evaluate_cmd(
         }
         held.push(t);
     }
-    let eval = match trajbench::online::evaluate::evaluate(&model, &data_set, &held, solver) {
+    let eval = match trajbench::online::evaluate::evaluate(&model, &data_set, &held, *solver) {
         Ok(e) => e,
         Err(e) => return fail(e),
     };
+    let sets: String = set
+        .overrides
+        .iter()
+        .map(|o| format!(" --set {o}"))
+        .collect();
     let command = format!(
-        "trajbench nefumop evaluate <model> --data <data> --problem {} --tasks {tasks} --seed {seed}",
+        "trajbench nefumop evaluate <model> --data <data> --problem {} --tasks {tasks} --seed {seed}{sets}",
         problem.display()
     );
     let md = trajbench::online::evaluate::markdown(&eval, &model, &command);
@@ -272,6 +284,7 @@ fn evaluate_cmd(
 fn plan_cmd(
     model: &Path,
     problem: &Path,
+    overrides: &[Override],
     from: [f64; 2],
     to: [f64; 2],
     out: Option<&PathBuf>,
@@ -280,7 +293,7 @@ fn plan_cmd(
         Ok(m) => m,
         Err(e) => return fail(e),
     };
-    let (base, text) = match load(problem, &[], false) {
+    let (base, text) = match load(problem, overrides, false) {
         Ok(loaded) => loaded,
         Err(code) => return code,
     };
