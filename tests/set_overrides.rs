@@ -24,6 +24,7 @@ fn a_set_field_reaches_check_and_solve() {
     .unwrap();
     // Two accelerations per step; a uniform grid has one step length.
     assert_eq!(check["steps"], 40);
+    assert_eq!(check["overrides"], serde_json::json!(["grid.steps=40"]));
     assert_eq!(check["n_variables"], 81);
 
     let solve = |extra: &[&str]| -> Value {

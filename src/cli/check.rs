@@ -16,6 +16,9 @@ use super::{EXIT_FAILURE, EXIT_INVALID_PROBLEM};
 struct CheckReport<'a> {
     problem: &'a str,
     file: String,
+    /// The `--set KEY=VALUE` the file was read with (absent when none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    overrides: Vec<String>,
     robot: &'static str,
     dof: usize,
     steps: usize,
@@ -93,6 +96,7 @@ pub(super) fn run(path: &Path, overrides: &[Override], json: bool) -> ExitCode {
     let report = CheckReport {
         problem: &problem.name,
         file: path.display().to_string(),
+        overrides: overrides.iter().map(|o| o.to_string()).collect(),
         robot: match problem.robot {
             Robot::Serial(_) => "serial",
             Robot::Parallel(_) => "parallel",
@@ -127,6 +131,9 @@ fn print_table(r: &CheckReport<'_>) {
     let g = &r.initial_guess;
     let s = &g.summary;
     println!("problem     {} ({})", r.problem, r.file);
+    if !r.overrides.is_empty() {
+        println!("set         {}", r.overrides.join(", "));
+    }
     println!(
         "robot       {}, n = {}; N = {} steps, {} grid, {} quadrature",
         r.robot,
