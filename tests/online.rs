@@ -53,18 +53,14 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     );
     assert!(last < 0.2, "the network fits the data: RMS {last}");
 
-    let plan = trajbench_ok(&[
-        "nefumop",
-        "plan",
-        model.to_str().unwrap(),
-        "--problem",
-        p,
-        "--from",
-        "-0.6,-1.0",
-        "--to",
-        "0.5,-1.5",
-    ]);
-    let r: serde_json::Value = serde_json::from_slice(&plan.stdout).unwrap();
+    // `nefumop plan` of this model from (−0.6, −1.0) to (0.5, −1.5) m.
+    let plan = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["nefumop", "plan", model.to_str().unwrap(), "--problem", p];
+        args.extend_from_slice(&["--from", "-0.6,-1.0", "--to", "0.5,-1.5"]);
+        args.extend_from_slice(extra);
+        serde_json::from_slice(&trajbench_ok(&args).stdout).unwrap()
+    };
+    let r = plan(&[]);
     let t = &r["trajectory"];
     for key in ["t", "q", "qd", "v", "tau", "tau_end", "h", "ee"] {
         assert!(t[key].is_array(), "trajectory field {key}");
@@ -77,20 +73,7 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     );
     assert!(r["final_position_error"].as_f64().unwrap().is_finite());
     // The base problem takes `--set`s, as everywhere.
-    let plan = trajbench_ok(&[
-        "nefumop",
-        "plan",
-        model.to_str().unwrap(),
-        "--problem",
-        p,
-        "--from",
-        "-0.6,-1.0",
-        "--to",
-        "0.5,-1.5",
-        "--set",
-        "grid.steps=12",
-    ]);
-    let r: serde_json::Value = serde_json::from_slice(&plan.stdout).unwrap();
+    let r = plan(&["--set", "grid.steps=12"]);
     assert_eq!(r["trajectory"]["h"].as_array().unwrap().len(), 12);
 
     let report = dir.path().join("report");
