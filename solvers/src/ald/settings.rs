@@ -164,7 +164,15 @@ impl Schedule {
     ///   subproblems badly from the start. 30 was chosen by a sweep over
     ///   10, 30, 100, 300 on the bundled problems (with the Jacobi-scaled
     ///   L-BFGS inner solve, the default then), the only value of the four
-    ///   with which all of them converge.
+    ///   with which all of them converge. Swept again with the Hessian
+    ///   preconditioner (2026-12-24, `bench problems/ --instances 3
+    ///   --set solver.ald.schedule.initial_penalty=…`, one run of each of
+    ///   the 36 starts): all converge at 10, 30, 100, 300 and 1000, in
+    ///   19 041, 15 247, 15 579, 23 442 and 32 867 inner iterations (the
+    ///   twelve problems' medians summed); 30 stays. The penalty factor
+    ///   gave 15 173, 15 247 and 15 783 at 5, 10 and 20 (fewer on some
+    ///   problems, more on others: serial3r-via 3 362, 3 713, 4 172,
+    ///   serial3r-heavy 3 966, 3 171, 2 996); 10 stays.
     pub fn robust() -> Self {
         Self {
             initial_penalty: 30.0,
