@@ -74,6 +74,17 @@ fn a_mistake_in_a_set_field_names_the_set_and_exits_3() {
             "grid.steps.max",
             "`grid.steps` is a value in the file, not a table",
         ),
+        // A misspelt table, which the `--set` made.
+        (
+            "solver.aldd.polish=false",
+            "solver.aldd",
+            "unknown field `aldd`",
+        ),
+        (
+            "solvers.ald.polish=false",
+            "solvers.ald",
+            "unknown field `solvers`",
+        ),
     ] {
         let out = trajbench(&["check", &p, "--set", set]);
         assert_eq!(out.status.code(), Some(3), "{set}");

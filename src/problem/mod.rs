@@ -74,12 +74,15 @@ pub fn parse_with(
             }]));
         }
     };
+    // What each override wrote ([`Override::apply`]'s root), for the
+    // issues it answers for.
+    let mut roots = Vec::with_capacity(overrides.len());
     let text = if overrides.is_empty() {
         src.to_string()
     } else {
         let mut edited: toml_edit::DocumentMut = doc.clone().into_mut();
         for o in overrides {
-            o.apply(&mut edited).map_err(|reason| {
+            let root = o.apply(&mut edited).map_err(|reason| {
                 err(vec![Issue {
                     kind: IssueKind::Schema,
                     line: None,
@@ -88,13 +91,20 @@ pub fn parse_with(
                     reason,
                 }])
             })?;
+            roots.push((root, o));
         }
         edited.to_string()
     };
     // Where an issue at `field` (or, lacking one, at byte `offset` of
     // `text`) is: the override that set the field, or the file's line.
     let place = |field: Option<&str>, offset: Option<usize>, reason: String| {
-        if let Some(o) = field.and_then(|f| overrides.iter().find(|o| o.covers(f))) {
+        let set = field.and_then(|f| {
+            roots
+                .iter()
+                .rev()
+                .find(|(root, _)| overrides::under(f, root))
+        });
+        if let Some((_, o)) = set {
             return (None, format!("{reason} (given by --set {o})"));
         }
         // `offset` is in `text`, which is `src` unless overridden.

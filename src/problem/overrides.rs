@@ -80,33 +80,43 @@ impl Override {
     /// Whether a problem-file mistake at `field` (a dotted path, perhaps
     /// with indices: `limits.effort_max[1]`) is in what this override set.
     pub fn covers(&self, field: &str) -> bool {
-        let key = self.key();
-        field == key
-            || field
-                .strip_prefix(key.as_str())
-                .is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
+        under(field, &self.key())
     }
 
-    /// Writes the field into `doc`. Fails, naming the key, where a part of
-    /// the path is a value rather than a table.
-    pub fn apply(&self, doc: &mut DocumentMut) -> Result<(), String> {
-        set(doc.as_table_mut(), &self.path, &self.value, 0).map_err(|depth| {
+    /// Writes the field into `doc` and returns the root of what it wrote:
+    /// the first table on its path that the file lacked and it made, else
+    /// the field itself (a mistake under the root is this override's: a
+    /// misspelt table, say). Fails, naming the key, where a part of the path
+    /// is a value rather than a table.
+    pub fn apply(&self, doc: &mut DocumentMut) -> Result<String, String> {
+        let mut made = None;
+        set(doc.as_table_mut(), &self.path, &self.value, 0, &mut made).map_err(|depth| {
             format!(
                 "`{}` is a value in the file, not a table (given by --set {})",
                 self.path[..=depth].join("."),
                 self.given
             )
-        })
+        })?;
+        Ok(self.path[..=made.unwrap_or(self.path.len() - 1)].join("."))
     }
+}
+
+/// Whether `field` is `root` or lies below it.
+pub fn under(field: &str, root: &str) -> bool {
+    field
+        .strip_prefix(root)
+        .is_some_and(|rest| rest.is_empty() || rest.starts_with('.') || rest.starts_with('['))
 }
 
 /// Sets `path[depth..]` below `table` to `value`; on failure, the depth of
 /// the part that is not a table.
+/// `made` gets the depth of the first table it makes.
 fn set(
     table: &mut dyn TableLike,
     path: &[String],
     value: &Value,
     depth: usize,
+    made: &mut Option<usize>,
 ) -> Result<(), usize> {
     let key = &path[depth];
     if depth + 1 == path.len() {
@@ -114,12 +124,13 @@ fn set(
         return Ok(());
     }
     if table.get(key).is_none() {
+        made.get_or_insert(depth);
         let mut t = Table::new();
         t.set_implicit(true);
         table.insert(key, Item::Table(t));
     }
     match table.get_mut(key).and_then(Item::as_table_like_mut) {
-        Some(t) => set(t, path, value, depth + 1),
+        Some(t) => set(t, path, value, depth + 1, made),
         None => Err(depth),
     }
 }
@@ -134,6 +145,23 @@ mod tests {
             s.parse::<Override>().unwrap().apply(&mut doc)?;
         }
         Ok(doc.to_string())
+    }
+
+    #[test]
+    fn the_root_is_the_first_table_made_or_else_the_field() {
+        let root = |set: &str| {
+            let mut doc: DocumentMut = "[grid]\nsteps = 3\n[solver.ald]\npolish = true\n"
+                .parse()
+                .unwrap();
+            set.parse::<Override>().unwrap().apply(&mut doc).unwrap()
+        };
+        assert_eq!(root("grid.steps=4"), "grid.steps");
+        assert_eq!(
+            root("solver.ald.schedule.initial_penalty=3"),
+            "solver.ald.schedule"
+        );
+        assert_eq!(root("solvers.ald.polish=false"), "solvers");
+        assert_eq!(root("limits.step_min=0.1"), "limits");
     }
 
     #[test]
