@@ -44,6 +44,22 @@ fn a_set_field_reaches_check_and_solve() {
         serde_json::json!(["solver.ald.schedule.initial_penalty=300"])
     );
     assert!(default.get("overrides").is_none());
+    // A schedule field replaces the preset's, the others stay the preset's:
+    // the thesis's penalty factor of 100 from a penalty of 3.
+    let thesis = solve(&[
+        "--preset",
+        "thesis",
+        "--set",
+        "solver.ald.schedule.initial_penalty=3",
+    ]);
+    let penalties: Vec<f64> = thesis["history"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| h["penalty"].as_f64().unwrap())
+        .collect();
+    assert_eq!(penalties[0], 3.0);
+    assert_eq!(penalties[1], 300.0, "{penalties:?}");
     // A later `--set` of the same field wins.
     let twice = solve(&[
         "--set",

@@ -26,7 +26,7 @@ mod tangent;
 
 use std::time::Instant;
 
-pub use settings::{AldSettings, InnerDirection, Preset, Schedule, Variant};
+pub use settings::{AldSettings, InnerDirection, Preset, Schedule, ScheduleChanges, Variant};
 
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals};

@@ -219,6 +219,60 @@ impl Schedule {
     }
 }
 
+/// `[solver.ald.schedule]`: values of [`Schedule`]'s fields that replace
+/// the preset's, one by one; a field left out keeps the preset's value
+/// (so `preset = "thesis"` with `initial_penalty = 300` is the thesis's
+/// schedule from a penalty of 300).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScheduleChanges {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_penalty: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub penalty_factor: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub omega_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eta_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alpha_omega: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alpha_eta: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub beta_omega: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub beta_eta: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_omega: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_eta: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_omega: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_eta: Option<f64>,
+}
+
+impl ScheduleChanges {
+    /// `base` with these values in place of its own.
+    pub fn applied_to(&self, base: Schedule) -> Schedule {
+        let or = |v: Option<f64>, b: f64| v.unwrap_or(b);
+        Schedule {
+            initial_penalty: or(self.initial_penalty, base.initial_penalty),
+            penalty_factor: or(self.penalty_factor, base.penalty_factor),
+            omega_s: or(self.omega_s, base.omega_s),
+            eta_s: or(self.eta_s, base.eta_s),
+            alpha_omega: or(self.alpha_omega, base.alpha_omega),
+            alpha_eta: or(self.alpha_eta, base.alpha_eta),
+            beta_omega: or(self.beta_omega, base.beta_omega),
+            beta_eta: or(self.beta_eta, base.beta_eta),
+            initial_omega: self.initial_omega.or(base.initial_omega),
+            initial_eta: self.initial_eta.or(base.initial_eta),
+            final_omega: self.final_omega.or(base.final_omega),
+            final_eta: self.final_eta.or(base.final_eta),
+        }
+    }
+}
+
 /// Settings of the ALD backend.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -226,9 +280,9 @@ pub struct AldSettings {
     pub variant: Variant,
     /// The schedule preset.
     pub preset: Preset,
-    /// A full schedule that replaces the preset's (fields it omits take the
-    /// robust values).
-    pub schedule: Option<Schedule>,
+    /// Values that replace the preset's schedule field by field (a field
+    /// it omits keeps the preset's value).
+    pub schedule: Option<ScheduleChanges>,
     /// The inner solver's direction.
     pub inner: InnerDirection,
     /// L-BFGS memory `m`.
@@ -320,9 +374,11 @@ impl AldSettings {
         }
     }
 
-    /// The schedule in force.
+    /// The schedule in force: the preset's, with the `schedule` table's
+    /// values in place of its own.
     pub fn schedule(&self) -> Schedule {
-        self.schedule.unwrap_or_else(|| Schedule::of(self.preset))
+        let preset = Schedule::of(self.preset);
+        self.schedule.map_or(preset, |c| c.applied_to(preset))
     }
 
     /// Checks every setting; the message names the field.
@@ -412,5 +468,38 @@ mod tests {
         }
         assert!(hessian_is_sparse(31, 31 * 32 / 2));
         assert!(!hessian_is_sparse(32, 32 * 33 / 2));
+    }
+
+    #[test]
+    fn a_schedule_table_changes_the_preset_field_by_field() {
+        let with = |preset, changes: Option<ScheduleChanges>| AldSettings {
+            preset,
+            schedule: changes,
+            ..AldSettings::default()
+        };
+        let thesis = Schedule::thesis();
+        assert_eq!(with(Preset::Thesis, None).schedule(), thesis);
+        let changes = ScheduleChanges {
+            initial_penalty: Some(300.0),
+            final_eta: Some(1e-7),
+            ..ScheduleChanges::default()
+        };
+        let s = with(Preset::Thesis, Some(changes)).schedule();
+        assert_eq!((s.initial_penalty, s.final_eta), (300.0, Some(1e-7)));
+        // Every other field is the thesis's, not the robust default's.
+        let rest = Schedule {
+            initial_penalty: thesis.initial_penalty,
+            final_eta: thesis.final_eta,
+            ..s
+        };
+        assert_eq!(rest, thesis);
+        // With the robust preset the base is the robust schedule.
+        let r = with(Preset::Robust, Some(changes)).schedule();
+        let rest = Schedule {
+            initial_penalty: 30.0,
+            final_eta: None,
+            ..r
+        };
+        assert_eq!(rest, Schedule::robust());
     }
 }
