@@ -281,8 +281,9 @@ pub struct AldSettings {
     /// The schedule preset.
     pub preset: Preset,
     /// Values that replace the preset's schedule field by field (a field
-    /// it omits keeps the preset's value).
-    pub schedule: Option<ScheduleChanges>,
+    /// it omits keeps the preset's value). Boxed: twelve optional values
+    /// that are seldom given.
+    pub schedule: Option<Box<ScheduleChanges>>,
     /// The inner solver's direction.
     pub inner: InnerDirection,
     /// L-BFGS memory `m`.
@@ -378,7 +379,9 @@ impl AldSettings {
     /// values in place of its own.
     pub fn schedule(&self) -> Schedule {
         let preset = Schedule::of(self.preset);
-        self.schedule.map_or(preset, |c| c.applied_to(preset))
+        self.schedule
+            .as_deref()
+            .map_or(preset, |c| c.applied_to(preset))
     }
 
     /// Checks every setting; the message names the field.
@@ -474,7 +477,7 @@ mod tests {
     fn a_schedule_table_changes_the_preset_field_by_field() {
         let with = |preset, changes: Option<ScheduleChanges>| AldSettings {
             preset,
-            schedule: changes,
+            schedule: changes.map(Box::new),
             ..AldSettings::default()
         };
         let thesis = Schedule::thesis();
