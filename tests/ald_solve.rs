@@ -385,12 +385,7 @@ fn sqp_and_ald_agree_on_the_uniform_grid_manipulator() {
 
     // Fast local convergence: from stationarity 1e-3 to 1e-8 in a few
     // iterations (exact Hessian, unmodified near the solution).
-    let stationarity: Vec<f64> = sqp["history"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|h| h["stationarity"].as_f64().unwrap())
-        .collect();
+    let stationarity = common::history(&sqp, "stationarity");
     let from = stationarity.iter().position(|&s| s <= 1e-3).unwrap();
     let to = stationarity.iter().position(|&s| s <= 1e-8).unwrap();
     assert!(to - from <= 3, "{stationarity:?}");

@@ -52,12 +52,7 @@ fn a_set_field_reaches_check_and_solve() {
         "--set",
         "solver.ald.schedule.initial_penalty=3",
     ]);
-    let penalties: Vec<f64> = thesis["history"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|h| h["penalty"].as_f64().unwrap())
-        .collect();
+    let penalties = common::history(&thesis, "penalty");
     assert_eq!(penalties[0], 3.0);
     assert_eq!(penalties[1], 300.0, "{penalties:?}");
     // A later `--set` of the same field wins.

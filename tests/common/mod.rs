@@ -86,6 +86,17 @@ pub fn floats(v: &serde_json::Value) -> Vec<f64> {
         .collect()
 }
 
+/// One figure of every outer iteration of a JSON solve record's history
+/// (`"penalty"`, `"stationarity"`, …).
+pub fn history(record: &serde_json::Value, key: &str) -> Vec<f64> {
+    record["history"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no history: {record}"))
+        .iter()
+        .map(|h| h[key].as_f64().unwrap_or_else(|| panic!("{key} of {h}")))
+        .collect()
+}
+
 /// The solve options of `p`: its own tolerances, no wall-time limit.
 pub fn options(p: &Problem) -> SolveOptions {
     SolveOptions {
