@@ -55,6 +55,21 @@ fn a_set_field_reaches_check_and_solve() {
     let penalties = common::history(&thesis, "penalty");
     assert_eq!(penalties[0], 3.0);
     assert_eq!(penalties[1], 300.0, "{penalties:?}");
+    // The summary says which schedule ran.
+    let summary = trajbench_ok(&[
+        "solve",
+        &p,
+        "--preset",
+        "thesis",
+        "--set",
+        "solver.ald.schedule.initial_penalty=3",
+    ]);
+    let first = String::from_utf8_lossy(&summary.stdout);
+    assert!(
+        first.contains("(plain, thesis schedule with initial_penalty = 3, "),
+        "{first}"
+    );
+    assert!(first.contains("\nset          solver.ald.schedule.initial_penalty=3\n"));
     // A later `--set` of the same field wins.
     let twice = solve(&[
         "--set",

@@ -217,11 +217,30 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
 
 fn print_summary(r: &SolveReport, backend: &Backend) {
     let variant = match backend {
-        Backend::Ald(s) => format!(
-            " ({:?}, {:?} schedule, {:?} inner)",
-            s.variant, s.preset, s.inner
-        )
-        .to_lowercase(),
+        Backend::Ald(s) => {
+            let changed: String = s.schedule.as_deref().map_or(String::new(), |c| {
+                c.given()
+                    .iter()
+                    .map(|(name, v)| match v.abs() {
+                        a if a == 0.0 || (1e-3..1e5).contains(&a) => format!(" {name} = {v}"),
+                        _ => format!(" {name} = {v:e}"),
+                    })
+                    .collect::<Vec<_>>()
+                    .join(",")
+            });
+            let changed = if changed.is_empty() {
+                changed
+            } else {
+                format!(" with{changed}")
+            };
+            let lower = |x: &dyn std::fmt::Debug| format!("{x:?}").to_lowercase();
+            format!(
+                " ({}, {} schedule{changed}, {} inner)",
+                lower(&s.variant),
+                lower(&s.preset),
+                lower(&s.inner)
+            )
+        }
         Backend::Sqp(s) => format!(" ({:?} Hessian)", s.hessian).to_lowercase(),
         Backend::Penalty(_) => " (argmin L-BFGS, More–Thuente)".to_string(),
     };

@@ -253,6 +253,27 @@ pub struct ScheduleChanges {
 }
 
 impl ScheduleChanges {
+    /// The fields given, by name, in the table's order.
+    pub fn given(&self) -> Vec<(&'static str, f64)> {
+        [
+            ("initial_penalty", self.initial_penalty),
+            ("penalty_factor", self.penalty_factor),
+            ("omega_s", self.omega_s),
+            ("eta_s", self.eta_s),
+            ("alpha_omega", self.alpha_omega),
+            ("alpha_eta", self.alpha_eta),
+            ("beta_omega", self.beta_omega),
+            ("beta_eta", self.beta_eta),
+            ("initial_omega", self.initial_omega),
+            ("initial_eta", self.initial_eta),
+            ("final_omega", self.final_omega),
+            ("final_eta", self.final_eta),
+        ]
+        .into_iter()
+        .filter_map(|(name, v)| v.map(|v| (name, v)))
+        .collect()
+    }
+
     /// `base` with these values in place of its own.
     pub fn applied_to(&self, base: Schedule) -> Schedule {
         let or = |v: Option<f64>, b: f64| v.unwrap_or(b);
@@ -489,6 +510,10 @@ mod tests {
         };
         let s = with(Preset::Thesis, Some(changes)).schedule();
         assert_eq!((s.initial_penalty, s.final_eta), (300.0, Some(1e-7)));
+        assert_eq!(
+            changes.given(),
+            [("initial_penalty", 300.0), ("final_eta", 1e-7)]
+        );
         // Every other field is the thesis's, not the robust default's.
         let rest = Schedule {
             initial_penalty: thesis.initial_penalty,
