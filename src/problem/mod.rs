@@ -47,9 +47,9 @@ pub fn parse(src: &str, file: &str, default_name: &str) -> Result<Problem, Probl
     parse_with(src, file, default_name, &[]).map(|(p, _)| p)
 }
 
-/// [`parse`] with `overrides` written into the text first. A mistake in a
-/// field that an override set names the `--set` instead of a line; any
-/// other keeps its line and column in `src`. Returns the problem and the
+/// [`parse`] with `overrides` written into the text first. A mistake in
+/// what an override wrote (its field, or a table it made) names the
+/// `--set` instead of a line; any other keeps its line and column in `src`. Returns the problem and the
 /// text it was read from (`src` itself without overrides).
 pub fn parse_with(
     src: &str,
