@@ -222,33 +222,22 @@ impl Schedule {
 /// `[solver.ald.schedule]`: values of [`Schedule`]'s fields that replace
 /// the preset's, one by one; a field left out keeps the preset's value
 /// (so `preset = "thesis"` with `initial_penalty = 300` is the thesis's
-/// schedule from a penalty of 300).
+/// schedule from a penalty of 300). A record writes a field left out as
+/// `null`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ScheduleChanges {
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub initial_penalty: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub penalty_factor: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub omega_s: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub eta_s: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub alpha_omega: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub alpha_eta: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub beta_omega: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub beta_eta: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub initial_omega: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub initial_eta: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub final_omega: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub final_eta: Option<f64>,
 }
 
