@@ -69,8 +69,8 @@ fn failure(msg: String, json: bool) -> ExitCode {
     ExitCode::from(EXIT_FAILURE)
 }
 
-pub(super) fn run(path: &Path, overrides: &[Override], json: bool) -> ExitCode {
-    let problem = match load(path, overrides, json) {
+pub(super) fn run(path: &Path, set: &super::Sets, json: bool) -> ExitCode {
+    let problem = match load(path, &set.overrides, json) {
         Ok((p, _)) => p,
         Err(code) => return code,
     };
@@ -96,7 +96,7 @@ pub(super) fn run(path: &Path, overrides: &[Override], json: bool) -> ExitCode {
     let report = CheckReport {
         problem: &problem.name,
         file: path.display().to_string(),
-        overrides: overrides.iter().map(|o| o.to_string()).collect(),
+        overrides: set.given(),
         robot: match problem.robot {
             Robot::Serial(_) => "serial",
             Robot::Parallel(_) => "parallel",

@@ -107,6 +107,13 @@ pub struct Sets {
     pub overrides: Vec<Override>,
 }
 
+impl Sets {
+    /// Each `KEY=VALUE` as given, for records and messages.
+    pub fn given(&self) -> Vec<String> {
+        self.overrides.iter().map(|o| o.to_string()).collect()
+    }
+}
+
 /// Reads `--max-time`: `None`, or a positive finite number of seconds;
 /// anything else is a usage error (exit 2) said on stderr.
 pub(crate) fn max_time(seconds: Option<f64>) -> Result<Option<std::time::Duration>, ExitCode> {
@@ -123,7 +130,7 @@ pub(crate) fn max_time(seconds: Option<f64>) -> Result<Option<std::time::Duratio
 /// Runs the CLI and maps the outcome to an exit code.
 pub fn run(cli: Cli) -> ExitCode {
     match cli.command {
-        Command::Check { problem, json, set } => check::run(&problem, &set.overrides, json),
+        Command::Check { problem, json, set } => check::run(&problem, &set, json),
         Command::Solve(args) => solve::run(&args),
         Command::Bench(args) => bench::run_bench_cmd(&args),
         Command::Report(args) => bench::run_report_cmd(&args),

@@ -246,11 +246,7 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
         Ok(e) => e,
         Err(e) => return fail(e),
     };
-    let sets: String = set
-        .overrides
-        .iter()
-        .map(|o| format!(" --set {o}"))
-        .collect();
+    let sets: String = set.given().iter().map(|o| format!(" --set {o}")).collect();
     let command = format!(
         "trajbench nefumop evaluate <model> --data <data> --problem {} --tasks {tasks} --seed {seed}{sets}",
         problem.display()

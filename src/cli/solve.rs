@@ -199,7 +199,7 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
             return ExitCode::from(EXIT_FAILURE);
         }
     };
-    report.overrides = args.set.overrides.iter().map(|o| o.to_string()).collect();
+    report.overrides = args.set.given();
     let json = serde_json::to_string_pretty(&report).expect("serializable");
     if let Some(out) = &args.out {
         if let Err(e) = std::fs::write(out, &json) {
@@ -218,20 +218,21 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
 fn print_summary(r: &SolveReport, backend: &Backend) {
     let variant = match backend {
         Backend::Ald(s) => {
-            let changed: String = s.schedule.as_deref().map_or(String::new(), |c| {
+            // The schedule values that changed the preset's, as given.
+            let number = |v: f64| match v.abs() {
+                a if a == 0.0 || (1e-3..1e5).contains(&a) => format!("{v}"),
+                _ => format!("{v:e}"),
+            };
+            let changed: Vec<String> = s.schedule.as_deref().map_or(Vec::new(), |c| {
                 c.given()
-                    .iter()
-                    .map(|(name, v)| match v.abs() {
-                        a if a == 0.0 || (1e-3..1e5).contains(&a) => format!(" {name} = {v}"),
-                        _ => format!(" {name} = {v:e}"),
-                    })
-                    .collect::<Vec<_>>()
-                    .join(",")
+                    .into_iter()
+                    .map(|(name, v)| format!("{name} = {}", number(v)))
+                    .collect()
             });
             let changed = if changed.is_empty() {
-                changed
+                String::new()
             } else {
-                format!(" with{changed}")
+                format!(" with {}", changed.join(", "))
             };
             let lower = |x: &dyn std::fmt::Debug| format!("{x:?}").to_lowercase();
             format!(
