@@ -263,7 +263,21 @@ fn fuzz_set_overrides() {
         .prop_map(String::from),
         1 => "[-0-9a-z.,\\[\\]\\{\\} \"=+]{0,14}",
     ];
-    let arg = (keys, values).prop_map(|(k, v)| format!("{k}={v}"));
+    // Settings that every bundled file takes, so that a fair share of the
+    // cases is valid (with random pairs alone, 256 cases sometimes had
+    // none).
+    let valid_arg = prop::sample::select(vec![
+        "grid.steps=40",
+        "solver.ald.polish=false",
+        "solver.ald.variant=projected",
+        "solver.ald.schedule.initial_penalty=300",
+        "tolerances.primal=1e-5",
+    ])
+    .prop_map(String::from);
+    let arg = prop_oneof![
+        2 => valid_arg,
+        3 => (keys, values).prop_map(|(k, v)| format!("{k}={v}")),
+    ];
     let strategy = (0..files.len(), proptest::collection::vec(arg, 1..4));
     let (valid, invalid, refused) = (
         AtomicUsize::new(0),
