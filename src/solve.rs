@@ -49,6 +49,10 @@ pub struct SolveReport {
     pub transcription: TranscriptionKind,
     /// The backend's settings, as run.
     pub settings: Backend,
+    /// The library the backend ran on, with its version, where it is not
+    /// trajbench's own code ("IPOPT 3.11.9, MUMPS"; absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub library: Option<String>,
     /// The status after the common KKT evaluation: `converged` only when
     /// its primal infeasibility and stationarity are within tolerance.
     pub status: Status,
@@ -178,6 +182,7 @@ pub fn report(
         solver: backend.name().to_string(),
         transcription: nlp.kind(),
         settings: backend.clone(),
+        library: backend.library_version(),
         status,
         backend_status: result.status,
         message,

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::ald::AldSettings;
 use crate::counting::Counted;
+use crate::ipopt::IpoptSettings;
 use crate::nlp::Nlp;
 use crate::observer::Observer;
 use crate::options::SolveOptions;
@@ -23,6 +24,9 @@ pub enum Backend {
     Sqp(SqpSettings),
     /// Quadratic penalty on argmin's L-BFGS (FORMULATION §4.2).
     Penalty(PenaltySettings),
+    /// IPOPT through its C interface, loaded at run time (FORMULATION
+    /// §4.4).
+    Ipopt(IpoptSettings),
 }
 
 impl Backend {
@@ -32,6 +36,17 @@ impl Backend {
             Backend::Ald(_) => "ald",
             Backend::Sqp(_) => "sqp",
             Backend::Penalty(_) => "penalty",
+            Backend::Ipopt(_) => "ipopt",
+        }
+    }
+
+    /// The version of the library the backend runs on, where it is not
+    /// this crate's own code (IPOPT's, from the loaded library); `None`
+    /// for the others, and for IPOPT where the library cannot be loaded.
+    pub fn library_version(&self) -> Option<String> {
+        match self {
+            Backend::Ipopt(_) => crate::ipopt::version().ok().map(|v| format!("IPOPT {v}")),
+            _ => None,
         }
     }
 
@@ -44,6 +59,12 @@ impl Backend {
                 s.inner = s.inner_direction(nlp);
                 Backend::Ald(s)
             }
+            // A problem without a Hessian and `exact` asked for is refused
+            // when the solve starts; resolved here it stays as given.
+            Backend::Ipopt(s) => Backend::Ipopt(
+                s.resolved(nlp.hessian().is_some())
+                    .unwrap_or_else(|_| s.clone()),
+            ),
             other => other.clone(),
         }
     }
@@ -62,7 +83,8 @@ impl Backend {
 
     /// Solves `nlp` from `w0` and, when given, the multipliers `warm` (a warm
     /// start at or near a KKT point: the ALD starts its augmented Lagrangian
-    /// and the SQP its Hessian and merit weights from them; the penalty
+    /// and the SQP its Hessian and merit weights from them, IPOPT its
+    /// `warm_start_init_point`; the penalty
     /// method, which has no multipliers of its own, ignores them).
     pub fn solve_warm(
         &self,
@@ -78,6 +100,7 @@ impl Backend {
             Backend::Ald(s) => crate::ald::solve(&counted, w0, warm, s, options, observer)?,
             Backend::Sqp(s) => crate::sqp::solve(&counted, w0, warm, s, options, observer)?,
             Backend::Penalty(s) => crate::penalty::solve(&counted, w0, s, options, observer)?,
+            Backend::Ipopt(s) => crate::ipopt::solve(&counted, w0, warm, s, options, observer)?,
         };
         result.evaluations = counted.counts();
         result.timings.add(Phase::Evaluation, counted.eval_time());

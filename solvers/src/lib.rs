@@ -19,6 +19,7 @@ pub mod counting;
 pub mod dense;
 pub mod derivative_check;
 pub mod error;
+pub mod ipopt;
 pub mod kkt;
 pub mod nlp;
 pub mod observer;

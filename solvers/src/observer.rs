@@ -156,6 +156,7 @@ mod tests {
             multiplier_norm: Some(1.0),
             step: None,
             note: None,
+            ..Default::default()
         }
     }
 

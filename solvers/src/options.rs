@@ -19,7 +19,8 @@ pub struct Deadline(Option<Instant>);
 
 impl Deadline {
     pub fn new(max_time: Option<Duration>) -> Self {
-        Self(max_time.map(|d| Instant::now() + d))
+        // A limit past what the clock can hold is no limit.
+        Self(max_time.and_then(|d| Instant::now().checked_add(d)))
     }
     pub fn passed(&self) -> bool {
         self.0.is_some_and(|t| Instant::now() >= t)

@@ -175,6 +175,17 @@ pub struct IterationRecord {
     pub step: Option<f64>,
     /// What the inner solve or subproblem ran into, if anything notable.
     pub note: Option<String>,
+    /// The barrier parameter, where the backend has one (IPOPT).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub barrier: Option<f64>,
+    /// The step length of the dual variables, where it differs from the
+    /// primal `step` (IPOPT).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dual_step: Option<f64>,
+    /// Trial points the iteration's line search evaluated, where the
+    /// backend reports it per outer iteration (IPOPT).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trials: Option<usize>,
 }
 
 /// The outcome of a solve.

@@ -100,6 +100,9 @@ pub(super) fn run_bench_cmd(args: &BenchArgs) -> ExitCode {
     let mut solvers = args.solvers.clone();
     solvers.sort();
     solvers.dedup();
+    if let Err(code) = super::require_backends(&solvers) {
+        return code;
+    }
     let plan = match BenchPlan::from_paths(
         &args.problems,
         solvers,

@@ -98,6 +98,9 @@ fn generate(args: &GenerateArgs) -> ExitCode {
         eprintln!("error: --tasks must be at least 1");
         return ExitCode::from(2);
     }
+    if let Err(code) = super::require_backends(&[args.solver]) {
+        return code;
+    }
     let all = match sample(
         &text,
         &path.display().to_string(),

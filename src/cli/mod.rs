@@ -114,17 +114,41 @@ impl Sets {
     }
 }
 
-/// Reads `--max-time`: `None`, or a positive finite number of seconds;
-/// anything else is a usage error (exit 2) said on stderr.
+/// The largest `--max-time` (about 31 years): a limit beyond it is a
+/// mistake, and would overflow the clock's arithmetic.
+const MAX_TIME_LIMIT_S: f64 = 1e9;
+
+/// Reads `--max-time`: `None`, or a positive finite number of seconds up
+/// to [`MAX_TIME_LIMIT_S`]; anything else is a usage error (exit 2) said
+/// on stderr.
 pub(crate) fn max_time(seconds: Option<f64>) -> Result<Option<std::time::Duration>, ExitCode> {
     match seconds {
         None => Ok(None),
-        Some(t) if t.is_finite() && t > 0.0 => Ok(Some(std::time::Duration::from_secs_f64(t))),
+        Some(t) if t.is_finite() && t > 0.0 && t <= MAX_TIME_LIMIT_S => {
+            Ok(Some(std::time::Duration::from_secs_f64(t)))
+        }
         Some(t) => {
-            eprintln!("error: --max-time must be a positive number of seconds, got {t}");
+            eprintln!(
+                "error: --max-time must be a positive number of seconds, at most {MAX_TIME_LIMIT_S:e}, got {t}"
+            );
             Err(ExitCode::from(2))
         }
     }
+}
+
+/// Checks that every backend asked for can run on this machine (IPOPT's
+/// library), before anything is solved; what is missing, and how to
+/// install it, is said on stderr with exit code 1.
+pub(crate) fn require_backends(
+    solvers: &[trajbench::suite::SolverName],
+) -> Result<(), ExitCode> {
+    for s in solvers {
+        if let Err(e) = s.available() {
+            eprintln!("error: {e}");
+            return Err(ExitCode::from(EXIT_FAILURE));
+        }
+    }
+    Ok(())
 }
 
 /// Runs the CLI and maps the outcome to an exit code.

@@ -201,6 +201,9 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
         set,
     } = args;
     let (tasks, seed) = (*tasks, *seed);
+    if let Err(code) = super::require_backends(&[*solver]) {
+        return code;
+    }
     let model = match read_model(model) {
         Ok(m) => m,
         Err(e) => return fail(e),

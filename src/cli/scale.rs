@@ -89,6 +89,9 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
         );
         return ExitCode::from(EXIT_FAILURE);
     }
+    if let Err(code) = super::require_backends(&args.solvers) {
+        return code;
+    }
     let exe = match std::env::current_exe() {
         Ok(e) => e,
         Err(e) => {

@@ -137,6 +137,9 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    if let Err(code) = super::require_backends(&[args.solver]) {
+        return code;
+    }
     let mut problem = match load(&args.problem, &args.set.overrides, args.json) {
         Ok((p, _)) => p,
         Err(code) => return code,
@@ -244,6 +247,14 @@ fn print_summary(r: &SolveReport, backend: &Backend) {
         }
         Backend::Sqp(s) => format!(" ({:?} Hessian)", s.hessian).to_lowercase(),
         Backend::Penalty(_) => " (argmin L-BFGS, More–Thuente)".to_string(),
+        Backend::Ipopt(s) => format!(
+            " ({}, {} Hessian)",
+            r.library.as_deref().unwrap_or("IPOPT"),
+            match s.hessian_approximation {
+                trajbench_solvers::ipopt::HessianApproximation::LimitedMemory => "limited-memory",
+                _ => "exact",
+            }
+        ),
     };
     println!(
         "{} solved by {}{variant}, {}",

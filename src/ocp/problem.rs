@@ -177,6 +177,7 @@ pub struct SolverSettings {
     pub ald: trajbench_solvers::ald::AldSettings,
     pub sqp: trajbench_solvers::sqp::SqpSettings,
     pub penalty: trajbench_solvers::penalty::PenaltySettings,
+    pub ipopt: trajbench_solvers::ipopt::IpoptSettings,
 }
 
 /// A validated problem.

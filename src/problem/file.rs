@@ -44,6 +44,8 @@ pub struct SolverFile {
     pub sqp: trajbench_solvers::sqp::SqpSettings,
     #[serde(default)]
     pub penalty: trajbench_solvers::penalty::PenaltySettings,
+    #[serde(default)]
+    pub ipopt: trajbench_solvers::ipopt::IpoptSettings,
 }
 
 /// Which robot a `[robot]` table describes.

@@ -33,17 +33,18 @@ pub(super) fn validate(
     if let Err(e) = file.tolerances.validate() {
         ck.fail("tolerances", e);
     }
-    if let Err(e) = file.solver.ald.validate() {
-        let field = e.split_whitespace().next().unwrap_or("").to_string();
-        ck.fail(format!("solver.ald.{field}"), e);
-    }
-    if let Err(e) = file.solver.sqp.validate() {
-        let field = e.split_whitespace().next().unwrap_or("").to_string();
-        ck.fail(format!("solver.sqp.{field}"), e);
-    }
-    if let Err(e) = file.solver.penalty.validate() {
-        let field = e.split_whitespace().next().unwrap_or("").to_string();
-        ck.fail(format!("solver.penalty.{field}"), e);
+    let s = &file.solver;
+    for (table, checked) in [
+        ("ald", s.ald.validate()),
+        ("sqp", s.sqp.validate()),
+        ("penalty", s.penalty.validate()),
+        ("ipopt", s.ipopt.validate()),
+    ] {
+        // Each backend's message starts with the field it names.
+        if let Err(e) = checked {
+            let field = e.split_whitespace().next().unwrap_or("").to_string();
+            ck.fail(format!("solver.{table}.{field}"), e);
+        }
     }
     let (Some(limits), Some(task)) = (limits, task) else {
         return Err(ck.issues);
@@ -81,6 +82,7 @@ pub(super) fn validate(
             ald: file.solver.ald,
             sqp: file.solver.sqp,
             penalty: file.solver.penalty,
+            ipopt: file.solver.ipopt,
         },
     })
 }

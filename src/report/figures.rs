@@ -18,6 +18,7 @@ pub fn solver_color(s: SolverName) -> plotters::style::RGBColor {
         SolverName::Sqp => COLORS[1],
         SolverName::Penalty => COLORS[2],
         SolverName::Aldp => COLORS[3],
+        SolverName::Ipopt => COLORS[4],
     }
 }
 

@@ -56,6 +56,10 @@ pub enum SolverName {
     Sqp,
     /// Quadratic penalty minimized by argmin's L-BFGS (the baseline).
     Penalty,
+    /// IPOPT, the field's reference interior-point solver, through its C
+    /// library loaded at run time. Not among the default backends: a
+    /// machine may not have the library.
+    Ipopt,
 }
 
 impl SolverName {
@@ -68,6 +72,29 @@ impl SolverName {
             SolverName::Aldp => "aldp",
             SolverName::Sqp => "sqp",
             SolverName::Penalty => "penalty",
+            SolverName::Ipopt => "ipopt",
+        }
+    }
+
+    /// Whether the backend can run on this machine: `Err` says why not and
+    /// how to make it (IPOPT's library missing). Checked before anything
+    /// is solved.
+    pub fn available(self) -> Result<(), String> {
+        match self {
+            SolverName::Ipopt => trajbench_solvers::ipopt::available()
+                .map_err(|e| format!("the ipopt backend cannot run: {e}")),
+            _ => Ok(()),
+        }
+    }
+
+    /// The version of the library the backend runs on, where it is not
+    /// trajbench's own code (IPOPT's; `None` for the others).
+    pub fn library_version(self) -> Option<String> {
+        match self {
+            SolverName::Ipopt => trajbench_solvers::ipopt::version()
+                .ok()
+                .map(|v| format!("IPOPT {v}")),
+            _ => None,
         }
     }
 
@@ -82,6 +109,7 @@ impl SolverName {
             }),
             SolverName::Sqp => Backend::Sqp(problem.solver.sqp.clone()),
             SolverName::Penalty => Backend::Penalty(problem.solver.penalty.clone()),
+            SolverName::Ipopt => Backend::Ipopt(problem.solver.ipopt.clone()),
         }
     }
 }

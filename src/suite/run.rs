@@ -286,6 +286,11 @@ pub fn run_bench(
         repeat: plan.repeat,
         instances: plan.instances,
         solvers: plan.solvers.clone(),
+        libraries: plan
+            .solvers
+            .iter()
+            .filter_map(|s| s.library_version())
+            .collect(),
         problems: plan
             .problems
             .iter()

@@ -33,6 +33,10 @@ pub struct Manifest {
     pub problems: Vec<ProblemEntry>,
     /// The per-run wall-time limit (s), if one was set.
     pub max_time_s: Option<f64>,
+    /// The libraries the backends ran on, with their versions ("IPOPT
+    /// 3.11.9, MUMPS"); empty when every backend is trajbench's own.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub libraries: Vec<String>,
 }
 
 fn one() -> usize {

@@ -389,6 +389,7 @@ pub fn solve(
             step: None,
             note: (inner_result.stop != InnerStop::Converged)
                 .then(|| format!("{:?}", inner_result.stop)),
+            ..Default::default()
         };
         observer.observe(&record);
         history.push(record);

@@ -303,6 +303,7 @@ pub fn solve(
             ),
             step: None,
             note: Some(note),
+            ..Default::default()
         };
         observer.observe(&record);
         history.push(record);

@@ -297,6 +297,7 @@ pub fn solve(
             ),
             step: last_step,
             note: last_note.take(),
+            ..Default::default()
         };
         observer.observe(&record);
         history.push(record);
