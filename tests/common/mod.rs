@@ -104,3 +104,18 @@ pub fn options(p: &Problem) -> SolveOptions {
         max_time: None,
     }
 }
+
+/// Whether IPOPT's library can be loaded here. Where it cannot, the IPOPT
+/// tests pass with a note on stderr (the README's test command works on a
+/// machine without it), unless `TRAJBENCH_REQUIRE_IPOPT` is set, as CI
+/// sets it: then they fail.
+pub fn have_ipopt() -> bool {
+    match trajbench_solvers::ipopt::available() {
+        Ok(()) => true,
+        Err(e) if std::env::var_os("TRAJBENCH_REQUIRE_IPOPT").is_some() => panic!("{e}"),
+        Err(e) => {
+            eprintln!("IPOPT test skipped: {e}");
+            false
+        }
+    }
+}

@@ -1,0 +1,140 @@
+//! The IPOPT backend on the bundled problems, through the library and the
+//! CLI. Each test but the missing-library one needs IPOPT's shared library
+//! (see `common::have_ipopt`).
+
+mod common;
+
+use common::{bundled_path, bundled_problem, have_ipopt, rel, solve_with, trajbench, trajbench_ok};
+use trajbench::ocp::TranscriptionKind;
+use trajbench::solve::solve;
+use trajbench::suite::SolverName;
+use trajbench_solvers::observer::Silent;
+use trajbench_solvers::{SolveOptions, Status, Tolerances};
+
+/// On the uniform grids, whose optimum is unique, IPOPT reaches the
+/// optimum that the ALD and the SQP reach, in both transcriptions, when
+/// every backend is held to tight tolerances (at the bundled 1e-6 a
+/// converged point may sit 1e-8 off the optimum, its rows violated by up
+/// to 1e-6); IPOPT's stopping tests follow the problem's.
+#[test]
+fn on_the_uniform_grids_ipopt_reaches_the_other_backends_optimum() {
+    if !have_ipopt() {
+        return;
+    }
+    for name in ["pkm-line-uniform", "serial3r-line-uniform"] {
+        for kind in [TranscriptionKind::SingleShooting, TranscriptionKind::MultipleShooting] {
+            let mut p = bundled_problem(name);
+            p.grid.transcription = kind;
+            let default = solve_with(&p, SolverName::Ipopt);
+            assert_eq!(default.status, Status::Converged, "{name} {kind:?}: {}", default.message);
+            assert!(default.library.as_deref().is_some_and(|l| l.starts_with("IPOPT 3")));
+            p.tolerances = Tolerances {
+                primal: 1e-10,
+                stationarity: 1e-9,
+            };
+            let ipopt = solve_with(&p, SolverName::Ipopt);
+            assert_eq!(ipopt.status, Status::Converged, "{name} {kind:?}: {}", ipopt.message);
+            for other in [SolverName::Ald, SolverName::Sqp] {
+                let r = solve_with(&p, other);
+                assert_eq!(r.status, Status::Converged, "{name} {kind:?} {other}: {}", r.message);
+                let d = rel(r.objective, ipopt.objective);
+                assert!(
+                    d <= 1e-8,
+                    "{name} {kind:?}: {other} {} against IPOPT {} ({d:.1e})",
+                    r.objective,
+                    ipopt.objective
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_time_limit_of_50_ms_on_pkm_line_ends_the_solve_within_200_ms() {
+    if !have_ipopt() {
+        return;
+    }
+    let p = bundled_problem("pkm-line");
+    let options = SolveOptions {
+        max_time: Some(std::time::Duration::from_millis(50)),
+        ..common::options(&p)
+    };
+    let r = solve(&p, &SolverName::Ipopt.backend(&p), &options, &mut Silent).unwrap();
+    assert_eq!(r.status, Status::MaxTime, "{}", r.message);
+    assert!(r.wall_time_s < 0.2, "{} s", r.wall_time_s);
+}
+
+#[test]
+fn a_missing_library_stops_the_command_with_the_install_message() {
+    let problem = bundled_path("pkm-line-uniform");
+    let dir = tempfile::tempdir().unwrap();
+    let bench = dir.path().join("bench");
+    for args in [
+        vec!["solve", problem.to_str().unwrap(), "--solver", "ipopt"],
+        vec!["bench", problem.to_str().unwrap(), "--solvers", "ald,ipopt", "--out", bench.to_str().unwrap()],
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_trajbench"))
+            .args(&args)
+            .env("TRAJBENCH_IPOPT_LIBRARY", "/no/such/libipopt.so")
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("coinor-libipopt-dev"), "{err}");
+        assert!(out.stdout.is_empty(), "nothing was solved: {:?}", out.stdout);
+        assert!(!bench.exists());
+    }
+}
+
+/// `dataset` solves in parallel; IPOPT's solves are serialized by its
+/// lock, so two threads give the same data as one.
+#[test]
+fn dataset_with_ipopt_on_two_threads_equals_one_thread() {
+    if !have_ipopt() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let problem = bundled_path("pkm-line-n10");
+    let mut csv = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("data-{threads}.csv"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_trajbench"))
+            .args(["dataset", problem.to_str().unwrap(), "--tasks", "6", "--seed", "5"])
+            .args(["--solver", "ipopt", "--out", out.to_str().unwrap()])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(&format!("on {threads} threads")), "{err}");
+        assert!(err.contains("6 solved"), "{err}");
+        csv.push(std::fs::read_to_string(&out).unwrap());
+    }
+    assert_eq!(csv[0], csv[1]);
+    assert!(csv[0].lines().count() > 6);
+}
+
+/// `solve --solver ipopt` prints the summary and nothing of IPOPT's own,
+/// and its JSON record names the library.
+#[test]
+fn the_cli_solves_with_ipopt_and_records_its_version() {
+    if !have_ipopt() {
+        return;
+    }
+    let problem = bundled_path("pkm-line-uniform");
+    let out = trajbench_ok(&["solve", problem.to_str().unwrap(), "--solver", "ipopt", "--json"]);
+    let record: serde_json::Value = serde_json::from_slice(&out.stdout).expect("only JSON on stdout");
+    assert_eq!(record["status"], "converged");
+    assert!(record["library"].as_str().unwrap().starts_with("IPOPT 3"));
+    assert!(record["history"][1]["barrier"].as_f64().is_some());
+    let bad = trajbench(&[
+        "solve",
+        problem.to_str().unwrap(),
+        "--solver",
+        "ipopt",
+        "--set",
+        "solver.ipopt.tol=-1",
+    ]);
+    assert_eq!(bad.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("solver.ipopt.tol"));
+}
