@@ -56,6 +56,9 @@ fn setting(out: &mut String, m: &Manifest) {
         m.max_time_s
             .map_or("none".to_string(), |t| format!("{} s per run", secs(t)))
     );
+    if !m.libraries.is_empty() {
+        let _ = writeln!(out, "| libraries | {} |", m.libraries.join("; "));
+    }
     let aldp = if m.solvers.contains(&SolverName::Aldp) {
         "; aldp: `[solver.ald]` with `variant = \"projected\"`"
     } else {
@@ -93,8 +96,39 @@ fn wall_cell(b: &BackendSummary<'_>) -> String {
     spread_cell(b.wall_time_s, secs)
 }
 
+/// A backend's median wall time over IPOPT's on the same problem, when
+/// IPOPT ran and converged there (the reference the ratios are read
+/// against).
+fn ipopt_ratio(p: &ProblemSummary<'_>, b: &BackendSummary<'_>) -> Option<f64> {
+    let ipopt = p.backend(SolverName::Ipopt)?;
+    if ipopt.converged_runs == 0 {
+        return None;
+    }
+    Some(b.wall_time_s?.median / ipopt.wall_time_s?.median)
+}
+
+/// A ratio to IPOPT's time, as `0.42×`.
+fn ratio_cell(r: Option<f64>) -> String {
+    r.map_or("—".into(), |r| {
+        if r < 10.0 {
+            format!("{r:.2}×")
+        } else {
+            format!("{r:.0}×")
+        }
+    })
+}
+
 fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[SolverName]) {
     let _ = writeln!(out, "## Summary\n");
+    let with_ipopt = solvers.contains(&SolverName::Ipopt);
+    if with_ipopt {
+        let _ = writeln!(
+            out,
+            "Each cell: the status, the median wall time and, in brackets, that time over IPOPT's \
+             median on the same problem in this bench (— where IPOPT did not converge). The last row \
+             is the geometric mean of each backend's ratios over the problems it converged on.\n"
+        );
+    }
     let _ = write!(out, "| problem |");
     for s in solvers {
         let _ = write!(out, " {s} |");
@@ -108,6 +142,10 @@ fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[
         let _ = write!(out, "| [{}](#{}) |", p.key, p.key);
         for &s in solvers {
             match p.backend(s) {
+                Some(b) if with_ipopt && s != SolverName::Ipopt => {
+                    let ratio = ratio_cell(ipopt_ratio(p, b));
+                    let _ = write!(out, " {}, {} s ({ratio} ipopt) |", status_cell(b), wall_cell(b));
+                }
                 Some(b) => {
                     let _ = write!(out, " {}, {} s |", status_cell(b), wall_cell(b));
                 }
@@ -115,6 +153,23 @@ fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[
                     let _ = write!(out, " — |");
                 }
             }
+        }
+        let _ = writeln!(out);
+    }
+    if with_ipopt {
+        let _ = write!(out, "| geometric mean of the ratios to ipopt |");
+        for &s in solvers {
+            let logs: Vec<f64> = summaries
+                .iter()
+                .filter_map(|p| {
+                    let b = p.backend(s)?;
+                    (b.converged_runs > 0).then_some(())?;
+                    ipopt_ratio(p, b).map(f64::ln)
+                })
+                .collect();
+            let mean = (!logs.is_empty())
+                .then(|| (logs.iter().sum::<f64>() / logs.len() as f64).exp());
+            let _ = write!(out, " {} ({} problems) |", ratio_cell(mean), logs.len());
         }
         let _ = writeln!(out);
     }
@@ -230,21 +285,28 @@ fn problem_section(out: &mut String, p: &ProblemSummary<'_>) {
         transcription.label(),
         p.problem.grid.steps
     );
+    let with_ipopt = p.backend(SolverName::Ipopt).is_some();
+    let (ratio_head, ratio_rule) = if with_ipopt { (" vs ipopt |", "---|") } else { ("", "") };
     let _ = writeln!(
         out,
-        "| backend | status | objective | gap | T (s) | energy | eq viol. | ineq viol. | bound viol. | stationarity | complementarity | outer / inner it. | f / ∇ evals | same | wall (s) |"
+        "| backend | status | objective | gap | T (s) | energy | eq viol. | ineq viol. | bound viol. | stationarity | complementarity | outer / inner it. | f / ∇ evals | same | wall (s) |{ratio_head}"
     );
     let _ = writeln!(
         out,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|{ratio_rule}"
     );
     for b in &p.backends {
         let gap = b.relative_gap.map_or("—".into(), pct_or_sci);
         match b.first {
             Some(r) => {
+                let ratio = if with_ipopt {
+                    format!(" {} |", ratio_cell(ipopt_ratio(p, b)))
+                } else {
+                    String::new()
+                };
                 let _ = writeln!(
                     out,
-                    "| {} | {} | {:.8e} | {gap} | {:.4} | {:.4} | {} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {} |",
+                    "| {} | {} | {:.8e} | {gap} | {:.4} | {:.4} | {} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {} |{ratio}",
                     b.solver,
                     status_cell(b),
                     r.objective,
@@ -264,7 +326,8 @@ fn problem_section(out: &mut String, p: &ProblemSummary<'_>) {
                 );
             }
             None => {
-                let _ = writeln!(out, "| {} | error | | | | | | | | | | | | | |", b.solver);
+                let blank = if with_ipopt { " |" } else { "" };
+                let _ = writeln!(out, "| {} | error | | | | | | | | | | | | | |{blank}", b.solver);
             }
         }
     }
