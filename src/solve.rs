@@ -5,9 +5,10 @@
 //! reports are rebuilt from.
 
 use serde::{Deserialize, Serialize};
-use trajbench_solvers::kkt::{self, KktResiduals};
+use trajbench_solvers::kkt::{self, KktResiduals, Residual};
 use trajbench_solvers::{
     Backend, EvalCounts, IterationRecord, Multipliers, Observer, PhaseTimings, SolveOptions, Status,
+    Tolerances,
 };
 
 use crate::metrics::{summarize, FamilyViolation};
@@ -53,9 +54,21 @@ pub struct SolveReport {
     /// trajbench's own code ("IPOPT 3.11.9, MUMPS"; absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub library: Option<String>,
-    /// The status after the common KKT evaluation: `converged` only when
-    /// its primal infeasibility and stationarity are within tolerance.
+    /// The status after the common KKT evaluation: `converged` exactly
+    /// when the rule of [`KktResiduals::is_converged`] holds at the final
+    /// point (all four residuals within [`SolveReport::tolerances`]), the
+    /// backend's own status otherwise (`insufficient_progress` where the
+    /// backend said `converged`).
     pub status: Status,
+    /// The tolerances the point was judged by (absent in records written
+    /// before they were saved, which were judged by primal infeasibility
+    /// and stationarity alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerances: Option<Tolerances>,
+    /// The residuals that were not within their tolerances (empty when
+    /// converged, and in older records).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unmet: Vec<Residual>,
     /// The backend's own status and message.
     pub backend_status: Status,
     pub message: String,
@@ -153,7 +166,8 @@ pub fn report(
     let problem = nlp.problem();
     let kkt = kkt::evaluate(nlp, &result.w, &result.multipliers)?;
     let summary = summarize(nlp, &result.w)?;
-    let converged = kkt.is_converged(&options.tolerances);
+    let unmet = kkt.unmet(&options.tolerances);
+    let converged = unmet.is_empty();
     let status = match (converged, result.status) {
         (true, _) => Status::Converged,
         (false, Status::Converged) => Status::InsufficientProgress,
@@ -161,6 +175,8 @@ pub fn report(
     };
     let mut message = result.message.clone();
     if !converged {
+        let names: Vec<&str> = unmet.iter().map(|r| r.as_str()).collect();
+        message.push_str(&format!("; not within tolerance: {}", names.join(", ")));
         if let Some(worst) = summary
             .violations
             .iter()
@@ -184,6 +200,8 @@ pub fn report(
         settings: backend.clone(),
         library: backend.library_version(),
         status,
+        tolerances: Some(options.tolerances),
+        unmet,
         backend_status: result.status,
         message,
         objective: kkt.objective,

@@ -31,6 +31,8 @@ fn on_the_uniform_grids_ipopt_reaches_the_other_backends_optimum() {
             p.tolerances = Tolerances {
                 primal: 1e-10,
                 stationarity: 1e-9,
+                complementarity: 1e-09,
+                ..Default::default()
             };
             let ipopt = solve_with(&p, SolverName::Ipopt);
             assert_eq!(ipopt.status, Status::Converged, "{name} {kind:?}: {}", ipopt.message);

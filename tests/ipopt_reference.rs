@@ -86,6 +86,8 @@ fn the_ald_reaches_ipopts_optimum_on_the_uniform_grids() {
         p.tolerances = Tolerances {
             primal: 1e-9,
             stationarity: 1e-9,
+            complementarity: 1e-09,
+            ..Default::default()
         };
         let run = solve_with(&p, SolverName::Ald);
         assert_eq!(run.status, Status::Converged, "{name}: {}", run.message);

@@ -111,6 +111,8 @@ fn warm_started_at_a_solution_the_other_transcription_stays_there() {
             tolerances: trajbench_solvers::Tolerances {
                 primal: 1e-10,
                 stationarity: 1e-8,
+                complementarity: 1e-08,
+                ..Default::default()
             },
             max_time: None,
         };
@@ -222,6 +224,8 @@ fn cold_solves_of_both_transcriptions_agree_on_the_uniform_grids() {
                 p.tolerances = Tolerances {
                     primal: 1e-9,
                     stationarity: 1e-9,
+                    complementarity: 1e-09,
+                    ..Default::default()
                 };
                 solve_with(&p, solver)
             };

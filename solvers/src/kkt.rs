@@ -17,8 +17,8 @@ use crate::error::{check_finite, check_len, EvalError, Quantity};
 use crate::nlp::Nlp;
 use crate::result::Multipliers;
 
-/// Convergence tolerances: a point is converged when its primal
-/// infeasibility and its (scaled) stationarity are within these.
+/// Convergence tolerances: a point is converged when each of its four
+/// KKT residuals is within its tolerance ([`KktResiduals::unmet`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Tolerances {
@@ -26,6 +26,12 @@ pub struct Tolerances {
     pub primal: f64,
     /// Largest admissible scaled stationarity residual.
     pub stationarity: f64,
+    /// Largest admissible complementarity `|μᵢ gᵢ|`, `|zⱼ (wⱼ − boundⱼ)|`
+    /// (the rows are scaled, so this is dimensionless too).
+    pub complementarity: f64,
+    /// Largest admissible multiplier of the wrong sign (a negative `μ` or
+    /// `z`, or any multiplier of an infinite bound).
+    pub dual_infeasibility: f64,
 }
 
 impl Default for Tolerances {
@@ -33,19 +39,62 @@ impl Default for Tolerances {
         Self {
             primal: 1e-6,
             stationarity: 1e-6,
+            complementarity: 1e-6,
+            dual_infeasibility: 1e-6,
         }
     }
 }
 
+/// The largest tolerance a file may set: a looser one would call almost
+/// any point converged (the initial guess, say).
+pub const MAX_TOLERANCE: f64 = 1e-1;
+
 impl Tolerances {
-    /// Checks that both tolerances are finite and positive.
+    /// Checks that every tolerance is finite, positive and at most
+    /// [`MAX_TOLERANCE`]; the message names the field.
     pub fn validate(&self) -> Result<(), String> {
-        for (name, v) in [("primal", self.primal), ("stationarity", self.stationarity)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name} must be finite and > 0, got {v}"));
+        for (name, v) in self.named() {
+            if !(v.is_finite() && v > 0.0 && v <= MAX_TOLERANCE) {
+                return Err(format!("{name} must be in (0, {MAX_TOLERANCE}], got {v}"));
             }
         }
         Ok(())
+    }
+
+    fn named(&self) -> [(&'static str, f64); 4] {
+        [
+            ("primal", self.primal),
+            ("stationarity", self.stationarity),
+            ("complementarity", self.complementarity),
+            ("dual_infeasibility", self.dual_infeasibility),
+        ]
+    }
+}
+
+/// One of the four residuals that convergence is judged by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Residual {
+    Primal,
+    Stationarity,
+    Complementarity,
+    DualInfeasibility,
+}
+
+impl Residual {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Residual::Primal => "primal infeasibility",
+            Residual::Stationarity => "stationarity",
+            Residual::Complementarity => "complementarity",
+            Residual::DualInfeasibility => "dual infeasibility (a multiplier of the wrong sign)",
+        }
+    }
+}
+
+impl std::fmt::Display for Residual {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
     }
 }
 
@@ -88,9 +137,27 @@ impl KktResiduals {
             .max(self.dual_infeasibility)
     }
 
-    /// Whether the point counts as converged (FORMULATION §2.5).
+    /// The residuals above their tolerances, in the order primal,
+    /// stationarity, complementarity, dual infeasibility; empty at a
+    /// converged point. A NaN residual counts as unmet.
+    pub fn unmet(&self, tol: &Tolerances) -> Vec<Residual> {
+        [
+            (Residual::Primal, self.primal_infeasibility, tol.primal),
+            (Residual::Stationarity, self.stationarity, tol.stationarity),
+            (Residual::Complementarity, self.complementarity, tol.complementarity),
+            (Residual::DualInfeasibility, self.dual_infeasibility, tol.dual_infeasibility),
+        ]
+        .into_iter()
+        .filter(|&(_, v, t)| !(v <= t))
+        .map(|(r, _, _)| r)
+        .collect()
+    }
+
+    /// Whether the point counts as converged (FORMULATION §2.5): every
+    /// residual within its tolerance. The one rule of convergence: the
+    /// backends stop by it and the suite's status is decided by it.
     pub fn is_converged(&self, tol: &Tolerances) -> bool {
-        self.primal_infeasibility <= tol.primal && self.stationarity <= tol.stationarity
+        self.unmet(tol).is_empty()
     }
 }
 
@@ -376,6 +443,90 @@ mod tests {
         let k = evaluate(&p, &w, &m).unwrap();
         assert!((k.dual_scaling - 1000.0).abs() < 1e-9);
         assert!((k.stationarity - k.stationarity_unscaled / 1000.0).abs() < 1e-12);
+    }
+
+    /// The rule of convergence names exactly the residual that a point,
+    /// optimal in every other respect, breaks.
+    #[test]
+    fn each_residual_alone_is_refused_and_named() {
+        let tol = Tolerances::default();
+        let unmet = |p: &dyn Nlp, w: &[f64], m: &Multipliers, tol: &Tolerances| {
+            evaluate(p, w, m).unwrap().unmet(tol)
+        };
+        let p = MixedQp::new();
+        let (w, m) = at_solution(&p);
+        assert!(unmet(&p, &w, &m, &tol).is_empty());
+
+        // Stationarity: λ off by 1e-3 (the rows stay satisfied).
+        let mut m1 = m.clone();
+        m1.lambda[0] += 1e-3;
+        assert_eq!(unmet(&p, &w, &m1, &tol), [Residual::Stationarity]);
+
+        // A violated row: x1 moved by δ breaks the equality, and the
+        // multipliers moved with it keep the gradient of the Lagrangian at
+        // zero (λ, μ by −δ, z_hi,3 by +δ), the active rows active.
+        let d = 1e-3;
+        let mut w2 = w.clone();
+        w2[0] += d;
+        let mut m2 = m.clone();
+        m2.lambda[0] -= d;
+        m2.mu[0] -= d;
+        m2.z_hi[2] += d;
+        assert_eq!(unmet(&p, &w2, &m2, &tol), [Residual::Primal]);
+
+        // A multiplier of an infinite bound (x1 has none), on both sides
+        // so that the gradient does not see it.
+        let mut m3 = m.clone();
+        m3.z_lo[0] = 1e-3;
+        m3.z_hi[0] = 1e-3;
+        assert_eq!(unmet(&p, &w, &m3, &tol), [Residual::DualInfeasibility]);
+
+        // Complementarity: the box QP's interior x2 = 1.5 of [0, 10] given
+        // equal multipliers on both its bounds.
+        let b = crate::testproblems::BoxQp::new();
+        let (wb, mut mb) = (b.solution(), b.multipliers());
+        assert!(unmet(&b, &wb, &mb, &tol).is_empty());
+        mb.z_lo[1] += 1e-3;
+        mb.z_hi[1] += 1e-3;
+        assert_eq!(unmet(&b, &wb, &mb, &tol), [Residual::Complementarity]);
+
+        // A negative multiplier: both of x2's bound multipliers at −5e-8
+        // (the gradient unchanged; complementarity 5e-8 × 8.5 within 1e-6),
+        // refused by a sign tolerance of 1e-8.
+        let (wb, mut mb) = (b.solution(), b.multipliers());
+        mb.z_lo[1] = -5e-8;
+        mb.z_hi[1] = -5e-8;
+        let strict = Tolerances {
+            dual_infeasibility: 1e-8,
+            ..tol
+        };
+        assert_eq!(unmet(&b, &wb, &mb, &strict), [Residual::DualInfeasibility]);
+        assert!(unmet(&b, &wb, &mb, &tol).is_empty());
+    }
+
+    #[test]
+    fn a_nan_residual_is_never_converged() {
+        let p = MixedQp::new();
+        let (w, m) = at_solution(&p);
+        let mut k = evaluate(&p, &w, &m).unwrap();
+        k.complementarity = f64::NAN;
+        assert_eq!(k.unmet(&Tolerances::default()), [Residual::Complementarity]);
+    }
+
+    #[test]
+    fn tolerances_must_be_positive_and_at_most_a_tenth() {
+        for (field, v) in [("primal", 0.0), ("stationarity", 1e308), ("complementarity", f64::NAN), ("dual_infeasibility", -1.0)] {
+            let mut t = Tolerances::default();
+            match field {
+                "primal" => t.primal = v,
+                "stationarity" => t.stationarity = v,
+                "complementarity" => t.complementarity = v,
+                _ => t.dual_infeasibility = v,
+            }
+            let e = t.validate().unwrap_err();
+            assert!(e.starts_with(field), "{e}");
+        }
+        assert!(Tolerances::default().validate().is_ok());
     }
 
     #[test]

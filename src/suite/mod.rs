@@ -15,6 +15,7 @@
 mod machine;
 mod run;
 mod store;
+mod verify;
 
 pub use machine::{utc_timestamp, Machine};
 pub use run::{

@@ -120,6 +120,10 @@ pub enum LoadError {
     },
     #[error(transparent)]
     Problem(#[from] crate::problem::ProblemError),
+    #[error("{path}: {reason}")]
+    Record { path: String, reason: String },
+    #[error("{path}: the problem key \"{key}\" is not a file stem (letters, digits, '-', '_', '.'; not starting with '.')")]
+    Key { path: String, key: String },
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(
@@ -138,18 +142,43 @@ fn read_json<T: serde::de::DeserializeOwned>(
 }
 
 /// Reads a bench folder: the manifest, every problem's copy and every run
-/// the manifest lists. A missing or malformed file is an error naming it.
+/// the manifest lists. A missing or malformed file is an error naming it,
+/// and so is a run whose record is not what its place says or whose
+/// stored figures the common evaluator does not find again at its point
+/// ([`super::verify::check_record`]); every path stays inside `dir`.
 pub fn load_bench(dir: &Path) -> Result<BenchData, LoadError> {
     let manifest: Manifest = read_json(&dir.join(MANIFEST), "bench manifest")?;
     let mut problems = Vec::with_capacity(manifest.problems.len());
     for entry in &manifest.problems {
+        if !super::verify::valid_key(&entry.key) {
+            return Err(LoadError::Key {
+                path: dir.join(MANIFEST).display().to_string(),
+                key: entry.key.clone(),
+            });
+        }
         let copy = problem_copy(dir, &entry.key);
         let problem = crate::problem::load(&copy)?;
+        let nlp = crate::transcription::transcribe(&problem).map_err(|e| LoadError::Record {
+            path: copy.display().to_string(),
+            reason: e.to_string(),
+        })?;
         let (mut runs, mut nearby) = (BTreeMap::new(), BTreeMap::new());
         for &solver in &manifest.solvers {
+            let read = |path: PathBuf| -> Result<RunOutcome, LoadError> {
+                let outcome: RunOutcome = read_json(&path, "run")?;
+                if let RunOutcome::Solved(r) = &outcome {
+                    super::verify::check_record(r, &problem, nlp.as_ref(), solver).map_err(
+                        |reason| LoadError::Record {
+                            path: path.display().to_string(),
+                            reason,
+                        },
+                    )?;
+                }
+                Ok(outcome)
+            };
             let instance = |i: usize| {
                 (1..=manifest.repeat)
-                    .map(|r| read_json(&run_path(dir, &entry.key, solver, i, r), "run"))
+                    .map(|r| read(run_path(dir, &entry.key, solver, i, r)))
                     .collect::<Result<Vec<RunOutcome>, _>>()
             };
             runs.insert(solver, instance(1)?);

@@ -43,13 +43,6 @@ use tangent::Tangent;
 /// ([`AldSettings::polish_restart`](settings::AldSettings::polish_restart)).
 pub const RESTART_GAIN: f64 = 1e-2;
 
-/// Whether `k` is converged and complementary: stricter than the reports'
-/// definition (§2.5), so that a stop at a converged point is a stop at the
-/// optimum.
-pub(crate) fn converged(k: &KktResiduals, tol: &kkt::Tolerances) -> bool {
-    k.is_converged(tol) && k.complementarity <= tol.stationarity.max(tol.primal)
-}
-
 /// Bound multipliers read off the gradient `r` of the Lagrangian: a
 /// variable on a bound (to within 1e-12 relative) that `r` pushes against
 /// it gets the multiplier `|r_j|` (FORMULATION §2.5 signs); anywhere else
@@ -400,7 +393,7 @@ pub fn solve(
         // `polish_restart`) the next subproblem's start.
         let mut polished: Option<polish::Polished> = None;
         let mut restart = false;
-        let done = |k: &KktResiduals| converged(k, &tol);
+        let done = |k: &KktResiduals| k.is_converged(&tol);
         // Polish once multipliers have been estimated (not at the start).
         if settings.polish
             && !deadline.passed()

@@ -422,7 +422,7 @@ pub fn polish(
             continue;
         }
         retried = false;
-        if super::converged(&best.kkt, tol) {
+        if best.kkt.is_converged(tol) {
             break;
         }
         // Revise the working set at the new point.

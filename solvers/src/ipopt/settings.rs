@@ -110,7 +110,7 @@ pub struct IpoptSettings {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dual_inf_tol: Option<f64>,
     /// Absolute complementarity at which IPOPT may stop (default: the
-    /// problem's primal tolerance).
+    /// problem's complementarity tolerance).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub compl_inf_tol: Option<f64>,
     /// The "acceptable" tolerance (IPOPT's default 1e-6).
@@ -192,7 +192,7 @@ impl IpoptSettings {
             ("tol", Num(self.tol.unwrap_or(tol.primal.min(tol.stationarity)))),
             ("constr_viol_tol", Num(self.constr_viol_tol.unwrap_or(tol.primal))),
             ("dual_inf_tol", Num(self.dual_inf_tol.unwrap_or(tol.stationarity))),
-            ("compl_inf_tol", Num(self.compl_inf_tol.unwrap_or(tol.primal))),
+            ("compl_inf_tol", Num(self.compl_inf_tol.unwrap_or(tol.complementarity))),
             (
                 "bound_relax_factor",
                 Num(self.bound_relax_factor.unwrap_or(DEFAULT_BOUND_RELAX_FACTOR)),
@@ -260,6 +260,8 @@ mod tests {
         let tol = Tolerances {
             primal: 1e-7,
             stationarity: 1e-5,
+            complementarity: 1e-05,
+            ..Default::default()
         };
         let o = IpoptSettings::default().options(&tol, true);
         let get = |k: &str| o.iter().find(|(n, _)| *n == k).map(|(_, v)| v.clone());

@@ -257,9 +257,7 @@ pub fn solve(
         try_eval!(nlp.lagrangian_gradient(&w, 1.0, &m.lambda, &m.mu, &mut r));
         bound_multipliers(&w, &r, lo, hi, &mut m);
         let mut k: KktResiduals = try_eval!(kkt::evaluate(nlp, &w, &m));
-        let done = |k: &KktResiduals| {
-            k.is_converged(&tol) && k.complementarity <= tol.primal.max(tol.stationarity)
-        };
+        let done = |k: &KktResiduals| k.is_converged(&tol);
         // Feasible but not stationary, with variables just inside bounds
         // that the gradient pushes against (a QP's interior-point step
         // stops short of a bound by its tolerance over the bound's dual, and
