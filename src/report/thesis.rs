@@ -170,13 +170,21 @@ fn table_4_2(out: &mut String, summaries: &[ProblemSummary<'_>]) {
         .iter()
         .filter_map(|&n| ald(summaries, table42_key(n)).map(|(r, _)| (n, r.total_time)))
         .collect();
+    let all_converged = [10, 20, 30].iter().all(|&n| {
+        ald(summaries, table42_key(n)).is_some_and(|(r, _)| r.status == Status::Converged)
+    });
     if times.len() == 3 {
         let falls = times.windows(2).all(|w| w[1].1 < w[0].1);
+        let tolerance = if all_converged {
+            " The ALD converged at every N, so its T moves with N only through the discretization."
+        } else {
+            " The ALD did not converge at every N (see the table), so part of the change is the \
+             solver's."
+        };
         let _ = writeln!(
             out,
             "- Trend: in the thesis T falls from 9.50 s to 6.07 s as N grows from 10 to 30 (its finer \
-             grids also ran more iterations); trajbench's T {} ({}). trajbench solves every N to \
-             its tolerance, so its T moves with N only through the discretization.",
+             grids also ran more iterations); trajbench's T {} ({}).{tolerance}",
             if falls { "also falls" } else { "does not fall monotonically" },
             times
                 .iter()
@@ -212,11 +220,18 @@ fn claims(out: &mut String, summaries: &[ProblemSummary<'_>]) {
             let p = summaries.iter().find(|p| p.key == "serial3r-line")?;
             let nlp = SingleShooting::new(p.problem).ok()?;
             let guess_t = summarize(&nlp, &nlp.initial_point()).ok()?.total_time;
+            let gears = match &p.problem.robot {
+                crate::robot::Robot::Serial(a) if a.gear_ratio.iter().any(|&n| n != 1.0) => format!(
+                    "; its limits are motor torques behind gear ratios ({}) (§6), which the thesis's \
+                     printed task needs to be feasible",
+                    a.gear_ratio.iter().map(|n| format!("{n}")).collect::<Vec<_>>().join(", ")
+                ),
+                _ => String::new(),
+            };
             Some((
                 format!("guess {guess_t:.4} s → {:.4} s{}", r.total_time, status_note(r)),
                 format!(
-                    "trajbench's optimum is {} against chapter 6's; its limits are read as motor torques \
-                     behind a gear ratio of 7 (FORMULATION §6), which the thesis's printed task needs to be feasible.",
+                    "trajbench's optimum is {} against chapter 6's{gears}.",
                     pct(r.total_time / 1.175 - 1.0)
                 ),
             ))
@@ -228,8 +243,10 @@ fn claims(out: &mut String, summaries: &[ProblemSummary<'_>]) {
         ald(summaries, "serial3r-line").map(|(r, wall)| {
             (
                 format!(
-                    "{wall:.2} s wall, {} outer / {} inner iterations",
-                    r.iterations_outer, r.iterations_inner
+                    "{wall:.2} s wall, {} outer / {} inner iterations{}",
+                    r.iterations_outer,
+                    r.iterations_inner,
+                    status_note(r)
                 ),
                 format!(
                     "about {:.0}× faster than 9 minutes, on hardware two decades newer.",
@@ -251,8 +268,16 @@ fn claims(out: &mut String, summaries: &[ProblemSummary<'_>]) {
                     100.0 * s,
                     status_note(r)
                 ),
-                "the optimizer brings joint 1 back within its limit, as the thesis says."
-                    .to_string(),
+                // Within the limit up to the rows' tolerance (the effort
+                // rows are scaled by the limit).
+                if s <= 1.0 + p.problem.tolerances.primal && r.status == Status::Converged {
+                    "the optimizer brings joint 1 back within its limit, as the thesis says.".to_string()
+                } else if g > 1.0 {
+                    "the guess breaks the limit, as the thesis says; this point does not bring it back."
+                        .to_string()
+                } else {
+                    "here the guess stays within the limit, unlike the thesis's.".to_string()
+                },
             ))
         }),
     );
@@ -261,11 +286,23 @@ fn claims(out: &mut String, summaries: &[ProblemSummary<'_>]) {
         "34 % faster",
         ald(summaries, "pkm-line").zip(ald(summaries, "pkm-energy-only")).map(|((a, _), (b, _))| {
             let faster = 1.0 - a.total_time / b.total_time;
+            let grid = find(summaries, "pkm-energy-only").map_or("", |p| match p.problem.grid.time_grid {
+                crate::ocp::TimeGrid::Variable => {
+                    "; its energy-only run keeps the sampling period constant, trajbench's lets h vary"
+                }
+                crate::ocp::TimeGrid::Uniform => "",
+            });
             (
-                format!("{:.4} s against {:.4} s: {:.1} % faster", a.total_time, b.total_time, 100.0 * faster),
                 format!(
-                    "{} the thesis's 34 %; its energy-only run keeps the sampling period constant, trajbench's \
-                     lets h vary under T ≤ T_max.",
+                    "{:.4} s against {:.4} s: {:.1} % faster{}{}",
+                    a.total_time,
+                    b.total_time,
+                    100.0 * faster,
+                    status_note(a),
+                    status_note(b)
+                ),
+                format!(
+                    "{} the thesis's 34 %{grid}.",
                     if faster > 0.0 { "the same direction as" } else { "unlike" }
                 ),
             )
@@ -274,17 +311,18 @@ fn claims(out: &mut String, summaries: &[ProblemSummary<'_>]) {
     row(
         "parallel manipulator: via points met",
         "to 7e-4 m",
-        ald(summaries, "pkm-via").map(|(r, _)| {
+        ald(summaries, "pkm-via").and_then(|(r, _)| {
+            // No sentence without the via rows' figure.
             let via = r
                 .violations
                 .iter()
-                .find(|v| v.family == Family::ViaPoint)
-                .map_or(0.0, |v| v.physical);
-            (
+                .find(|v| v.family == Family::ViaPoint)?
+                .physical;
+            Some((
                 format!("to {} m{}", sci(via), status_note(r)),
                 "trajbench's via points are equality rows solved to the problem's tolerance."
                     .to_string(),
-            )
+            ))
         }),
     );
     let _ = writeln!(out);
