@@ -85,7 +85,11 @@ fn every_bundled_problem_passes_check() {
         let name = path.file_stem().unwrap().to_str().unwrap().to_string();
         let r = check_json(&name);
         assert_eq!(r["problem"], name.as_str());
-        assert!(f(&r["initial_guess"]["objective"]).is_finite());
+        // The objective it prints is the NLP's at the initial guess.
+        let p = common::load(&path);
+        let nlp = trajbench::transcription::transcribe(&p).unwrap();
+        let f0 = nlp.objective(&nlp.initial_point()).unwrap();
+        assert_eq!(f(&r["initial_guess"]["objective"]), f0, "{name}");
     }
 }
 

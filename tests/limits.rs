@@ -20,11 +20,16 @@ fn wall_time_limits_stop_every_backend_with_max_time() {
         tolerances: p.tolerances,
         max_time: Some(Duration::from_millis(200)),
     };
-    for backend in [
+    let w0 = trajbench::transcription::transcribe(&p).unwrap().initial_point();
+    let mut backends = vec![
         Backend::Ald(AldSettings::default()),
         Backend::Sqp(SqpSettings::default()),
         Backend::Penalty(PenaltySettings::default()),
-    ] {
+    ];
+    if common::have_ipopt() {
+        backends.push(Backend::Ipopt(Default::default()));
+    }
+    for backend in backends {
         let t0 = Instant::now();
         let r = solve(&p, &backend, &options, &mut Silent).unwrap();
         let took = t0.elapsed();
@@ -40,7 +45,10 @@ fn wall_time_limits_stop_every_backend_with_max_time() {
             "{}: {took:?}",
             backend.name()
         );
-        assert!(r.objective.is_finite() && r.trajectory.h.len() == p.grid.steps);
+        // The point it returns is one it reached, not the start, and the
+        // history has its iterations.
+        assert_ne!(r.w, w0, "{}", backend.name());
+        assert!(!r.history.is_empty(), "{}", backend.name());
     }
 }
 
@@ -48,21 +56,38 @@ fn wall_time_limits_stop_every_backend_with_max_time() {
 fn iteration_limits_stop_every_backend_with_max_iterations() {
     let p = common::bundled_problem("pkm-line");
     let options = common::options(&p);
-    for backend in [
-        Backend::Ald(AldSettings {
-            max_outer_iterations: 1,
-            polish: false,
+    let mut backends = vec![
+        (
+            Backend::Ald(AldSettings {
+                max_outer_iterations: 1,
+                polish: false,
+                ..Default::default()
+            }),
+            1,
+        ),
+        (
+            Backend::Sqp(SqpSettings {
+                max_iterations: 2,
+                ..Default::default()
+            }),
+            2,
+        ),
+        (
+            Backend::Penalty(PenaltySettings {
+                max_outer_iterations: 2,
+                ..Default::default()
+            }),
+            2,
+        ),
+    ];
+    if common::have_ipopt() {
+        let s = trajbench_solvers::ipopt::IpoptSettings {
+            max_iter: Some(3),
             ..Default::default()
-        }),
-        Backend::Sqp(SqpSettings {
-            max_iterations: 2,
-            ..Default::default()
-        }),
-        Backend::Penalty(PenaltySettings {
-            max_outer_iterations: 2,
-            ..Default::default()
-        }),
-    ] {
+        };
+        backends.push((Backend::Ipopt(s), 3));
+    }
+    for (backend, limit) in backends {
         let r = solve(&p, &backend, &options, &mut Silent).unwrap();
         assert_eq!(
             r.status,
@@ -71,6 +96,7 @@ fn iteration_limits_stop_every_backend_with_max_iterations() {
             backend.name(),
             r.message
         );
-        assert!(r.objective.is_finite());
+        // Exactly the limit's iterations ran.
+        assert_eq!(r.iterations_outer, limit, "{}", backend.name());
     }
 }

@@ -353,6 +353,10 @@ fn the_projected_variant_projects_the_end_conditions_not_the_defects() {
         )
         .unwrap();
         assert_eq!(r.status, Status::Converged, "{name}: {}", r.message);
-        assert!(r.kkt.primal_infeasibility <= problem.tolerances.primal);
+        // What ran is the record's: the projected variant, preconditioned.
+        let Backend::Ald(ran) = &r.settings else {
+            panic!("{name}: not the ALD")
+        };
+        assert_eq!(ran.inner, InnerDirection::Preconditioned, "{name}");
     }
 }

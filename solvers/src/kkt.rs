@@ -354,22 +354,24 @@ mod tests {
     }
 
     /// The primal infeasibility alone (the polish's early rejection) is the
-    /// one of the full residuals: an equality, an inequality and a bound
-    /// violated in turn, each the largest.
+    /// worst violation, worked out by hand: at `x* = (0.3, 0, 0.7)`, `x1`
+    /// moved by 1e-3 breaks `x1 + x2 + x3 = 1` by 1e-3; `x2` by −0.02 breaks
+    /// that row and `−x2 ≤ 0` by 0.02; `x3` by 0.3 breaks the row and the
+    /// bound `x3 ≤ 0.7` by 0.3.
     #[test]
-    fn primal_infeasibility_alone_is_the_residuals_one() {
+    fn primal_infeasibility_alone_is_the_worst_violation() {
         let p = MixedQp::new();
         let (w0, m) = at_solution(&p);
         let d = p.dims();
-        for (j, dw) in [(0, 1e-3), (1, -0.02), (2, 0.3)] {
+        for (j, dw, worst) in [(0, 1e-3, 1e-3), (1, -0.02, 0.02), (2, 0.3, 0.3)] {
             let mut w = w0.clone();
             w[j] += dw;
             let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
             p.constraints(&w, &mut c, &mut g).unwrap();
             let alone = primal_infeasibility(&p, &w, &c, &g);
+            assert!((alone - worst).abs() < 1e-12, "x{j}: {alone}");
             let k = evaluate(&p, &w, &m).unwrap();
-            assert_eq!(alone.to_bits(), k.primal_infeasibility.to_bits(), "x{j}");
-            assert!(alone > 0.0, "x{j}");
+            assert!((k.primal_infeasibility - worst).abs() < 1e-12, "x{j}");
         }
     }
 

@@ -64,14 +64,29 @@ fn the_thesis_preset_also_solves_the_reference_problems() {
             },
         );
         // The thesis's final tolerances are 1e-5: its KKT point is judged by
-        // the solve's 1e-6, so it may stop at max iterations short of that.
+        // the solve's 1e-6, so it may stop at max iterations short of that;
+        // wherever it stops, it is at the optimum: objective, point and
+        // multipliers.
         let f = p.nlp().objective(&r.w).unwrap();
         assert!(
-            (f - p.optimal_objective()).abs() <= 1e-4 * p.optimal_objective().abs().max(1.0),
+            (f - p.optimal_objective()).abs() <= 1e-6 * p.optimal_objective().abs().max(1.0),
             "{}: {} f = {f}",
             p.name(),
             r.message
         );
+        assert!(
+            matches!(r.status, Status::Converged | Status::MaxIterations),
+            "{}: {}",
+            p.name(),
+            r.message
+        );
+        for (j, (a, b)) in r.w.iter().zip(p.solution()).enumerate() {
+            assert!((a - b).abs() <= 1e-4 * b.abs().max(1.0), "{}: w[{j}] = {a}, w* = {b}", p.name());
+        }
+        let want = p.multipliers();
+        for (a, b) in r.multipliers.lambda.iter().zip(&want.lambda).chain(r.multipliers.mu.iter().zip(&want.mu)) {
+            assert!((a - b).abs() <= 1e-3 * b.abs().max(1.0), "{}: {a} against {b}", p.name());
+        }
     }
 }
 

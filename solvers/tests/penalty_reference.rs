@@ -17,14 +17,22 @@ fn the_penalty_method_reports_what_it_reaches_on_the_reference_problems() {
             )
             .unwrap();
         let k = kkt::evaluate(p.nlp(), &r.w, &r.multipliers).unwrap();
-        // Honest status: converged exactly when the common evaluator agrees.
-        assert_eq!(
-            r.status == Status::Converged,
-            k.is_converged(&Default::default()),
-            "{}: {}",
-            p.name(),
-            r.message
-        );
+        // Honest status, judged by the known solution rather than by the
+        // backend's own test: a `converged` point is the optimum (to 1e-5),
+        // and one that is not says why it stopped.
+        if r.status == Status::Converged {
+            for (j, (a, b)) in r.w.iter().zip(p.solution()).enumerate() {
+                assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "{}: w[{j}] = {a}, w* = {b}", p.name());
+            }
+        } else {
+            assert!(
+                matches!(r.status, Status::InsufficientProgress | Status::MaxIterations),
+                "{}: {:?}",
+                p.name(),
+                r.status
+            );
+            assert!(!r.message.is_empty());
+        }
         // Feasibility: to 1e-6 at the penalty limit on every reference NLP.
         assert!(
             k.primal_infeasibility <= 1e-6,

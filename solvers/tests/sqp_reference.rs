@@ -15,9 +15,9 @@ fn run(nlp: &dyn Nlp, w0: &[f64], s: SqpSettings) -> trajbench_solvers::SolveRes
 }
 
 #[test]
-fn every_reference_problem_reaches_its_optimum_with_bfgs() {
-    // The reference NLPs provide no Hessian: the exact setting falls back
-    // to BFGS as well.
+fn every_reference_problem_reaches_its_optimum_with_either_hessian() {
+    // HS071 and the box QP provide a Hessian; the other reference NLPs do
+    // not, and for them the exact setting falls back to BFGS.
     for hessian in [HessianKind::Exact, HessianKind::Bfgs] {
         for p in all() {
             let r = run(
