@@ -6,6 +6,7 @@
 //! the NLP interface of `trajbench-solvers`, problem files and the CLI.
 //! `../shared/FORMULATION.md` (bundled as `docs/`) states the mathematics.
 
+pub mod fsio;
 pub mod memory;
 pub mod metrics;
 pub mod ocp;

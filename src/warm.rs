@@ -37,11 +37,8 @@ const START_GAP: f64 = 1e-9;
 /// Why a record cannot start a solve.
 #[derive(Debug, thiserror::Error)]
 pub enum WarmStartError {
-    #[error("cannot read {}: {source}", path.display())]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    #[error("{}: {reason}", path.display())]
+    Read { path: PathBuf, reason: String },
     #[error(
         "{}:{line}:{column}: not a solve record (as `trajbench solve --out` writes, or a run file of `trajbench bench`): {message}",
         path.display()
@@ -67,9 +64,11 @@ pub enum WarmStartError {
 /// runs hold no point). A file that is neither is refused with the record's
 /// own parse error (the field, line and column), not the run file's.
 pub fn load_record(path: &Path) -> Result<SolveReport, WarmStartError> {
-    let text = std::fs::read_to_string(path).map_err(|source| WarmStartError::Read {
-        path: path.to_path_buf(),
-        source,
+    let text = crate::fsio::read_capped(path, crate::fsio::MAX_TEXT_FILE).map_err(|reason| {
+        WarmStartError::Read {
+            path: path.to_path_buf(),
+            reason,
+        }
     })?;
     let e = match serde_json::from_str::<SolveReport>(&text) {
         Ok(report) => return Ok(report),

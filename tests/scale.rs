@@ -91,7 +91,8 @@ fn a_foreign_folder_is_refused() {
         .arg(dir.path())
         .output()
         .unwrap();
-    assert_eq!(run.status.code(), Some(1));
+    // A folder that is not the tool's is a usage error, and untouched.
+    assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("holds no scaling study"));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 }

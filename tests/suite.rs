@@ -142,7 +142,8 @@ fn invalid_files_and_foreign_folders_are_refused_before_anything_runs() {
         "--out",
         foreign.to_str().unwrap(),
     ]);
-    assert_eq!(r.status.code(), Some(1));
+    // A folder that is not a bench's is a usage error.
+    assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("holds no bench"));
     assert_eq!(
         std::fs::read_to_string(foreign.join("notes.txt")).unwrap(),

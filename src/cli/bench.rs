@@ -38,9 +38,12 @@ pub struct BenchArgs {
     /// rounding's chance. Each instance is run `--repeat` times.
     #[arg(long, default_value_t = 1)]
     pub instances: usize,
-    /// The bench folder: runs, problem copies, report and figures. A folder
-    /// of an earlier bench is replaced; any other non-empty folder is
-    /// refused.
+    /// The bench folder: runs, problem copies, report and figures. The new
+    /// bench is built in a hidden folder beside it and moved into place
+    /// when complete, so an interrupted bench leaves the folder as it was.
+    /// A folder of an earlier bench is replaced, but only if every file in
+    /// it is one that bench wrote; any other non-empty folder is refused
+    /// (exit 2) before anything is solved.
     #[arg(long, default_value = "bench")]
     pub out: PathBuf,
     /// Wall-time limit per run, in seconds (a run that reaches it ends with
@@ -140,7 +143,12 @@ pub(super) fn run_bench_cmd(args: &BenchArgs) -> ExitCode {
     if let Err(e) = run_bench(&plan, &args.out, &mut progress) {
         progress.0.abandon();
         eprintln!("error: {e}");
-        return ExitCode::from(EXIT_FAILURE);
+        // An output folder that is not the tool's is the caller's mistake.
+        let code = match e {
+            BenchError::NotABenchFolder(_) => 2,
+            _ => EXIT_FAILURE,
+        };
+        return ExitCode::from(code);
     }
     progress.0.finish_and_clear();
     report(&args.out, args.json)
@@ -150,14 +158,11 @@ fn report(dir: &std::path::Path, json: bool) -> ExitCode {
     match write_report(dir) {
         Ok(summary) => {
             if json {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&summary).expect("serializable")
-                );
+                super::emit(&(serde_json::to_string_pretty(&summary).expect("serializable") + "\n"))
             } else {
                 eprintln!("wrote {}", dir.join(trajbench::report::REPORT).display());
+                ExitCode::SUCCESS
             }
-            ExitCode::SUCCESS
         }
         Err(e) => {
             eprintln!("error: {e}");

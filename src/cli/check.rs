@@ -117,24 +117,22 @@ pub(super) fn run(path: &Path, set: &super::Sets, json: bool) -> ExitCode {
         },
     };
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report).expect("serializable")
-        );
+        super::emit(&(serde_json::to_string_pretty(&report).expect("serializable") + "\n"))
     } else {
-        print_table(&report);
+        super::emit(&table(&report))
     }
-    ExitCode::SUCCESS
 }
 
-fn print_table(r: &CheckReport<'_>) {
+fn table(r: &CheckReport<'_>) -> String {
+    use std::fmt::Write as _;
+    let mut o = String::new();
     let g = &r.initial_guess;
     let s = &g.summary;
-    println!("problem     {} ({})", r.problem, r.file);
+    let _ = writeln!(o, "problem     {} ({})", r.problem, r.file);
     if !r.overrides.is_empty() {
-        println!("set         {}", r.overrides.join(", "));
+        let _ = writeln!(o, "set         {}", r.overrides.join(", "));
     }
-    println!(
+    let _ = writeln!(o, 
         "robot       {}, n = {}; N = {} steps, {} grid, {} quadrature",
         r.robot,
         r.dof,
@@ -148,7 +146,7 @@ fn print_table(r: &CheckReport<'_>) {
             .as_str()
             .unwrap_or("?")
     );
-    println!(
+    let _ = writeln!(o, 
         "NLP         {}: {} variables, {} equalities, {} inequalities, {} Jacobian nonzeros",
         r.transcription.label(),
         r.n_variables,
@@ -156,7 +154,7 @@ fn print_table(r: &CheckReport<'_>) {
         r.n_inequalities,
         r.jacobian_nonzeros
     );
-    println!(
+    let _ = writeln!(o, 
         "initial guess: {} profile of {:.4} s",
         serde_json::to_value(g.profile)
             .expect("enum")
@@ -164,23 +162,24 @@ fn print_table(r: &CheckReport<'_>) {
             .unwrap_or("?"),
         g.profile_duration
     );
-    println!("  objective        {:.6e}", s.objective);
-    println!("  total time       {:.4} s", s.total_time);
-    println!("  energy           {:.6e}", s.energy);
-    println!("  worst violation  {:.3e} (scaled)", s.max_violation);
-    println!(
+    let _ = writeln!(o, "  objective        {:.6e}", s.objective);
+    let _ = writeln!(o, "  total time       {:.4} s", s.total_time);
+    let _ = writeln!(o, "  energy           {:.6e}", s.energy);
+    let _ = writeln!(o, "  worst violation  {:.3e} (scaled)", s.max_violation);
+    let _ = writeln!(o, 
         "  {:<30} {:>11} {:>13} {:<8} {:>7}",
         "constraint family", "scaled", "physical", "unit", "sample"
     );
     for v in &s.violations {
         let sample = v.sample.map_or("-".to_string(), |k| k.to_string());
-        println!(
+        let _ = writeln!(o, 
             "  {:<30} {:>11.3e} {:>13.4e} {:<8} {:>7}",
             v.label, v.scaled, v.physical, v.unit, sample
         );
     }
     if let Some(p) = &s.peak_effort_ratio {
         let cells: Vec<String> = p.iter().map(|x| format!("{x:.3}")).collect();
-        println!("  peak |τ|/τ_max   {}", cells.join("  "));
+        let _ = writeln!(o, "  peak |τ|/τ_max   {}", cells.join("  "));
     }
+    o
 }

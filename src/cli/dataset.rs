@@ -67,7 +67,23 @@ pub struct GenerateArgs {
 
 pub(super) fn run(args: &DatasetArgs) -> ExitCode {
     match &args.command {
-        Some(DatasetCommand::Merge { parts, out }) => match merge(parts, out) {
+        Some(DatasetCommand::Merge { parts, out }) => {
+            let mut inputs: Vec<&std::path::Path> = parts.iter().map(|p| p.as_path()).collect();
+            let failure_files: Vec<std::path::PathBuf> = parts.iter().map(|p| failures_path(p)).collect();
+            inputs.extend(failure_files.iter().map(|p| p.as_path()));
+            for o in [out.clone(), failures_path(out)] {
+                if let Err(code) = super::refuse_input_as_output(&o, &inputs) {
+                    return code;
+                }
+            }
+            merge_cmd(parts, out)
+        }
+        None => generate(&args.generate),
+    }
+}
+
+fn merge_cmd(parts: &[std::path::PathBuf], out: &std::path::Path) -> ExitCode {
+    match merge(parts, out) {
             Ok((rows, failed)) => {
                 eprintln!(
                     "wrote {} ({rows} rows, {failed} failed tasks)",
@@ -79,13 +95,16 @@ pub(super) fn run(args: &DatasetArgs) -> ExitCode {
                 eprintln!("error: {e}");
                 ExitCode::from(EXIT_FAILURE)
             }
-        },
-        None => generate(&args.generate),
     }
 }
 
 fn generate(args: &GenerateArgs) -> ExitCode {
     let path = args.problem.as_ref().expect("clap requires it");
+    for o in [args.out.clone(), failures_path(&args.out)] {
+        if let Err(code) = super::refuse_input_as_output(&o, &[path]) {
+            return code;
+        }
+    }
     let (base, text) = match load(path, &args.set.overrides, false) {
         Ok(loaded) => loaded,
         Err(code) => return code,
@@ -142,9 +161,8 @@ fn generate(args: &GenerateArgs) -> ExitCode {
         .count();
     let fpath = failures_path(&args.out);
     for (p, t) in [(&args.out, &data), (&fpath, &failures)] {
-        if let Err(e) = std::fs::write(p, t) {
-            eprintln!("error: cannot write {}: {e}", p.display());
-            return ExitCode::from(EXIT_FAILURE);
+        if let Err(code) = super::write_output(p, t.as_bytes()) {
+            return code;
         }
     }
     eprintln!(

@@ -151,6 +151,41 @@ pub(crate) fn require_backends(
     Ok(())
 }
 
+/// Writes `text` to standard output. A write that fails (a full disk
+/// behind `> file`) is said on stderr with exit 1, never a panic; a closed
+/// pipe ends the process quietly (SIGPIPE, see `main`).
+pub(crate) fn emit(text: &str) -> ExitCode {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: cannot write to standard output: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+    }
+}
+
+/// Writes an output file whole or not at all (a temporary file renamed
+/// into place), making its folder; a failure is said on stderr (exit 1).
+pub(crate) fn write_output(path: &std::path::Path, bytes: &[u8]) -> Result<(), ExitCode> {
+    trajbench::fsio::write_atomic_in(path, bytes).map_err(|e| {
+        eprintln!("error: cannot write {}: {e}", path.display());
+        ExitCode::from(EXIT_FAILURE)
+    })
+}
+
+/// Refuses an output path that is one of the command's inputs (exit 2).
+pub(crate) fn refuse_input_as_output(
+    output: &std::path::Path,
+    inputs: &[&std::path::Path],
+) -> Result<(), ExitCode> {
+    trajbench::fsio::refuse_input_as_output(output, inputs).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(2)
+    })
+}
+
 /// Runs the CLI and maps the outcome to an exit code.
 pub fn run(cli: Cli) -> ExitCode {
     match cli.command {

@@ -99,8 +99,9 @@ pub struct EvaluateArgs {
     /// The backend that solves the held-out tasks offline.
     #[arg(long, value_enum, default_value = "ald")]
     pub solver: trajbench::suite::SolverName,
-    /// The report's folder (`report.md`, `rms.svg`, `evaluation.json`).
-    #[arg(long, default_value = "reports/online")]
+    /// The report's folder (`report.md`, `rms.svg`, `evaluation.json`; an
+    /// earlier evaluation's are replaced, other files are refused).
+    #[arg(long)]
     pub out: PathBuf,
 }
 
@@ -128,13 +129,20 @@ pub(super) fn run(args: &NefumopArgs) -> ExitCode {
             radius,
             max_rules,
         } => {
+            if *max_rules == 0 {
+                eprintln!("error: --max-rules must be at least 1");
+                return ExitCode::from(2);
+            }
+            if let Err(code) = super::refuse_input_as_output(out, &[data]) {
+                return code;
+            }
             let settings = TrainSettings {
                 clustering: ClusteringSettings {
                     radius: *radius,
                     ..Default::default()
                 },
                 epochs: *epochs,
-                max_rules: (*max_rules).max(1),
+                max_rules: *max_rules,
                 ..Default::default()
             };
             let result = Dataset::read(data).and_then(|d| train(&d, &settings));
@@ -145,7 +153,16 @@ pub(super) fn run(args: &NefumopArgs) -> ExitCode {
                     return ExitCode::from(EXIT_FAILURE);
                 }
             };
-            println!(
+            // The model first: a reader that stops early (`| head`) must
+            // not cost the model.
+            let json = serde_json::to_string_pretty(&model).expect("serializable");
+            if let Err(code) = super::write_output(out, json.as_bytes()) {
+                return code;
+            }
+            use std::fmt::Write as _;
+            let mut o = String::new();
+            let _ = writeln!(
+                o,
                 "{} rules ({} found by clustering), {} training rows, {} test rows, {:.3} s",
                 model.network.rules.len(),
                 model.clusters_found,
@@ -153,16 +170,11 @@ pub(super) fn run(args: &NefumopArgs) -> ExitCode {
                 model.test_rows,
                 model.training_seconds
             );
-            println!("epoch  train RMS   test RMS   (unit-hypercube outputs)");
+            let _ = writeln!(o, "epoch  train RMS   test RMS   (unit-hypercube outputs)");
             for e in &model.history {
-                println!("{:>5}  {:.4e}  {:.4e}", e.epoch, e.train_rms, e.test_rms);
+                let _ = writeln!(o, "{:>5}  {:.4e}  {:.4e}", e.epoch, e.train_rms, e.test_rms);
             }
-            let json = serde_json::to_string_pretty(&model).expect("serializable");
-            if let Err(e) = std::fs::write(out, json) {
-                eprintln!("error: cannot write {}: {e}", out.display());
-                return ExitCode::from(EXIT_FAILURE);
-            }
-            ExitCode::SUCCESS
+            super::emit(&o)
         }
         NefumopCommand::Plan {
             model,
@@ -183,10 +195,14 @@ fn fail(msg: String) -> ExitCode {
 }
 
 fn read_model(path: &Path) -> Result<Model, String> {
-    std::fs::read_to_string(path)
-        .map_err(|e| e.to_string())
-        .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
-        .map_err(|e| format!("{}: not a model: {e}", path.display()))
+    let text = trajbench::fsio::read_capped(path, trajbench::fsio::MAX_TEXT_FILE)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let model: Model =
+        serde_json::from_str(&text).map_err(|e| format!("{}: not a model: {e}", path.display()))?;
+    model
+        .validate()
+        .map_err(|e| format!("{}: not a usable model: {e}", path.display()))?;
+    Ok(model)
 }
 
 fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
@@ -204,6 +220,9 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
     if let Err(code) = super::require_backends(&[*solver]) {
         return code;
     }
+    if let Err(code) = evaluation_folder(out, &[model.as_path(), data.as_path(), problem.as_path()]) {
+        return code;
+    }
     let model = match read_model(model) {
         Ok(m) => m,
         Err(e) => return fail(e),
@@ -216,6 +235,9 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
         Ok(loaded) => loaded,
         Err(code) => return code,
     };
+    if let Err(e) = covers_tasks(&data_set, data, tasks) {
+        return fail(e);
+    }
     let all = match trajbench::online::tasks::sample(
         &text,
         &problem.display().to_string(),
@@ -264,20 +286,83 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
             Ok(serde_json::to_string_pretty(&eval).expect("serializable")),
         ),
     ];
-    if let Err(e) = std::fs::create_dir_all(out) {
-        return fail(format!("{}: {e}", out.display()));
-    }
     for (path, content) in files {
         let content = match content {
             Ok(c) => c,
             Err(e) => return fail(format!("{}: {e}", path.display())),
         };
-        if let Err(e) = std::fs::write(&path, content) {
-            return fail(format!("cannot write {}: {e}", path.display()));
+        if let Err(code) = super::write_output(&path, content.as_bytes()) {
+            return code;
         }
     }
     eprintln!("wrote {}", out.join("report.md").display());
     ExitCode::SUCCESS
+}
+
+/// The dataset's solved tasks and its failures file's must together be
+/// exactly the tasks `0..tasks` that `--tasks` says the dataset drew.
+fn covers_tasks(d: &Dataset, data: &Path, tasks: usize) -> Result<(), String> {
+    let fpath = trajbench::online::dataset::failures_path(data);
+    let text = trajbench::fsio::read_capped(&fpath, trajbench::fsio::MAX_DATA_FILE)
+        .map_err(|e| format!("{}: {e} (the dataset's failures file, written beside it)", fpath.display()))?;
+    let mut seen = vec![false; tasks];
+    let mut mark = |id: usize, source: &Path| -> Result<(), String> {
+        match seen.get_mut(id) {
+            Some(s) => {
+                *s = true;
+                Ok(())
+            }
+            None => Err(format!(
+                "{}: task {id} is beyond --tasks {tasks}; give the dataset's own --tasks",
+                source.display()
+            )),
+        }
+    };
+    for &id in &d.task {
+        mark(id, data)?;
+    }
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let id = line
+            .split(',')
+            .next()
+            .and_then(|f| f.trim().parse::<usize>().ok())
+            .ok_or_else(|| format!("{}:{}: not a failure line (task,status,message)", fpath.display(), i + 1))?;
+        mark(id, &fpath)?;
+    }
+    if let Some(missing) = seen.iter().position(|s| !s) {
+        return Err(format!(
+            "{} and {} hold no task {missing} of --tasks {tasks}: give the dataset's own --tasks",
+            data.display(),
+            fpath.display()
+        ));
+    }
+    Ok(())
+}
+
+/// Checks the evaluation's output folder before anything runs: its three
+/// files may replace only an earlier evaluation's (whose
+/// `evaluation.json` this tool can read), and none of them may be an input.
+fn evaluation_folder(out: &Path, inputs: &[&Path]) -> Result<(), ExitCode> {
+    let names = ["report.md", "rms.svg", "evaluation.json"];
+    for n in names {
+        super::refuse_input_as_output(&out.join(n), inputs)?;
+    }
+    let present: Vec<&str> = names.iter().copied().filter(|n| out.join(n).exists()).collect();
+    if present.is_empty() {
+        return Ok(());
+    }
+    let earlier = trajbench::fsio::read_capped(&out.join("evaluation.json"), trajbench::fsio::MAX_TEXT_FILE)
+        .ok()
+        .and_then(|t| serde_json::from_str::<trajbench::online::evaluate::Evaluation>(&t).ok());
+    if earlier.is_none() {
+        eprintln!(
+            "error: {} holds {} but no evaluation this tool wrote: choose another --out",
+            out.display(),
+            present.join(", ")
+        );
+        return Err(ExitCode::from(2));
+    }
+    Ok(())
 }
 
 fn plan_cmd(
@@ -288,6 +373,11 @@ fn plan_cmd(
     to: [f64; 2],
     out: Option<&PathBuf>,
 ) -> ExitCode {
+    if let Some(o) = out {
+        if let Err(code) = super::refuse_input_as_output(o, &[model, problem]) {
+            return code;
+        }
+    }
     let model = match read_model(model) {
         Ok(m) => m,
         Err(e) => return fail(e),
@@ -333,12 +423,11 @@ fn plan_cmd(
         Ok(r) => {
             let json = serde_json::to_string_pretty(&r).expect("serializable");
             if let Some(o) = out {
-                if let Err(e) = std::fs::write(o, &json) {
-                    return fail(format!("cannot write {}: {e}", o.display()));
+                if let Err(code) = super::write_output(o, json.as_bytes()) {
+                    return code;
                 }
             }
-            println!("{json}");
-            ExitCode::SUCCESS
+            super::emit(&(json + "\n"))
         }
         Err(e) => fail(e),
     }

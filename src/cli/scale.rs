@@ -5,7 +5,8 @@ use std::process::ExitCode;
 
 use clap::Args;
 use trajbench::ocp::TranscriptionKind;
-use trajbench::scaling::{run_study, write_report, StudySettings, RUNS};
+use trajbench::fsio::FolderSwap;
+use trajbench::scaling::{run_study, study_files, write_report, StudySettings};
 use trajbench::suite::SolverName;
 
 use super::EXIT_FAILURE;
@@ -50,8 +51,13 @@ pub struct ScaleArgs {
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub passes: u32,
     /// The study folder (problem files, runs.json, report.md, figures/).
-    #[arg(long, default_value = "reports/scaling")]
-    pub out: PathBuf,
+    /// Required, so that no default overwrites a committed study. The new
+    /// study is built in a hidden folder beside it and moved into place
+    /// when complete; an earlier study's folder is replaced only if every
+    /// file in it is one that study wrote, any other non-empty folder is
+    /// refused (exit 2).
+    #[arg(long, required_unless_present = "rebuild")]
+    pub out: Option<PathBuf>,
     /// Rebuild DIR's report.md and figures from its runs.json, solving
     /// nothing.
     #[arg(long, value_name = "DIR")]
@@ -61,37 +67,34 @@ pub struct ScaleArgs {
 pub(super) fn run(args: &ScaleArgs) -> ExitCode {
     if let Some(dir) = &args.rebuild {
         return match write_report(dir) {
-            Ok(()) => {
-                println!("{}", dir.join("report.md").display());
-                ExitCode::SUCCESS
-            }
+            Ok(()) => super::emit(&format!("{}\n", dir.join("report.md").display())),
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::from(EXIT_FAILURE)
             }
         };
     }
-    if !(args.max_time.is_finite() && args.max_time > 0.0) {
-        eprintln!("error: --max-time must be a positive number of seconds");
-        return ExitCode::from(2);
+    if let Err(code) = super::max_time(Some(args.max_time)) {
+        return code;
     }
+    let Some(out) = &args.out else {
+        eprintln!("error: --out is required");
+        return ExitCode::from(2);
+    };
     if args.steps.contains(&0) || args.dofs.iter().any(|&n| n < 2) || args.dof_steps == 0 {
         eprintln!("error: steps must be at least 1 and arms need at least 2 links");
         return ExitCode::from(2);
     }
-    let foreign = std::fs::read_dir(&args.out)
-        .map(|mut d| d.next().is_some() && !args.out.join(RUNS).exists())
-        .unwrap_or(false);
-    if foreign {
-        eprintln!(
-            "error: {} is not empty and holds no scaling study: choose another --out",
-            args.out.display()
-        );
-        return ExitCode::from(EXIT_FAILURE);
-    }
     if let Err(code) = super::require_backends(&args.solvers) {
         return code;
     }
+    let swap = match FolderSwap::begin(out, "scaling study", study_files) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let exe = match std::env::current_exe() {
         Ok(e) => e,
         Err(e) => {
@@ -112,7 +115,7 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
         max_time: args.max_time,
         passes: args.passes as usize,
     };
-    let study = run_study(&exe, &settings, &args.out, |pass, r| {
+    let study = run_study(&exe, &settings, swap.dir(), |pass, r| {
         eprintln!(
             "{}{:<28} {:<18} {:<8} {:<22} {}",
             if args.passes > 1 {
@@ -127,11 +130,11 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
             r.wall_time_s.map_or("—".into(), |w| format!("{w:.3} s"))
         );
     });
-    match study.and_then(|_| write_report(&args.out)) {
-        Ok(()) => {
-            println!("{}", args.out.join("report.md").display());
-            ExitCode::SUCCESS
-        }
+    match study
+        .and_then(|_| write_report(swap.dir()))
+        .and_then(|()| swap.finish())
+    {
+        Ok(()) => super::emit(&format!("{}\n", out.join("report.md").display())),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(EXIT_FAILURE)

@@ -104,6 +104,7 @@ pub struct SolveArgs {
 
 fn backend(args: &SolveArgs, problem: &trajbench::ocp::Problem) -> Backend {
     let mut backend = args.solver.backend(problem);
+    // (ALD flags with another backend are refused in `run`.)
     if let Backend::Ald(s) = &mut backend {
         if let Some(v) = args.variant {
             s.variant = match v {
@@ -137,8 +138,29 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    let ald_flags = [
+        ("--variant", args.variant.is_some()),
+        ("--inner", args.inner.is_some()),
+        ("--preset", args.preset.is_some()),
+    ];
+    if !matches!(args.solver, SolverName::Ald | SolverName::Aldp) {
+        if let Some((flag, _)) = ald_flags.iter().find(|(_, given)| *given) {
+            eprintln!(
+                "error: {flag} is a setting of the ALD (--solver ald or aldp), not of --solver {}",
+                args.solver
+            );
+            return ExitCode::from(2);
+        }
+    }
     if let Err(code) = super::require_backends(&[args.solver]) {
         return code;
+    }
+    if let Some(out) = &args.out {
+        let mut inputs = vec![args.problem.as_path()];
+        inputs.extend(args.warm_start.as_deref());
+        if let Err(code) = super::refuse_input_as_output(out, &inputs) {
+            return code;
+        }
     }
     let mut problem = match load(&args.problem, &args.set.overrides, args.json) {
         Ok((p, _)) => p,
@@ -203,22 +225,32 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
         }
     };
     report.overrides = args.set.given();
+    // A direction asked for that the variant does not take is said.
+    if let (Some(InnerArg::Newton), Backend::Ald(ran)) = (args.inner, &report.settings) {
+        if ran.inner != InnerDirection::Newton {
+            eprintln!(
+                "note: --inner newton: the projected variant has no Newton directions (they would \
+                 need the KKT system of the tangent space) and takes Hessian-preconditioned L-BFGS \
+                 directions instead"
+            );
+        }
+    }
     let json = serde_json::to_string_pretty(&report).expect("serializable");
     if let Some(out) = &args.out {
-        if let Err(e) = std::fs::write(out, &json) {
-            eprintln!("error: cannot write {}: {e}", out.display());
-            return ExitCode::from(EXIT_FAILURE);
+        if let Err(code) = super::write_output(out, json.as_bytes()) {
+            return code;
         }
     }
     if args.json {
-        println!("{json}");
+        super::emit(&(json + "\n"))
     } else {
-        print_summary(&report, &report.settings);
+        super::emit(&summary(&report, &report.settings))
     }
-    ExitCode::SUCCESS
 }
 
-fn print_summary(r: &SolveReport, backend: &Backend) {
+fn summary(r: &SolveReport, backend: &Backend) -> String {
+    use std::fmt::Write as _;
+    let mut o = String::new();
     let variant = match backend {
         Backend::Ald(s) => {
             // The schedule values that changed the preset's, as given.
@@ -256,51 +288,51 @@ fn print_summary(r: &SolveReport, backend: &Backend) {
             }
         ),
     };
-    println!(
+    let _ = writeln!(o, 
         "{} solved by {}{variant}, {}",
         r.problem,
         r.solver,
         r.transcription.label()
     );
     if !r.overrides.is_empty() {
-        println!("set          {}", r.overrides.join(", "));
+        let _ = writeln!(o, "set          {}", r.overrides.join(", "));
     }
-    println!("status       {}: {}", r.status, r.message);
-    println!("objective    {:.10e}", r.objective);
-    println!("total time   {:.6} s", r.total_time);
-    println!("energy       {:.6e}", r.energy);
-    println!();
-    println!("                                   (common KKT evaluator)");
-    println!(
+    let _ = writeln!(o, "status       {}: {}", r.status, r.message);
+    let _ = writeln!(o, "objective    {:.10e}", r.objective);
+    let _ = writeln!(o, "total time   {:.6} s", r.total_time);
+    let _ = writeln!(o, "energy       {:.6e}", r.energy);
+    let _ = writeln!(o);
+    let _ = writeln!(o, "                                   (common KKT evaluator)");
+    let _ = writeln!(o, 
         "Objective...............................: {:.16e}",
         r.kkt.objective
     );
-    println!(
+    let _ = writeln!(o, 
         "Dual infeasibility (stationarity).......: {:.16e}",
         r.kkt.stationarity
     );
-    println!(
+    let _ = writeln!(o, 
         "Constraint violation....................: {:.16e}",
         r.kkt.primal_infeasibility
     );
-    println!(
+    let _ = writeln!(o, 
         "Complementarity.........................: {:.16e}",
         r.kkt.complementarity
     );
-    println!(
+    let _ = writeln!(o, 
         "Multiplier sign violation...............: {:.16e}",
         r.kkt.dual_infeasibility
     );
-    println!(
+    let _ = writeln!(o, 
         "Overall NLP error.......................: {:.16e}",
         r.kkt.overall_error()
     );
-    println!();
-    println!(
+    let _ = writeln!(o);
+    let _ = writeln!(o, 
         "iterations   {} outer, {} inner",
         r.iterations_outer, r.iterations_inner
     );
-    println!(
+    let _ = writeln!(o, 
         "evaluations  {} function, {} gradient ({} objective, {} constraints, {} Lagrangian gradients, {} Jacobians)",
         r.function_evaluations,
         r.gradient_evaluations,
@@ -309,5 +341,6 @@ fn print_summary(r: &SolveReport, backend: &Backend) {
         r.evaluations.lagrangian_gradient,
         r.evaluations.jacobian
     );
-    println!("wall time    {:.4} s", r.wall_time_s);
+    let _ = writeln!(o, "wall time    {:.4} s", r.wall_time_s);
+    o
 }

@@ -206,6 +206,8 @@ pub fn render(outcomes: &[(usize, TaskOutcome)], n: usize) -> (String, String) {
 /// Why shards cannot be merged.
 #[derive(Debug, thiserror::Error)]
 pub enum MergeError {
+    #[error("{path}: {reason}")]
+    Read { path: String, reason: String },
     #[error("{path}: {source}")]
     Io {
         path: String,
@@ -222,9 +224,9 @@ pub enum MergeError {
 }
 
 fn read(path: &Path) -> Result<String, MergeError> {
-    std::fs::read_to_string(path).map_err(|source| MergeError::Io {
+    crate::fsio::read_capped(path, crate::fsio::MAX_DATA_FILE).map_err(|reason| MergeError::Read {
         path: path.display().to_string(),
-        source,
+        reason,
     })
 }
 
@@ -313,7 +315,7 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<(usize, usize), MergeError
         ftext.push('\n');
     }
     let write = |path: &Path, t: &str| {
-        std::fs::write(path, t).map_err(|source| MergeError::Io {
+        crate::fsio::write_atomic_in(path, t.as_bytes()).map_err(|source| MergeError::Io {
             path: path.display().to_string(),
             source,
         })

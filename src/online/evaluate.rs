@@ -5,7 +5,7 @@
 
 use std::fmt::Write;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use trajbench_solvers::observer::Silent;
 use trajbench_solvers::SolveOptions;
 
@@ -15,7 +15,7 @@ use super::train::{perturbed, rms, split, Dataset, Model};
 use crate::suite::{Machine, SolverName};
 
 /// One held-out task, planned online and solved offline.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct HeldOut {
     pub task: usize,
     pub offline_status: String,
@@ -30,7 +30,7 @@ pub struct HeldOut {
 }
 
 /// Everything the report shows.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Evaluation {
     pub rules: usize,
     pub epochs: usize,

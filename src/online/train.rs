@@ -25,7 +25,8 @@ pub struct Dataset {
 impl Dataset {
     /// Reads a file written by `trajbench dataset`; errors name the line.
     pub fn read(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = crate::fsio::read_capped(path, crate::fsio::MAX_DATA_FILE)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
         let mut lines = text.lines();
         let head = lines
             .next()
@@ -122,6 +123,54 @@ pub struct Model {
 }
 
 impl Model {
+    /// Checks a model read from a file as strictly as a problem file: at
+    /// least one rule; every array of the size the network says (inputs,
+    /// outputs = actuators + 1); every number finite, widths and the
+    /// scalings' ranges usable. The message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let net = &self.network;
+        if net.n_inputs != N_INPUTS {
+            return Err(format!("network.n_inputs is {}, the planner's inputs are {N_INPUTS}", net.n_inputs));
+        }
+        if net.n_outputs != self.n_actuators + 1 {
+            return Err(format!(
+                "network.n_outputs is {}, n_actuators + 1 = {}",
+                net.n_outputs,
+                self.n_actuators + 1
+            ));
+        }
+        if net.rules.is_empty() {
+            return Err("network.rules is empty: a model needs at least one rule".into());
+        }
+        for (j, r) in net.rules.iter().enumerate() {
+            for (field, v, n) in [
+                ("centre", &r.centre, net.n_inputs),
+                ("width", &r.width, net.n_inputs),
+                ("sigma", &r.sigma, net.n_outputs),
+                ("kappa", &r.kappa, net.n_outputs),
+            ] {
+                if v.len() != n {
+                    return Err(format!("network.rules[{j}].{field} has {} entries, expected {n}", v.len()));
+                }
+                if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                    return Err(format!("network.rules[{j}].{field}[{i}] is not a finite number"));
+                }
+            }
+            if let Some(i) = r.width.iter().position(|&b| !(b > 0.0)) {
+                return Err(format!("network.rules[{j}].width[{i}] must be > 0"));
+            }
+        }
+        for (field, s, n) in [("inputs", &self.inputs, net.n_inputs), ("outputs", &self.outputs, net.n_outputs)] {
+            if s.min.len() != n || s.max.len() != n {
+                return Err(format!("{field}: min and max need {n} entries each"));
+            }
+            if s.min.iter().chain(&s.max).any(|x| !x.is_finite()) {
+                return Err(format!("{field}: min and max must be finite"));
+            }
+        }
+        Ok(())
+    }
+
     /// The outputs `(τ, h)` at the physical inputs `x`.
     pub fn query(&self, x: &[f64], out: &mut [f64]) {
         let z = self.inputs.to_unit(x);
@@ -186,6 +235,13 @@ pub fn train(d: &Dataset, settings: &TrainSettings) -> Result<Model, String> {
     let (s, si, so) = split(d);
     if s.train_x.is_empty() {
         return Err("no training rows (every task is a test task)".into());
+    }
+    if s.test_x.is_empty() {
+        return Err(
+            "no test rows: one task in ten (ids 9, 19, 29, …) is held out for testing, and none of \
+             this dataset's solved tasks is one; generate at least 10 tasks"
+                .into(),
+        );
     }
     // Clustering on joint input–output rows (FORMULATION §5).
     let joint: Vec<Vec<f64>> = s

@@ -25,15 +25,17 @@ pub fn load(path: &Path) -> Result<Problem, ProblemError> {
 /// validates it; also returns the text read, the overrides written into it.
 pub fn load_with(path: &Path, overrides: &[Override]) -> Result<(Problem, String), ProblemError> {
     let display = path.display().to_string();
-    let src = std::fs::read_to_string(path).map_err(|e| ProblemError {
-        file: display.clone(),
-        issues: vec![Issue {
-            kind: IssueKind::Io,
-            line: None,
-            column: None,
-            field: None,
-            reason: format!("cannot read the file: {e}"),
-        }],
+    let src = crate::fsio::read_capped(path, crate::fsio::MAX_PROBLEM_FILE).map_err(|reason| {
+        ProblemError {
+            file: display.clone(),
+            issues: vec![Issue {
+                kind: IssueKind::Io,
+                line: None,
+                column: None,
+                field: None,
+                reason,
+            }],
+        }
     })?;
     let stem = path
         .file_stem()

@@ -12,6 +12,7 @@ mod summary;
 mod thesis;
 
 pub(crate) use figures::solver_color;
+pub use markdown::{convergence_figure, trajectory_figure, PROFILE_FIGURE};
 pub use profile::Profile;
 pub use summary::{summarize, BackendSummary, ProblemSummary, Spread};
 
@@ -68,9 +69,8 @@ pub fn write_report(dir: &Path) -> Result<serde_json::Value, ReportError> {
         let path = path.display().to_string();
         move |source| ReportError::Io { path, source }
     };
-    if fig_dir.is_dir() {
-        std::fs::remove_dir_all(&fig_dir).map_err(io(&fig_dir))?;
-    }
+    // Each figure replaces its own earlier version; nothing else in the
+    // folder is touched.
     std::fs::create_dir_all(&fig_dir).map_err(io(&fig_dir))?;
     let save = |rel: &str, svg: Result<String, String>| -> Result<(), ReportError> {
         let path = dir.join(rel);
@@ -78,7 +78,7 @@ pub fn write_report(dir: &Path) -> Result<serde_json::Value, ReportError> {
             path: path.display().to_string(),
             reason,
         })?;
-        std::fs::write(&path, svg).map_err(io(&path))
+        crate::fsio::write_atomic(&path, svg.as_bytes()).map_err(io(&path))
     };
     save(
         markdown::PROFILE_FIGURE,
@@ -107,7 +107,7 @@ pub fn write_report(dir: &Path) -> Result<serde_json::Value, ReportError> {
     }
     let text = markdown::report(&data.manifest, &summaries, &profile);
     let path = dir.join(REPORT);
-    std::fs::write(&path, text).map_err(io(&path))?;
+    crate::fsio::write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
     Ok(serde_json::json!({
         "manifest": data.manifest,
         "problems": summaries,

@@ -63,8 +63,8 @@ pub const RUNS: &str = "runs.json";
 pub fn cases(settings: &StudySettings) -> Result<Vec<Case>, String> {
     let mut out = Vec::new();
     for base in &settings.bases {
-        let text = std::fs::read_to_string(base)
-            .map_err(|e| format!("{}: cannot read: {e}", base.display()))?;
+        let text = crate::fsio::read_capped(base, crate::fsio::MAX_PROBLEM_FILE)
+            .map_err(|e| format!("{}: {e}", base.display()))?;
         let problem = crate::problem::load(base).map_err(|e| e.to_string())?;
         for &n in &settings.steps {
             out.push(cases::with_steps(&text, &problem.name, n)?);
@@ -118,7 +118,7 @@ pub fn run_study(
     let mut stopped: Vec<(Sweeping, String, &str)> = Vec::new();
     for case in &cases {
         let file = run::case_file(dir, case);
-        std::fs::write(&file, &case.text)
+        crate::fsio::write_atomic(&file, case.text.as_bytes())
             .map_err(|e| format!("{}: cannot write: {e}", file.display()))?;
         let problem =
             crate::problem::parse(&case.text, &case.name, &case.name).map_err(|e| e.to_string())?;
@@ -179,14 +179,41 @@ pub fn run_study(
     };
     let json = serde_json::to_string_pretty(&study).map_err(|e| e.to_string())?;
     let path = dir.join(RUNS);
-    std::fs::write(&path, json).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    crate::fsio::write_atomic(&path, json.as_bytes())
+        .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     Ok(study)
+}
+
+/// The files a study writes into its folder, as its `runs.json` in `dir`
+/// lists them (relative paths): `runs.json`, the report and its figures,
+/// and each case's problem file. `Err` when `dir` holds no study this
+/// tool can read, or one whose case names would lead out of the folder.
+pub fn study_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let study = load_study(dir)?;
+    let mut files = vec![
+        PathBuf::from(RUNS),
+        PathBuf::from("report.md"),
+        PathBuf::from("figures/arms.svg"),
+    ];
+    for f in report::families(&study) {
+        files.push(PathBuf::from(format!("figures/{f}-steps.svg")));
+    }
+    for r in &study.runs {
+        if r.case.is_empty() || r.case.starts_with('.') || r.case.contains(['/', '\\']) {
+            return Err(format!("its runs name the case \"{}\"", r.case));
+        }
+        let p = PathBuf::from("problems").join(format!("{}.toml", r.case));
+        if !files.contains(&p) {
+            files.push(p);
+        }
+    }
+    Ok(files)
 }
 
 /// Reads a study folder's `runs.json`.
 pub fn load_study(dir: &Path) -> Result<Study, String> {
     let path = dir.join(RUNS);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let text = crate::fsio::read_capped(&path, crate::fsio::MAX_TEXT_FILE)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     serde_json::from_str(&text).map_err(|e| format!("{}: not a scaling study: {e}", path.display()))
 }

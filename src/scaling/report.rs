@@ -71,7 +71,7 @@ fn family_runs<'a>(study: &'a Study, family: &str) -> Vec<&'a ScaleRun> {
         .collect()
 }
 
-fn families(study: &Study) -> Vec<String> {
+pub(super) fn families(study: &Study) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
     for r in study.runs.iter().filter(|r| r.sweep == Sweep::Steps) {
         if let Some((f, _)) = r.case.rsplit_once("-N") {
@@ -416,7 +416,8 @@ pub fn write_report(dir: &Path) -> Result<(), String> {
     std::fs::create_dir_all(&figures).map_err(|e| format!("{}: {e}", figures.display()))?;
     let write = |name: &str, text: &str| {
         let path = dir.join(name);
-        std::fs::write(&path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+        crate::fsio::write_atomic(&path, text.as_bytes())
+            .map_err(|e| format!("{}: cannot write: {e}", path.display()))
     };
     let mut out = String::new();
     let m = &study.machine;

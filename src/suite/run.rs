@@ -80,8 +80,15 @@ pub enum BenchError {
     DuplicateKey { first: String, second: String },
     #[error("the problem files have errors")]
     Invalid(Vec<ProblemError>),
-    #[error("{0}: the folder is not empty and holds no bench ({MANIFEST}); give a new or empty folder, or an earlier bench's folder to replace it")]
+    /// The output folder holds files no bench wrote (the message says
+    /// which, or why it is no bench).
+    #[error("{0}")]
     NotABenchFolder(String),
+    /// The finished bench could not be moved into place.
+    #[error("cannot put the finished bench in place: {0}")]
+    Swap(String),
+    #[error("{path}: {reason}")]
+    Read { path: String, reason: String },
     #[error("{path}: {source}")]
     Io {
         path: String,
@@ -154,7 +161,11 @@ impl BenchPlan {
                     second: f.display().to_string(),
                 });
             }
-            let text = std::fs::read_to_string(&f).map_err(io(&f))?;
+            let text = crate::fsio::read_capped(&f, crate::fsio::MAX_PROBLEM_FILE)
+                .map_err(|reason| BenchError::Read {
+                    path: f.display().to_string(),
+                    reason,
+                })?;
             match crate::problem::parse_with(&text, &f.display().to_string(), &key, overrides) {
                 Ok((problem, text)) => problems.push(PlannedProblem {
                     key,
@@ -195,48 +206,27 @@ pub fn current_commit() -> String {
     env!("TRAJBENCH_COMMIT").to_string()
 }
 
-/// Prepares `dir`: creates it, or empties what an earlier bench wrote in it.
-fn prepare(dir: &Path) -> Result<(), BenchError> {
-    if dir.exists() {
-        let mut entries = std::fs::read_dir(dir).map_err(io(dir))?;
-        let holds_bench = dir.join(MANIFEST).is_file();
-        if !holds_bench && entries.next().is_some() {
-            return Err(BenchError::NotABenchFolder(dir.display().to_string()));
-        }
-        for sub in ["runs", "problems", "figures"] {
-            let p = dir.join(sub);
-            if p.is_dir() {
-                std::fs::remove_dir_all(&p).map_err(io(&p))?;
-            }
-        }
-        for file in [MANIFEST, crate::report::REPORT] {
-            let p = dir.join(file);
-            if p.is_file() {
-                std::fs::remove_file(&p).map_err(io(&p))?;
-            }
-        }
-    }
-    std::fs::create_dir_all(dir.join("problems")).map_err(io(dir))
-}
-
 fn write(path: &Path, text: &str) -> Result<(), BenchError> {
-    if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent).map_err(io(parent))?;
-    }
-    std::fs::write(path, text).map_err(io(path))
+    crate::fsio::write_atomic_in(path, text.as_bytes()).map_err(io(path))
 }
 
-/// Runs `plan`, saving every run under `dir` as it finishes and the
-/// manifest at the end. Returns the manifest.
+/// Runs `plan` into `out`: the runs are saved as they finish, and the
+/// manifest at the end, in a new folder beside `out`, which replaces
+/// `out` once the bench is complete ([`crate::fsio::FolderSwap`]). `out`
+/// must be absent, empty, or an earlier bench's folder holding only files
+/// that bench wrote; anything else is refused before anything is solved.
+/// An interrupted bench leaves `out` as it was. Returns the manifest.
 pub fn run_bench(
     plan: &BenchPlan,
-    dir: &Path,
+    out: &Path,
     progress: &mut dyn Progress,
 ) -> Result<Manifest, BenchError> {
     let started = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
-    prepare(dir)?;
+    let swap = crate::fsio::FolderSwap::begin(out, "bench", super::store::bench_files)
+        .map_err(BenchError::NotABenchFolder)?;
+    let dir = swap.dir();
     for p in &plan.problems {
         write(&problem_copy(dir, &p.key), &p.text)?;
     }
@@ -305,6 +295,7 @@ pub fn run_bench(
         &dir.join(MANIFEST),
         &serde_json::to_string_pretty(&manifest).expect("serializable"),
     )?;
+    swap.finish().map_err(BenchError::Swap)?;
     Ok(manifest)
 }
 

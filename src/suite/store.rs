@@ -122,7 +122,7 @@ pub enum LoadError {
     Problem(#[from] crate::problem::ProblemError),
     #[error("{path}: {reason}")]
     Record { path: String, reason: String },
-    #[error("{path}: the problem key \"{key}\" is not a file stem (letters, digits, '-', '_', '.'; not starting with '.')")]
+    #[error("{path}: the problem key \"{key}\" is not a file stem (no '/', '\\', and not starting with '.')")]
     Key { path: String, key: String },
 }
 
@@ -130,15 +130,45 @@ fn read_json<T: serde::de::DeserializeOwned>(
     path: &Path,
     what: &'static str,
 ) -> Result<T, LoadError> {
-    let text = std::fs::read_to_string(path).map_err(|source| LoadError::Io {
-        path: path.display().to_string(),
-        source,
-    })?;
+    let text = crate::fsio::read_capped(path, crate::fsio::MAX_TEXT_FILE)
+        .map_err(|reason| LoadError::Record {
+            path: path.display().to_string(),
+            reason,
+        })?;
     serde_json::from_str(&text).map_err(|source| LoadError::Json {
         path: path.display().to_string(),
         what,
         source,
     })
+}
+
+/// The files a bench writes into its folder, as its manifest in `dir`
+/// lists them (relative paths): the manifest, the report and its figures,
+/// the problem copies and every run. `Err` when `dir` holds no manifest
+/// this tool can read, or one whose keys would lead out of the folder.
+pub fn bench_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let m: Manifest = read_json(&dir.join(MANIFEST), "bench manifest").map_err(|e| e.to_string())?;
+    let mut files = vec![
+        PathBuf::from(MANIFEST),
+        PathBuf::from(crate::report::REPORT),
+        PathBuf::from(crate::report::PROFILE_FIGURE),
+    ];
+    for e in &m.problems {
+        if !super::verify::valid_key(&e.key) {
+            return Err(format!("its manifest names the problem key \"{}\"", e.key));
+        }
+        files.push(problem_copy(Path::new(""), &e.key));
+        files.push(PathBuf::from(crate::report::convergence_figure(&e.key)));
+        files.push(PathBuf::from(crate::report::trajectory_figure(&e.key)));
+        for &s in &m.solvers {
+            for i in 1..=m.instances {
+                for r in 1..=m.repeat {
+                    files.push(run_path(Path::new(""), &e.key, s, i, r));
+                }
+            }
+        }
+    }
+    Ok(files)
 }
 
 /// Reads a bench folder: the manifest, every problem's copy and every run

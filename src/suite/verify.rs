@@ -17,15 +17,11 @@ use crate::transcription::Transcription;
 /// this leaves room for another build's rounding only.
 const AGREEMENT: f64 = 1e-9;
 
-/// A manifest key: a file stem of letters, digits, `-`, `_` and `.`, not
-/// starting with `.`, so that every path made from it stays inside the
-/// bench folder.
+/// A manifest key: a file stem with no path separator, not starting with
+/// `.` (so neither `..` nor a hidden name), so that every path made from
+/// it stays inside the bench folder.
 pub fn valid_key(key: &str) -> bool {
-    !key.is_empty()
-        && !key.starts_with('.')
-        && key
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
+    !key.is_empty() && !key.starts_with('.') && !key.chars().any(|c| matches!(c, '/' | '\\' | '\0'))
 }
 
 /// Checks `record`, filed as a run of `solver` on `problem` (whose NLP is
@@ -135,10 +131,10 @@ mod tests {
 
     #[test]
     fn keys_stay_inside_the_folder() {
-        for good in ["pkm-line", "serial3r_line.v2"] {
+        for good in ["pkm-line", "serial3r_line.v2", "my problem ä"] {
             assert!(valid_key(good), "{good}");
         }
-        for bad in ["", "..", "../../ESC", "a/b", ".hidden", "a\\b", "ä"] {
+        for bad in ["", "..", "../../ESC", "a/b", ".hidden", "a\\b", "a\0b"] {
             assert!(!valid_key(bad), "{bad}");
         }
     }

@@ -456,9 +456,24 @@ impl AldSettings {
                 return Err(format!("{name} must be at least 1"));
             }
         }
+        // Sizes that allocate: a memory of m pairs holds 2m vectors of the
+        // problem's size; a restoration step is a Gauss–Newton solve.
+        for (name, v, most) in [
+            ("lbfgs_memory", self.lbfgs_memory, MAX_LBFGS_MEMORY),
+            ("max_backtracks", self.max_backtracks, 1000),
+            ("max_restoration_steps", self.max_restoration_steps, 1000),
+        ] {
+            if v > most {
+                return Err(format!("{name} must be at most {most}, got {v}"));
+            }
+        }
         Ok(())
     }
 }
+
+/// The largest L-BFGS memory a setting may ask for (pairs): well past any
+/// that helps (the thesis's 5–20), and small enough that its vectors fit.
+pub const MAX_LBFGS_MEMORY: usize = 1000;
 
 #[cfg(test)]
 mod tests {

@@ -55,6 +55,13 @@ impl PenaltySettings {
         if self.lbfgs_memory == 0 {
             return Err("lbfgs_memory must be at least 1".into());
         }
+        let most = crate::ald::settings::MAX_LBFGS_MEMORY;
+        if self.lbfgs_memory > most {
+            return Err(format!(
+                "lbfgs_memory must be at most {most}, got {}",
+                self.lbfgs_memory
+            ));
+        }
         if self.max_outer_iterations == 0 {
             return Err("max_outer_iterations must be at least 1".into());
         }

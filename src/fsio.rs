@@ -1,0 +1,311 @@
+//! How trajbench reads and writes files without losing a user's data:
+//!
+//! - every file is written to a new temporary name in its own folder and
+//!   renamed over the target only once it is whole ([`write_atomic`]), so
+//!   a full disk or an interruption never leaves a partial file under a
+//!   complete one's name;
+//! - every file is read with a size limit ([`read_capped`]), so that a
+//!   huge or endless input (`/dev/zero`) is an error, not an exhausted
+//!   machine;
+//! - an output that is one of the command's inputs is refused
+//!   ([`same_file`]);
+//! - an output folder is replaced only when every file in it is one this
+//!   tool wrote there, and only once the new one is complete
+//!   ([`FolderSwap`]).
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The largest problem file read (bytes): a bundled one is about 2 kB, a
+/// hundred via points would be 10 kB.
+pub const MAX_PROBLEM_FILE: u64 = 1 << 20;
+
+/// The largest warm-start record, run record, model or manifest read
+/// (bytes): far above any the tool writes (a record of N = 1000 in
+/// multiple shooting is about 2 MB).
+pub const MAX_TEXT_FILE: u64 = 64 << 20;
+
+/// The largest dataset CSV read (bytes): 200 000 rows of 8 numbers are
+/// about 40 MB.
+pub const MAX_DATA_FILE: u64 = 1 << 30;
+
+static COUNTER: AtomicUsize = AtomicUsize::new(0);
+
+/// A name in `path`'s folder that no other writer uses: hidden, with this
+/// process's id and a counter.
+fn temporary_name(path: &Path) -> PathBuf {
+    let name = path.file_name().map_or("out".into(), |n| n.to_string_lossy().into_owned());
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    path.with_file_name(format!(".{name}.tmp-{}-{n}", std::process::id()))
+}
+
+/// Writes `bytes` to `path` whole or not at all: to a new temporary file
+/// beside it, flushed to disk, then renamed over `path`. On failure the
+/// temporary file (this function's own) is removed and `path` is as it
+/// was.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = temporary_name(path);
+    let result = (|| {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// [`write_atomic`], making the parent folders first.
+pub fn write_atomic_in(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)?;
+    }
+    write_atomic(path, bytes)
+}
+
+/// Reads `path` as UTF-8 text of at most `limit` bytes. The error says
+/// why (it cannot be read, it passes the limit, it is not text), without
+/// the path, which the caller puts where its messages put it.
+pub fn read_capped(path: &Path, limit: u64) -> Result<String, String> {
+    let f = std::fs::File::open(path).map_err(|e| format!("cannot read the file: {e}"))?;
+    let mut bytes = Vec::new();
+    f.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| format!("cannot read the file: {e}"))?;
+    if bytes.len() as u64 > limit {
+        let size = if limit >= 1 << 20 {
+            format!("{} MiB", limit >> 20)
+        } else {
+            format!("{} KiB", limit >> 10)
+        };
+        return Err(format!("larger than {size}, the most a file of this kind may hold"));
+    }
+    String::from_utf8(bytes).map_err(|e| format!("not UTF-8 text: {e}"))
+}
+
+/// Whether `a` and `b` name the same existing file (through links, `..`
+/// or another spelling).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+/// Refuses an output path that is one of the command's inputs.
+pub fn refuse_input_as_output(output: &Path, inputs: &[&Path]) -> Result<(), String> {
+    match inputs.iter().find(|i| same_file(output, i)) {
+        Some(i) => Err(format!(
+            "the output {} is the input {}: choose another output path",
+            output.display(),
+            i.display()
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Every file under `dir`, relative to it (folders are not listed).
+pub fn files_under(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let mut out = Vec::new();
+    let mut stack = vec![PathBuf::new()];
+    while let Some(rel) = stack.pop() {
+        let here = dir.join(&rel);
+        let entries =
+            std::fs::read_dir(&here).map_err(|e| format!("{}: cannot list: {e}", here.display()))?;
+        for e in entries {
+            let e = e.map_err(|e| format!("{}: cannot list: {e}", here.display()))?;
+            let kind = e
+                .file_type()
+                .map_err(|err| format!("{}: {err}", here.display()))?;
+            let r = rel.join(e.file_name());
+            if kind.is_dir() {
+                stack.push(r);
+            } else {
+                out.push(r);
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// An output folder built beside its target and swapped in when complete.
+///
+/// [`FolderSwap::begin`] checks the target: absent, empty, or holding only
+/// files that `owned` (which reads the folder's own index, a bench's
+/// manifest) names as this tool's; anything else is refused before any
+/// work. The new folder is built in a hidden sibling; [`FolderSwap::finish`]
+/// moves the old folder aside, the new one into place, and then removes
+/// the old folder's files (only those `owned` named) and its emptied
+/// folders. An interruption before `finish` leaves the old folder as it
+/// was.
+pub struct FolderSwap {
+    target: PathBuf,
+    staging: PathBuf,
+    /// The old folder's files, relative to it, to remove after the swap.
+    old: Option<Vec<PathBuf>>,
+}
+
+impl FolderSwap {
+    /// Prepares to replace `target`. `owned(dir)` lists the files of an
+    /// earlier output in `dir` (relative paths), or says why `dir` holds
+    /// none; `what` names such an output in messages ("bench").
+    pub fn begin(
+        target: &Path,
+        what: &str,
+        owned: impl Fn(&Path) -> Result<Vec<PathBuf>, String>,
+    ) -> Result<FolderSwap, String> {
+        let old = if target.exists() {
+            let present = files_under(target)?;
+            if present.is_empty() && std::fs::read_dir(target).map_or(true, |mut d| d.next().is_none()) {
+                None
+            } else {
+                let known = owned(target).map_err(|why| {
+                    format!(
+                        "{} is not empty and holds no {what} this tool can read ({why}): choose another folder",
+                        target.display()
+                    )
+                })?;
+                if let Some(f) = present.iter().find(|f| !known.contains(f)) {
+                    return Err(format!(
+                        "{} holds {}, which no {what} wrote: choose another folder, or move that file away",
+                        target.display(),
+                        f.display()
+                    ));
+                }
+                Some(present)
+            }
+        } else {
+            None
+        };
+        let name = target
+            .file_name()
+            .map_or("out".into(), |n| n.to_string_lossy().into_owned());
+        let staging = target.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+        if staging.exists() {
+            return Err(format!("{} exists: remove it first", staging.display()));
+        }
+        std::fs::create_dir_all(&staging)
+            .map_err(|e| format!("{}: cannot create: {e}", staging.display()))?;
+        Ok(FolderSwap {
+            target: target.to_path_buf(),
+            staging,
+            old,
+        })
+    }
+
+    /// The folder to build the new output in.
+    pub fn dir(&self) -> &Path {
+        &self.staging
+    }
+
+    /// Swaps the new folder in and removes the old one's files.
+    pub fn finish(self) -> Result<(), String> {
+        let e = |p: &Path| {
+            let p = p.display().to_string();
+            move |err: std::io::Error| format!("{p}: {err}")
+        };
+        match self.old {
+            None => {
+                if self.target.exists() {
+                    std::fs::remove_dir(&self.target).map_err(e(&self.target))?;
+                }
+                std::fs::rename(&self.staging, &self.target).map_err(e(&self.target))
+            }
+            Some(files) => {
+                let name = self.target.file_name().map_or("out".into(), |n| n.to_string_lossy().into_owned());
+                let aside = self
+                    .target
+                    .with_file_name(format!(".{name}.old-{}", std::process::id()));
+                std::fs::rename(&self.target, &aside).map_err(e(&self.target))?;
+                std::fs::rename(&self.staging, &self.target).map_err(e(&self.target))?;
+                remove_owned(&aside, &files)
+            }
+        }
+    }
+}
+
+/// Removes `files` (relative to `dir`), then every folder under `dir`
+/// that is left empty, deepest first, and `dir` itself if empty.
+fn remove_owned(dir: &Path, files: &[PathBuf]) -> Result<(), String> {
+    for f in files {
+        let p = dir.join(f);
+        std::fs::remove_file(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    let mut dirs: Vec<PathBuf> = files
+        .iter()
+        .flat_map(|f| f.ancestors().skip(1).map(Path::to_path_buf).collect::<Vec<_>>())
+        .collect();
+    dirs.sort_by_key(|d| std::cmp::Reverse(d.components().count()));
+    dirs.dedup();
+    for d in dirs {
+        // Only empty folders go: `remove_dir` refuses any other.
+        let _ = std::fs::remove_dir(dir.join(d));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_atomic_write_replaces_whole_and_leaves_no_temporary_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.json");
+        std::fs::write(&p, "old").unwrap();
+        write_atomic(&p, b"new").unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "new");
+        assert_eq!(files_under(dir.path()).unwrap(), [PathBuf::from("a.json")]);
+        // A write into a folder that does not exist fails and leaves nothing.
+        assert!(write_atomic(&dir.path().join("no/b.json"), b"x").is_err());
+        assert_eq!(files_under(dir.path()).unwrap().len(), 1);
+    }
+
+    #[test]
+    fn reads_are_capped() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("big.toml");
+        std::fs::write(&p, vec![b'a'; 2048]).unwrap();
+        assert!(read_capped(&p, 4096).is_ok());
+        let e = read_capped(&p, 1024).unwrap_err();
+        assert!(e.contains("larger than"), "{e}");
+        #[cfg(unix)]
+        assert!(read_capped(Path::new("/dev/zero"), 1 << 20).is_err());
+    }
+
+    #[test]
+    fn a_folder_is_replaced_only_if_every_file_is_owned() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out");
+        std::fs::create_dir_all(target.join("runs")).unwrap();
+        std::fs::write(target.join("index"), "").unwrap();
+        std::fs::write(target.join("runs/a"), "").unwrap();
+        let owned = |_: &Path| Ok(vec![PathBuf::from("index"), PathBuf::from("runs/a")]);
+        let swap = FolderSwap::begin(&target, "output", owned).unwrap();
+        std::fs::write(swap.dir().join("index"), "new").unwrap();
+        swap.finish().unwrap();
+        assert_eq!(std::fs::read_to_string(target.join("index")).unwrap(), "new");
+        assert!(!target.join("runs").exists());
+        // Only `out` is left beside: the old folder is gone, all of it ours.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+
+        // A user's file makes the folder not ours: refused, untouched.
+        std::fs::write(target.join("notes.txt"), "mine").unwrap();
+        let e = FolderSwap::begin(&target, "output", |_: &Path| Ok(vec![PathBuf::from("index")]))
+            .err()
+            .unwrap();
+        assert!(e.contains("notes.txt"), "{e}");
+        assert_eq!(std::fs::read_to_string(target.join("notes.txt")).unwrap(), "mine");
+        let e = FolderSwap::begin(&target, "output", |_: &Path| Err("no index".into()))
+            .err()
+            .unwrap();
+        assert!(e.contains("no index"), "{e}");
+    }
+}
