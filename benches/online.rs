@@ -1,4 +1,4 @@
-//! The online planner's speed targets (issue 9): training on 2000 rows,
+//! The online planner's speed targets: training on 2000 rows,
 //! one query of the network, and a whole plan (query + step per sample).
 //! Data: the committed `reports/online/data.csv` (the serial arm).
 

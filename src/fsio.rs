@@ -150,6 +150,8 @@ pub struct FolderSwap {
     staging: PathBuf,
     /// The old folder's files, relative to it, to remove after the swap.
     old: Option<Vec<PathBuf>>,
+    /// Folders beside the target that interrupted runs left (`.NAME.partial-PID`).
+    pub stale: Vec<PathBuf>,
 }
 
 impl FolderSwap {
@@ -191,12 +193,23 @@ impl FolderSwap {
         if staging.exists() {
             return Err(format!("{} exists: remove it first", staging.display()));
         }
+        let prefix = format!(".{name}.partial-");
+        let parent = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let stale = std::fs::read_dir(parent)
+            .map(|d| {
+                d.filter_map(Result::ok)
+                    .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+                    .map(|e| e.path())
+                    .collect()
+            })
+            .unwrap_or_default();
         std::fs::create_dir_all(&staging)
             .map_err(|e| format!("{}: cannot create: {e}", staging.display()))?;
         Ok(FolderSwap {
             target: target.to_path_buf(),
             staging,
             old,
+            stale,
         })
     }
 

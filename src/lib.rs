@@ -4,7 +4,7 @@
 //! (Khoukhi 2007), and a comparison of NLP solver backends on it. This crate
 //! holds the robot models, the optimal-control problem, its transcription to
 //! the NLP interface of `trajbench-solvers`, problem files and the CLI.
-//! `../shared/FORMULATION.md` (bundled as `docs/`) states the mathematics.
+//! `docs/formulation.md` states the mathematics it implements.
 
 pub mod fsio;
 pub mod memory;

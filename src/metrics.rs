@@ -1,4 +1,4 @@
-//! What a point is worth, in the terms of FORMULATION §2: objective, total
+//! What a point is worth, in the terms of docs/formulation.md §2: objective, total
 //! time, energy, the worst violation of each constraint family (scaled and
 //! physical) and the peak effort ratio per actuator.
 
@@ -29,7 +29,7 @@ pub struct PointSummary {
     pub objective: f64,
     /// `T = Σ h_k` (s).
     pub total_time: f64,
-    /// The quadrature of `½τᵀUτ + ½q̇ᵀQq̇` (FORMULATION §2.2).
+    /// The quadrature of `½τᵀUτ + ½q̇ᵀQq̇` (docs/formulation.md §2.2).
     pub energy: f64,
     /// Worst scaled violation of any row or bound.
     pub max_violation: f64,
@@ -84,7 +84,7 @@ pub fn summarize(nlp: &dyn Transcription, w: &[f64]) -> Result<PointSummary, Eva
                     label: family.label(),
                     scaled: 0.0,
                     physical: 0.0,
-                    unit: family.unit(&problem.robot),
+                    unit: family.unit_in(problem),
                     sample: None,
                 });
                 violations.last_mut().unwrap()

@@ -1,5 +1,5 @@
 //! Solving a problem with a backend, and the record of the solve: the
-//! backend's result re-judged by the common KKT evaluator (FORMULATION
+//! backend's result re-judged by the common KKT evaluator (docs/formulation.md
 //! §2.5), the physical figures of the trajectory, and the trajectory itself.
 //! This record is the JSON that `trajbench solve --json` prints and that
 //! reports are rebuilt from.

@@ -1,6 +1,6 @@
 //! The trajectory a point `w` flies, in the JSON schema that every solve,
 //! check and planner writes (`t, q, qd, ee` at the N+1 samples; `v, h` per
-//! step; `tau = τ_k⁻` and `tau_end = τ_k⁺`, FORMULATION §2.1).
+//! step; `tau = τ_k⁻` and `tau_end = τ_k⁺`, docs/formulation.md §2.1).
 
 use serde::{Deserialize, Serialize};
 use trajbench_solvers::EvalError;

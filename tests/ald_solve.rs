@@ -84,7 +84,7 @@ fn vals(v: &Value) -> Vec<f64> {
 }
 
 /// The worst scaled violation of the saved trajectory, computed from the
-/// problem and the robot model alone (FORMULATION §2.3–§2.4 scales).
+/// problem and the robot model alone (docs/formulation.md §2.3–§2.4 scales).
 fn independent_violation(p: &Problem, traj: &Value) -> (f64, String) {
     let (q, qd, v, tau, tau_end, h) = (
         rows(&traj["q"]),
@@ -361,7 +361,7 @@ fn the_projected_variant_converges_on_every_bundled_problem() {
     }
 }
 
-/// On the uniform-grid manipulator problem (a unique optimum, FORMULATION
+/// On the uniform-grid manipulator problem (a unique optimum, docs/formulation.md
 /// §2.2) the SQP and the ALD, started from the same guess, agree.
 #[test]
 fn sqp_and_ald_agree_on_the_uniform_grid_manipulator() {
@@ -387,7 +387,7 @@ fn sqp_and_ald_agree_on_the_uniform_grid_manipulator() {
     assert!(to - from <= 3, "{stationarity:?}");
 }
 
-/// On a variable-grid problem too (FORMULATION §2.2: several local optima)
+/// On a variable-grid problem too (docs/formulation.md §2.2: several local optima)
 /// the SQP reaches a KKT point: pkm-line-n10, where it ends at the ALD's.
 #[test]
 fn sqp_reaches_a_kkt_point_of_the_variable_grid_manipulator_n10() {

@@ -1,4 +1,4 @@
-//! `trajbench check` on the bundled problems: the figures FORMULATION §6
+//! `trajbench check` on the bundled problems: the figures docs/formulation.md §6
 //! predicts for the initial guesses.
 
 mod common;

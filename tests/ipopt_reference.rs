@@ -1,6 +1,6 @@
 //! serial3r-line and pkm-line against a second transcription of each,
 //! written apart from trajbench: `docs/ipopt/` writes both problems again
-//! in CasADi from FORMULATION.md (its own Newton–Euler for the arm with
+//! in CasADi from docs/formulation.md (its own Newton–Euler for the arm with
 //! friction and gearing, the manipulator's Lagrange model, the trapezoid
 //! quadrature, the singularity term, every row and its scale), solves them
 //! with IPOPT and saves IPOPT's solutions with the script's objective and
@@ -8,7 +8,7 @@
 //!
 //! At those points, which trajbench never computed, trajbench's objective
 //! and rows must be the script's; and on the uniform grids, where the
-//! optimum from the bundled guess is unique (FORMULATION §2.2), the ALD
+//! optimum from the bundled guess is unique (docs/formulation.md §2.2), the ALD
 //! must reach IPOPT's optimum.
 
 mod common;

@@ -1,5 +1,5 @@
 //! Multiple shooting describes the same problem as single shooting
-//! (FORMULATION §2.1): at a rollout both take the same values; warm-started
+//! (docs/formulation.md §2.1): at a rollout both take the same values; warm-started
 //! at a solution of one, the other stays there; on the uniform grids both,
 //! solved cold, reach the same optimum.
 

@@ -1,5 +1,5 @@
-//! The ALD's inner loop does not allocate (issue 3: "its workspace is
-//! allocated once; the inner loop does not allocate").
+//! The ALD's inner loop does not allocate: its workspace is allocated
+//! once.
 //!
 //! A counting global allocator counts the heap allocations of the test's
 //! own thread, and an observer reads the count at every inner iteration:

@@ -150,8 +150,9 @@ fn invalid_files_and_foreign_folders_are_refused_before_anything_runs() {
         "mine"
     );
 
+    // A missing problem file is exit 3, as from `solve` and `check`.
     let r = trajbench(&["bench", "no/such/file.toml"]);
-    assert_eq!(r.status.code(), Some(1));
+    assert_eq!(r.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&r.stderr).contains("no such file or folder"));
     let r = trajbench(&["report", dir.path().to_str().unwrap()]);
     assert_eq!(r.status.code(), Some(1));

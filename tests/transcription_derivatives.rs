@@ -1,6 +1,6 @@
 //! Every gradient, Jacobian and Lagrangian Hessian of every bundled problem,
 //! in both transcriptions, agrees with central finite differences at random
-//! points (FORMULATION §2.4; issue: relative error ≤ 1e-6); the equalities
+//! points (docs/formulation.md §2.4; issue: relative error ≤ 1e-6); the equalities
 //! evaluated alone agree with the full evaluation.
 
 mod common;

@@ -2,7 +2,7 @@
 """pkm-line (problems/pkm-line.toml) transcribed again, apart from
 trajbench, in CasADi, and solved by IPOPT: the parallel manipulator's
 counterpart of serial3r_line.py (see its docstring and README.md).
-FORMULATION.md §1.2 gives the robot; the numbers of problems/pkm-line.toml
+docs/formulation.md §1.2 gives the robot; the numbers of problems/pkm-line.toml
 are written out below. pkm-line-uniform differs from it in its grid only.
 
     trajbench solve problems/pkm-line.toml --max-time 1e-9 --out start.json
@@ -21,7 +21,7 @@ GRAVITY = 0.0
 
 
 def legs(q):
-    """`s_i = sqrt(L² − u_i²)` and `J_i1 = −u_i/s_i` (FORMULATION §1.2)."""
+    """`s_i = sqrt(L² − u_i²)` and `J_i1 = −u_i/s_i` (docs/formulation.md §1.2)."""
     u = [q[0] + R_PLATFORM - R_BASE, q[0] - R_PLATFORM + R_BASE]
     s = [ca.sqrt(LEG**2 - ui**2) for ui in u]
     return s, [-u[0] / s[0], -u[1] / s[1]]

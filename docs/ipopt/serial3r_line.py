@@ -4,7 +4,7 @@ trajbench, in CasADi, and solved by IPOPT: a cross-check of trajbench's
 model and a yardstick for how many Newton-type iterations the problem needs.
 
 Not part of the suite or of CI (it needs `pip install casadi`). The numbers
-of problems/serial3r-line.toml are written out below; FORMULATION.md §1.1
+of problems/serial3r-line.toml are written out below; docs/formulation.md §1.1
 gives the robot, §2.1–§2.4 the NLP (transcription.py). The script first
 evaluates its own objective at the point of a trajbench record and stops
 if the two differ by more than 1e-12 relative, so the IPOPT figures are of
@@ -31,7 +31,7 @@ FV = [0.7, 0.6, 0.5]
 FC = [0.3, 0.5, 0.6]
 EPS_C = 0.01
 GRAVITY = 9.81
-GEAR = [7.0, 7.0, 7.0]  # no rotor inertia or damping (FORMULATION §1.1: zero unless the file sets them)
+GEAR = [7.0, 7.0, 7.0]  # no rotor inertia or damping (docs/formulation.md §1.1: zero unless the file sets them)
 N = 3
 
 
@@ -40,7 +40,7 @@ def cross(a, b):
 
 
 def motor_torque(q, qd, qdd):
-    """Newton–Euler for the planar chain, friction, then τ/n (FORMULATION §1.1)."""
+    """Newton–Euler for the planar chain, friction, then τ/n (docs/formulation.md §1.1)."""
     om = al = th = 0
     o, a_o = [0, 0], [0, GRAVITY]
     m_pre, f_pre, partial, origins = 0, [0, 0], [], []

@@ -1,6 +1,6 @@
-"""The NLP of FORMULATION §2.1–§2.4 in CasADi, for one robot model, and the
+"""The NLP of docs/formulation.md §2.1–§2.4 in CasADi, for one robot model, and the
 command line shared by `serial3r_line.py` and `pkm_line.py` (see
-README.md). Written from FORMULATION.md, not from trajbench's code: the
+README.md). Written from docs/formulation.md, not from trajbench's code: the
 point is a second transcription to compare trajbench's with."""
 import argparse
 import json

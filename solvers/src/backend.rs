@@ -18,13 +18,13 @@ use crate::sqp::SqpSettings;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Backend {
-    /// The hand-written augmented Lagrangian (FORMULATION §4.1).
+    /// The hand-written augmented Lagrangian (docs/formulation.md §4.1).
     Ald(AldSettings),
-    /// Line-search SQP with Clarabel QPs (FORMULATION §4.3).
+    /// Line-search SQP with Clarabel QPs (docs/formulation.md §4.3).
     Sqp(SqpSettings),
-    /// Quadratic penalty on argmin's L-BFGS (FORMULATION §4.2).
+    /// Quadratic penalty on argmin's L-BFGS (docs/formulation.md §4.2).
     Penalty(PenaltySettings),
-    /// IPOPT through its C interface, loaded at run time (FORMULATION
+    /// IPOPT through its C interface, loaded at run time (docs/formulation.md
     /// §4.4).
     Ipopt(IpoptSettings),
 }

@@ -5,7 +5,7 @@
 //!
 //! The error of an entry is `|a − d| / max(1, |a|, |d|)` for analytic value
 //! `a` and difference `d`: relative for large entries, absolute below 1
-//! (constraint rows are scaled to be dimensionless, FORMULATION §2.4). The
+//! (constraint rows are scaled to be dimensionless, docs/formulation.md §2.4). The
 //! Jacobians are compared densely, so a nonzero missing from the declared
 //! pattern shows as an error too.
 

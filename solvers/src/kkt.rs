@@ -1,4 +1,4 @@
-//! The one KKT evaluator of FORMULATION §2.5. Every backend returns
+//! The one KKT evaluator of docs/formulation.md §2.5. Every backend returns
 //! `(w, λ, μ, z)`; this module — never the backend — computes the residuals
 //! that reports and statuses are based on.
 //!
@@ -153,7 +153,7 @@ impl KktResiduals {
         .collect()
     }
 
-    /// Whether the point counts as converged (FORMULATION §2.5): every
+    /// Whether the point counts as converged (docs/formulation.md §2.5): every
     /// residual within its tolerance. The one rule of convergence: the
     /// backends stop by it and the suite's status is decided by it.
     pub fn is_converged(&self, tol: &Tolerances) -> bool {

@@ -7,10 +7,10 @@
 //!     min f(w)   s.t.  c(w) = 0,  g(w) ≤ 0,  lo ≤ w ≤ hi
 //! ```
 //!
-//! as the [`Nlp`] trait (FORMULATION §2.4), the evaluation-counting wrapper
+//! as the [`Nlp`] trait (docs/formulation.md §2.4), the evaluation-counting wrapper
 //! [`Counted`], the result that every backend returns ([`SolveResult`]), the
 //! one KKT evaluator that every backend is judged by ([`kkt::evaluate`],
-//! FORMULATION §2.5), a derivative checker and a bank of small reference NLPs
+//! docs/formulation.md §2.5), a derivative checker and a bank of small reference NLPs
 //! with known solutions ([`testproblems`]).
 
 pub mod ald;

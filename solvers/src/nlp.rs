@@ -1,4 +1,4 @@
-//! The common NLP interface (FORMULATION §2.4):
+//! The common NLP interface (docs/formulation.md §2.4):
 //!
 //! ```text
 //!     min f(w)   s.t.  c(w) = 0,  g(w) ≤ 0,  lo ≤ w ≤ hi

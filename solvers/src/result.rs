@@ -49,7 +49,7 @@ impl std::fmt::Display for Status {
 
 /// Multipliers of `c = 0` (`lambda`), `g ≤ 0` (`mu ≥ 0`) and of the lower
 /// and upper bounds (`z_lo, z_hi ≥ 0`), with the sign convention of
-/// FORMULATION §2.5: `∇f + J_cᵀλ + J_gᵀμ − z_lo + z_hi = 0`.
+/// docs/formulation.md §2.5: `∇f + J_cᵀλ + J_gᵀμ − z_lo + z_hi = 0`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Multipliers {
     pub lambda: Vec<f64>,

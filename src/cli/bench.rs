@@ -73,6 +73,16 @@ pub struct ReportArgs {
 struct Bar(ProgressBar);
 
 impl Progress for Bar {
+    fn building(&mut self, dir: &std::path::Path, stale: &[std::path::PathBuf]) {
+        for s in stale {
+            eprintln!(
+                "note: {} is left from an interrupted bench (its partial runs); remove it when you no longer need it",
+                s.display()
+            );
+        }
+        eprintln!("building the bench in {}; it takes the output folder's place when complete", dir.display());
+    }
+
     fn run_started(&mut self, key: &str, solver: SolverName, run: RunId) {
         self.0.set_message(format!("{key} · {solver} · {run}"));
     }
@@ -128,6 +138,16 @@ pub(super) fn run_bench_cmd(args: &BenchArgs) -> ExitCode {
         Err(e @ (BenchError::NoRepeat | BenchError::NoInstance | BenchError::NoSolver)) => {
             eprintln!("error: {e}");
             return ExitCode::from(2);
+        }
+        // A problem file that cannot be used, as `solve` and `check` say.
+        Err(
+            e @ (BenchError::Missing(_)
+            | BenchError::EmptyFolder(_)
+            | BenchError::DuplicateKey { .. }
+            | BenchError::Read { .. }),
+        ) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_INVALID_PROBLEM);
         }
         Err(e) => {
             eprintln!("error: {e}");

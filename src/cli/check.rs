@@ -163,7 +163,7 @@ fn table(r: &CheckReport<'_>) -> String {
         g.profile_duration
     );
     let _ = writeln!(o, "  objective        {:.6e}", s.objective);
-    let _ = writeln!(o, "  total time       {:.4} s", s.total_time);
+    let _ = writeln!(o, "  duration T       {:.4} s (of the motion)", s.total_time);
     let _ = writeln!(o, "  energy           {:.6e}", s.energy);
     let _ = writeln!(o, "  worst violation  {:.3e} (scaled)", s.max_violation);
     let _ = writeln!(o, 

@@ -78,7 +78,7 @@ pub enum Command {
     /// `(p, ṗ, p_T) → (τ, h)`; failed tasks are listed in
     /// `<stem>.failures.csv`. `dataset merge` joins `--shard` slices.
     Dataset(dataset::DatasetArgs),
-    /// The online planner NeFuMOP (FORMULATION §5): `train` a Tsukamoto
+    /// The online planner NeFuMOP (docs/formulation.md §5): `train` a Tsukamoto
     /// neuro-fuzzy network on a dataset, `plan` a motion with it.
     Nefumop(nefumop::NefumopArgs),
     /// The scaling study: every backend in both transcriptions as N grows

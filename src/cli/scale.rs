@@ -95,6 +95,12 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    for s in &swap.stale {
+        eprintln!(
+            "note: {} is left from an interrupted study; remove it when you no longer need it",
+            s.display()
+        );
+    }
     let exe = match std::env::current_exe() {
         Ok(e) => e,
         Err(e) => {

@@ -28,7 +28,7 @@ pub enum VariantArg {
 pub enum PresetArg {
     /// The default schedule.
     Robust,
-    /// The thesis's parameter values (§4.7.3).
+    /// The thesis's parameter values (thesis section 4.7.3).
     Thesis,
 }
 
@@ -299,7 +299,7 @@ fn summary(r: &SolveReport, backend: &Backend) -> String {
     }
     let _ = writeln!(o, "status       {}: {}", r.status, r.message);
     let _ = writeln!(o, "objective    {:.10e}", r.objective);
-    let _ = writeln!(o, "total time   {:.6} s", r.total_time);
+    let _ = writeln!(o, "duration T   {:.6} s (of the motion)", r.total_time);
     let _ = writeln!(o, "energy       {:.6e}", r.energy);
     let _ = writeln!(o);
     let _ = writeln!(o, "                                   (common KKT evaluator)");
@@ -328,19 +328,28 @@ fn summary(r: &SolveReport, backend: &Backend) -> String {
         r.kkt.overall_error()
     );
     let _ = writeln!(o);
-    let _ = writeln!(o, 
-        "iterations   {} outer, {} inner",
-        r.iterations_outer, r.iterations_inner
+    let iterations = match backend {
+        Backend::Ald(_) => format!(
+            "{} outer (multiplier or penalty updates), {} inner (steps of the subproblems)",
+            r.iterations_outer, r.iterations_inner
+        ),
+        Backend::Sqp(_) => format!(
+            "{} (one QP each; {} interior-point iterations of Clarabel in all)",
+            r.iterations_outer, r.iterations_qp
+        ),
+        Backend::Penalty(_) => format!(
+            "{} outer (penalty values), {} inner (argmin L-BFGS iterations)",
+            r.iterations_outer, r.iterations_inner
+        ),
+        Backend::Ipopt(_) => format!("{} (IPOPT's)", r.iterations_outer),
+    };
+    let _ = writeln!(o, "iterations   {iterations}");
+    let e = &r.evaluations;
+    let _ = writeln!(
+        o,
+        "evaluations  {} objective, {} constraints, {} gradients of f, {} Lagrangian gradients, {} Jacobians, {} Hessians",
+        e.objective, e.constraints, e.gradient, e.lagrangian_gradient, e.jacobian, e.hessian
     );
-    let _ = writeln!(o, 
-        "evaluations  {} function, {} gradient ({} objective, {} constraints, {} Lagrangian gradients, {} Jacobians)",
-        r.function_evaluations,
-        r.gradient_evaluations,
-        r.evaluations.objective,
-        r.evaluations.constraints,
-        r.evaluations.lagrangian_gradient,
-        r.evaluations.jacobian
-    );
-    let _ = writeln!(o, "wall time    {:.4} s", r.wall_time_s);
+    let _ = writeln!(o, "wall time    {:.4} s (of the solve)", r.wall_time_s);
     o
 }

@@ -1,4 +1,4 @@
-//! Initial guesses (FORMULATION §3): a kinematic profile of duration `T`
+//! Initial guesses (docs/formulation.md §3): a kinematic profile of duration `T`
 //! from the start to a goal posture, sampled at `t_k = kT/N`, turned into
 //! controls `v_k = (q̇(t_{k+1}) − q̇(t_k)) / h_k` with `h_k = T/N` clipped into
 //! `[h_min, h_max]`, so that the rollout reproduces the sampled velocities.
@@ -151,7 +151,7 @@ impl GuessSpec {
     }
 }
 
-/// The controls of the initial guess of `problem` (FORMULATION §3).
+/// The controls of the initial guess of `problem` (docs/formulation.md §3).
 pub fn initial_controls(problem: &Problem) -> Controls {
     let n = problem.robot.dof();
     let steps = problem.grid.steps;
@@ -181,7 +181,7 @@ mod tests {
 
     #[test]
     fn cycloid_duration_of_the_seed_arm() {
-        // FORMULATION §6: Δq_2 = −103.51° dominates, sqrt(2π·1.8066/3) ≈ 1.945 s.
+        // docs/formulation.md §6: Δq_2 = −103.51° dominates, sqrt(2π·1.8066/3) ≈ 1.945 s.
         let delta = [
             70.99f64.to_radians(),
             (-73.51f64 - 30.0).to_radians(),

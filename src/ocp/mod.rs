@@ -1,4 +1,4 @@
-//! The optimal-control problem (FORMULATION §2) and its initial guess (§3).
+//! The optimal-control problem (docs/formulation.md §2) and its initial guess (§3).
 
 pub mod guess;
 mod problem;

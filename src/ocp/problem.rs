@@ -1,4 +1,4 @@
-//! The optimal-control problem of FORMULATION §2, validated: every vector
+//! The optimal-control problem of docs/formulation.md §2, validated: every vector
 //! has the robot's dimension, every limit is ordered, the task is reachable.
 //! Built by [`crate::problem::load`]; read by the transcriptions.
 
@@ -7,7 +7,7 @@ use trajbench_solvers::Tolerances;
 
 use crate::robot::Robot;
 
-/// How the step lengths are parametrized (FORMULATION §2.1).
+/// How the step lengths are parametrized (docs/formulation.md §2.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TimeGrid {
@@ -18,7 +18,7 @@ pub enum TimeGrid {
     Uniform,
 }
 
-/// The quadrature of the stage cost over a step (FORMULATION §2.2).
+/// The quadrature of the stage cost over a step (docs/formulation.md §2.2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Quadrature {
@@ -29,7 +29,7 @@ pub enum Quadrature {
     Left,
 }
 
-/// How the problem becomes an NLP (FORMULATION §2.1).
+/// How the problem becomes an NLP (docs/formulation.md §2.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum TranscriptionKind {
@@ -51,7 +51,7 @@ impl TranscriptionKind {
     }
 }
 
-/// The profile of the initial guess (FORMULATION §3).
+/// The profile of the initial guess (docs/formulation.md §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GuessProfile {
@@ -121,7 +121,7 @@ pub struct Interval<T> {
     pub max: T,
 }
 
-/// The limits of FORMULATION §2.3; `None` means not imposed.
+/// The limits of docs/formulation.md §2.3; `None` means not imposed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Limits {
     /// `τ_min ≤ τ ≤ τ_max` per actuator.
@@ -158,7 +158,7 @@ pub struct Cost {
 }
 
 /// The resolved initial guess: a profile from `q_S` to `goal` of length
-/// `duration` (FORMULATION §3).
+/// `duration` (docs/formulation.md §3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GuessSpec {
     pub profile: GuessProfile,

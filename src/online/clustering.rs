@@ -1,4 +1,4 @@
-//! Subtractive clustering (Chiu 1994; thesis §6.4.2, FORMULATION §5).
+//! Subtractive clustering (Chiu 1994; thesis §6.4.2, docs/formulation.md §5).
 //!
 //! On points `z_i` in the unit hypercube: potentials
 //! `P_i = Σ_j exp(−α‖z_i − z_j‖²)`, `α = 4/r_a²`. The highest potential
@@ -40,7 +40,7 @@ impl Default for ClusteringSettings {
 }
 
 impl ClusteringSettings {
-    /// The thesis's values (FORMULATION §5).
+    /// The thesis's values (docs/formulation.md §5).
     pub fn thesis() -> Self {
         Self {
             radius: 0.9,

@@ -1,8 +1,8 @@
-//! Datasets of offline optima (FORMULATION §5): every sample `k < N` of
+//! Datasets of offline optima (docs/formulation.md §5): every sample `k < N` of
 //! every solved task is a row with inputs `(p_k, ṗ_k, p_T)` and outputs
 //! `(τ_k⁻, h_k)`.
 //!
-//! The target `p_T` is an input beside FORMULATION's `(p_k, ṗ_k)`: with
+//! The target `p_T` is an input beside the thesis's `(p_k, ṗ_k)` (docs/formulation.md §5): with
 //! tasks that differ in their targets, `(p_k, ṗ_k) ↦ (τ_k, h_k)` is not a
 //! function, and the online planner is asked to plan *to a target*.
 //!

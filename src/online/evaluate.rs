@@ -198,7 +198,7 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
     );
     let _ = writeln!(
         o,
-        "- Speed: a query and one step take a median {:.2} µs (the issue's target: under 10 µs per step), \
+        "- Speed: a query and one step take a median {:.2} µs (the target: under 10 µs per step), \
          against the offline solve's seconds.",
         1e6 * q
     );

@@ -1,4 +1,4 @@
-//! The online planner of the thesis's second part (FORMULATION §5): datasets
+//! The online planner of the thesis's second part (docs/formulation.md §5): datasets
 //! of offline optima that cover the workspace, subtractive clustering, the
 //! Tsukamoto neuro-fuzzy network trained by the hybrid rule, and planning
 //! with it.

@@ -1,6 +1,6 @@
 //! Training the online planner: read a dataset, split it 90/10 by task,
 //! cluster, initialize the network and train it by the hybrid rule
-//! (FORMULATION §5), recording the RMS errors per epoch.
+//! (docs/formulation.md §5), recording the RMS errors per epoch.
 
 use std::path::Path;
 
@@ -243,7 +243,7 @@ pub fn train(d: &Dataset, settings: &TrainSettings) -> Result<Model, String> {
                 .into(),
         );
     }
-    // Clustering on joint input–output rows (FORMULATION §5).
+    // Clustering on joint input–output rows (docs/formulation.md §5).
     let joint: Vec<Vec<f64>> = s
         .train_x
         .iter()

@@ -1,4 +1,4 @@
-//! The Tsukamoto neuro-fuzzy network (thesis T6.27–T6.36, FORMULATION §5).
+//! The Tsukamoto neuro-fuzzy network (thesis T6.27–T6.36, docs/formulation.md §5).
 //!
 //! Rule `j` has Gaussian memberships `μ_jl(x_l) = exp(−(x_l − a_jl)²/(2b_jl²))`,
 //! firing strength `α_j = Π_l μ_jl(x_l)` and normalized strength

@@ -53,7 +53,11 @@ impl Checker {
         if v.len() != n {
             self.fail(
                 field,
-                format!("has {} entries, expected {n} (one per {what})", v.len()),
+                format!(
+                    "has {} entr{}, expected {n} (one per {what})",
+                    v.len(),
+                    if v.len() == 1 { "y" } else { "ies" }
+                ),
             );
             return false;
         }

@@ -52,9 +52,9 @@ pub struct SolverFile {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RobotKind {
-    /// The planar serial nR arm (FORMULATION §1.1).
+    /// The planar serial nR arm (docs/formulation.md §1.1).
     Serial,
-    /// The 2-DOF planar parallel manipulator (FORMULATION §1.2).
+    /// The 2-DOF planar parallel manipulator (docs/formulation.md §1.2).
     Parallel,
 }
 
@@ -149,7 +149,7 @@ pub struct TaskFile {
     pub via_indices: Option<Vec<usize>>,
 }
 
-/// `[grid]`: the time grid of FORMULATION §2.1.
+/// `[grid]`: the time grid of docs/formulation.md §2.1.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GridFile {
@@ -174,7 +174,7 @@ impl Default for GridFile {
     }
 }
 
-/// `[limits]`: every limit is optional (FORMULATION §2.3).
+/// `[limits]`: every limit is optional (docs/formulation.md §2.3).
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsFile {
@@ -204,7 +204,7 @@ pub struct LimitsFile {
     pub singularity_margins: Option<Vec<f64>>,
 }
 
-/// `[cost]`: the weights of the stage cost (FORMULATION §2.2).
+/// `[cost]`: the weights of the stage cost (docs/formulation.md §2.2).
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CostFile {
@@ -222,7 +222,7 @@ pub struct CostFile {
     pub centring_weights: Option<Vec<f64>>,
 }
 
-/// `[initial_guess]` (FORMULATION §3).
+/// `[initial_guess]` (docs/formulation.md §3).
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GuessFile {

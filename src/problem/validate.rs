@@ -238,7 +238,7 @@ fn grid(ck: &mut Checker, g: &GridFile) -> Grid {
     }
 }
 
-/// `round(l N / (L+1))`, halves away from zero (FORMULATION §2.3).
+/// `round(l N / (L+1))`, halves away from zero (docs/formulation.md §2.3).
 pub fn default_via_indices(count: usize, steps: usize) -> Vec<usize> {
     (1..=count)
         .map(|l| ((l * steps) as f64 / (count + 1) as f64).round() as usize)

@@ -33,13 +33,15 @@ pub fn convergence(runs: &[(SolverName, &SolveReport)]) -> Result<String, String
         "outer iteration",
         "max violation",
     )
-    .log_y();
+    .log_y()
+    .layered();
     let mut stationarity = Panel::new(
         "stationarity (each backend's measure)",
         "outer iteration",
         "‖∇L‖∞",
     )
-    .log_y();
+    .log_y()
+    .layered();
     for (s, r) in runs {
         let color = solver_color(*s);
         let pts = |f: fn(&trajbench_solvers::IterationRecord) -> f64| -> Vec<(f64, f64)> {
@@ -79,7 +81,7 @@ pub fn trajectory(
         cost: &problem.cost,
         quadrature: problem.grid.quadrature,
     };
-    let mut path = Panel::new("end-effector path", "x (m)", "y (m)");
+    let mut path = Panel::new("end-effector path", "x (m)", "y (m)").layered();
     if let Some(ws) = &problem.limits.workspace {
         let (a, b) = (ws.min, ws.max);
         path.series.push(
@@ -117,6 +119,12 @@ pub fn trajectory(
     }
 
     let (bs, br) = best;
+    // Why this backend's run is the one drawn alone.
+    let bs = if br.status == trajbench_solvers::Status::Converged {
+        format!("{bs}, the lowest converged objective")
+    } else {
+        format!("{bs}, least violation: none converged")
+    };
     let tr = &br.trajectory;
     let n = robot.dof();
     let unit = coordinate_unit(robot);
@@ -160,14 +168,15 @@ pub fn trajectory(
             }
         }
     }
-    let mut h = Panel::new("step lengths, bounds dashed", "step k", "h_k (s)");
+    let mut h = Panel::new("step lengths, bounds dashed", "step k", "h_k (s)").layered();
     let steps = problem.grid.steps as f64;
     for bound in [problem.limits.step.min, problem.limits.step.max] {
         h.series.push(
             Series::new("", GREY, vec![(0.0, bound), (steps - 1.0, bound)]).styled(Style::Dashed),
         );
     }
-    let mut energy = Panel::new("cumulative energy", "t (s)", "E (as weighted in the cost)");
+    let mut energy =
+        Panel::new("cumulative energy", "t (s)", "E (as weighted in the cost)").layered();
     for (s, r) in runs {
         let t = &r.trajectory;
         h.series.push(Series::new(
@@ -201,7 +210,8 @@ pub fn profile(profile: &Profile, solvers: &[SolverName]) -> Result<String, Stri
     );
     panel.x_axis = Axis::Log2;
     panel.x_range = Some((1.0, tau_max));
-    panel.y_range = Some((0.0, 1.05));
+    // Below 0 so that a backend that solves nothing shows above the axis.
+    panel.y_range = Some((-0.04, 1.05));
     for (i, &s) in solvers.iter().enumerate() {
         let mut pts = vec![(1.0, profile.fraction(i, 1.0))];
         for r in profile.steps(i) {
@@ -213,9 +223,12 @@ pub fn profile(profile: &Profile, solvers: &[SolverName]) -> Result<String, Stri
         }
         let last = pts.last().map_or(0.0, |p| p.1);
         pts.push((tau_max, last));
-        panel
-            .series
-            .push(Series::new(s.as_str(), solver_color(s), pts));
+        let label = if last == 0.0 {
+            format!("{s} (solves none)")
+        } else {
+            s.to_string()
+        };
+        panel.series.push(Series::new(label, solver_color(s), pts));
     }
     render(&[panel], (1, 1), (640, 400))
 }

@@ -76,7 +76,7 @@ fn setting(out: &mut String, m: &Manifest) {
     let _ = writeln!(
         out,
         "Statuses, objectives, violations and KKT residuals are those of the common KKT evaluator \
-         (FORMULATION §2.5) at each backend's final point; `converged` means scaled primal \
+         (docs/formulation.md §2.5) at each backend's final point; `converged` means scaled primal \
          infeasibility and stationarity within the problem's tolerances. Figures other than wall \
          time are the first run's; the column *same* says whether every run ended at the \
          bit-identical point. Wall time is the median (min–max) over the runs.\n"

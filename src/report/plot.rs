@@ -64,7 +64,11 @@ impl Axis {
         match self {
             Axis::Linear => {
                 let a = v.abs();
-                if a != 0.0 && !(1e-3..1e4).contains(&a) {
+                // A tick at zero computed as a rounding residue (−3.5e-18).
+                if a < 1e-12 {
+                    return "0".to_string();
+                }
+                if !(1e-3..1e4).contains(&a) {
                     format!("{v:.1e}")
                 } else {
                     let s = format!("{v:.3}");
@@ -76,7 +80,10 @@ impl Axis {
                     }
                 }
             }
-            Axis::Log10 => format!("{:.0e}", 10f64.powf(v)),
+            // Decades as 1e1; ticks between them with two digits (1.6e1),
+            // so that no two ticks of a short axis read the same.
+            Axis::Log10 if (v - v.round()).abs() < 1e-9 => format!("1e{}", v.round()),
+            Axis::Log10 => format!("{:.1e}", 10f64.powf(v)),
             Axis::Log2 => format!("{:.3}", 2f64.powf(v))
                 .trim_end_matches('0')
                 .trim_end_matches('.')
@@ -97,6 +104,10 @@ pub struct Panel {
     pub x_range: Option<(f64, f64)>,
     pub y_range: Option<(f64, f64)>,
     pub series: Vec<Series>,
+    /// Draws the labelled lines in layers, the earlier ones wider, so that
+    /// lines that coincide (backends at the same optimum) all stay
+    /// visible.
+    pub layered: bool,
 }
 
 impl Panel {
@@ -114,7 +125,13 @@ impl Panel {
             x_range: None,
             y_range: None,
             series: Vec::new(),
+            layered: false,
         }
+    }
+
+    pub fn layered(mut self) -> Self {
+        self.layered = true;
+        self
     }
 
     pub fn log_y(mut self) -> Self {
@@ -232,9 +249,20 @@ where
         .draw()
         .map_err(e)?;
     let mut any_label = false;
+    // In a layered panel, the earlier a labelled line the wider, each drawn
+    // over the ones before.
+    let layer = |s: &Series| p.layered && s.style == Style::Line && !s.label.is_empty();
+    let lines = p.series.iter().filter(|s| layer(s)).count();
+    let mut line_index = 0;
     for (s, pts) in p.series.iter().zip(mapped) {
         let color = s.color;
-        let style = ShapeStyle::from(&color).stroke_width(2);
+        let width = if layer(s) {
+            line_index += 1;
+            1 + 2 * (lines - line_index) as u32
+        } else {
+            2
+        };
+        let style = ShapeStyle::from(&color).stroke_width(width.min(9));
         let drawn = match s.style {
             Style::Line => chart.draw_series(LineSeries::new(pts, style)).map_err(e)?,
             Style::Dashed => chart
@@ -251,11 +279,21 @@ where
         };
         if !s.label.is_empty() {
             any_label = true;
+            // The legend's sample is drawn as the series is.
+            let kind = s.style;
             drawn.label(s.label.clone()).legend(move |(x, y)| {
-                PathElement::new(
-                    vec![(x, y), (x + 18, y)],
-                    ShapeStyle::from(&color).stroke_width(2),
-                )
+                // Three segments (relative to the sample's anchor): joined
+                // for a line, apart for a dashed line, one short thick one
+                // for points.
+                let (segments, w): ([(i32, i32); 3], u32) = match kind {
+                    Style::Line => ([(0, 6), (6, 12), (12, 18)], 2),
+                    Style::Dashed => ([(0, 5), (8, 13), (16, 18)], 1),
+                    Style::Points => ([(7, 11), (9, 9), (9, 9)], 6),
+                };
+                let seg = |(a, b): (i32, i32)| {
+                    PathElement::new(vec![(a, 0), (b, 0)], ShapeStyle::from(&color).stroke_width(w))
+                };
+                EmptyElement::at((x, y)) + seg(segments[0]) + seg(segments[1]) + seg(segments[2])
             });
         }
     }

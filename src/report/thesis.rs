@@ -1,5 +1,5 @@
 //! "The thesis beside trajbench": the thesis's Table 4.2 and its claims on
-//! the seed scenarios (FORMULATION §6), each set beside what this bench
+//! the seed scenarios (docs/formulation.md §6), each set beside what this bench
 //! computed, with a sentence on the difference. Every trajbench figure is
 //! read from the saved runs (or evaluated at a saved point); nothing is
 //! solved here.
@@ -103,7 +103,7 @@ pub fn section(out: &mut String, summaries: &[ProblemSummary<'_>]) {
     let _ = writeln!(out, "## The thesis beside trajbench\n");
     let _ = writeln!(
         out,
-        "The thesis's figures are as printed (FORMULATION §6); trajbench's are the ALD backend's \
+        "The thesis's figures are as printed (docs/formulation.md §6); trajbench's are the ALD backend's \
          (the thesis's method) first run, wall times the median over the runs. The thesis's energy \
          unit and weights are not recoverable, so energies compare in trend only.\n"
     );

@@ -1,4 +1,4 @@
-//! Robot models (FORMULATION §1), generic over the scalar type so that every
+//! Robot models (docs/formulation.md §1), generic over the scalar type so that every
 //! derivative the optimizer sees is exact (forward-mode dual numbers of
 //! `num-dual`, no finite differences).
 //!
@@ -76,7 +76,7 @@ impl Robot {
     }
 
     /// A length that sets the scale of the workspace: `Σ L_i` for the arm,
-    /// the leg length `L` for the manipulator (FORMULATION §2.4 scales
+    /// the leg length `L` for the manipulator (docs/formulation.md §2.4 scales
     /// position rows by it when there is no workspace box).
     pub fn reach(&self) -> f64 {
         match self {

@@ -1,5 +1,5 @@
 //! The 2-DOF planar parallel manipulator of Liu, Wang & Wang (2004), as
-//! FORMULATION §1.2 states it: the platform translates, `q = p = (x, y)`;
+//! docs/formulation.md §1.2 states it: the platform translates, `q = p = (x, y)`;
 //! slider i moves along `x = ±R` at height `y_i = y + s_i`; leg i of length
 //! `L` joins it to the platform point `(x ± r, y)`.
 

@@ -1,4 +1,4 @@
-//! The planar serial nR arm (FORMULATION §1.1), for any n ≥ 2.
+//! The planar serial nR arm (docs/formulation.md §1.1), for any n ≥ 2.
 
 use super::{c, Real};
 
@@ -295,7 +295,7 @@ impl SerialArm {
 }
 
 impl SerialArm {
-    /// Inverse kinematics for a Cartesian point (FORMULATION §3): for n = 2
+    /// Inverse kinematics for a Cartesian point (docs/formulation.md §3): for n = 2
     /// the two-link solution with `sign(q_2) = elbow`; for n = 3 the wrist
     /// `p − L_3 (cos φ, sin φ)` is solved for `(q_1, q_2)` and
     /// `q_3 = φ − q_1 − q_2`. `None` if the point (or wrist) is out of reach

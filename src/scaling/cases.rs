@@ -1,4 +1,4 @@
-//! The problems of the scaling study (issue 7).
+//! The problems of the scaling study.
 //!
 //! * The step sweep: a bundled base problem with `N` steps. The step-length
 //!   bounds scale with `N_base/N`, so that the same range of total times

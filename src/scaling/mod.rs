@@ -1,4 +1,4 @@
-//! The scaling study of issue 7 (`trajbench scale`): wall time, iterations,
+//! The scaling study (`trajbench scale`): wall time, iterations,
 //! time per iteration, peak memory and status of every backend in both
 //! transcriptions, as `N` grows on both robots and as the arm's number of
 //! links grows; saved as `runs.json` and written up in `report.md` with

@@ -1,5 +1,5 @@
 //! `report.md` of a scaling study, rebuilt from its `runs.json`: the
-//! targets of issue 7 judged on the numbers, tables, fitted growth
+//! scaling targets judged on the numbers, tables, fitted growth
 //! exponents and log–log figures. Nothing is solved here.
 
 use std::fmt::Write as _;
@@ -312,7 +312,7 @@ fn furthest(runs: &[&ScaleRun], study: &Study) -> String {
     )
 }
 
-/// The targets of issue 7 for one base problem, judged.
+/// The scaling targets for one base problem, judged.
 fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
     let n_of = |r: &ScaleRun| r.steps as f64;
     let (n_min, n_max) = runs.iter().fold((usize::MAX, 0), |(a, b), r| {

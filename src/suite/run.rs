@@ -196,6 +196,10 @@ impl BenchPlan {
 
 /// Told about each run as the bench goes (a progress bar, a log).
 pub trait Progress {
+    /// The bench is built in `dir`, beside its output folder; `stale`
+    /// lists such folders that interrupted benches left (not removed: they
+    /// may hold runs someone wants).
+    fn building(&mut self, _dir: &Path, _stale: &[std::path::PathBuf]) {}
     fn run_started(&mut self, key: &str, solver: SolverName, run: RunId);
     fn run_finished(&mut self, key: &str, solver: SolverName, run: RunId, outcome: &RunOutcome);
 }
@@ -226,6 +230,7 @@ pub fn run_bench(
         .map_or(0, |d| d.as_secs());
     let swap = crate::fsio::FolderSwap::begin(out, "bench", super::store::bench_files)
         .map_err(BenchError::NotABenchFolder)?;
+    progress.building(swap.dir(), &swap.stale);
     let dir = swap.dir();
     for p in &plan.problems {
         write(&problem_copy(dir, &p.key), &p.text)?;

@@ -1,4 +1,4 @@
-//! Where each control lives in the decision vector `w` (FORMULATION §2.1):
+//! Where each control lives in the decision vector `w` (docs/formulation.md §2.1):
 //! `w = (v_0, h_0, …, v_{N−1}, h_{N−1})` on a variable grid,
 //! `w = (v_0, …, v_{N−1}, h)` on a uniform grid.
 

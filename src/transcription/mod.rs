@@ -1,5 +1,5 @@
 //! Transcriptions of the optimal-control problem to the NLP interface of
-//! `trajbench-solvers` (FORMULATION §2.1, §2.4): single shooting (the
+//! `trajbench-solvers` (docs/formulation.md §2.1, §2.4): single shooting (the
 //! controls are the variables) and multiple shooting (the states too).
 //! Both describe the same problem with the same rows; [`Transcription`] is
 //! what the rest of the crate asks of either.
@@ -188,7 +188,7 @@ pub fn convert(
     Ok(to.point(&from.controls(w), &states))
 }
 
-/// The simple bounds on the controls (FORMULATION §2.3: `|v_k| ≤ a_max`,
+/// The simple bounds on the controls (docs/formulation.md §2.3: `|v_k| ≤ a_max`,
 /// `h_min ≤ h_k ≤ h_max`), into `lo` and `hi` at the columns that `v_col`
 /// and `h_col` give, and their roles.
 pub(crate) fn control_bounds(

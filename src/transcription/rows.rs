@@ -1,4 +1,4 @@
-//! The constraint rows of FORMULATION §2.3 and their scales (§2.4). Each
+//! The constraint rows of docs/formulation.md §2.3 and their scales (§2.4). Each
 //! row is affine in one local output of one step,
 //! `row = sign · (y_k[output] − offset) / scale`, or is the total-time row
 //! `(Σ h − T_max)/T_max`. Rows are ordered family by family, and within a
@@ -10,7 +10,7 @@ use super::step::Outputs;
 use crate::ocp::{Problem, Quadrature, Target};
 use crate::robot::Robot;
 
-/// The constraint families of FORMULATION §2.3.
+/// The constraint families of docs/formulation.md §2.3.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Family {
@@ -34,7 +34,7 @@ pub enum Family {
     LegMargin,
     /// `det(J)² ≥ ε_2` (T4.74).
     JacobianMargin,
-    /// Multiple shooting: `x_{k+1} − F(x_k, v_k, h_k) = 0` (FORMULATION §2.1).
+    /// Multiple shooting: `x_{k+1} − F(x_k, v_k, h_k) = 0` (docs/formulation.md §2.1).
     Defect,
     /// `|v_k| ≤ a_max`: simple bounds, not rows (reported in summaries).
     AccelerationBound,
@@ -62,13 +62,32 @@ impl Family {
         }
     }
 
-    /// The physical unit of an unscaled violation of this family.
+    /// The physical unit of an unscaled violation of this family in
+    /// `problem`: a terminal position is in m for an end-effector target,
+    /// in the coordinates' unit for a joint target.
+    pub fn unit_in(self, problem: &crate::ocp::Problem) -> &'static str {
+        match (self, &problem.task.target, &problem.robot) {
+            (Family::TerminalPosition, crate::ocp::Target::Position(_), _) => "m",
+            (Family::TerminalPosition, _, Robot::Serial(_)) => "rad",
+            _ => self.unit(&problem.robot),
+        }
+    }
+
+    /// The physical unit of an unscaled violation of this family on
+    /// `robot` ([`Family::unit_in`] tells a terminal position's apart).
     pub fn unit(self, robot: &Robot) -> &'static str {
         let serial = matches!(robot, Robot::Serial(_));
         match self {
-            Family::TerminalPosition | Family::Coordinate => {
+            Family::TerminalPosition => {
                 if serial {
                     "rad or m"
+                } else {
+                    "m"
+                }
+            }
+            Family::Coordinate => {
+                if serial {
+                    "rad"
                 } else {
                     "m"
                 }

@@ -1,4 +1,4 @@
-//! The local function of one step (FORMULATION §2.1–§2.2). Every cost term
+//! The local function of one step (docs/formulation.md §2.1–§2.2). Every cost term
 //! and every constraint row of the problem is a function of exactly one
 //! step's local input `z_k = (q_k, q̇_k, v_k, h_k)`; this module evaluates
 //! all of them, generically in the scalar so that their derivatives with

@@ -510,7 +510,7 @@ fn project_along(w: &[f64], d: &[f64], alpha: f64, lo: &[f64], hi: &[f64], out: 
 /// The next trial step after `alpha` failed Armijo's test: the minimizer
 /// of the quadratic through `Φ(p)`, the path's first-order term
 /// `∇Φ(p)ᵀ(w_t − w_p)` and `Φ(t)`, kept within `[0.1, 0.5]·alpha`
-/// (Nocedal & Wright §3.5). Halving instead took five trials or more per
+/// (Nocedal & Wright, section 3.5). Halving instead took five trials or more per
 /// iteration where the augmented Lagrangian's kinks (inequalities that
 /// become active along the step) make the full step far too long.
 fn backtrack(p: &Point, t: &Point, alpha: f64) -> f64 {

@@ -1,5 +1,5 @@
 //! ALD: the thesis's augmented Lagrangian with L-BFGS and gradient
-//! projection (FORMULATION §4.1; thesis Fig. 3.4, eq. 4.49–4.65, annex A).
+//! projection (docs/formulation.md §4.1; thesis Fig. 3.4, eq. 4.49–4.65, annex A).
 //! Written by hand: no optimization crate inside.
 //!
 //! Outer loop: Powell–Hestenes–Rockafellar augmented Lagrangian `Φ` over
@@ -45,7 +45,7 @@ pub const RESTART_GAIN: f64 = 1e-2;
 
 /// Bound multipliers read off the gradient `r` of the Lagrangian: a
 /// variable on a bound (to within 1e-12 relative) that `r` pushes against
-/// it gets the multiplier `|r_j|` (FORMULATION §2.5 signs); anywhere else
+/// it gets the multiplier `|r_j|` (docs/formulation.md §2.5 signs); anywhere else
 /// `r_j` stays in the stationarity residual.
 pub(crate) fn bound_multipliers(w: &[f64], r: &[f64], lo: &[f64], hi: &[f64], m: &mut Multipliers) {
     let on = |w: f64, b: f64| b.is_finite() && (w - b).abs() <= 1e-12 * b.abs().max(1.0);
@@ -416,8 +416,11 @@ pub fn solve(
             ) {
                 Ok(Some(pol)) if done(&pol.kkt) => {
                     let msg = format!(
-                        "after {} polish steps: primal infeasibility {:.2e}, stationarity {:.2e}",
-                        pol.steps, pol.kkt.primal_infeasibility, pol.kkt.stationarity
+                        "after {} polish step{}: primal infeasibility {:.2e}, stationarity {:.2e}",
+                        pol.steps,
+                        if pol.steps == 1 { "" } else { "s" },
+                        pol.kkt.primal_infeasibility,
+                        pol.kkt.stationarity
                     );
                     if let Some(last) = history.last_mut() {
                         last.note = Some(format!("polished in {} Newton steps", pol.steps));

@@ -190,7 +190,7 @@ impl Schedule {
         }
     }
 
-    /// The thesis's values (§4.7.3): `ω_s = η_s = 0.5`, all four exponents
+    /// The thesis's values (thesis section 4.7.3): `ω_s = η_s = 0.5`, all four exponents
     /// 0.4, `ω_0 = η_0 = 1e-2`, `ω* = η* = 1e-5` and the penalty factor
     /// 0.01 (in the thesis's parametrization by `1/ρ`: `ρ` grows by 100).
     /// The thesis does not give `ρ_0`; 10 is used.

@@ -1,5 +1,5 @@
 //! IPOPT, the field's reference interior-point solver, as a backend
-//! (FORMULATION §4.4), through its C interface loaded at run time
+//! (docs/formulation.md §4.4), through its C interface loaded at run time
 //! ([`ffi`]).
 //!
 //! IPOPT gets the NLP as every backend does: `f`, `∇f`, the constraints

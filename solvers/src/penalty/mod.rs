@@ -1,5 +1,5 @@
-//! The penalty method on argmin (FORMULATION §4.2): the baseline the thesis
-//! argues against (its §4.3). Each subproblem
+//! The penalty method on argmin (docs/formulation.md §4.2): the baseline the thesis
+//! argues against (its section 4.3). Each subproblem
 //!
 //! ```text
 //!     min  f(P(w)) + (ρ/2) (‖c(P(w))‖² + ‖max(g(P(w)), 0)‖² + ‖w − P(w)‖²)

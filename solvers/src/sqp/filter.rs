@@ -1,5 +1,5 @@
 //! A filter for the SQP's line search (Fletcher & Leyffer 2002; the
-//! acceptance rules of Wächter & Biegler 2006, §2.3, without the
+//! acceptance rules of Wächter & Biegler 2006, section 2.3, without the
 //! restoration phase): a trial point is accepted when it is not dominated
 //! by an earlier pair (infeasibility θ, objective f) and it decreases
 //! either θ or f sufficiently; where the step promises enough decrease of

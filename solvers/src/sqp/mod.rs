@@ -1,4 +1,4 @@
-//! SQP on Clarabel (FORMULATION §4, item 3): a line-search SQP whose QP
+//! SQP on Clarabel (docs/formulation.md §4, item 3): a line-search SQP whose QP
 //! subproblems (`qp.rs`) Clarabel solves, globalized by a filter
 //! (`filter.rs`) backed by the ℓ1 merit function
 //! `φ_ν = f + ν(‖c‖₁ + ‖max(g, 0)‖₁)` with Armijo backtracking (or by the
@@ -561,7 +561,7 @@ pub fn solve(
                 break;
             }
             // A rejected full step near a solution: the second-order
-            // correction (Nocedal & Wright §18.3) re-solves the QP with the
+            // correction (Nocedal & Wright, section 18.3) re-solves the QP with the
             // constraints' curvature along `d`, `J d̂ + c(w + d) − J d = 0`,
             // and tries `w + d̂` before backtracking — the remedy for the
             // Maratos effect of the ℓ1 merit.

@@ -8,7 +8,7 @@
 //! ```
 //!
 //! Clarabel's duals `z` satisfy `Px + q + Aᵀz = 0`: on the rows above they
-//! are `λ` and `μ` in the signs of FORMULATION §2.5 (bound multipliers are
+//! are `λ` and `μ` in the signs of docs/formulation.md §2.5 (bound multipliers are
 //! read off the Lagrangian gradient at the new point). The
 //! elastic QP relaxes the linearized constraints by ℓ1 slacks,
 //! `J_c d − p + n = −c`, `J_g d − t ≤ −g`, `p, n, t ≥ 0`, at the cost

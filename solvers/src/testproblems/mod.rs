@@ -63,7 +63,7 @@ pub trait Reference: Nlp {
     fn nlp(&self) -> &dyn Nlp;
     /// The optimal point `w*`.
     fn solution(&self) -> Vec<f64>;
-    /// The multipliers at `w*` (FORMULATION §2.5 convention).
+    /// The multipliers at `w*` (docs/formulation.md §2.5 convention).
     fn multipliers(&self) -> Multipliers;
     /// `f(w*)`.
     fn optimal_objective(&self) -> f64;

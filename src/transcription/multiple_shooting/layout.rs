@@ -1,5 +1,5 @@
 //! Where each variable of the multiple-shooting transcription lives in `w`
-//! (FORMULATION §2.1). Step k's block holds its start state (for k ≥ 1),
+//! (docs/formulation.md §2.1). Step k's block holds its start state (for k ≥ 1),
 //! its control and, on a variable grid, its step length:
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! The multiple-shooting transcription (FORMULATION §2.1): the states
+//! The multiple-shooting transcription (docs/formulation.md §2.1): the states
 //! `x_1..x_N` are variables beside the controls, and the exact
 //! double-integrator step is imposed by the defect rows
 //!
@@ -361,7 +361,7 @@ impl Nlp for MultipleShooting {
     }
 
     /// The initial guess's controls and the states of their rollout
-    /// (FORMULATION §3).
+    /// (docs/formulation.md §3).
     fn initial_point(&self) -> Vec<f64> {
         let controls = initial_controls(&self.problem);
         let states = self.rollout(&controls);

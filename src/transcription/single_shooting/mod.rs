@@ -1,4 +1,4 @@
-//! The single-shooting transcription (FORMULATION §2.1): the decision
+//! The single-shooting transcription (docs/formulation.md §2.1): the decision
 //! variables are the controls `(v_k, h_k)`; the states come from the exact
 //! rollout of the double integrator from the fixed start.
 //!
