@@ -8,12 +8,18 @@ fn base() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line-n10.toml")
 }
 
+/// `dataset` of 6 tasks, seed 42, unless `extra` gives its own.
 fn dataset(out: &Path, extra: &[&str], threads: &str) {
-    let o = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_trajbench"));
+    cmd.arg("dataset").arg(base());
+    for (flag, default) in [("--tasks", "6"), ("--seed", "42")] {
+        if !extra.contains(&flag) {
+            cmd.args([flag, default]);
+        }
+    }
+    let o = cmd
         .env("RAYON_NUM_THREADS", threads)
-        .arg("dataset")
-        .arg(base())
-        .args(["--tasks", "6", "--seed", "42", "--out"])
+        .arg("--out")
         .arg(out)
         .args(extra)
         .output()
@@ -92,5 +98,36 @@ fn datasets_are_deterministic_across_threads_and_shards_merge_to_the_same_file()
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("two shards"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("given twice"));
+    // The merged run's description is the whole run's.
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("merged.run.json")).unwrap(),
+        std::fs::read_to_string(dir.path().join("one.run.json")).unwrap()
+    );
+
+    // Shards that no single run could write are refused: another seed,
+    // another --tasks (tasks 3–4 of 7 would be missing), one shard alone,
+    // a whole run.
+    let other_seed = dir.path().join("c.csv");
+    dataset(&other_seed, &["--shard", "2/2", "--seed", "43"], "2");
+    let other_tasks = dir.path().join("d.csv");
+    dataset(&other_tasks, &["--shard", "2/2", "--tasks", "7"], "2");
+    for (parts, says) in [
+        (vec![&a, &other_seed], "another run"),
+        (vec![&a, &other_tasks], "another run"),
+        (vec![&a], "is missing"),
+        (vec![&one], "a whole run"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+            .args(["dataset", "merge"])
+            .args(parts.iter().map(|p| p.as_os_str()))
+            .arg("--out")
+            .arg(dir.path().join("refused.csv"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{parts:?}: {err}");
+        assert!(err.contains(says), "{parts:?}: {err}");
+        assert!(!dir.path().join("refused.csv").exists());
+    }
 }

@@ -5,7 +5,9 @@ use std::process::ExitCode;
 
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use trajbench::online::dataset::{failures_path, merge, render, solve_tasks, Shard, TaskOutcome};
+use trajbench::online::dataset::{
+    failures_path, merge, render, run_info_path, solve_tasks, RunInfo, Shard, TaskOutcome,
+};
 use trajbench::online::tasks::sample;
 use trajbench::suite::SolverName;
 
@@ -69,9 +71,12 @@ pub(super) fn run(args: &DatasetArgs) -> ExitCode {
     match &args.command {
         Some(DatasetCommand::Merge { parts, out }) => {
             let mut inputs: Vec<&std::path::Path> = parts.iter().map(|p| p.as_path()).collect();
-            let failure_files: Vec<std::path::PathBuf> = parts.iter().map(|p| failures_path(p)).collect();
-            inputs.extend(failure_files.iter().map(|p| p.as_path()));
-            for o in [out.clone(), failures_path(out)] {
+            let side_files: Vec<std::path::PathBuf> = parts
+                .iter()
+                .flat_map(|p| [failures_path(p), run_info_path(p)])
+                .collect();
+            inputs.extend(side_files.iter().map(|p| p.as_path()));
+            for o in [out.clone(), failures_path(out), run_info_path(out)] {
                 if let Err(code) = super::refuse_input_as_output(&o, &inputs) {
                     return code;
                 }
@@ -100,7 +105,7 @@ fn merge_cmd(parts: &[std::path::PathBuf], out: &std::path::Path) -> ExitCode {
 
 fn generate(args: &GenerateArgs) -> ExitCode {
     let path = args.problem.as_ref().expect("clap requires it");
-    for o in [args.out.clone(), failures_path(&args.out)] {
+    for o in [args.out.clone(), failures_path(&args.out), run_info_path(&args.out)] {
         if let Err(code) = super::refuse_input_as_output(&o, &[path]) {
             return code;
         }
@@ -160,7 +165,10 @@ fn generate(args: &GenerateArgs) -> ExitCode {
         .filter(|(_, o)| matches!(o, TaskOutcome::Failed { .. }))
         .count();
     let fpath = failures_path(&args.out);
-    for (p, t) in [(&args.out, &data), (&fpath, &failures)] {
+    let info = RunInfo::new(&base.name, &text, args.seed, args.tasks, args.solver, args.shard);
+    let info = serde_json::to_string_pretty(&info).expect("serializable") + "\n";
+    let ipath = run_info_path(&args.out);
+    for (p, t) in [(&args.out, &data), (&fpath, &failures), (&ipath, &info)] {
         if let Err(code) = super::write_output(p, t.as_bytes()) {
             return code;
         }

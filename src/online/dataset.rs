@@ -154,6 +154,52 @@ pub fn header(n: usize) -> String {
     h
 }
 
+/// What a `dataset` run was: its base problem (name and a digest of its
+/// text as read, `--set`s written in), seed, task count, backend and shard.
+/// Saved beside the dataset as `<stem>.run.json`, so that `merge` can
+/// check that its parts are the slices of one run.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunInfo {
+    pub base: String,
+    /// FNV-1a (64-bit) of the base problem's text, in hex.
+    pub base_digest: String,
+    pub seed: u64,
+    pub tasks: usize,
+    pub solver: SolverName,
+    /// `[I, M]` for slice I of M; absent for the whole run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<[usize; 2]>,
+}
+
+impl RunInfo {
+    /// The description of a run of `tasks` tasks of the base problem
+    /// `name` read as `text`.
+    pub fn new(name: &str, text: &str, seed: u64, tasks: usize, solver: SolverName, shard: Option<Shard>) -> Self {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in text.bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        Self {
+            base: name.to_string(),
+            base_digest: format!("{h:016x}"),
+            seed,
+            tasks,
+            solver,
+            shard: shard.map(|s| [s.index, s.count]),
+        }
+    }
+}
+
+/// The run file beside a dataset file (`data.csv` → `data.run.json`).
+pub fn run_info_path(data: &Path) -> PathBuf {
+    let stem = data
+        .file_stem()
+        .map_or("data".into(), |s| s.to_string_lossy().into_owned());
+    data.with_file_name(format!("{stem}.run.json"))
+}
+
 /// The failures file beside a dataset file (`data.csv` → `data.failures.csv`).
 pub fn failures_path(data: &Path) -> PathBuf {
     let stem = data
@@ -221,6 +267,8 @@ pub enum MergeError {
     Row { path: String, line: usize },
     #[error("task {task} appears in two shards ({a} and {b})")]
     Duplicate { task: usize, a: String, b: String },
+    #[error("{path}: {reason}")]
+    Part { path: String, reason: String },
 }
 
 fn read(path: &Path) -> Result<String, MergeError> {
@@ -261,9 +309,64 @@ fn keyed_lines(
     Ok((head.to_string(), out))
 }
 
+/// Checks that `parts` are the slices of one run, each once, and returns
+/// that run's description with no shard: every part has its run file
+/// (`<stem>.run.json`) and its failures file; the run files agree but for
+/// the shard; the shards are `1/M … M/M` of one `M`; each part's tasks
+/// lie in its slice, and together they are every task of the run.
+fn one_run(parts: &[PathBuf]) -> Result<RunInfo, MergeError> {
+    let part_err = |p: &Path, reason: String| MergeError::Part {
+        path: p.display().to_string(),
+        reason,
+    };
+    let mut infos = Vec::new();
+    for p in parts {
+        let rp = run_info_path(p);
+        let text = read(&rp).map_err(|_| {
+            part_err(p, format!("no run file {} beside it: merge takes the shards that `dataset --shard` writes", rp.display()))
+        })?;
+        let info: RunInfo = serde_json::from_str(&text)
+            .map_err(|e| part_err(&rp, format!("not a dataset run file: {e}")))?;
+        if !failures_path(p).is_file() {
+            return Err(part_err(p, format!("no failures file {} beside it", failures_path(p).display())));
+        }
+        infos.push(info);
+    }
+    let whole = |i: &RunInfo| RunInfo { shard: None, ..i.clone() };
+    let first = whole(&infos[0]);
+    let Some(count) = infos[0].shard.map(|s| s[1]) else {
+        return Err(part_err(&parts[0], "a whole run, not a shard: nothing to merge".into()));
+    };
+    let mut seen = vec![false; count];
+    for (p, info) in parts.iter().zip(&infos) {
+        if whole(info) != first {
+            return Err(part_err(
+                p,
+                format!("a shard of another run than {} (base, seed, --tasks or backend differ)", parts[0].display()),
+            ));
+        }
+        match info.shard {
+            Some([i, m]) if m == count && (1..=m).contains(&i) => {
+                if std::mem::replace(&mut seen[i - 1], true) {
+                    return Err(part_err(p, format!("shard {i}/{m} is given twice")));
+                }
+            }
+            _ => return Err(part_err(p, format!("not one of the {count} shards of {}", parts[0].display()))),
+        }
+    }
+    if let Some(i) = seen.iter().position(|s| !s) {
+        return Err(MergeError::Part {
+            path: parts[0].display().to_string(),
+            reason: format!("shard {}/{count} is missing", i + 1),
+        });
+    }
+    Ok(first)
+}
+
 /// Joins shard files (and their failures files, where present) into the
 /// file one run would have written.
 pub fn merge(parts: &[PathBuf], out: &Path) -> Result<(usize, usize), MergeError> {
+    let run = one_run(parts)?;
     let mut data_head: Option<(String, String)> = None;
     let mut rows = Vec::new();
     let mut failures = Vec::new();
@@ -282,12 +385,28 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<(usize, usize), MergeError
         }
         let fp = failures_path(p);
         let mut tasks: Vec<usize> = lines.iter().map(|((t, _), _)| *t).collect();
-        if fp.is_file() {
-            let (_, flines) = keyed_lines(&fp, &read(&fp)?, false)?;
-            tasks.extend(flines.iter().map(|((t, _), _)| *t));
-            failures.extend(flines);
-        }
+        let (_, flines) = keyed_lines(&fp, &read(&fp)?, false)?;
+        tasks.extend(flines.iter().map(|((t, _), _)| *t));
+        failures.extend(flines);
+        tasks.sort_unstable();
         tasks.dedup();
+        // Its tasks are its slice's: every one of them, and no other.
+        let info: RunInfo = serde_json::from_str(&read(&run_info_path(p))?).map_err(|e| MergeError::Part {
+            path: run_info_path(p).display().to_string(),
+            reason: e.to_string(),
+        })?;
+        let [i, m] = info.shard.expect("checked by one_run");
+        let slice: Vec<usize> = Shard { index: i, count: m }.range(run.tasks).collect();
+        if tasks != slice {
+            return Err(MergeError::Part {
+                path: p.display().to_string(),
+                reason: format!(
+                    "its rows and failures hold tasks other than its slice {i}/{m}, tasks {}..{}",
+                    slice.first().copied().unwrap_or(0),
+                    slice.last().map_or(0, |l| l + 1)
+                ),
+            });
+        }
         for t in tasks {
             if let Some((other, a)) = owner.insert(t, (part, p.display().to_string())) {
                 if other != part {
@@ -322,6 +441,8 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<(usize, usize), MergeError
     };
     write(out, &text)?;
     write(&failures_path(out), &ftext)?;
+    let run_text = serde_json::to_string_pretty(&run).expect("serializable") + "\n";
+    write(&run_info_path(out), &run_text)?;
     Ok((rows.len(), failures.len()))
 }
 

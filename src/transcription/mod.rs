@@ -25,7 +25,7 @@ use crate::ocp::{Problem, TranscriptionKind};
 /// A problem that cannot be transcribed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TranscriptionError {
-    #[error("the transcription would need a Jacobian of {nnz} nonzeros, above the limit of {limit}: use fewer steps")]
+    #[error("the transcription would need a Jacobian of {nnz} nonzeros, above the limit of {limit}: use fewer steps, or multiple shooting (--transcription multiple-shooting), whose Jacobian grows as N, not N²")]
     TooLarge { nnz: usize, limit: usize },
 }
 

@@ -30,8 +30,14 @@ use crate::ocp::guess::Controls;
 use crate::ocp::{Problem, TranscriptionKind};
 use trajbench_solvers::Multipliers;
 
-/// The largest Jacobian (structural nonzeros) a transcription may declare.
-pub const MAX_JACOBIAN_NNZ: usize = 200_000_000;
+/// The largest Jacobian (structural nonzeros) a transcription may declare:
+/// its pattern and values take 24 bytes an entry, and single shooting's
+/// dense Hessian and factors come on top (pkm-line-uniform at N = 2700,
+/// 130 million entries, peaked at 8.6 GB). 50 million (1.2 GB) leaves
+/// single shooting every N of the scaling study (18 million at N = 1000)
+/// and refuses, up front, what a 24 GiB machine cannot hold; multiple
+/// shooting, O(N) entries, goes far beyond.
+pub const MAX_JACOBIAN_NNZ: usize = 50_000_000;
 
 /// Preallocated buffers of the evaluations (reused at every call).
 pub(super) struct Workspace {
