@@ -119,20 +119,30 @@ pub fn start_from(record: &SolveReport, to: &dyn Transcription) -> Result<WarmSt
     let problem = to.problem();
     let (n, steps) = (problem.robot.dof(), problem.grid.steps);
     let tr = &record.trajectory;
-    let rows_of = |rows: &[Vec<f64>]| rows.iter().all(|r| r.len() == n);
-    if tr.v.len() != steps
-        || tr.h.len() != steps
-        || tr.q.len() != steps + 1
-        || tr.qd.len() != steps + 1
-        || !rows_of(&tr.v)
-        || !rows_of(&tr.q)
-        || !rows_of(&tr.qd)
-    {
-        let joints = tr.v.first().map_or(0, Vec::len);
+    // Each array's own size, so that the message says which one is off.
+    let arrays: [(&str, &[Vec<f64>], usize); 3] =
+        [("v", &tr.v, steps), ("q", &tr.q, steps + 1), ("qd", &tr.qd, steps + 1)];
+    for (name, rows, want) in arrays {
+        if rows.len() != want {
+            return Err(format!(
+                "its trajectory ({}) has {} entries in {name}, the problem needs {want} ({steps} steps of {n} joints)",
+                record.problem,
+                rows.len()
+            ));
+        }
+        if let Some((k, r)) = rows.iter().enumerate().find(|(_, r)| r.len() != n) {
+            return Err(format!(
+                "its trajectory ({}) has {} joints in {name}[{k}], where the problem has {n} joints",
+                record.problem,
+                r.len()
+            ));
+        }
+    }
+    if tr.h.len() != steps {
         return Err(format!(
-            "its trajectory ({}) has {} steps of {joints} joints, the problem {steps} steps of {n} joints",
+            "its trajectory ({}) has {} step lengths h, the problem {steps} steps",
             record.problem,
-            tr.v.len()
+            tr.h.len()
         ));
     }
     if let Some(bad) =

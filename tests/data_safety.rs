@@ -243,3 +243,32 @@ fn models_are_written_before_the_table_and_read_strictly() {
     assert!(stderr(&o).contains("--tasks"), "{}", stderr(&o));
     assert!(!out.exists());
 }
+
+/// Messages that point the right way: a date-time is named as such, an
+/// absurd mass by its field and line, degrees for radians said so, a
+/// target given on the command line blamed on the command line.
+#[test]
+fn messages_name_what_is_wrong_and_where() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = bundled_path("serial3r-line");
+    let text = std::fs::read_to_string(&p).unwrap();
+    let write = |name: &str, text: &str| {
+        let f = dir.path().join(name);
+        std::fs::write(&f, text).unwrap();
+        f
+    };
+    let dt = write("dt.toml", &text.replace("steps = 30", "steps = 1979-05-27T07:32:00Z"));
+    let o = trajbench(&["check", dt.to_str().unwrap()]);
+    assert_eq!(code(&o), Some(3));
+    assert!(stderr(&o).contains("grid.steps: a date-time, expected"), "{}", stderr(&o));
+
+    let heavy = write("heavy.toml", &text.replace("masses = [10.0, 8.0, 4.0]", "masses = [1e308, 8.0, 4.0]"));
+    let o = trajbench(&["check", heavy.to_str().unwrap()]);
+    assert_eq!(code(&o), Some(3), "{}", stderr(&o));
+    assert!(stderr(&o).contains("robot.masses[0]: must be at most"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("heavy.toml:"), "{}", stderr(&o));
+
+    let o = trajbench(&["check", p.to_str().unwrap(), "--set", "task.start=[0,30,30]"]);
+    assert_eq!(code(&o), Some(3), "{}", stderr(&o));
+    assert!(stderr(&o).contains("look like degrees"), "{}", stderr(&o));
+}

@@ -119,6 +119,97 @@ fn an_infeasible_qp_goes_through_the_elastic_qp() {
     assert!((r.multipliers.lambda[0] + 0.5).abs() < 1e-6);
 }
 
+/// `min sin(πx/12) cos(πy/16)` s.t. `4x − 3y = 0`, from `(0, 0)`, where
+/// the Lagrangian Hessian is exactly zero: a QP with `B = 0` is unbounded
+/// along the constraint, so the first step needs a convexified `B`. Along
+/// the line `f = ½ sin(πx/6)`, whose minima are at `x = −3 + 12k`
+/// (`f = −½`, `λ = −π/96`).
+struct FlatStart;
+
+const PI: f64 = std::f64::consts::PI;
+
+impl Nlp for FlatStart {
+    fn dims(&self) -> NlpDims {
+        NlpDims {
+            n_vars: 2,
+            n_eq: 1,
+            n_ineq: 0,
+        }
+    }
+    fn lower_bounds(&self) -> &[f64] {
+        &[f64::NEG_INFINITY; 2]
+    }
+    fn upper_bounds(&self) -> &[f64] {
+        &[f64::INFINITY; 2]
+    }
+    fn initial_point(&self) -> Vec<f64> {
+        vec![0.0, 0.0]
+    }
+    fn objective(&self, x: &[f64]) -> Result<f64, EvalError> {
+        Ok((PI * x[0] / 12.0).sin() * (PI * x[1] / 16.0).cos())
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        let (a, b) = (PI * x[0] / 12.0, PI * x[1] / 16.0);
+        g[0] = PI / 12.0 * a.cos() * b.cos();
+        g[1] = -PI / 16.0 * a.sin() * b.sin();
+        Ok(())
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64], _g: &mut [f64]) -> Result<(), EvalError> {
+        c[0] = 4.0 * x[0] - 3.0 * x[1];
+        Ok(())
+    }
+    fn jacobian_structure(&self) -> JacobianStructure {
+        JacobianStructure {
+            eq: SparsityPattern::dense(1, 2),
+            ineq: SparsityPattern::new(0, 2),
+        }
+    }
+    fn jacobian_values(&self, _x: &[f64], jc: &mut [f64], _jg: &mut [f64]) -> Result<(), EvalError> {
+        jc[0] = 4.0;
+        jc[1] = -3.0;
+        Ok(())
+    }
+    fn hessian(&self) -> Option<&dyn LagrangianHessian> {
+        Some(self)
+    }
+}
+
+impl LagrangianHessian for FlatStart {
+    fn hessian_structure(&self) -> SparsityPattern {
+        let mut p = SparsityPattern::new(2, 2);
+        p.push(0, 0);
+        p.push(1, 0);
+        p.push(1, 1);
+        p
+    }
+    fn hessian_values(
+        &self,
+        x: &[f64],
+        sigma: f64,
+        _lambda: &[f64],
+        _mu: &[f64],
+        v: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let (a, b) = (PI * x[0] / 12.0, PI * x[1] / 16.0);
+        v[0] = -sigma * (PI / 12.0).powi(2) * a.sin() * b.cos();
+        v[1] = -sigma * (PI / 12.0) * (PI / 16.0) * a.cos() * b.sin();
+        v[2] = -sigma * (PI / 16.0).powi(2) * a.sin() * b.cos();
+        Ok(())
+    }
+}
+
+#[test]
+fn a_start_where_the_hessian_vanishes_still_takes_a_first_step() {
+    let p = FlatStart;
+    let r = run(&p, &p.initial_point(), SqpSettings::default());
+    assert_eq!(r.status, Status::Converged, "{}", r.message);
+    // At a minimum on the line (every one, x = −3 + 12k, has f = −½ and
+    // λ = −π/96).
+    assert!((4.0 * r.w[0] - 3.0 * r.w[1]).abs() < 1e-6, "{:?}", r.w);
+    assert!((p.objective(&r.w).unwrap() + 0.5).abs() < 1e-9, "{:?}", r.w);
+    assert!((r.multipliers.lambda[0] + PI / 96.0).abs() < 1e-6);
+}
+
 #[test]
 fn invalid_settings_are_an_error() {
     let p = &all()[0];

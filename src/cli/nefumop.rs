@@ -417,7 +417,23 @@ fn plan_cmd(
         &Target::Position(to),
     ) {
         Ok(t) => t,
-        Err(e) => return report_problem_error(&e, false),
+        Err(mut e) => {
+            // The task's start and target are the command line's, not the
+            // file's: a mistake in them is placed there.
+            for issue in &mut e.issues {
+                let given = match issue.field.as_deref() {
+                    Some(f) if f.starts_with("task.target") => Some(format!("--to {},{}", to[0], to[1])),
+                    Some(f) if f.starts_with("task.start") => Some(format!("--from {},{}", from[0], from[1])),
+                    _ => None,
+                };
+                if let Some(given) = given {
+                    issue.line = None;
+                    issue.column = None;
+                    issue.reason = format!("{} (given by {given})", issue.reason);
+                }
+            }
+            return report_problem_error(&e, false);
+        }
     };
     match plan(&model, &task.problem) {
         Ok(r) => {

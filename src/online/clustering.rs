@@ -1,4 +1,4 @@
-//! Subtractive clustering (Chiu 1994; thesis §6.4.2, docs/formulation.md §5).
+//! Subtractive clustering (Chiu 1994; thesis section 6.4.2, docs/formulation.md §5).
 //!
 //! On points `z_i` in the unit hypercube: potentials
 //! `P_i = Σ_j exp(−α‖z_i − z_j‖²)`, `α = 4/r_a²`. The highest potential

@@ -6,7 +6,15 @@ pub(super) enum Rule {
     Finite,
     Positive,
     NonNegative,
+    /// A physical size of the robot (a length, mass or inertia in SI
+    /// units): > 0 (or ≥ 0 with `zero`) and at most [`MAX_PHYSICAL`].
+    Physical { zero: bool },
 }
+
+/// The largest length, mass or inertia a robot may have: far above any
+/// robot, and small enough that its dynamics stay finite (masses of 1e308
+/// made the rollout overflow).
+pub(super) const MAX_PHYSICAL: f64 = 1e9;
 
 impl Rule {
     fn reason(self, x: f64) -> Option<String> {
@@ -17,6 +25,11 @@ impl Rule {
             Rule::Finite => None,
             Rule::Positive if x <= 0.0 => Some(format!("must be > 0, got {x}")),
             Rule::NonNegative if x < 0.0 => Some(format!("must be ≥ 0, got {x}")),
+            Rule::Physical { zero: false } if x <= 0.0 => Some(format!("must be > 0, got {x}")),
+            Rule::Physical { zero: true } if x < 0.0 => Some(format!("must be ≥ 0, got {x}")),
+            Rule::Physical { .. } if x > MAX_PHYSICAL => Some(format!(
+                "must be at most {MAX_PHYSICAL:e} (SI units: m, kg, kg m²), got {x:e}"
+            )),
             _ => None,
         }
     }

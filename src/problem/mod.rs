@@ -127,11 +127,8 @@ pub fn parse_with(
                         Ok(d) => locate::field_at(&d, s.start),
                         Err(_) => None,
                     });
-            let (at, reason) = place(
-                field.as_deref(),
-                span.map(|s| s.start),
-                e.message().trim().to_string(),
-            );
+            let reason = schema_reason(e.message().trim(), span.clone().and_then(|s| text.get(s)));
+            let (at, reason) = place(field.as_deref(), span.map(|s| s.start), reason);
             let (line, column) = at.unzip();
             return Err(err(vec![Issue {
                 kind: IssueKind::Schema,
@@ -159,4 +156,19 @@ pub fn parse_with(
             .collect())
     })?;
     Ok((problem, text))
+}
+
+/// serde's message for a value of the wrong type, said in the file's own
+/// terms where serde's are misleading: a TOML date-time reaches serde as a
+/// table ("invalid type: map").
+fn schema_reason(message: &str, value: Option<&str>) -> String {
+    let is_datetime = value.is_some_and(|v| {
+        let v = v.trim();
+        v.len() >= 8 && v.as_bytes()[..4].iter().all(u8::is_ascii_digit) && v.as_bytes()[4] == b'-'
+            || v.len() >= 8 && v.as_bytes()[2] == b':'
+    });
+    match message.strip_prefix("invalid type: map, ") {
+        Some(rest) if is_datetime => format!("a date-time, {rest}"),
+        _ => message.to_string(),
+    }
 }

@@ -130,9 +130,10 @@ fn robot(ck: &mut Checker, r: &RobotFile) -> Option<Robot> {
                 return None;
             }
             let link = "link";
-            ok &= ck.vector("robot.lengths", lengths, n, link, Rule::Positive);
-            ok &= ck.vector("robot.masses", masses, n, link, Rule::Positive);
-            ok &= ck.vector("robot.inertias", inertias, n, link, Rule::NonNegative);
+            let size = Rule::Physical { zero: false };
+            ok &= ck.vector("robot.lengths", lengths, n, link, size);
+            ok &= ck.vector("robot.masses", masses, n, link, size);
+            ok &= ck.vector("robot.inertias", inertias, n, link, Rule::Physical { zero: true });
             let mut opt =
                 |field: &str, v: &Option<Vec<f64>>, default: f64, rule: Rule| -> Vec<f64> {
                     match v {
@@ -204,13 +205,14 @@ fn robot(ck: &mut Checker, r: &RobotFile) -> Option<Robot> {
                     }
                 }
             };
+            let (size, size_or_zero) = (Rule::Physical { zero: false }, Rule::Physical { zero: true });
             let p = ParallelManipulator {
-                platform_radius: get("platform_radius", r.platform_radius, Rule::Positive),
-                base_radius: get("base_radius", r.base_radius, Rule::Positive),
-                leg_length: get("leg_length", r.leg_length, Rule::Positive),
-                platform_mass: get("platform_mass", r.platform_mass, Rule::Positive),
-                slider_mass: get("slider_mass", r.slider_mass, Rule::NonNegative),
-                leg_mass: get("leg_mass", r.leg_mass, Rule::NonNegative),
+                platform_radius: get("platform_radius", r.platform_radius, size),
+                base_radius: get("base_radius", r.base_radius, size),
+                leg_length: get("leg_length", r.leg_length, size),
+                platform_mass: get("platform_mass", r.platform_mass, size),
+                slider_mass: get("slider_mass", r.slider_mass, size_or_zero),
+                leg_mass: get("leg_mass", r.leg_mass, size_or_zero),
                 gravity,
             };
             ok.then_some(Robot::Parallel(p))
@@ -624,9 +626,20 @@ fn guess(
             match arm.inverse_kinematics(*p, phi, elbow) {
                 Some(q) => q,
                 None => {
+                    let whence = if g.orientation.is_some() {
+                        ""
+                    } else {
+                        " (the start's: the sum of task.start's angles)"
+                    };
+                    // Angles beyond a turn are most likely degrees.
+                    let degrees = if start.iter().any(|q| q.abs() > std::f64::consts::TAU) {
+                        "; angles are in radians, and task.start's look like degrees"
+                    } else {
+                        ""
+                    };
                     ck.fail(
                         if g.orientation.is_some() { "initial_guess.orientation" } else { "task.target_position" },
-                        format!("no posture reaches ({}, {}) m with end-effector orientation {:.2}°: set initial_guess.orientation or initial_guess.posture", p[0], p[1], phi.to_degrees()),
+                        format!("no posture reaches ({}, {}) m with end-effector orientation {:.2}°{whence}: set initial_guess.orientation or initial_guess.posture{degrees}", p[0], p[1], phi.to_degrees()),
                     );
                     return None;
                 }

@@ -175,7 +175,7 @@ pub fn bench_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
 /// the manifest lists. A missing or malformed file is an error naming it,
 /// and so is a run whose record is not what its place says or whose
 /// stored figures the common evaluator does not find again at its point
-/// ([`super::verify::check_record`]); every path stays inside `dir`.
+/// (`verify::check_record`); every path stays inside `dir`.
 pub fn load_bench(dir: &Path) -> Result<BenchData, LoadError> {
     let manifest: Manifest = read_json(&dir.join(MANIFEST), "bench manifest")?;
     let mut problems = Vec::with_capacity(manifest.problems.len());

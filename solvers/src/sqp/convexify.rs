@@ -96,8 +96,13 @@ pub fn convexify(
     }
     let rho = rhos.last().copied().unwrap_or(0.0);
     // The smallest shift of a grid three per decade apart (a shift larger
-    // than needed slows the convergence; the attempts are cheap).
-    for k in -24..=6 {
+    // than needed slows the convergence; the attempts are cheap). A
+    // Hessian that is exactly zero (a start on a flat point of the
+    // Lagrangian) has no scale for a shift: the least one that factors
+    // would be the grid's 1e-8, and the step ∇f/1e-8; it gets the
+    // identity instead, the first matrix of a quasi-Newton method.
+    let first = if b.values.iter().all(|&v| v == 0.0) { 0 } else { -24 };
+    for k in first..=6 {
         let delta = 10f64.powf(k as f64 / 3.0);
         if try_with(rho, delta, b) {
             return Some(done(Modification::Shifted { rho, delta }, rho));
