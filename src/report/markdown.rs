@@ -110,7 +110,9 @@ fn ipopt_ratio(p: &ProblemSummary<'_>, b: &BackendSummary<'_>) -> Option<f64> {
 /// A ratio to IPOPT's time, as `0.42×`.
 fn ratio_cell(r: Option<f64>) -> String {
     r.map_or("—".into(), |r| {
-        if r < 10.0 {
+        if r < 0.1 {
+            format!("{r:.1e}×")
+        } else if r < 10.0 {
             format!("{r:.2}×")
         } else {
             format!("{r:.0}×")

@@ -330,7 +330,11 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
     let _ = writeln!(
         out,
         "- **{family}, multiple-shooting SQP, time per iteration**: fitted exponent {} over N = {} (target ≤ 1.1): {}.{}",
-        exponent(p),
+        // Three digits where two would read as the target itself.
+        match p {
+            Some(v) if (v - 1.1).abs() < 0.005 => format!("{v:.3}"),
+            _ => exponent(p),
+        },
         sqp.iter().map(|(n, _)| format!("{n}")).collect::<Vec<_>>().join(", "),
         match p {
             Some(p) if p <= 1.1 => "met",
@@ -339,9 +343,11 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
         },
         breakdown(runs, TranscriptionKind::MultipleShooting, SolverName::Sqp),
     );
-    // 2. The best backend's total time, N_min to N_max.
+    // 2. The best backend's total time, N_min to N_max: among trajbench's
+    // own backends; IPOPT is the reference they are read against, not a
+    // candidate.
     let mut best: Option<(SolverName, TranscriptionKind, f64, Option<f64>)> = None;
-    for s in solvers(study) {
+    for s in solvers(study).into_iter().filter(|&s| s != SolverName::Ipopt) {
         for t in TRANSCRIPTIONS {
             let conv: Vec<&&ScaleRun> = runs
                 .iter()
@@ -375,7 +381,7 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
             }));
             let _ = writeln!(
                 out,
-                "- **{family}, best backend's total solve time** (the fastest at N = {n_max} among those converged at N = {n_min} and {n_max}): {s} in {} ({} s at N = {n_max}), fitted exponent {} (target ≤ 1.2): {} — its time per iteration grows as N^{} and its number of inner iterations as N^{} on the converged runs.{}",
+                "- **{family}, best backend's total solve time** (the fastest of trajbench's own at N = {n_max} among those converged at N = {n_min} and {n_max}): {s} in {} ({} s at N = {n_max}), fitted exponent {} (target ≤ 1.2): {} — its time per iteration grows as N^{} and its number of inner iterations as N^{} on the converged runs.{}",
                 t.label(),
                 secs(wall),
                 exponent(p),

@@ -95,6 +95,15 @@ unsafe fn slice_mut<'a, T>(p: *mut T, len: usize) -> &'a mut [T] {
     }
 }
 
+/// Writes a sparsity pattern's positions into IPOPT's index arrays (C
+/// style, 0-based).
+fn write_structure(entries: impl Iterator<Item = (usize, usize)>, rows: &mut [Index], cols: &mut [Index]) {
+    for ((r, c), (ri, ci)) in entries.zip(rows.iter_mut().zip(cols.iter_mut())) {
+        *ri = r as Index;
+        *ci = c as Index;
+    }
+}
+
 pub(super) unsafe extern "C" fn eval_f(
     n: Index,
     x: *const Number,
@@ -151,14 +160,10 @@ pub(super) unsafe extern "C" fn eval_jac_g(
         let nele = nele as usize;
         let s = &ctx.jacobian;
         if values.is_null() {
-            let (rows, cols) = (slice_mut(rows, nele), slice_mut(cols, nele));
             let eq = s.eq.rows.iter().zip(&s.eq.cols).map(|(&r, &c)| (r, c));
             let ineq = s.ineq.rows.iter().zip(&s.ineq.cols);
             let all = eq.chain(ineq.map(|(&r, &c)| (ctx.n_eq + r, c)));
-            for (e, (r, c)) in all.enumerate() {
-                rows[e] = r as Index;
-                cols[e] = c as Index;
-            }
+            write_structure(all, slice_mut(rows, nele), slice_mut(cols, nele));
             return Ok(());
         }
         let (jc, jg) = slice_mut(values, nele).split_at_mut(s.eq.nnz());
@@ -186,11 +191,8 @@ pub(super) unsafe extern "C" fn eval_h(
             return Err(crate::EvalError::NotProvided(crate::Quantity::Hessian));
         };
         if values.is_null() {
-            let (rows, cols) = (slice_mut(rows, nele), slice_mut(cols, nele));
-            for (e, (&r, &c)) in pattern.rows.iter().zip(&pattern.cols).enumerate() {
-                rows[e] = r as Index;
-                cols[e] = c as Index;
-            }
+            let all = pattern.rows.iter().zip(&pattern.cols).map(|(&r, &c)| (r, c));
+            write_structure(all, slice_mut(rows, nele), slice_mut(cols, nele));
             return Ok(());
         }
         let (lam, mu) = slice(lambda, m as usize).split_at(ctx.n_eq);
