@@ -234,3 +234,53 @@ pub fn report(
         overrides: Vec::new(),
     })
 }
+
+/// Solves a variable-grid `problem` by grid continuation: the same problem
+/// on a uniform grid first (whose optimum is unique or nearly so, and found
+/// in far fewer iterations), then the variable grid from its point and
+/// multipliers ([`crate::transcription::uniform_to_variable_multipliers`]).
+/// The record is the second solve's, its wall time both solves', and its
+/// message says what the first took. A uniform-grid problem is solved as
+/// it is; a first solve that does not converge leaves the second to start
+/// from the problem's own guess.
+pub fn solve_by_grid_continuation(
+    problem: &Problem,
+    backend: &Backend,
+    options: &SolveOptions,
+    observer: &mut dyn Observer,
+) -> Result<SolveReport, SolveError> {
+    use crate::ocp::TimeGrid;
+    if problem.grid.time_grid == TimeGrid::Uniform {
+        return solve(problem, backend, options, observer);
+    }
+    let t0 = std::time::Instant::now();
+    let mut uniform = problem.clone();
+    uniform.grid.time_grid = TimeGrid::Uniform;
+    let first = solve(&uniform, backend, options, &mut trajbench_solvers::observer::Silent)?;
+    let nlp = transcribe(problem)?;
+    let (w0, warm) = if first.status == Status::Converged {
+        let from = transcribe(&uniform)?;
+        let start = crate::warm::start_from(&first, nlp.as_ref()).map_err(SolveError::Settings)?;
+        let m = crate::transcription::uniform_to_variable_multipliers(
+            from.as_ref(),
+            &first.w,
+            &first.multipliers,
+            nlp.as_ref(),
+        )?;
+        (start.w, Some(m))
+    } else {
+        (nlp.initial_point(), None)
+    };
+    let left = options.max_time.map(|t| t.saturating_sub(t0.elapsed()));
+    let options = SolveOptions {
+        max_time: left,
+        ..*options
+    };
+    let mut r = solve_from(nlp.as_ref(), &w0, warm.as_ref(), backend, &options, observer)?;
+    r.wall_time_s = t0.elapsed().as_secs_f64();
+    r.message = format!(
+        "{}; grid continuation: the uniform grid first ({}, {} outer / {} inner iterations, {:.3} s)",
+        r.message, first.status, first.iterations_outer, first.iterations_inner, first.wall_time_s
+    );
+    Ok(r)
+}

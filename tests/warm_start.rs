@@ -237,3 +237,35 @@ fn the_cli_solves_from_a_record_and_fails_with_the_reason_on_a_bad_one() {
         "{err}"
     );
 }
+
+/// Grid continuation: a variable grid started from the same problem's
+/// uniform-grid solution and multipliers converges, and its record says
+/// what the first solve took; the conversion refuses other problems.
+#[test]
+fn grid_continuation_starts_the_variable_grid_from_the_uniform_one() {
+    let p = common::bundled_problem("pkm-line-n10");
+    let backend = trajbench::suite::SolverName::Ald.backend(&p);
+    let r = trajbench::solve::solve_by_grid_continuation(
+        &p,
+        &backend,
+        &common::options(&p),
+        &mut trajbench_solvers::observer::Silent,
+    )
+    .unwrap();
+    assert_eq!(r.status, trajbench_solvers::Status::Converged, "{}", r.message);
+    assert!(r.message.contains("grid continuation: the uniform grid first (converged"), "{}", r.message);
+    let cold = common::solve_with(&p, trajbench::suite::SolverName::Ald);
+    assert!(common::rel(r.objective, cold.objective) < 1e-4, "{} against {}", r.objective, cold.objective);
+
+    let mut uniform = p.clone();
+    uniform.grid.time_grid = trajbench::ocp::TimeGrid::Uniform;
+    let (u, v) = (
+        trajbench::transcription::transcribe(&uniform).unwrap(),
+        trajbench::transcription::transcribe(&common::bundled_problem("pkm-line")).unwrap(),
+    );
+    let w = u.initial_point();
+    let d = u.dims();
+    let m = trajbench_solvers::Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq);
+    let e = trajbench::transcription::uniform_to_variable_multipliers(u.as_ref(), &w, &m, v.as_ref()).unwrap_err();
+    assert!(e.to_string().contains("grid continuation"), "{e}");
+}

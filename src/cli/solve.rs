@@ -86,6 +86,12 @@ pub struct SolveArgs {
     /// same rows); otherwise they start at zero, and stderr says why.
     #[arg(long, value_name = "RECORD")]
     pub warm_start: Option<PathBuf>,
+    /// Grid continuation: on a variable grid, solve the same problem on a
+    /// uniform grid first and start the variable grid from its point and
+    /// multipliers. The record is the second solve's; its wall time is
+    /// both solves'.
+    #[arg(long, conflicts_with = "warm_start")]
+    pub grid_continuation: bool,
     /// Print one JSON object (the full record, trajectory included) on
     /// stdout instead of the summary.
     #[arg(long)]
@@ -195,6 +201,18 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
             return ExitCode::from(EXIT_FAILURE);
         }
     };
+    if args.grid_continuation {
+        return match trajbench::solve::solve_by_grid_continuation(&problem, &backend, &options, observer) {
+            Ok(mut report) => {
+                report.overrides = args.set.given();
+                finish(args, report)
+            }
+            Err(e) => {
+                eprintln!("error: {}: {e}", args.problem.display());
+                ExitCode::from(EXIT_FAILURE)
+            }
+        };
+    }
     let (w0, warm) = match &args.warm_start {
         None => (nlp.initial_point(), None),
         Some(path) => match warm_start(path, nlp.as_ref()) {
@@ -225,6 +243,11 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
         }
     };
     report.overrides = args.set.given();
+    finish(args, report)
+}
+
+/// Notes, the record's file and the summary or JSON of a finished solve.
+fn finish(args: &SolveArgs, report: SolveReport) -> ExitCode {
     // A direction asked for that the variant does not take is said.
     if let (Some(InnerArg::Newton), Backend::Ald(ran)) = (args.inner, &report.settings) {
         if ran.inner != InnerDirection::Newton {

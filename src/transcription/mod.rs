@@ -130,6 +130,44 @@ pub fn convert_multipliers(
     Ok(to.multipliers_from(&from.shared_multipliers(w, m)?))
 }
 
+/// The multipliers of `to`, a variable-grid problem, from those of `from`,
+/// the same problem on a uniform grid, at `w` (a warm start, not a KKT
+/// point: the uniform grid's optimum is not the variable grid's). The rows
+/// and the state adjoints are the same; the one step length's bound
+/// multiplier, the sum of what each step's would be, is shared evenly
+/// among the `N` steps. Grid continuation starts the variable grid from
+/// the uniform grid's solution with these.
+pub fn uniform_to_variable_multipliers(
+    from: &dyn Transcription,
+    w: &[f64],
+    m: &Multipliers,
+    to: &dyn Transcription,
+) -> Result<Multipliers, EvalError> {
+    let (a, b) = (from.problem(), to.problem());
+    let mut same = a.clone();
+    same.grid.transcription = b.grid.transcription;
+    same.grid.time_grid = b.grid.time_grid;
+    if same != *b
+        || a.grid.time_grid != crate::ocp::TimeGrid::Uniform
+        || b.grid.time_grid != crate::ocp::TimeGrid::Variable
+    {
+        return Err(EvalError::Model(format!(
+            "grid continuation goes from a uniform grid to the same problem's variable grid, not from {} ({}) to {} ({})",
+            a.name,
+            describe_grid(a),
+            b.name,
+            describe_grid(b)
+        )));
+    }
+    let mut shared = from.shared_multipliers(w, m)?;
+    let steps = b.grid.steps as f64;
+    for z in [&mut shared.z_lo, &mut shared.z_hi] {
+        let h = z.pop().unwrap_or(0.0) / steps;
+        z.extend(std::iter::repeat_n(h, b.grid.steps));
+    }
+    Ok(to.multipliers_from(&shared))
+}
+
 /// `"variable grid, 30 steps, 3 joints"`, for messages.
 fn describe_grid(p: &Problem) -> String {
     let grid = match p.grid.time_grid {
