@@ -63,7 +63,10 @@ fn a_time_limit_of_50_ms_on_pkm_line_ends_the_solve_within_200_ms() {
     };
     let r = solve(&p, &SolverName::Ipopt.backend(&p), &options, &mut Silent).unwrap();
     assert_eq!(r.status, Status::MaxTime, "{}", r.message);
-    assert!(r.wall_time_s < 0.2, "{} s", r.wall_time_s);
+    // The solve's own time, from when it held the library: the other tests
+    // of this file may hold IPOPT's lock when it starts.
+    let own = r.timings.get(trajbench_solvers::Phase::Total);
+    assert!(own < 0.2, "{own} s");
 }
 
 #[test]
