@@ -46,8 +46,11 @@ pub enum NefumopCommand {
     },
     /// Plan a motion with a trained model from `--from` to `--to` (end
     /// effector positions, m) under a problem's robot, grid and limits, and
-    /// print it in the JSON schema of a solve, with the final position
-    /// error, the worst violation, time and energy.
+    /// print it as JSON: its trajectory in the solve record's trajectory
+    /// schema (`t, q, qd, v, tau, tau_end, h, ee`), the objective, duration
+    /// and energy, the final position error, the worst violation per
+    /// constraint family, and the query time per step. It has no status or
+    /// KKT block: a plan is not a solve.
     Plan {
         /// The model (JSON) written by `nefumop train`.
         model: PathBuf,
