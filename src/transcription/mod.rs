@@ -116,18 +116,28 @@ pub fn convert_multipliers(
     to: &dyn Transcription,
 ) -> Result<Multipliers, EvalError> {
     let (a, b) = (from.problem(), to.problem());
-    let mut same = a.clone();
-    same.grid.transcription = b.grid.transcription;
-    if same != *b {
-        return Err(EvalError::Model(format!(
-            "the multipliers of {} ({}) cannot be converted to {} ({}): they are not the same problem",
-            a.name,
-            describe_grid(a),
-            b.name,
-            describe_grid(b)
-        )));
+    if !same_but(a, b, |p| p.grid.transcription = b.grid.transcription) {
+        return Err(mismatch("the multipliers of", a, "cannot be converted to", b, "they are not the same problem"));
     }
     Ok(to.multipliers_from(&from.shared_multipliers(w, m)?))
+}
+
+/// Whether `a`, changed by `adjust`, is `b`.
+fn same_but(a: &Problem, b: &Problem, adjust: impl FnOnce(&mut Problem)) -> bool {
+    let mut same = a.clone();
+    adjust(&mut same);
+    same == *b
+}
+
+/// "`before` A (grid) `between` B (grid): `why`", for conversion errors.
+fn mismatch(before: &str, a: &Problem, between: &str, b: &Problem, why: &str) -> EvalError {
+    EvalError::Model(format!(
+        "{before} {} ({}) {between} {} ({}): {why}",
+        a.name,
+        describe_grid(a),
+        b.name,
+        describe_grid(b)
+    ))
 }
 
 /// The multipliers of `to`, a variable-grid problem, from those of `from`,
@@ -143,21 +153,20 @@ pub fn uniform_to_variable_multipliers(
     m: &Multipliers,
     to: &dyn Transcription,
 ) -> Result<Multipliers, EvalError> {
+    use crate::ocp::TimeGrid;
     let (a, b) = (from.problem(), to.problem());
-    let mut same = a.clone();
-    same.grid.transcription = b.grid.transcription;
-    same.grid.time_grid = b.grid.time_grid;
-    if same != *b
-        || a.grid.time_grid != crate::ocp::TimeGrid::Uniform
-        || b.grid.time_grid != crate::ocp::TimeGrid::Variable
-    {
-        return Err(EvalError::Model(format!(
-            "grid continuation goes from a uniform grid to the same problem's variable grid, not from {} ({}) to {} ({})",
-            a.name,
-            describe_grid(a),
-            b.name,
-            describe_grid(b)
-        )));
+    let same = same_but(a, b, |p| {
+        p.grid.transcription = b.grid.transcription;
+        p.grid.time_grid = b.grid.time_grid;
+    });
+    if !same || a.grid.time_grid != TimeGrid::Uniform || b.grid.time_grid != TimeGrid::Variable {
+        return Err(mismatch(
+            "grid continuation goes from a uniform grid to the same problem's variable grid, not from",
+            a,
+            "to",
+            b,
+            "another problem or grid",
+        ));
     }
     let mut shared = from.shared_multipliers(w, m)?;
     let steps = b.grid.steps as f64;
