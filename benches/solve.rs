@@ -40,7 +40,11 @@ fn time_solve(
         Backend::Penalty(_) => first.status,
         _ => Status::Converged,
     };
-    assert_eq!(first.status, expected, "{} {label}: {}", p.name, first.message);
+    assert_eq!(
+        first.status, expected,
+        "{} {label}: {}",
+        p.name, first.message
+    );
     g.bench_function(label, |b| {
         b.iter(|| {
             let r = solve(p, backend, options, &mut Silent).unwrap();
@@ -99,7 +103,13 @@ fn bench(c: &mut Criterion) {
             ms.grid.transcription = TranscriptionKind::MultipleShooting;
             for s in [SolverName::Ald, SolverName::Sqp] {
                 let backend = s.backend(&ms);
-                time_solve(&mut g, &format!("{s}-multiple-shooting"), &ms, &backend, &options);
+                time_solve(
+                    &mut g,
+                    &format!("{s}-multiple-shooting"),
+                    &ms,
+                    &backend,
+                    &options,
+                );
             }
         }
         g.finish();

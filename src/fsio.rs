@@ -35,7 +35,9 @@ static COUNTER: AtomicUsize = AtomicUsize::new(0);
 /// A name in `path`'s folder that no other writer uses: hidden, with this
 /// process's id and a counter.
 fn temporary_name(path: &Path) -> PathBuf {
-    let name = path.file_name().map_or("out".into(), |n| n.to_string_lossy().into_owned());
+    let name = path
+        .file_name()
+        .map_or("out".into(), |n| n.to_string_lossy().into_owned());
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     path.with_file_name(format!(".{name}.tmp-{}-{n}", std::process::id()))
 }
@@ -84,7 +86,9 @@ pub fn read_capped(path: &Path, limit: u64) -> Result<String, String> {
         } else {
             format!("{} KiB", limit >> 10)
         };
-        return Err(format!("larger than {size}, the most a file of this kind may hold"));
+        return Err(format!(
+            "larger than {size}, the most a file of this kind may hold"
+        ));
     }
     String::from_utf8(bytes).map_err(|e| format!("not UTF-8 text: {e}"))
 }
@@ -116,8 +120,8 @@ pub fn files_under(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let mut stack = vec![PathBuf::new()];
     while let Some(rel) = stack.pop() {
         let here = dir.join(&rel);
-        let entries =
-            std::fs::read_dir(&here).map_err(|e| format!("{}: cannot list: {e}", here.display()))?;
+        let entries = std::fs::read_dir(&here)
+            .map_err(|e| format!("{}: cannot list: {e}", here.display()))?;
         for e in entries {
             let e = e.map_err(|e| format!("{}: cannot list: {e}", here.display()))?;
             let kind = e
@@ -165,7 +169,9 @@ impl FolderSwap {
     ) -> Result<FolderSwap, String> {
         let old = if target.exists() {
             let present = files_under(target)?;
-            if present.is_empty() && std::fs::read_dir(target).map_or(true, |mut d| d.next().is_none()) {
+            if present.is_empty()
+                && std::fs::read_dir(target).map_or(true, |mut d| d.next().is_none())
+            {
                 None
             } else {
                 let known = owned(target).map_err(|why| {
@@ -194,7 +200,10 @@ impl FolderSwap {
             return Err(format!("{} exists: remove it first", staging.display()));
         }
         let prefix = format!(".{name}.partial-");
-        let parent = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let parent = target
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
         let stale = std::fs::read_dir(parent)
             .map(|d| {
                 d.filter_map(Result::ok)
@@ -232,7 +241,10 @@ impl FolderSwap {
                 std::fs::rename(&self.staging, &self.target).map_err(e(&self.target))
             }
             Some(files) => {
-                let name = self.target.file_name().map_or("out".into(), |n| n.to_string_lossy().into_owned());
+                let name = self
+                    .target
+                    .file_name()
+                    .map_or("out".into(), |n| n.to_string_lossy().into_owned());
                 let aside = self
                     .target
                     .with_file_name(format!(".{name}.old-{}", std::process::id()));
@@ -253,7 +265,12 @@ fn remove_owned(dir: &Path, files: &[PathBuf]) -> Result<(), String> {
     }
     let mut dirs: Vec<PathBuf> = files
         .iter()
-        .flat_map(|f| f.ancestors().skip(1).map(Path::to_path_buf).collect::<Vec<_>>())
+        .flat_map(|f| {
+            f.ancestors()
+                .skip(1)
+                .map(Path::to_path_buf)
+                .collect::<Vec<_>>()
+        })
         .collect();
     dirs.sort_by_key(|d| std::cmp::Reverse(d.components().count()));
     dirs.dedup();
@@ -304,18 +321,26 @@ mod tests {
         let swap = FolderSwap::begin(&target, "output", owned).unwrap();
         std::fs::write(swap.dir().join("index"), "new").unwrap();
         swap.finish().unwrap();
-        assert_eq!(std::fs::read_to_string(target.join("index")).unwrap(), "new");
+        assert_eq!(
+            std::fs::read_to_string(target.join("index")).unwrap(),
+            "new"
+        );
         assert!(!target.join("runs").exists());
         // Only `out` is left beside: the old folder is gone, all of it ours.
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 
         // A user's file makes the folder not ours: refused, untouched.
         std::fs::write(target.join("notes.txt"), "mine").unwrap();
-        let e = FolderSwap::begin(&target, "output", |_: &Path| Ok(vec![PathBuf::from("index")]))
-            .err()
-            .unwrap();
+        let e = FolderSwap::begin(&target, "output", |_: &Path| {
+            Ok(vec![PathBuf::from("index")])
+        })
+        .err()
+        .unwrap();
         assert!(e.contains("notes.txt"), "{e}");
-        assert_eq!(std::fs::read_to_string(target.join("notes.txt")).unwrap(), "mine");
+        assert_eq!(
+            std::fs::read_to_string(target.join("notes.txt")).unwrap(),
+            "mine"
+        );
         let e = FolderSwap::begin(&target, "output", |_: &Path| Err("no index".into()))
             .err()
             .unwrap();

@@ -7,8 +7,8 @@
 use serde::{Deserialize, Serialize};
 use trajbench_solvers::kkt::{self, KktResiduals, Residual};
 use trajbench_solvers::{
-    Backend, EvalCounts, IterationRecord, Multipliers, Observer, PhaseTimings, SolveOptions, Status,
-    Tolerances,
+    Backend, EvalCounts, IterationRecord, Multipliers, Observer, PhaseTimings, SolveOptions,
+    Status, Tolerances,
 };
 
 use crate::metrics::{summarize, FamilyViolation};
@@ -256,7 +256,12 @@ pub fn solve_by_grid_continuation(
     let t0 = std::time::Instant::now();
     let mut uniform = problem.clone();
     uniform.grid.time_grid = TimeGrid::Uniform;
-    let first = solve(&uniform, backend, options, &mut trajbench_solvers::observer::Silent)?;
+    let first = solve(
+        &uniform,
+        backend,
+        options,
+        &mut trajbench_solvers::observer::Silent,
+    )?;
     let nlp = transcribe(problem)?;
     let (w0, warm) = if first.status == Status::Converged {
         let from = transcribe(&uniform)?;
@@ -276,7 +281,14 @@ pub fn solve_by_grid_continuation(
         max_time: left,
         ..*options
     };
-    let mut r = solve_from(nlp.as_ref(), &w0, warm.as_ref(), backend, &options, observer)?;
+    let mut r = solve_from(
+        nlp.as_ref(),
+        &w0,
+        warm.as_ref(),
+        backend,
+        &options,
+        observer,
+    )?;
     r.wall_time_s = t0.elapsed().as_secs_f64();
     r.message = format!(
         "{}; grid continuation: the uniform grid first ({}, {} outer / {} inner iterations, {:.3} s)",

@@ -120,8 +120,11 @@ pub fn start_from(record: &SolveReport, to: &dyn Transcription) -> Result<WarmSt
     let (n, steps) = (problem.robot.dof(), problem.grid.steps);
     let tr = &record.trajectory;
     // Each array's own size, so that the message says which one is off.
-    let arrays: [(&str, &[Vec<f64>], usize); 3] =
-        [("v", &tr.v, steps), ("q", &tr.q, steps + 1), ("qd", &tr.qd, steps + 1)];
+    let arrays: [(&str, &[Vec<f64>], usize); 3] = [
+        ("v", &tr.v, steps),
+        ("q", &tr.q, steps + 1),
+        ("qd", &tr.qd, steps + 1),
+    ];
     for (name, rows, want) in arrays {
         if rows.len() != want {
             return Err(format!(

@@ -22,7 +22,10 @@ fn stderr(o: &std::process::Output) -> String {
 fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = Vec::new();
     for f in trajbench::fsio::files_under(dir).unwrap() {
-        out.push((f.display().to_string(), std::fs::read(dir.join(&f)).unwrap()));
+        out.push((
+            f.display().to_string(),
+            std::fs::read(dir.join(&f)).unwrap(),
+        ));
     }
     out
 }
@@ -40,9 +43,26 @@ fn a_folder_with_a_foreign_manifest_or_study_is_refused_and_untouched() {
     std::fs::write(user.join("report.md"), "my notes").unwrap();
     let before = snapshot(&user);
     let p = bundled_path("pkm-line-n10");
-    let o = trajbench(&["bench", p.to_str().unwrap(), "--solvers", "ald", "--repeat", "1", "--out", user.to_str().unwrap()]);
+    let o = trajbench(&[
+        "bench",
+        p.to_str().unwrap(),
+        "--solvers",
+        "ald",
+        "--repeat",
+        "1",
+        "--out",
+        user.to_str().unwrap(),
+    ]);
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
-    let o = trajbench(&["scale", "--steps", "10", "--dofs", "2", "--out", user.to_str().unwrap()]);
+    let o = trajbench(&[
+        "scale",
+        "--steps",
+        "10",
+        "--dofs",
+        "2",
+        "--out",
+        user.to_str().unwrap(),
+    ]);
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
     assert_eq!(snapshot(&user), before);
 }
@@ -52,18 +72,33 @@ fn a_bench_folder_with_a_users_file_is_refused_and_one_without_is_replaced() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bench");
     let p = bundled_path("pkm-line-n10");
-    let args = ["bench", p.to_str().unwrap(), "--solvers", "ald", "--repeat", "1", "--out", out.to_str().unwrap()];
+    let args = [
+        "bench",
+        p.to_str().unwrap(),
+        "--solvers",
+        "ald",
+        "--repeat",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ];
     trajbench_ok(&args);
     std::fs::write(out.join("runs/notes.txt"), "mine").unwrap();
     let o = trajbench(&args);
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("notes.txt"), "{}", stderr(&o));
-    assert_eq!(std::fs::read_to_string(out.join("runs/notes.txt")).unwrap(), "mine");
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs/notes.txt")).unwrap(),
+        "mine"
+    );
     std::fs::remove_file(out.join("runs/notes.txt")).unwrap();
     trajbench_ok(&args);
     trajbench_ok(&["report", out.to_str().unwrap()]);
     // Nothing is left beside it.
-    let beside: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let beside: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(beside, ["bench"]);
 }
 
@@ -72,12 +107,30 @@ fn an_interrupted_bench_leaves_the_old_bench_as_it_was() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("old");
     let quick = bundled_path("pkm-line-n10");
-    trajbench_ok(&["bench", quick.to_str().unwrap(), "--solvers", "ald", "--repeat", "1", "--out", out.to_str().unwrap()]);
+    trajbench_ok(&[
+        "bench",
+        quick.to_str().unwrap(),
+        "--solvers",
+        "ald",
+        "--repeat",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let before = snapshot(&out);
     // The SQP takes seconds on serial3r-line: interrupted well before its end.
     let slow = bundled_path("serial3r-line");
     let mut child = Command::new(env!("CARGO_BIN_EXE_trajbench"))
-        .args(["bench", slow.to_str().unwrap(), "--solvers", "sqp", "--repeat", "3", "--out", out.to_str().unwrap()])
+        .args([
+            "bench",
+            slow.to_str().unwrap(),
+            "--solvers",
+            "sqp",
+            "--repeat",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
@@ -106,13 +159,23 @@ fn an_output_that_is_an_input_is_refused() {
         assert!(stderr(&o).contains("is the input"), "{}", stderr(&o));
     }
     // Through another spelling of the same path.
-    let other = format!("{}/../{}/x.toml", dir.path().display(), dir.path().file_name().unwrap().to_str().unwrap());
+    let other = format!(
+        "{}/../{}/x.toml",
+        dir.path().display(),
+        dir.path().file_name().unwrap().to_str().unwrap()
+    );
     let o = trajbench(&["solve", xs, "--out", &other]);
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
     assert_eq!(std::fs::read(&x).unwrap(), before);
     let data = dir.path().join("data.csv");
     std::fs::write(&data, "task,sample\n").unwrap();
-    let o = trajbench(&["nefumop", "train", data.to_str().unwrap(), "--out", data.to_str().unwrap()]);
+    let o = trajbench(&[
+        "nefumop",
+        "train",
+        data.to_str().unwrap(),
+        "--out",
+        data.to_str().unwrap(),
+    ]);
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(&data).unwrap(), "task,sample\n");
 }
@@ -122,7 +185,15 @@ fn commands_whose_default_output_was_a_committed_report_need_out() {
     let o = trajbench(&["scale", "--steps", "10"]);
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
     let p = bundled_path("pkm-line-n10");
-    let o = trajbench(&["nefumop", "evaluate", "m.json", "--data", "d.csv", "--problem", p.to_str().unwrap()]);
+    let o = trajbench(&[
+        "nefumop",
+        "evaluate",
+        "m.json",
+        "--data",
+        "d.csv",
+        "--problem",
+        p.to_str().unwrap(),
+    ]);
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
 }
@@ -137,7 +208,14 @@ fn absurd_time_limits_and_sizes_are_refused_not_panics() {
         for args in [
             vec!["solve", p, "--max-time", t],
             vec!["bench", p, "--max-time", t, "--out", out.to_str().unwrap()],
-            vec!["dataset", p, "--max-time", t, "--out", out.to_str().unwrap()],
+            vec![
+                "dataset",
+                p,
+                "--max-time",
+                t,
+                "--out",
+                out.to_str().unwrap(),
+            ],
             vec!["scale", "--max-time", t, "--out", out.to_str().unwrap()],
         ] {
             let o = trajbench(&args);
@@ -145,13 +223,34 @@ fn absurd_time_limits_and_sizes_are_refused_not_panics() {
         }
     }
     // Settings that would allocate without bound are refused by validation.
-    for set in ["solver.ald.lbfgs_memory=1000000000", "solver.penalty.lbfgs_memory=100000", "tolerances.primal=1e308"] {
+    for set in [
+        "solver.ald.lbfgs_memory=1000000000",
+        "solver.penalty.lbfgs_memory=100000",
+        "tolerances.primal=1e308",
+    ] {
         let o = trajbench(&["solve", p, "--inner", "lbfgs", "--set", set]);
         assert_eq!(code(&o), Some(3), "{set}: {}", stderr(&o));
     }
-    let o = trajbench(&["nefumop", "train", "d.csv", "--out", "m.json", "--max-rules", "0"]);
+    let o = trajbench(&[
+        "nefumop",
+        "train",
+        "d.csv",
+        "--out",
+        "m.json",
+        "--max-rules",
+        "0",
+    ]);
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
-    let o = trajbench(&["solve", p, "--solver", "sqp", "--variant", "projected", "--inner", "newton"]);
+    let o = trajbench(&[
+        "solve",
+        p,
+        "--solver",
+        "sqp",
+        "--variant",
+        "projected",
+        "--inner",
+        "newton",
+    ]);
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
 }
 
@@ -164,14 +263,21 @@ fn a_full_standard_output_is_an_error_not_a_panic() {
         vec!["solve", p.to_str().unwrap(), "--json"],
         vec!["check", p.to_str().unwrap(), "--json"],
     ] {
-        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
         let o = Command::new(env!("CARGO_BIN_EXE_trajbench"))
             .args(&args)
             .stdout(full)
             .output()
             .unwrap();
         assert_eq!(code(&o), Some(1), "{args:?}: {}", stderr(&o));
-        assert!(stderr(&o).contains("cannot write to standard output"), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("cannot write to standard output"),
+            "{}",
+            stderr(&o)
+        );
     }
 }
 
@@ -187,7 +293,16 @@ fn an_endless_input_is_refused() {
 fn dataset(dir: &Path, tasks: &str) -> std::path::PathBuf {
     let data = dir.join(format!("data-{tasks}.csv"));
     let p = bundled_path("pkm-line-n10");
-    trajbench_ok(&["dataset", p.to_str().unwrap(), "--tasks", tasks, "--seed", "4", "--out", data.to_str().unwrap()]);
+    trajbench_ok(&[
+        "dataset",
+        p.to_str().unwrap(),
+        "--tasks",
+        tasks,
+        "--seed",
+        "4",
+        "--out",
+        data.to_str().unwrap(),
+    ]);
     data
 }
 
@@ -197,7 +312,13 @@ fn models_are_written_before_the_table_and_read_strictly() {
     // Too few tasks for a held-out one: refused, with what to do.
     let small = dataset(dir.path(), "6");
     let model = dir.path().join("model.json");
-    let o = trajbench(&["nefumop", "train", small.to_str().unwrap(), "--out", model.to_str().unwrap()]);
+    let o = trajbench(&[
+        "nefumop",
+        "train",
+        small.to_str().unwrap(),
+        "--out",
+        model.to_str().unwrap(),
+    ]);
     assert_eq!(code(&o), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("at least 10 tasks"), "{}", stderr(&o));
     assert!(!model.exists());
@@ -205,7 +326,15 @@ fn models_are_written_before_the_table_and_read_strictly() {
     // A reader that closes the pipe at once does not cost the model.
     let data = dataset(dir.path(), "10");
     let mut child = Command::new(env!("CARGO_BIN_EXE_trajbench"))
-        .args(["nefumop", "train", data.to_str().unwrap(), "--out", model.to_str().unwrap(), "--epochs", "2"])
+        .args([
+            "nefumop",
+            "train",
+            data.to_str().unwrap(),
+            "--out",
+            model.to_str().unwrap(),
+            "--epochs",
+            "2",
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -222,11 +351,25 @@ fn models_are_written_before_the_table_and_read_strictly() {
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, m.to_string()).unwrap();
     let plan = |model: &Path| {
-        trajbench(&["nefumop", "plan", model.to_str().unwrap(), "--problem", p.to_str().unwrap(), "--from", "-0.6,-1.0", "--to", "0.5,-1.5"])
+        trajbench(&[
+            "nefumop",
+            "plan",
+            model.to_str().unwrap(),
+            "--problem",
+            p.to_str().unwrap(),
+            "--from",
+            "-0.6,-1.0",
+            "--to",
+            "0.5,-1.5",
+        ])
     };
     let o = plan(&bad);
     assert_eq!(code(&o), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("network.rules[0].centre"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("network.rules[0].centre"),
+        "{}",
+        stderr(&o)
+    );
     m["network"]["rules"] = serde_json::json!([]);
     std::fs::write(&bad, m.to_string()).unwrap();
     let o = plan(&bad);
@@ -236,8 +379,19 @@ fn models_are_written_before_the_table_and_read_strictly() {
     // An evaluation with another --tasks than the dataset's is refused.
     let out = dir.path().join("eval");
     let o = trajbench(&[
-        "nefumop", "evaluate", model.to_str().unwrap(), "--data", data.to_str().unwrap(), "--problem",
-        p.to_str().unwrap(), "--tasks", "20", "--seed", "4", "--out", out.to_str().unwrap(),
+        "nefumop",
+        "evaluate",
+        model.to_str().unwrap(),
+        "--data",
+        data.to_str().unwrap(),
+        "--problem",
+        p.to_str().unwrap(),
+        "--tasks",
+        "20",
+        "--seed",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
     ]);
     assert_eq!(code(&o), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("--tasks"), "{}", stderr(&o));
@@ -257,18 +411,37 @@ fn messages_name_what_is_wrong_and_where() {
         std::fs::write(&f, text).unwrap();
         f
     };
-    let dt = write("dt.toml", &text.replace("steps = 30", "steps = 1979-05-27T07:32:00Z"));
+    let dt = write(
+        "dt.toml",
+        &text.replace("steps = 30", "steps = 1979-05-27T07:32:00Z"),
+    );
     let o = trajbench(&["check", dt.to_str().unwrap()]);
     assert_eq!(code(&o), Some(3));
-    assert!(stderr(&o).contains("grid.steps: a date-time, expected"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("grid.steps: a date-time, expected"),
+        "{}",
+        stderr(&o)
+    );
 
-    let heavy = write("heavy.toml", &text.replace("masses = [10.0, 8.0, 4.0]", "masses = [1e308, 8.0, 4.0]"));
+    let heavy = write(
+        "heavy.toml",
+        &text.replace("masses = [10.0, 8.0, 4.0]", "masses = [1e308, 8.0, 4.0]"),
+    );
     let o = trajbench(&["check", heavy.to_str().unwrap()]);
     assert_eq!(code(&o), Some(3), "{}", stderr(&o));
-    assert!(stderr(&o).contains("robot.masses[0]: must be at most"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("robot.masses[0]: must be at most"),
+        "{}",
+        stderr(&o)
+    );
     assert!(stderr(&o).contains("heavy.toml:"), "{}", stderr(&o));
 
-    let o = trajbench(&["check", p.to_str().unwrap(), "--set", "task.start=[0,30,30]"]);
+    let o = trajbench(&[
+        "check",
+        p.to_str().unwrap(),
+        "--set",
+        "task.start=[0,30,30]",
+    ]);
     assert_eq!(code(&o), Some(3), "{}", stderr(&o));
     assert!(stderr(&o).contains("look like degrees"), "{}", stderr(&o));
 }

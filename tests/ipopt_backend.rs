@@ -22,12 +22,23 @@ fn on_the_uniform_grids_ipopt_reaches_the_other_backends_optimum() {
         return;
     }
     for name in ["pkm-line-uniform", "serial3r-line-uniform"] {
-        for kind in [TranscriptionKind::SingleShooting, TranscriptionKind::MultipleShooting] {
+        for kind in [
+            TranscriptionKind::SingleShooting,
+            TranscriptionKind::MultipleShooting,
+        ] {
             let mut p = bundled_problem(name);
             p.grid.transcription = kind;
             let default = solve_with(&p, SolverName::Ipopt);
-            assert_eq!(default.status, Status::Converged, "{name} {kind:?}: {}", default.message);
-            assert!(default.library.as_deref().is_some_and(|l| l.starts_with("IPOPT 3")));
+            assert_eq!(
+                default.status,
+                Status::Converged,
+                "{name} {kind:?}: {}",
+                default.message
+            );
+            assert!(default
+                .library
+                .as_deref()
+                .is_some_and(|l| l.starts_with("IPOPT 3")));
             p.tolerances = Tolerances {
                 primal: 1e-10,
                 stationarity: 1e-9,
@@ -35,10 +46,20 @@ fn on_the_uniform_grids_ipopt_reaches_the_other_backends_optimum() {
                 ..Default::default()
             };
             let ipopt = solve_with(&p, SolverName::Ipopt);
-            assert_eq!(ipopt.status, Status::Converged, "{name} {kind:?}: {}", ipopt.message);
+            assert_eq!(
+                ipopt.status,
+                Status::Converged,
+                "{name} {kind:?}: {}",
+                ipopt.message
+            );
             for other in [SolverName::Ald, SolverName::Sqp] {
                 let r = solve_with(&p, other);
-                assert_eq!(r.status, Status::Converged, "{name} {kind:?} {other}: {}", r.message);
+                assert_eq!(
+                    r.status,
+                    Status::Converged,
+                    "{name} {kind:?} {other}: {}",
+                    r.message
+                );
                 let d = rel(r.objective, ipopt.objective);
                 assert!(
                     d <= 1e-8,
@@ -76,7 +97,14 @@ fn a_missing_library_stops_the_command_with_the_install_message() {
     let bench = dir.path().join("bench");
     for args in [
         vec!["solve", problem.to_str().unwrap(), "--solver", "ipopt"],
-        vec!["bench", problem.to_str().unwrap(), "--solvers", "ald,ipopt", "--out", bench.to_str().unwrap()],
+        vec![
+            "bench",
+            problem.to_str().unwrap(),
+            "--solvers",
+            "ald,ipopt",
+            "--out",
+            bench.to_str().unwrap(),
+        ],
     ] {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_trajbench"))
             .args(&args)
@@ -86,7 +114,11 @@ fn a_missing_library_stops_the_command_with_the_install_message() {
         assert_eq!(out.status.code(), Some(1), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("coinor-libipopt-dev"), "{err}");
-        assert!(out.stdout.is_empty(), "nothing was solved: {:?}", out.stdout);
+        assert!(
+            out.stdout.is_empty(),
+            "nothing was solved: {:?}",
+            out.stdout
+        );
         assert!(!bench.exists());
     }
 }
@@ -104,7 +136,14 @@ fn dataset_with_ipopt_on_two_threads_equals_one_thread() {
     for threads in ["1", "2"] {
         let out = dir.path().join(format!("data-{threads}.csv"));
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_trajbench"))
-            .args(["dataset", problem.to_str().unwrap(), "--tasks", "6", "--seed", "5"])
+            .args([
+                "dataset",
+                problem.to_str().unwrap(),
+                "--tasks",
+                "6",
+                "--seed",
+                "5",
+            ])
             .args(["--solver", "ipopt", "--out", out.to_str().unwrap()])
             .env("RAYON_NUM_THREADS", threads)
             .output()
@@ -127,8 +166,15 @@ fn the_cli_solves_with_ipopt_and_records_its_version() {
         return;
     }
     let problem = bundled_path("pkm-line-uniform");
-    let out = trajbench_ok(&["solve", problem.to_str().unwrap(), "--solver", "ipopt", "--json"]);
-    let record: serde_json::Value = serde_json::from_slice(&out.stdout).expect("only JSON on stdout");
+    let out = trajbench_ok(&[
+        "solve",
+        problem.to_str().unwrap(),
+        "--solver",
+        "ipopt",
+        "--json",
+    ]);
+    let record: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("only JSON on stdout");
     assert_eq!(record["status"], "converged");
     assert!(record["library"].as_str().unwrap().starts_with("IPOPT 3"));
     assert!(record["history"][1]["barrier"].as_f64().is_some());

@@ -52,7 +52,9 @@ fn on_a_bundled_problem_each_residual_alone_is_refused_and_named() {
     // Lagrangian does not see it).
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
     let j = (0..w.len())
-        .find(|&j| lo[j].is_finite() && hi[j].is_finite() && w[j] - lo[j] > 1e-2 && hi[j] - w[j] > 1e-2)
+        .find(|&j| {
+            lo[j].is_finite() && hi[j].is_finite() && w[j] - lo[j] > 1e-2 && hi[j] - w[j] > 1e-2
+        })
         .expect("an interior variable with finite bounds");
     let width = hi[j] - lo[j];
     let mut m3 = m.clone();

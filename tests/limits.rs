@@ -20,7 +20,9 @@ fn wall_time_limits_stop_every_backend_with_max_time() {
         tolerances: p.tolerances,
         max_time: Some(Duration::from_millis(200)),
     };
-    let w0 = trajbench::transcription::transcribe(&p).unwrap().initial_point();
+    let w0 = trajbench::transcription::transcribe(&p)
+        .unwrap()
+        .initial_point();
     let mut backends = vec![
         Backend::Ald(AldSettings::default()),
         Backend::Sqp(SqpSettings::default()),

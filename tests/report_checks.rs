@@ -14,7 +14,10 @@ use serde_json::Value;
 /// and the SQP, in `dir/bench`.
 fn bench(dir: &Path) -> std::path::PathBuf {
     let out = dir.join("bench");
-    let (a, b) = (bundled_path("pkm-line-n10"), bundled_path("serial3r-line-uniform"));
+    let (a, b) = (
+        bundled_path("pkm-line-n10"),
+        bundled_path("serial3r-line-uniform"),
+    );
     trajbench_ok(&[
         "bench",
         a.to_str().unwrap(),

@@ -252,10 +252,25 @@ fn grid_continuation_starts_the_variable_grid_from_the_uniform_one() {
         &mut trajbench_solvers::observer::Silent,
     )
     .unwrap();
-    assert_eq!(r.status, trajbench_solvers::Status::Converged, "{}", r.message);
-    assert!(r.message.contains("grid continuation: the uniform grid first (converged"), "{}", r.message);
+    assert_eq!(
+        r.status,
+        trajbench_solvers::Status::Converged,
+        "{}",
+        r.message
+    );
+    assert!(
+        r.message
+            .contains("grid continuation: the uniform grid first (converged"),
+        "{}",
+        r.message
+    );
     let cold = common::solve_with(&p, trajbench::suite::SolverName::Ald);
-    assert!(common::rel(r.objective, cold.objective) < 1e-4, "{} against {}", r.objective, cold.objective);
+    assert!(
+        common::rel(r.objective, cold.objective) < 1e-4,
+        "{} against {}",
+        r.objective,
+        cold.objective
+    );
 
     let mut uniform = p.clone();
     uniform.grid.time_grid = trajbench::ocp::TimeGrid::Uniform;
@@ -266,6 +281,8 @@ fn grid_continuation_starts_the_variable_grid_from_the_uniform_one() {
     let w = u.initial_point();
     let d = u.dims();
     let m = trajbench_solvers::Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq);
-    let e = trajbench::transcription::uniform_to_variable_multipliers(u.as_ref(), &w, &m, v.as_ref()).unwrap_err();
+    let e =
+        trajbench::transcription::uniform_to_variable_multipliers(u.as_ref(), &w, &m, v.as_ref())
+            .unwrap_err();
     assert!(e.to_string().contains("grid continuation"), "{e}");
 }

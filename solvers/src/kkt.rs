@@ -144,8 +144,16 @@ impl KktResiduals {
         [
             (Residual::Primal, self.primal_infeasibility, tol.primal),
             (Residual::Stationarity, self.stationarity, tol.stationarity),
-            (Residual::Complementarity, self.complementarity, tol.complementarity),
-            (Residual::DualInfeasibility, self.dual_infeasibility, tol.dual_infeasibility),
+            (
+                Residual::Complementarity,
+                self.complementarity,
+                tol.complementarity,
+            ),
+            (
+                Residual::DualInfeasibility,
+                self.dual_infeasibility,
+                tol.dual_infeasibility,
+            ),
         ]
         .into_iter()
         .filter(|&(_, v, t)| !(v <= t))
@@ -517,7 +525,12 @@ mod tests {
 
     #[test]
     fn tolerances_must_be_positive_and_at_most_a_tenth() {
-        for (field, v) in [("primal", 0.0), ("stationarity", 1e308), ("complementarity", f64::NAN), ("dual_infeasibility", -1.0)] {
+        for (field, v) in [
+            ("primal", 0.0),
+            ("stationarity", 1e308),
+            ("complementarity", f64::NAN),
+            ("dual_infeasibility", -1.0),
+        ] {
             let mut t = Tolerances::default();
             match field {
                 "primal" => t.primal = v,

@@ -81,11 +81,25 @@ fn the_thesis_preset_also_solves_the_reference_problems() {
             r.message
         );
         for (j, (a, b)) in r.w.iter().zip(p.solution()).enumerate() {
-            assert!((a - b).abs() <= 1e-4 * b.abs().max(1.0), "{}: w[{j}] = {a}, w* = {b}", p.name());
+            assert!(
+                (a - b).abs() <= 1e-4 * b.abs().max(1.0),
+                "{}: w[{j}] = {a}, w* = {b}",
+                p.name()
+            );
         }
         let want = p.multipliers();
-        for (a, b) in r.multipliers.lambda.iter().zip(&want.lambda).chain(r.multipliers.mu.iter().zip(&want.mu)) {
-            assert!((a - b).abs() <= 1e-3 * b.abs().max(1.0), "{}: {a} against {b}", p.name());
+        for (a, b) in r
+            .multipliers
+            .lambda
+            .iter()
+            .zip(&want.lambda)
+            .chain(r.multipliers.mu.iter().zip(&want.mu))
+        {
+            assert!(
+                (a - b).abs() <= 1e-3 * b.abs().max(1.0),
+                "{}: {a} against {b}",
+                p.name()
+            );
         }
     }
 }

@@ -26,7 +26,10 @@ fn every_reference_problem_reaches_its_optimum() {
     if !have_ipopt() {
         return;
     }
-    for hessian in [HessianApproximation::Exact, HessianApproximation::LimitedMemory] {
+    for hessian in [
+        HessianApproximation::Exact,
+        HessianApproximation::LimitedMemory,
+    ] {
         for p in all() {
             let has_hessian = p.nlp().hessian().is_some();
             if hessian == HessianApproximation::Exact && !has_hessian {
@@ -38,10 +41,20 @@ fn every_reference_problem_reaches_its_optimum() {
             });
             let mut h = History::default();
             let r = backend
-                .solve(p.nlp(), &p.initial_point(), &SolveOptions::default(), &mut h)
+                .solve(
+                    p.nlp(),
+                    &p.initial_point(),
+                    &SolveOptions::default(),
+                    &mut h,
+                )
                 .unwrap();
             let name = p.name();
-            assert_eq!(r.status, Status::Converged, "{name} {hessian:?}: {}", r.message);
+            assert_eq!(
+                r.status,
+                Status::Converged,
+                "{name} {hessian:?}: {}",
+                r.message
+            );
             let k = kkt::evaluate(p.nlp(), &r.w, &r.multipliers).unwrap();
             let tol = SolveOptions::default().tolerances;
             assert!(k.is_converged(&tol), "{name} {hessian:?}: {k:?}");
@@ -52,14 +65,20 @@ fn every_reference_problem_reaches_its_optimum() {
                 "{name} {hessian:?}: f = {f}, f* = {f_star}"
             );
             for (j, (a, b)) in r.w.iter().zip(p.solution()).enumerate() {
-                assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "{name}: w[{j}] = {a}, w* = {b}");
+                assert!(
+                    (a - b).abs() <= 1e-5 * b.abs().max(1.0),
+                    "{name}: w[{j}] = {a}, w* = {b}"
+                );
             }
             // The history has one record per iteration, iteration 0 first.
             assert_eq!(h.records.len(), r.iterations.outer + 1, "{name}");
             assert_eq!(h.records[0].outer, 0);
             assert!(h.records.iter().all(|rec| rec.barrier.is_some()), "{name}");
             // The counting wrapper saw IPOPT's evaluations.
-            assert!(r.evaluations.objective > 0 && r.evaluations.gradient > 0, "{name}");
+            assert!(
+                r.evaluations.objective > 0 && r.evaluations.gradient > 0,
+                "{name}"
+            );
         }
     }
 }
@@ -71,7 +90,12 @@ fn the_multipliers_are_the_reference_ones() {
     }
     for p in all() {
         let r = Backend::Ipopt(IpoptSettings::default())
-            .solve(p.nlp(), &p.initial_point(), &SolveOptions::default(), &mut History::default())
+            .solve(
+                p.nlp(),
+                &p.initial_point(),
+                &SolveOptions::default(),
+                &mut History::default(),
+            )
             .unwrap();
         let want = p.multipliers();
         let pairs = [
@@ -103,7 +127,12 @@ fn the_iteration_limit_is_honoured() {
         ..Default::default()
     });
     let r = backend
-        .solve(p.nlp(), &p.initial_point(), &SolveOptions::default(), &mut History::default())
+        .solve(
+            p.nlp(),
+            &p.initial_point(),
+            &SolveOptions::default(),
+            &mut History::default(),
+        )
         .unwrap();
     assert_eq!(r.status, Status::MaxIterations, "{}", r.message);
     assert_eq!(r.iterations.outer, 2);
@@ -148,7 +177,12 @@ fn an_option_ipopt_lacks_is_an_error_that_names_it() {
         ..Default::default()
     });
     let e = backend
-        .solve(p.nlp(), &p.initial_point(), &SolveOptions::default(), &mut History::default())
+        .solve(
+            p.nlp(),
+            &p.initial_point(),
+            &SolveOptions::default(),
+            &mut History::default(),
+        )
         .unwrap_err();
     assert!(e.contains("IPOPT"), "{e}");
 }

@@ -22,11 +22,18 @@ fn the_penalty_method_reports_what_it_reaches_on_the_reference_problems() {
         // and one that is not says why it stopped.
         if r.status == Status::Converged {
             for (j, (a, b)) in r.w.iter().zip(p.solution()).enumerate() {
-                assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "{}: w[{j}] = {a}, w* = {b}", p.name());
+                assert!(
+                    (a - b).abs() <= 1e-5 * b.abs().max(1.0),
+                    "{}: w[{j}] = {a}, w* = {b}",
+                    p.name()
+                );
             }
         } else {
             assert!(
-                matches!(r.status, Status::InsufficientProgress | Status::MaxIterations),
+                matches!(
+                    r.status,
+                    Status::InsufficientProgress | Status::MaxIterations
+                ),
                 "{}: {:?}",
                 p.name(),
                 r.status

@@ -164,7 +164,12 @@ impl Nlp for FlatStart {
             ineq: SparsityPattern::new(0, 2),
         }
     }
-    fn jacobian_values(&self, _x: &[f64], jc: &mut [f64], _jg: &mut [f64]) -> Result<(), EvalError> {
+    fn jacobian_values(
+        &self,
+        _x: &[f64],
+        jc: &mut [f64],
+        _jg: &mut [f64],
+    ) -> Result<(), EvalError> {
         jc[0] = 4.0;
         jc[1] = -3.0;
         Ok(())

@@ -80,7 +80,10 @@ impl Progress for Bar {
                 s.display()
             );
         }
-        eprintln!("building the bench in {}; it takes the output folder's place when complete", dir.display());
+        eprintln!(
+            "building the bench in {}; it takes the output folder's place when complete",
+            dir.display()
+        );
     }
 
     fn run_started(&mut self, key: &str, solver: SolverName, run: RunId) {

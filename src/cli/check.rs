@@ -132,7 +132,8 @@ fn table(r: &CheckReport<'_>) -> String {
     if !r.overrides.is_empty() {
         let _ = writeln!(o, "set         {}", r.overrides.join(", "));
     }
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
         "robot       {}, n = {}; N = {} steps, {} grid, {} quadrature",
         r.robot,
         r.dof,
@@ -146,7 +147,8 @@ fn table(r: &CheckReport<'_>) -> String {
             .as_str()
             .unwrap_or("?")
     );
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
         "NLP         {}: {} variables, {} equalities, {} inequalities, {} Jacobian nonzeros",
         r.transcription.label(),
         r.n_variables,
@@ -154,7 +156,8 @@ fn table(r: &CheckReport<'_>) -> String {
         r.n_inequalities,
         r.jacobian_nonzeros
     );
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
         "initial guess: {} profile of {:.4} s",
         serde_json::to_value(g.profile)
             .expect("enum")
@@ -163,16 +166,22 @@ fn table(r: &CheckReport<'_>) -> String {
         g.profile_duration
     );
     let _ = writeln!(o, "  objective        {:.6e}", s.objective);
-    let _ = writeln!(o, "  duration T       {:.4} s (of the motion)", s.total_time);
+    let _ = writeln!(
+        o,
+        "  duration T       {:.4} s (of the motion)",
+        s.total_time
+    );
     let _ = writeln!(o, "  energy           {:.6e}", s.energy);
     let _ = writeln!(o, "  worst violation  {:.3e} (scaled)", s.max_violation);
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
         "  {:<30} {:>11} {:>13} {:<8} {:>7}",
         "constraint family", "scaled", "physical", "unit", "sample"
     );
     for v in &s.violations {
         let sample = v.sample.map_or("-".to_string(), |k| k.to_string());
-        let _ = writeln!(o, 
+        let _ = writeln!(
+            o,
             "  {:<30} {:>11.3e} {:>13.4e} {:<8} {:>7}",
             v.label, v.scaled, v.physical, v.unit, sample
         );

@@ -89,23 +89,27 @@ pub(super) fn run(args: &DatasetArgs) -> ExitCode {
 
 fn merge_cmd(parts: &[std::path::PathBuf], out: &std::path::Path) -> ExitCode {
     match merge(parts, out) {
-            Ok((rows, failed)) => {
-                eprintln!(
-                    "wrote {} ({rows} rows, {failed} failed tasks)",
-                    out.display()
-                );
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(EXIT_FAILURE)
-            }
+        Ok((rows, failed)) => {
+            eprintln!(
+                "wrote {} ({rows} rows, {failed} failed tasks)",
+                out.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
     }
 }
 
 fn generate(args: &GenerateArgs) -> ExitCode {
     let path = args.problem.as_ref().expect("clap requires it");
-    for o in [args.out.clone(), failures_path(&args.out), run_info_path(&args.out)] {
+    for o in [
+        args.out.clone(),
+        failures_path(&args.out),
+        run_info_path(&args.out),
+    ] {
         if let Err(code) = super::refuse_input_as_output(&o, &[path]) {
             return code;
         }
@@ -165,7 +169,14 @@ fn generate(args: &GenerateArgs) -> ExitCode {
         .filter(|(_, o)| matches!(o, TaskOutcome::Failed { .. }))
         .count();
     let fpath = failures_path(&args.out);
-    let info = RunInfo::new(&base.name, &text, args.seed, args.tasks, args.solver, args.shard);
+    let info = RunInfo::new(
+        &base.name,
+        &text,
+        args.seed,
+        args.tasks,
+        args.solver,
+        args.shard,
+    );
     let info = serde_json::to_string_pretty(&info).expect("serializable") + "\n";
     let ipath = run_info_path(&args.out);
     for (p, t) in [(&args.out, &data), (&fpath, &failures), (&ipath, &info)] {

@@ -139,9 +139,7 @@ pub(crate) fn max_time(seconds: Option<f64>) -> Result<Option<std::time::Duratio
 /// Checks that every backend asked for can run on this machine (IPOPT's
 /// library), before anything is solved; what is missing, and how to
 /// install it, is said on stderr with exit code 1.
-pub(crate) fn require_backends(
-    solvers: &[trajbench::suite::SolverName],
-) -> Result<(), ExitCode> {
+pub(crate) fn require_backends(solvers: &[trajbench::suite::SolverName]) -> Result<(), ExitCode> {
     for s in solvers {
         if let Err(e) = s.available() {
             eprintln!("error: {e}");

@@ -223,7 +223,8 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
     if let Err(code) = super::require_backends(&[*solver]) {
         return code;
     }
-    if let Err(code) = evaluation_folder(out, &[model.as_path(), data.as_path(), problem.as_path()]) {
+    if let Err(code) = evaluation_folder(out, &[model.as_path(), data.as_path(), problem.as_path()])
+    {
         return code;
     }
     let model = match read_model(model) {
@@ -306,8 +307,13 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
 /// exactly the tasks `0..tasks` that `--tasks` says the dataset drew.
 fn covers_tasks(d: &Dataset, data: &Path, tasks: usize) -> Result<(), String> {
     let fpath = trajbench::online::dataset::failures_path(data);
-    let text = trajbench::fsio::read_capped(&fpath, trajbench::fsio::MAX_DATA_FILE)
-        .map_err(|e| format!("{}: {e} (the dataset's failures file, written beside it)", fpath.display()))?;
+    let text =
+        trajbench::fsio::read_capped(&fpath, trajbench::fsio::MAX_DATA_FILE).map_err(|e| {
+            format!(
+                "{}: {e} (the dataset's failures file, written beside it)",
+                fpath.display()
+            )
+        })?;
     let mut seen = vec![false; tasks];
     let mut mark = |id: usize, source: &Path| -> Result<(), String> {
         match seen.get_mut(id) {
@@ -329,7 +335,13 @@ fn covers_tasks(d: &Dataset, data: &Path, tasks: usize) -> Result<(), String> {
             .split(',')
             .next()
             .and_then(|f| f.trim().parse::<usize>().ok())
-            .ok_or_else(|| format!("{}:{}: not a failure line (task,status,message)", fpath.display(), i + 1))?;
+            .ok_or_else(|| {
+                format!(
+                    "{}:{}: not a failure line (task,status,message)",
+                    fpath.display(),
+                    i + 1
+                )
+            })?;
         mark(id, &fpath)?;
     }
     if let Some(missing) = seen.iter().position(|s| !s) {
@@ -350,13 +362,18 @@ fn evaluation_folder(out: &Path, inputs: &[&Path]) -> Result<(), ExitCode> {
     for n in names {
         super::refuse_input_as_output(&out.join(n), inputs)?;
     }
-    let present: Vec<&str> = names.iter().copied().filter(|n| out.join(n).exists()).collect();
+    let present: Vec<&str> = names
+        .iter()
+        .copied()
+        .filter(|n| out.join(n).exists())
+        .collect();
     if present.is_empty() {
         return Ok(());
     }
-    let earlier = trajbench::fsio::read_capped(&out.join("evaluation.json"), trajbench::fsio::MAX_TEXT_FILE)
-        .ok()
-        .and_then(|t| serde_json::from_str::<trajbench::online::evaluate::Evaluation>(&t).ok());
+    let earlier =
+        trajbench::fsio::read_capped(&out.join("evaluation.json"), trajbench::fsio::MAX_TEXT_FILE)
+            .ok()
+            .and_then(|t| serde_json::from_str::<trajbench::online::evaluate::Evaluation>(&t).ok());
     if earlier.is_none() {
         eprintln!(
             "error: {} holds {} but no evaluation this tool wrote: choose another --out",
@@ -425,8 +442,12 @@ fn plan_cmd(
             // file's: a mistake in them is placed there.
             for issue in &mut e.issues {
                 let given = match issue.field.as_deref() {
-                    Some(f) if f.starts_with("task.target") => Some(format!("--to {},{}", to[0], to[1])),
-                    Some(f) if f.starts_with("task.start") => Some(format!("--from {},{}", from[0], from[1])),
+                    Some(f) if f.starts_with("task.target") => {
+                        Some(format!("--to {},{}", to[0], to[1]))
+                    }
+                    Some(f) if f.starts_with("task.start") => {
+                        Some(format!("--from {},{}", from[0], from[1]))
+                    }
                     _ => None,
                 };
                 if let Some(given) = given {

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use trajbench::ocp::TranscriptionKind;
 use trajbench::fsio::FolderSwap;
+use trajbench::ocp::TranscriptionKind;
 use trajbench::scaling::{run_study, study_files, write_report, StudySettings};
 use trajbench::suite::SolverName;
 

@@ -202,7 +202,9 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
         }
     };
     if args.grid_continuation {
-        return match trajbench::solve::solve_by_grid_continuation(&problem, &backend, &options, observer) {
+        return match trajbench::solve::solve_by_grid_continuation(
+            &problem, &backend, &options, observer,
+        ) {
             Ok(mut report) => {
                 report.overrides = args.set.given();
                 finish(args, report)
@@ -311,7 +313,8 @@ fn summary(r: &SolveReport, backend: &Backend) -> String {
             }
         ),
     };
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
         "{} solved by {}{variant}, {}",
         r.problem,
         r.solver,
@@ -325,28 +328,37 @@ fn summary(r: &SolveReport, backend: &Backend) -> String {
     let _ = writeln!(o, "duration T   {:.6} s (of the motion)", r.total_time);
     let _ = writeln!(o, "energy       {:.6e}", r.energy);
     let _ = writeln!(o);
-    let _ = writeln!(o, "                                   (common KKT evaluator)");
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
+        "                                   (common KKT evaluator)"
+    );
+    let _ = writeln!(
+        o,
         "Objective...............................: {:.16e}",
         r.kkt.objective
     );
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
         "Dual infeasibility (stationarity).......: {:.16e}",
         r.kkt.stationarity
     );
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
         "Constraint violation....................: {:.16e}",
         r.kkt.primal_infeasibility
     );
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
         "Complementarity.........................: {:.16e}",
         r.kkt.complementarity
     );
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
         "Multiplier sign violation...............: {:.16e}",
         r.kkt.dual_infeasibility
     );
-    let _ = writeln!(o, 
+    let _ = writeln!(
+        o,
         "Overall NLP error.......................: {:.16e}",
         r.kkt.overall_error()
     );

@@ -175,7 +175,14 @@ pub struct RunInfo {
 impl RunInfo {
     /// The description of a run of `tasks` tasks of the base problem
     /// `name` read as `text`.
-    pub fn new(name: &str, text: &str, seed: u64, tasks: usize, solver: SolverName, shard: Option<Shard>) -> Self {
+    pub fn new(
+        name: &str,
+        text: &str,
+        seed: u64,
+        tasks: usize,
+        solver: SolverName,
+        shard: Option<Shard>,
+    ) -> Self {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
         for b in text.bytes() {
             h ^= u64::from(b);
@@ -328,21 +335,33 @@ fn one_run(parts: &[PathBuf]) -> Result<RunInfo, MergeError> {
         let info: RunInfo = serde_json::from_str(&text)
             .map_err(|e| part_err(&rp, format!("not a dataset run file: {e}")))?;
         if !failures_path(p).is_file() {
-            return Err(part_err(p, format!("no failures file {} beside it", failures_path(p).display())));
+            return Err(part_err(
+                p,
+                format!("no failures file {} beside it", failures_path(p).display()),
+            ));
         }
         infos.push(info);
     }
-    let whole = |i: &RunInfo| RunInfo { shard: None, ..i.clone() };
+    let whole = |i: &RunInfo| RunInfo {
+        shard: None,
+        ..i.clone()
+    };
     let first = whole(&infos[0]);
     let Some(count) = infos[0].shard.map(|s| s[1]) else {
-        return Err(part_err(&parts[0], "a whole run, not a shard: nothing to merge".into()));
+        return Err(part_err(
+            &parts[0],
+            "a whole run, not a shard: nothing to merge".into(),
+        ));
     };
     let mut seen = vec![false; count];
     for (p, info) in parts.iter().zip(&infos) {
         if whole(info) != first {
             return Err(part_err(
                 p,
-                format!("a shard of another run than {} (base, seed, --tasks or backend differ)", parts[0].display()),
+                format!(
+                    "a shard of another run than {} (base, seed, --tasks or backend differ)",
+                    parts[0].display()
+                ),
             ));
         }
         match info.shard {
@@ -351,7 +370,12 @@ fn one_run(parts: &[PathBuf]) -> Result<RunInfo, MergeError> {
                     return Err(part_err(p, format!("shard {i}/{m} is given twice")));
                 }
             }
-            _ => return Err(part_err(p, format!("not one of the {count} shards of {}", parts[0].display()))),
+            _ => {
+                return Err(part_err(
+                    p,
+                    format!("not one of the {count} shards of {}", parts[0].display()),
+                ))
+            }
         }
     }
     if let Some(i) = seen.iter().position(|s| !s) {
@@ -391,10 +415,11 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<(usize, usize), MergeError
         tasks.sort_unstable();
         tasks.dedup();
         // Its tasks are its slice's: every one of them, and no other.
-        let info: RunInfo = serde_json::from_str(&read(&run_info_path(p))?).map_err(|e| MergeError::Part {
-            path: run_info_path(p).display().to_string(),
-            reason: e.to_string(),
-        })?;
+        let info: RunInfo =
+            serde_json::from_str(&read(&run_info_path(p))?).map_err(|e| MergeError::Part {
+                path: run_info_path(p).display().to_string(),
+                reason: e.to_string(),
+            })?;
         let [i, m] = info.shard.expect("checked by one_run");
         let slice: Vec<usize> = Shard { index: i, count: m }.range(run.tasks).collect();
         if tasks != slice {

@@ -130,7 +130,10 @@ impl Model {
     pub fn validate(&self) -> Result<(), String> {
         let net = &self.network;
         if net.n_inputs != N_INPUTS {
-            return Err(format!("network.n_inputs is {}, the planner's inputs are {N_INPUTS}", net.n_inputs));
+            return Err(format!(
+                "network.n_inputs is {}, the planner's inputs are {N_INPUTS}",
+                net.n_inputs
+            ));
         }
         if net.n_outputs != self.n_actuators + 1 {
             return Err(format!(
@@ -150,17 +153,25 @@ impl Model {
                 ("kappa", &r.kappa, net.n_outputs),
             ] {
                 if v.len() != n {
-                    return Err(format!("network.rules[{j}].{field} has {} entries, expected {n}", v.len()));
+                    return Err(format!(
+                        "network.rules[{j}].{field} has {} entries, expected {n}",
+                        v.len()
+                    ));
                 }
                 if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                    return Err(format!("network.rules[{j}].{field}[{i}] is not a finite number"));
+                    return Err(format!(
+                        "network.rules[{j}].{field}[{i}] is not a finite number"
+                    ));
                 }
             }
             if let Some(i) = r.width.iter().position(|&b| !(b > 0.0)) {
                 return Err(format!("network.rules[{j}].width[{i}] must be > 0"));
             }
         }
-        for (field, s, n) in [("inputs", &self.inputs, net.n_inputs), ("outputs", &self.outputs, net.n_outputs)] {
+        for (field, s, n) in [
+            ("inputs", &self.inputs, net.n_inputs),
+            ("outputs", &self.outputs, net.n_outputs),
+        ] {
             if s.min.len() != n || s.max.len() != n {
                 return Err(format!("{field}: min and max need {n} entries each"));
             }

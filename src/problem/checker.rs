@@ -8,7 +8,9 @@ pub(super) enum Rule {
     NonNegative,
     /// A physical size of the robot (a length, mass or inertia in SI
     /// units): > 0 (or ≥ 0 with `zero`) and at most [`MAX_PHYSICAL`].
-    Physical { zero: bool },
+    Physical {
+        zero: bool,
+    },
 }
 
 /// The largest length, mass or inertia a robot may have: far above any

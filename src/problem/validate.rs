@@ -133,7 +133,13 @@ fn robot(ck: &mut Checker, r: &RobotFile) -> Option<Robot> {
             let size = Rule::Physical { zero: false };
             ok &= ck.vector("robot.lengths", lengths, n, link, size);
             ok &= ck.vector("robot.masses", masses, n, link, size);
-            ok &= ck.vector("robot.inertias", inertias, n, link, Rule::Physical { zero: true });
+            ok &= ck.vector(
+                "robot.inertias",
+                inertias,
+                n,
+                link,
+                Rule::Physical { zero: true },
+            );
             let mut opt =
                 |field: &str, v: &Option<Vec<f64>>, default: f64, rule: Rule| -> Vec<f64> {
                     match v {
@@ -205,7 +211,10 @@ fn robot(ck: &mut Checker, r: &RobotFile) -> Option<Robot> {
                     }
                 }
             };
-            let (size, size_or_zero) = (Rule::Physical { zero: false }, Rule::Physical { zero: true });
+            let (size, size_or_zero) = (
+                Rule::Physical { zero: false },
+                Rule::Physical { zero: true },
+            );
             let p = ParallelManipulator {
                 platform_radius: get("platform_radius", r.platform_radius, size),
                 base_radius: get("base_radius", r.base_radius, size),

@@ -146,7 +146,12 @@ fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[
             match p.backend(s) {
                 Some(b) if with_ipopt && s != SolverName::Ipopt => {
                     let ratio = ratio_cell(ipopt_ratio(p, b));
-                    let _ = write!(out, " {}, {} s ({ratio} ipopt) |", status_cell(b), wall_cell(b));
+                    let _ = write!(
+                        out,
+                        " {}, {} s ({ratio} ipopt) |",
+                        status_cell(b),
+                        wall_cell(b)
+                    );
                 }
                 Some(b) => {
                     let _ = write!(out, " {}, {} s |", status_cell(b), wall_cell(b));
@@ -169,8 +174,8 @@ fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[
                     ipopt_ratio(p, b).map(f64::ln)
                 })
                 .collect();
-            let mean = (!logs.is_empty())
-                .then(|| (logs.iter().sum::<f64>() / logs.len() as f64).exp());
+            let mean =
+                (!logs.is_empty()).then(|| (logs.iter().sum::<f64>() / logs.len() as f64).exp());
             let _ = write!(out, " {} ({} problems) |", ratio_cell(mean), logs.len());
         }
         let _ = writeln!(out);
@@ -288,7 +293,11 @@ fn problem_section(out: &mut String, p: &ProblemSummary<'_>) {
         p.problem.grid.steps
     );
     let with_ipopt = p.backend(SolverName::Ipopt).is_some();
-    let (ratio_head, ratio_rule) = if with_ipopt { (" vs ipopt |", "---|") } else { ("", "") };
+    let (ratio_head, ratio_rule) = if with_ipopt {
+        (" vs ipopt |", "---|")
+    } else {
+        ("", "")
+    };
     let _ = writeln!(
         out,
         "| backend | status | objective | gap | T (s) | energy | eq viol. | ineq viol. | bound viol. | stationarity | complementarity | outer / inner it. | f / ∇ evals | same | wall (s) |{ratio_head}"
@@ -329,7 +338,11 @@ fn problem_section(out: &mut String, p: &ProblemSummary<'_>) {
             }
             None => {
                 let blank = if with_ipopt { " |" } else { "" };
-                let _ = writeln!(out, "| {} | error | | | | | | | | | | | | | |{blank}", b.solver);
+                let _ = writeln!(
+                    out,
+                    "| {} | error | | | | | | | | | | | | | |{blank}",
+                    b.solver
+                );
             }
         }
     }

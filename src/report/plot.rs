@@ -291,7 +291,10 @@ where
                     Style::Points => ([(7, 11), (9, 9), (9, 9)], 6),
                 };
                 let seg = |(a, b): (i32, i32)| {
-                    PathElement::new(vec![(a, 0), (b, 0)], ShapeStyle::from(&color).stroke_width(w))
+                    PathElement::new(
+                        vec![(a, 0), (b, 0)],
+                        ShapeStyle::from(&color).stroke_width(w),
+                    )
                 };
                 EmptyElement::at((x, y)) + seg(segments[0]) + seg(segments[1]) + seg(segments[2])
             });

@@ -347,7 +347,10 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
     // own backends; IPOPT is the reference they are read against, not a
     // candidate.
     let mut best: Option<(SolverName, TranscriptionKind, f64, Option<f64>)> = None;
-    for s in solvers(study).into_iter().filter(|&s| s != SolverName::Ipopt) {
+    for s in solvers(study)
+        .into_iter()
+        .filter(|&s| s != SolverName::Ipopt)
+    {
         for t in TRANSCRIPTIONS {
             let conv: Vec<&&ScaleRun> = runs
                 .iter()

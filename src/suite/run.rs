@@ -161,10 +161,12 @@ impl BenchPlan {
                     second: f.display().to_string(),
                 });
             }
-            let text = crate::fsio::read_capped(&f, crate::fsio::MAX_PROBLEM_FILE)
-                .map_err(|reason| BenchError::Read {
-                    path: f.display().to_string(),
-                    reason,
+            let text =
+                crate::fsio::read_capped(&f, crate::fsio::MAX_PROBLEM_FILE).map_err(|reason| {
+                    BenchError::Read {
+                        path: f.display().to_string(),
+                        reason,
+                    }
                 })?;
             match crate::problem::parse_with(&text, &f.display().to_string(), &key, overrides) {
                 Ok((problem, text)) => problems.push(PlannedProblem {

@@ -130,11 +130,12 @@ fn read_json<T: serde::de::DeserializeOwned>(
     path: &Path,
     what: &'static str,
 ) -> Result<T, LoadError> {
-    let text = crate::fsio::read_capped(path, crate::fsio::MAX_TEXT_FILE)
-        .map_err(|reason| LoadError::Record {
+    let text = crate::fsio::read_capped(path, crate::fsio::MAX_TEXT_FILE).map_err(|reason| {
+        LoadError::Record {
             path: path.display().to_string(),
             reason,
-        })?;
+        }
+    })?;
     serde_json::from_str(&text).map_err(|source| LoadError::Json {
         path: path.display().to_string(),
         what,
@@ -147,7 +148,8 @@ fn read_json<T: serde::de::DeserializeOwned>(
 /// the problem copies and every run. `Err` when `dir` holds no manifest
 /// this tool can read, or one whose keys would lead out of the folder.
 pub fn bench_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
-    let m: Manifest = read_json(&dir.join(MANIFEST), "bench manifest").map_err(|e| e.to_string())?;
+    let m: Manifest =
+        read_json(&dir.join(MANIFEST), "bench manifest").map_err(|e| e.to_string())?;
     let mut files = vec![
         PathBuf::from(MANIFEST),
         PathBuf::from(crate::report::REPORT),

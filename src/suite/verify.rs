@@ -45,7 +45,10 @@ pub fn check_record(
         (a, b) => std::mem::discriminant(a) == std::mem::discriminant(b),
     };
     if !same_backend || record.solver != expected.name() {
-        return Err(format!("a record of backend \"{}\", filed under {solver}", record.solver));
+        return Err(format!(
+            "a record of backend \"{}\", filed under {solver}",
+            record.solver
+        ));
     }
     if record.transcription != nlp.kind() {
         return Err(format!(
@@ -87,7 +90,11 @@ fn compare(stored: &KktResiduals, computed: &KktResiduals) -> Result<(), String>
             stored.primal_infeasibility,
             computed.primal_infeasibility,
         ),
-        ("complementarity", stored.complementarity, computed.complementarity),
+        (
+            "complementarity",
+            stored.complementarity,
+            computed.complementarity,
+        ),
         (
             "dual infeasibility",
             stored.dual_infeasibility,

@@ -117,7 +117,13 @@ pub fn convert_multipliers(
 ) -> Result<Multipliers, EvalError> {
     let (a, b) = (from.problem(), to.problem());
     if !same_but(a, b, |p| p.grid.transcription = b.grid.transcription) {
-        return Err(mismatch("the multipliers of", a, "cannot be converted to", b, "they are not the same problem"));
+        return Err(mismatch(
+            "the multipliers of",
+            a,
+            "cannot be converted to",
+            b,
+            "they are not the same problem",
+        ));
     }
     Ok(to.multipliers_from(&from.shared_multipliers(w, m)?))
 }

@@ -97,7 +97,11 @@ unsafe fn slice_mut<'a, T>(p: *mut T, len: usize) -> &'a mut [T] {
 
 /// Writes a sparsity pattern's positions into IPOPT's index arrays (C
 /// style, 0-based).
-fn write_structure(entries: impl Iterator<Item = (usize, usize)>, rows: &mut [Index], cols: &mut [Index]) {
+fn write_structure(
+    entries: impl Iterator<Item = (usize, usize)>,
+    rows: &mut [Index],
+    cols: &mut [Index],
+) {
     for ((r, c), (ri, ci)) in entries.zip(rows.iter_mut().zip(cols.iter_mut())) {
         *ri = r as Index;
         *ci = c as Index;
@@ -191,12 +195,22 @@ pub(super) unsafe extern "C" fn eval_h(
             return Err(crate::EvalError::NotProvided(crate::Quantity::Hessian));
         };
         if values.is_null() {
-            let all = pattern.rows.iter().zip(&pattern.cols).map(|(&r, &c)| (r, c));
+            let all = pattern
+                .rows
+                .iter()
+                .zip(&pattern.cols)
+                .map(|(&r, &c)| (r, c));
             write_structure(all, slice_mut(rows, nele), slice_mut(cols, nele));
             return Ok(());
         }
         let (lam, mu) = slice(lambda, m as usize).split_at(ctx.n_eq);
-        h.hessian_values(slice(x, n as usize), obj_factor, lam, mu, slice_mut(values, nele))
+        h.hessian_values(
+            slice(x, n as usize),
+            obj_factor,
+            lam,
+            mu,
+            slice_mut(values, nele),
+        )
     })
 }
 

@@ -25,7 +25,8 @@ pub type LibBool = u8;
 pub type CbBool = c_int;
 pub type UserData = *mut c_void;
 
-pub type EvalF = unsafe extern "C" fn(Index, *const Number, CbBool, *mut Number, UserData) -> CbBool;
+pub type EvalF =
+    unsafe extern "C" fn(Index, *const Number, CbBool, *mut Number, UserData) -> CbBool;
 pub type EvalGradF =
     unsafe extern "C" fn(Index, *const Number, CbBool, *mut Number, UserData) -> CbBool;
 pub type EvalG =

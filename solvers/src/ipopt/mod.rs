@@ -123,7 +123,13 @@ pub fn solve(
         qp: 0,
     };
     Ok(SolveResult::finished(
-        status, message, raw.w, m, iterations, raw.history, t0,
+        status,
+        message,
+        raw.w,
+        m,
+        iterations,
+        raw.history,
+        t0,
     ))
 }
 
@@ -152,8 +158,12 @@ struct Raw {
 
 /// `Index` of a size, or the error that the problem is too large.
 fn index(n: usize, what: &str) -> Result<ffi::Index, String> {
-    ffi::Index::try_from(n)
-        .map_err(|_| format!("IPOPT takes at most {} {what}, the problem has {n}", ffi::Index::MAX))
+    ffi::Index::try_from(n).map_err(|_| {
+        format!(
+            "IPOPT takes at most {} {what}, the problem has {n}",
+            ffi::Index::MAX
+        )
+    })
 }
 
 impl Run<'_> {
@@ -169,11 +179,16 @@ impl Run<'_> {
             _ => None,
         };
         let nele_jac = index(jacobian.eq.nnz() + jacobian.ineq.nnz(), "Jacobian entries")?;
-        let nele_hess = index(hessian.as_ref().map_or(0, |(_, p)| p.nnz()), "Hessian entries")?;
+        let nele_hess = index(
+            hessian.as_ref().map_or(0, |(_, p)| p.nnz()),
+            "Hessian entries",
+        )?;
         let clip = |v: f64| v.clamp(-INFINITY, INFINITY);
         let x_l: Vec<f64> = nlp.lower_bounds().iter().map(|&v| clip(v)).collect();
         let x_u: Vec<f64> = nlp.upper_bounds().iter().map(|&v| clip(v)).collect();
-        let g_l: Vec<f64> = (0..m).map(|i| if i < d.n_eq { 0.0 } else { -INFINITY }).collect();
+        let g_l: Vec<f64> = (0..m)
+            .map(|i| if i < d.n_eq { 0.0 } else { -INFINITY })
+            .collect();
         let g_u = vec![0.0; m];
         // SAFETY: the arrays have the lengths given; IPOPT copies them.
         let problem = unsafe {
@@ -329,7 +344,10 @@ fn fixed_variable_multipliers(nlp: &dyn Nlp, w: &[f64], m: &mut Multipliers) {
         return;
     }
     let mut r = vec![0.0; w.len()];
-    if nlp.lagrangian_gradient(w, 1.0, &m.lambda, &m.mu, &mut r).is_err() {
+    if nlp
+        .lagrangian_gradient(w, 1.0, &m.lambda, &m.mu, &mut r)
+        .is_err()
+    {
         return;
     }
     for j in 0..w.len() {

@@ -186,23 +186,45 @@ impl IpoptSettings {
     /// Every option this backend sets, IPOPT's name and value, with the
     /// defaults of the module doc filled in from `tol` and `hessian` (the
     /// Hessian approximation once resolved: exact or limited memory).
-    pub(crate) fn options(&self, tol: &Tolerances, exact_hessian: bool) -> Vec<(&'static str, OptionValue)> {
+    pub(crate) fn options(
+        &self,
+        tol: &Tolerances,
+        exact_hessian: bool,
+    ) -> Vec<(&'static str, OptionValue)> {
         use OptionValue::{Int, Num, Str};
         let mut o = vec![
-            ("tol", Num(self.tol.unwrap_or(tol.primal.min(tol.stationarity)))),
-            ("constr_viol_tol", Num(self.constr_viol_tol.unwrap_or(tol.primal))),
-            ("dual_inf_tol", Num(self.dual_inf_tol.unwrap_or(tol.stationarity))),
-            ("compl_inf_tol", Num(self.compl_inf_tol.unwrap_or(tol.complementarity))),
+            (
+                "tol",
+                Num(self.tol.unwrap_or(tol.primal.min(tol.stationarity))),
+            ),
+            (
+                "constr_viol_tol",
+                Num(self.constr_viol_tol.unwrap_or(tol.primal)),
+            ),
+            (
+                "dual_inf_tol",
+                Num(self.dual_inf_tol.unwrap_or(tol.stationarity)),
+            ),
+            (
+                "compl_inf_tol",
+                Num(self.compl_inf_tol.unwrap_or(tol.complementarity)),
+            ),
             (
                 "bound_relax_factor",
-                Num(self.bound_relax_factor.unwrap_or(DEFAULT_BOUND_RELAX_FACTOR)),
+                Num(self
+                    .bound_relax_factor
+                    .unwrap_or(DEFAULT_BOUND_RELAX_FACTOR)),
             ),
             ("print_level", Int(i32::from(self.print_level.unwrap_or(0)))),
             // The banner is IPOPT's, printed whatever the print level.
             ("sb", Str("yes")),
             (
                 "hessian_approximation",
-                Str(if exact_hessian { "exact" } else { "limited-memory" }),
+                Str(if exact_hessian {
+                    "exact"
+                } else {
+                    "limited-memory"
+                }),
             ),
         ];
         if let Some(v) = self.acceptable_tol {
@@ -269,18 +291,51 @@ mod tests {
         assert_eq!(get("constr_viol_tol"), Some(OptionValue::Num(1e-7)));
         assert_eq!(get("dual_inf_tol"), Some(OptionValue::Num(1e-5)));
         assert_eq!(get("print_level"), Some(OptionValue::Int(0)));
-        assert_eq!(get("hessian_approximation"), Some(OptionValue::Str("exact")));
+        assert_eq!(
+            get("hessian_approximation"),
+            Some(OptionValue::Str("exact"))
+        );
         assert_eq!(get("max_iter"), None);
     }
 
     #[test]
     fn bad_settings_name_their_field() {
         for (s, field) in [
-            (IpoptSettings { tol: Some(0.0), ..Default::default() }, "tol"),
-            (IpoptSettings { acceptable_tol: Some(f64::NAN), ..Default::default() }, "acceptable_tol"),
-            (IpoptSettings { bound_relax_factor: Some(-1.0), ..Default::default() }, "bound_relax_factor"),
-            (IpoptSettings { print_level: Some(13), ..Default::default() }, "print_level"),
-            (IpoptSettings { max_iter: Some(u32::MAX), ..Default::default() }, "max_iter"),
+            (
+                IpoptSettings {
+                    tol: Some(0.0),
+                    ..Default::default()
+                },
+                "tol",
+            ),
+            (
+                IpoptSettings {
+                    acceptable_tol: Some(f64::NAN),
+                    ..Default::default()
+                },
+                "acceptable_tol",
+            ),
+            (
+                IpoptSettings {
+                    bound_relax_factor: Some(-1.0),
+                    ..Default::default()
+                },
+                "bound_relax_factor",
+            ),
+            (
+                IpoptSettings {
+                    print_level: Some(13),
+                    ..Default::default()
+                },
+                "print_level",
+            ),
+            (
+                IpoptSettings {
+                    max_iter: Some(u32::MAX),
+                    ..Default::default()
+                },
+                "max_iter",
+            ),
         ] {
             let e = s.validate().unwrap_err();
             assert!(e.starts_with(field), "{e}");
@@ -290,7 +345,10 @@ mod tests {
     #[test]
     fn auto_resolves_by_what_the_problem_offers() {
         let s = IpoptSettings::default();
-        assert_eq!(s.resolved(true).unwrap().hessian_approximation, HessianApproximation::Exact);
+        assert_eq!(
+            s.resolved(true).unwrap().hessian_approximation,
+            HessianApproximation::Exact
+        );
         assert_eq!(
             s.resolved(false).unwrap().hessian_approximation,
             HessianApproximation::LimitedMemory

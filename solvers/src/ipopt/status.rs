@@ -54,7 +54,9 @@ pub(super) fn outcome(code: i32, timed_out: bool) -> Outcome {
         -2 => InsufficientProgress,
         -4 | -5 => MaxTime,
         -13 => EvaluationError,
-        -10 | -11 | -12 => return Outcome::Refused,
+        // Not_Enough_Degrees_Of_Freedom, Invalid_Problem_Definition,
+        // Invalid_Option.
+        -12..=-10 => return Outcome::Refused,
         _ => NumericalError,
     })
 }

@@ -95,7 +95,11 @@ fn new_temporary_file() -> Result<(std::path::PathBuf, std::fs::File), String> {
             "trajbench-ipopt-{}-{nanos}-{attempt}.out",
             std::process::id()
         ));
-        match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
             Ok(f) => return Ok((path, f)),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
             Err(e) => return Err(format!("cannot make a file in {}: {e}", dir.display())),
@@ -140,7 +144,12 @@ impl Nlp for Probe {
             ineq: SparsityPattern::new(0, 1),
         }
     }
-    fn jacobian_values(&self, _w: &[f64], _jc: &mut [f64], _jg: &mut [f64]) -> Result<(), EvalError> {
+    fn jacobian_values(
+        &self,
+        _w: &[f64],
+        _jc: &mut [f64],
+        _jg: &mut [f64],
+    ) -> Result<(), EvalError> {
         Ok(())
     }
 }
@@ -153,7 +162,10 @@ mod tests {
     fn the_banner_line_gives_version_and_solver() {
         let text = "\nThis is Ipopt version 3.11.9, running with linear solver mumps.\n";
         assert_eq!(parse(text).as_deref(), Some("3.11.9, MUMPS"));
-        assert_eq!(parse("This is Ipopt version 3.14.4\n").as_deref(), Some("3.14.4"));
+        assert_eq!(
+            parse("This is Ipopt version 3.14.4\n").as_deref(),
+            Some("3.14.4")
+        );
         assert_eq!(parse("no banner here"), None);
     }
 }

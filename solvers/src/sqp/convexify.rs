@@ -101,7 +101,11 @@ pub fn convexify(
     // Lagrangian) has no scale for a shift: the least one that factors
     // would be the grid's 1e-8, and the step ∇f/1e-8; it gets the
     // identity instead, the first matrix of a quasi-Newton method.
-    let first = if b.values.iter().all(|&v| v == 0.0) { 0 } else { -24 };
+    let first = if b.values.iter().all(|&v| v == 0.0) {
+        0
+    } else {
+        -24
+    };
     for k in first..=6 {
         let delta = 10f64.powf(k as f64 / 3.0);
         if try_with(rho, delta, b) {
