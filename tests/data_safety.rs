@@ -445,3 +445,28 @@ fn messages_name_what_is_wrong_and_where() {
     assert_eq!(code(&o), Some(3), "{}", stderr(&o));
     assert!(stderr(&o).contains("look like degrees"), "{}", stderr(&o));
 }
+
+/// A time limit holds inside the projected variant's restorations too, at
+/// their largest allowed length.
+#[test]
+fn the_projected_variant_honours_its_time_limit_at_the_largest_restorations() {
+    let p = bundled_path("serial3r-line");
+    let t0 = std::time::Instant::now();
+    let o = trajbench(&[
+        "solve",
+        p.to_str().unwrap(),
+        "--solver",
+        "aldp",
+        "--max-time",
+        "0.2",
+        "--set",
+        "solver.ald.max_restoration_steps=1000",
+        "--json",
+    ]);
+    let took = t0.elapsed();
+    assert_eq!(code(&o), Some(0), "{}", stderr(&o));
+    let record: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(record["status"], "max_time", "{}", record["message"]);
+    // The process, its start and the record included.
+    assert!(took < std::time::Duration::from_secs(3), "{took:?}");
+}

@@ -396,6 +396,7 @@ impl Inner {
                                     &self.free,
                                     restore_tol,
                                     settings.max_restoration_steps,
+                                    deadline,
                                 )
                                 .unwrap_or(false),
                             Err(_) => false,

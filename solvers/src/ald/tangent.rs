@@ -218,6 +218,7 @@ impl Tangent {
         free: &[bool],
         tol: f64,
         max_steps: usize,
+        deadline: &crate::options::Deadline,
     ) -> Result<bool, EvalError> {
         if !self.factored {
             return Ok(self.within(c, tol));
@@ -227,6 +228,11 @@ impl Tangent {
         for _ in 0..max_steps {
             if self.within(c, tol) {
                 return Ok(true);
+            }
+            // Past the deadline the restoration fails, and the inner solve,
+            // which tests the deadline at every iteration, ends.
+            if deadline.passed() {
+                return Ok(false);
             }
             if !self.correction(w, c, lo, hi, &mut own) {
                 return Ok(false);
