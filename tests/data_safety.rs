@@ -8,7 +8,7 @@ mod common;
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-use common::{bundled_path, trajbench, trajbench_ok};
+use common::{bench_args, bundled_path, train, trajbench, trajbench_ok};
 
 fn code(o: &std::process::Output) -> Option<i32> {
     o.status.code()
@@ -43,16 +43,7 @@ fn a_folder_with_a_foreign_manifest_or_study_is_refused_and_untouched() {
     std::fs::write(user.join("report.md"), "my notes").unwrap();
     let before = snapshot(&user);
     let p = bundled_path("pkm-line-n10");
-    let o = trajbench(&[
-        "bench",
-        p.to_str().unwrap(),
-        "--solvers",
-        "ald",
-        "--repeat",
-        "1",
-        "--out",
-        user.to_str().unwrap(),
-    ]);
+    let o = trajbench(&bench_args(&[&p], "ald", &user));
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
     let o = trajbench(&[
         "scale",
@@ -72,16 +63,7 @@ fn a_bench_folder_with_a_users_file_is_refused_and_one_without_is_replaced() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bench");
     let p = bundled_path("pkm-line-n10");
-    let args = [
-        "bench",
-        p.to_str().unwrap(),
-        "--solvers",
-        "ald",
-        "--repeat",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let args = bench_args(&[&p], "ald", &out);
     trajbench_ok(&args);
     std::fs::write(out.join("runs/notes.txt"), "mine").unwrap();
     let o = trajbench(&args);
@@ -107,16 +89,7 @@ fn an_interrupted_bench_leaves_the_old_bench_as_it_was() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("old");
     let quick = bundled_path("pkm-line-n10");
-    trajbench_ok(&[
-        "bench",
-        quick.to_str().unwrap(),
-        "--solvers",
-        "ald",
-        "--repeat",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    trajbench_ok(&bench_args(&[&quick], "ald", &out));
     let before = snapshot(&out);
     // The SQP takes seconds on serial3r-line: interrupted well before its end.
     let slow = bundled_path("serial3r-line");
@@ -169,13 +142,7 @@ fn an_output_that_is_an_input_is_refused() {
     assert_eq!(std::fs::read(&x).unwrap(), before);
     let data = dir.path().join("data.csv");
     std::fs::write(&data, "task,sample\n").unwrap();
-    let o = trajbench(&[
-        "nefumop",
-        "train",
-        data.to_str().unwrap(),
-        "--out",
-        data.to_str().unwrap(),
-    ]);
+    let o = train(&data, &data, &[]);
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(&data).unwrap(), "task,sample\n");
 }
@@ -231,15 +198,11 @@ fn absurd_time_limits_and_sizes_are_refused_not_panics() {
         let o = trajbench(&["solve", p, "--inner", "lbfgs", "--set", set]);
         assert_eq!(code(&o), Some(3), "{set}: {}", stderr(&o));
     }
-    let o = trajbench(&[
-        "nefumop",
-        "train",
-        "d.csv",
-        "--out",
-        "m.json",
-        "--max-rules",
-        "0",
-    ]);
+    let o = train(
+        Path::new("d.csv"),
+        Path::new("m.json"),
+        &["--max-rules", "0"],
+    );
     assert_eq!(code(&o), Some(2), "{}", stderr(&o));
     let o = trajbench(&[
         "solve",
@@ -312,13 +275,7 @@ fn models_are_written_before_the_table_and_read_strictly() {
     // Too few tasks for a held-out one: refused, with what to do.
     let small = dataset(dir.path(), "6");
     let model = dir.path().join("model.json");
-    let o = trajbench(&[
-        "nefumop",
-        "train",
-        small.to_str().unwrap(),
-        "--out",
-        model.to_str().unwrap(),
-    ]);
+    let o = train(&small, &model, &[]);
     assert_eq!(code(&o), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("at least 10 tasks"), "{}", stderr(&o));
     assert!(!model.exists());

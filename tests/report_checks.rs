@@ -7,7 +7,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{bundled_path, trajbench, trajbench_ok};
+use common::{bench_args, bundled_path, trajbench, trajbench_ok};
 use serde_json::Value;
 
 /// A one-run bench of pkm-line-n10 and serial3r-line-uniform by the ALD
@@ -18,17 +18,7 @@ fn bench(dir: &Path) -> std::path::PathBuf {
         bundled_path("pkm-line-n10"),
         bundled_path("serial3r-line-uniform"),
     );
-    trajbench_ok(&[
-        "bench",
-        a.to_str().unwrap(),
-        b.to_str().unwrap(),
-        "--solvers",
-        "ald,sqp",
-        "--repeat",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    trajbench_ok(&bench_args(&[&a, &b], "ald,sqp", &out));
     out
 }
 

@@ -6,8 +6,8 @@
 //! submission.
 
 use trajbench_solvers::ipopt::{self, HessianApproximation, IpoptSettings};
-use trajbench_solvers::testproblems::all;
-use trajbench_solvers::{kkt, Backend, History, Observer, SolveOptions, Status};
+use trajbench_solvers::testproblems::{all, Reference};
+use trajbench_solvers::{kkt, Backend, History, Observer, SolveOptions, SolveResult, Status};
 
 /// Whether IPOPT can run here; panics where it cannot and it is required.
 fn have_ipopt() -> bool {
@@ -19,6 +19,17 @@ fn have_ipopt() -> bool {
             false
         }
     }
+}
+
+/// IPOPT with `settings` on the reference problem `p` from its start, with
+/// the default options.
+fn solve(p: &dyn Reference, settings: IpoptSettings) -> Result<SolveResult, String> {
+    Backend::Ipopt(settings).solve(
+        p.nlp(),
+        &p.initial_point(),
+        &SolveOptions::default(),
+        &mut History::default(),
+    )
 }
 
 #[test]
@@ -89,14 +100,7 @@ fn the_multipliers_are_the_reference_ones() {
         return;
     }
     for p in all() {
-        let r = Backend::Ipopt(IpoptSettings::default())
-            .solve(
-                p.nlp(),
-                &p.initial_point(),
-                &SolveOptions::default(),
-                &mut History::default(),
-            )
-            .unwrap();
+        let r = solve(p.as_ref(), IpoptSettings::default()).unwrap();
         let want = p.multipliers();
         let pairs = [
             ("λ", &r.multipliers.lambda, &want.lambda),
@@ -122,18 +126,11 @@ fn the_iteration_limit_is_honoured() {
         return;
     }
     let p = &all()[0];
-    let backend = Backend::Ipopt(IpoptSettings {
+    let settings = IpoptSettings {
         max_iter: Some(2),
         ..Default::default()
-    });
-    let r = backend
-        .solve(
-            p.nlp(),
-            &p.initial_point(),
-            &SolveOptions::default(),
-            &mut History::default(),
-        )
-        .unwrap();
+    };
+    let r = solve(p.as_ref(), settings).unwrap();
     assert_eq!(r.status, Status::MaxIterations, "{}", r.message);
     assert_eq!(r.iterations.outer, 2);
 }
@@ -172,18 +169,11 @@ fn an_option_ipopt_lacks_is_an_error_that_names_it() {
     }
     let p = &all()[0];
     // Debian's and Ubuntu's IPOPT have no HSL solver.
-    let backend = Backend::Ipopt(IpoptSettings {
+    let settings = IpoptSettings {
         linear_solver: Some(ipopt::LinearSolver::Wsmp),
         ..Default::default()
-    });
-    let e = backend
-        .solve(
-            p.nlp(),
-            &p.initial_point(),
-            &SolveOptions::default(),
-            &mut History::default(),
-        )
-        .unwrap_err();
+    };
+    let e = solve(p.as_ref(), settings).unwrap_err();
     assert!(e.contains("IPOPT"), "{e}");
 }
 

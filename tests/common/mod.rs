@@ -38,7 +38,7 @@ pub fn bundled_problem(name: &str) -> Problem {
 }
 
 /// Runs the `trajbench` binary with `args`.
-pub fn trajbench(args: &[&str]) -> Output {
+pub fn trajbench<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_trajbench"))
         .args(args)
         .output()
@@ -47,11 +47,12 @@ pub fn trajbench(args: &[&str]) -> Output {
 
 /// Runs `trajbench` with `args` and asserts that it succeeded (the
 /// arguments and its stderr in the message otherwise).
-pub fn trajbench_ok(args: &[&str]) -> Output {
+pub fn trajbench_ok<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
     let out = trajbench(args);
+    let shown: Vec<_> = args.iter().map(|a| a.as_ref().to_string_lossy()).collect();
     assert!(
         out.status.success(),
-        "{args:?}: {}",
+        "{shown:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     out
@@ -118,4 +119,23 @@ pub fn have_ipopt() -> bool {
             false
         }
     }
+}
+
+/// The arguments of a one-run bench of `problems` by `solvers` into `out`.
+pub fn bench_args(problems: &[&Path], solvers: &str, out: &Path) -> Vec<String> {
+    let mut args = vec!["bench".to_string()];
+    args.extend(problems.iter().map(|p| p.display().to_string()));
+    for a in ["--solvers", solvers, "--repeat", "1", "--out"] {
+        args.push(a.to_string());
+    }
+    args.push(out.display().to_string());
+    args
+}
+
+/// `trajbench nefumop train DATA --out MODEL` with `extra` arguments.
+pub fn train(data: &Path, model: &Path, extra: &[&str]) -> Output {
+    let (data, model) = (data.display().to_string(), model.display().to_string());
+    let mut args = vec!["nefumop", "train", data.as_str(), "--out", model.as_str()];
+    args.extend_from_slice(extra);
+    trajbench(&args)
 }
