@@ -114,6 +114,16 @@ pub fn refuse_input_as_output(output: &Path, inputs: &[&Path]) -> Result<(), Str
     }
 }
 
+/// Whether `name` may stand for a file or folder inside a folder of the
+/// tool's (a manifest's problem key, a study's case): no path separator,
+/// not empty, not starting with `.` (so neither `..` nor a hidden name),
+/// so that every path made from it stays inside that folder.
+pub fn is_plain_name(name: &str) -> bool {
+    !name.is_empty()
+        && !name.starts_with('.')
+        && !name.chars().any(|c| matches!(c, '/' | '\\' | '\0'))
+}
+
 /// Every file under `dir`, relative to it (folders are not listed).
 pub fn files_under(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let mut out = Vec::new();
@@ -284,6 +294,16 @@ fn remove_owned(dir: &Path, files: &[PathBuf]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn plain_names_stay_inside_the_folder() {
+        for good in ["pkm-line", "serial3r_line.v2", "my problem ä"] {
+            assert!(is_plain_name(good), "{good}");
+        }
+        for bad in ["", "..", "../../ESC", "a/b", ".hidden", "a\\b", "a\0b"] {
+            assert!(!is_plain_name(bad), "{bad}");
+        }
+    }
 
     #[test]
     fn an_atomic_write_replaces_whole_and_leaves_no_temporary_file() {

@@ -199,7 +199,7 @@ pub fn study_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
         files.push(PathBuf::from(format!("figures/{f}-steps.svg")));
     }
     for r in &study.runs {
-        if r.case.is_empty() || r.case.starts_with('.') || r.case.contains(['/', '\\']) {
+        if !crate::fsio::is_plain_name(&r.case) {
             return Err(format!("its runs name the case \"{}\"", r.case));
         }
         let p = PathBuf::from("problems").join(format!("{}.toml", r.case));

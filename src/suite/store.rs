@@ -156,7 +156,7 @@ pub fn bench_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
         PathBuf::from(crate::report::PROFILE_FIGURE),
     ];
     for e in &m.problems {
-        if !super::verify::valid_key(&e.key) {
+        if !crate::fsio::is_plain_name(&e.key) {
             return Err(format!("its manifest names the problem key \"{}\"", e.key));
         }
         files.push(problem_copy(Path::new(""), &e.key));
@@ -182,7 +182,7 @@ pub fn load_bench(dir: &Path) -> Result<BenchData, LoadError> {
     let manifest: Manifest = read_json(&dir.join(MANIFEST), "bench manifest")?;
     let mut problems = Vec::with_capacity(manifest.problems.len());
     for entry in &manifest.problems {
-        if !super::verify::valid_key(&entry.key) {
+        if !crate::fsio::is_plain_name(&entry.key) {
             return Err(LoadError::Key {
                 path: dir.join(MANIFEST).display().to_string(),
                 key: entry.key.clone(),

@@ -17,13 +17,6 @@ use crate::transcription::Transcription;
 /// this leaves room for another build's rounding only.
 const AGREEMENT: f64 = 1e-9;
 
-/// A manifest key: a file stem with no path separator, not starting with
-/// `.` (so neither `..` nor a hidden name), so that every path made from
-/// it stays inside the bench folder.
-pub fn valid_key(key: &str) -> bool {
-    !key.is_empty() && !key.starts_with('.') && !key.chars().any(|c| matches!(c, '/' | '\\' | '\0'))
-}
-
 /// Checks `record`, filed as a run of `solver` on `problem` (whose NLP is
 /// `nlp`); `Err` says what disagrees.
 pub fn check_record(
@@ -130,19 +123,4 @@ fn check_sizes(record: &SolveReport, nlp: &dyn Nlp) -> Result<(), String> {
         }
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::valid_key;
-
-    #[test]
-    fn keys_stay_inside_the_folder() {
-        for good in ["pkm-line", "serial3r_line.v2", "my problem ä"] {
-            assert!(valid_key(good), "{good}");
-        }
-        for bad in ["", "..", "../../ESC", "a/b", ".hidden", "a\\b", "a\0b"] {
-            assert!(!valid_key(bad), "{bad}");
-        }
-    }
 }

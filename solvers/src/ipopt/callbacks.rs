@@ -27,8 +27,6 @@ pub(super) struct Context<'a> {
     pub deadline: Deadline,
     pub observer: &'a mut dyn Observer,
     pub history: Vec<IterationRecord>,
-    /// The last iteration IPOPT reported (its `iter_count`).
-    pub iterations: usize,
     /// The solve was stopped from the intermediate callback because the
     /// deadline passed.
     pub timed_out: bool,
@@ -230,9 +228,8 @@ pub(super) unsafe extern "C" fn intermediate(
 ) -> CbBool {
     let mut go_on = true;
     let ok = guarded(user, "the iteration callback", |ctx| {
-        ctx.iterations = iter_count.max(0) as usize;
         let record = IterationRecord {
-            outer: ctx.iterations,
+            outer: iter_count.max(0) as usize,
             inner: 1,
             objective: obj_value,
             primal_infeasibility: inf_pr,

@@ -117,9 +117,11 @@ pub fn solve(
     }
     let mut m = raw.multipliers;
     fixed_variable_multipliers(nlp, &raw.w, &mut m);
+    // The last iteration IPOPT reported (its `iter_count`).
+    let last = raw.history.last().map_or(0, |r| r.outer);
     let iterations = Iterations {
-        outer: raw.iterations,
-        inner: raw.iterations,
+        outer: last,
+        inner: last,
         qp: 0,
     };
     Ok(SolveResult::finished(
@@ -150,7 +152,6 @@ struct Raw {
     code: i32,
     w: Vec<f64>,
     multipliers: Multipliers,
-    iterations: usize,
     history: Vec<crate::result::IterationRecord>,
     ctx_timed_out: bool,
     failure: Option<String>,
@@ -228,7 +229,6 @@ impl Run<'_> {
             deadline: self.deadline,
             observer,
             history: Vec::new(),
-            iterations: 0,
             timed_out: false,
             failure: None,
         };
@@ -267,7 +267,6 @@ impl Run<'_> {
                 z_lo: z_l,
                 z_hi: z_u,
             },
-            iterations: ctx.iterations,
             history: ctx.history,
             ctx_timed_out: ctx.timed_out,
             failure: ctx.failure,
