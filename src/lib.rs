@@ -11,6 +11,7 @@ pub mod memory;
 pub mod metrics;
 pub mod ocp;
 pub mod online;
+pub mod pareto;
 pub mod problem;
 pub mod report;
 pub mod robot;

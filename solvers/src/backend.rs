@@ -69,6 +69,30 @@ impl Backend {
         }
     }
 
+    /// The settings for a solve that continues from an earlier solve of a
+    /// neighbouring problem by this backend (warm-started from its point
+    /// and multipliers; `history` is that solve's): the ALD starts at the
+    /// penalty the earlier solve ended with, where its multipliers were
+    /// accurate, instead of its schedule's first. From a small penalty
+    /// its first subproblems pull a near-optimal start away, and the
+    /// schedule then climbs back (on a 9-point front of the serial arm,
+    /// the warm solves took 0.10–0.15 s from the schedule's penalty and
+    /// 0.02–0.05 s from the earlier solve's). The other backends keep
+    /// their settings.
+    pub fn continuing(&self, history: &[crate::result::IterationRecord]) -> Backend {
+        let last = history.last().and_then(|h| h.penalty);
+        match (self, last) {
+            (Backend::Ald(s), Some(rho)) if rho.is_finite() && rho > 0.0 => {
+                let mut s = s.clone();
+                let mut changes = s.schedule.take().unwrap_or_default();
+                changes.initial_penalty = Some(rho.min(s.max_penalty));
+                s.schedule = Some(changes);
+                Backend::Ald(s)
+            }
+            (other, _) => other.clone(),
+        }
+    }
+
     /// Solves `nlp` from `w0`. `Err` only for invalid settings or inputs;
     /// how the solve ended is the result's status.
     pub fn solve(

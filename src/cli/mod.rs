@@ -6,6 +6,7 @@ mod bench;
 mod check;
 mod dataset;
 mod nefumop;
+mod pareto;
 mod scale;
 mod solve;
 
@@ -88,6 +89,14 @@ pub enum Command {
     /// time limit), written to `<out>/runs.json` and `<out>/report.md`
     /// with log–log figures and fitted growth exponents.
     Scale(scale::ScaleArgs),
+    /// A time–energy Pareto front of one problem: the weighted sum (the
+    /// time weight from the file's down to 0) and the ε-constraint (energy
+    /// only under T ≤ T_k), each point warm-started from its neighbour and
+    /// solved once more cold; every run's record, `front.csv`, and
+    /// `report.md` with the front plotted, the non-dominated filter, the
+    /// points no weighted sum reaches, the knee and the hypervolume.
+    /// `--rebuild DIR` remakes them from the saved records.
+    Pareto(pareto::ParetoArgs),
 }
 
 /// `--set KEY=VALUE`, repeatable: fields of the problem file given on the
@@ -194,5 +203,6 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Dataset(args) => dataset::run(&args),
         Command::Nefumop(args) => nefumop::run(&args),
         Command::Scale(args) => scale::run(&args),
+        Command::Pareto(args) => pareto::run(&args),
     }
 }

@@ -4,7 +4,7 @@
 //! solved here; the same saved runs give the same bytes.
 
 mod figures;
-mod format;
+pub(crate) mod format;
 mod markdown;
 pub(crate) mod plot;
 mod profile;

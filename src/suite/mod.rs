@@ -25,6 +25,7 @@ pub use run::{
 pub use store::{
     load_bench, BenchData, LoadError, Manifest, ProblemEntry, ProblemRuns, RunOutcome, MANIFEST,
 };
+pub use verify::check_record;
 
 use serde::{Deserialize, Serialize};
 use trajbench_solvers::Backend;
