@@ -96,3 +96,75 @@ fn a_foreign_folder_is_refused() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("holds no scaling study"));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 }
+
+/// The grid study on one problem at one N: both grids × two backends,
+/// the report's reference objective and answers computed from the runs,
+/// rebuilt byte for byte; the arm sweep's option refused in it.
+#[test]
+fn a_small_grid_study_answers_from_its_runs_and_rebuilds() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("grids");
+    let run = trajbench()
+        .args([
+            "scale",
+            "--study",
+            "grids",
+            "--bases",
+            "problems/pkm-line.toml",
+        ])
+        .args(["--steps", "10", "--solvers", "ald,sqp", "--max-time", "30"])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let study: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("runs.json")).unwrap()).unwrap();
+    assert_eq!(study["kind"], "grids");
+    let runs = study["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 4, "2 grids × 2 backends");
+    let grids: Vec<&str> = runs
+        .iter()
+        .map(|r| r["time_grid"].as_str().unwrap())
+        .collect();
+    assert_eq!(grids.iter().filter(|g| **g == "uniform").count(), 2);
+    for r in runs {
+        assert_eq!(r["transcription"], "multiple-shooting", "{r}");
+        assert_eq!(r["status"], "converged", "{r}");
+    }
+    // J* is the best objective of the converged runs at the largest N.
+    let best = runs
+        .iter()
+        .map(|r| r["objective"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains(&format!("J* = {best:.8} (N = 10)")),
+        "{report}"
+    );
+    assert!(
+        report.contains("| 1e-3 |") && report.contains("| 1e-4 |"),
+        "{report}"
+    );
+    assert!(out.join("figures/pkm-line-grids.svg").exists());
+    let before = std::fs::read(out.join("report.md")).unwrap();
+    let rebuilt = trajbench()
+        .args(["scale", "--rebuild"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(rebuilt.status.success());
+    assert_eq!(std::fs::read(out.join("report.md")).unwrap(), before);
+
+    let refused = trajbench()
+        .args(["scale", "--study", "grids", "--dofs", "2", "--out"])
+        .arg(dir.path().join("other"))
+        .output()
+        .unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--dofs"));
+}

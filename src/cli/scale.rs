@@ -5,40 +5,47 @@ use std::process::ExitCode;
 
 use clap::Args;
 use trajbench::fsio::FolderSwap;
+use trajbench::ocp::TimeGrid;
 use trajbench::ocp::TranscriptionKind;
-use trajbench::scaling::{run_study, study_files, write_report, StudySettings};
+use trajbench::scaling::{run_study, study_files, write_report, StudyKind, StudySettings};
 use trajbench::suite::SolverName;
 
 use super::EXIT_FAILURE;
 
 #[derive(Debug, Args)]
 pub struct ScaleArgs {
+    /// Which study. `scaling`: every backend in both transcriptions as N
+    /// grows and as a planar arm's links grow, with fitted exponents.
+    /// `grids`: each base on both time grids (variable and uniform) at
+    /// each N, in multiple shooting, with the objective each combination
+    /// reached against its wall time and the fastest within 1e-3 and 1e-4
+    /// of the finest grid's best objective. The defaults of the options
+    /// below follow the study.
+    #[arg(long, value_enum, default_value = "scaling")]
+    pub study: StudyKind,
     /// Base problems of the N sweep (their step bounds scale with N).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "problems/pkm-line-uniform.toml,problems/serial3r-line-uniform.toml"
-    )]
-    pub bases: Vec<PathBuf>,
-    /// The N of the sweep.
-    #[arg(long, value_delimiter = ',', default_value = "10,30,100,300,1000")]
-    pub steps: Vec<usize>,
-    /// Link counts of the generated planar arms.
-    #[arg(long, value_delimiter = ',', default_value = "2,3,5,7")]
-    pub dofs: Vec<usize>,
+    /// Default: problems/pkm-line-uniform.toml,problems/serial3r-line-uniform.toml
+    /// (scaling); problems/pkm-line.toml,problems/serial3r-line.toml (grids).
+    #[arg(long, value_delimiter = ',')]
+    pub bases: Option<Vec<PathBuf>>,
+    /// The N of the sweep. Default: 10,30,100,300,1000 (scaling);
+    /// 10,30,100,300 (grids).
+    #[arg(long, value_delimiter = ',')]
+    pub steps: Option<Vec<usize>>,
+    /// Link counts of the generated planar arms (scaling only).
+    #[arg(long, value_delimiter = ',')]
+    pub dofs: Option<Vec<usize>>,
     /// N of the arm sweep.
     #[arg(long, default_value_t = 30)]
     pub dof_steps: usize,
-    /// Backends.
-    #[arg(long, value_delimiter = ',', default_value = "ald,sqp,penalty")]
-    pub solvers: Vec<SolverName>,
-    /// Transcriptions.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "single-shooting,multiple-shooting"
-    )]
-    pub transcriptions: Vec<TranscriptionKind>,
+    /// Backends. Default: ald,sqp,penalty (scaling); ald,aldp,sqp,penalty
+    /// and ipopt where its library is installed (grids).
+    #[arg(long, value_delimiter = ',')]
+    pub solvers: Option<Vec<SolverName>>,
+    /// Transcriptions. Default: single-shooting,multiple-shooting
+    /// (scaling); multiple-shooting (grids).
+    #[arg(long, value_delimiter = ',')]
+    pub transcriptions: Option<Vec<TranscriptionKind>>,
     /// Wall-time limit of one solve, in seconds.
     #[arg(long, default_value_t = 60.0)]
     pub max_time: f64,
@@ -81,11 +88,18 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
         eprintln!("error: --out is required");
         return ExitCode::from(2);
     };
-    if args.steps.contains(&0) || args.dofs.iter().any(|&n| n < 2) || args.dof_steps == 0 {
+    let settings = match settings(args) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if settings.steps.contains(&0) || settings.dofs.iter().any(|&n| n < 2) || args.dof_steps == 0 {
         eprintln!("error: steps must be at least 1 and arms need at least 2 links");
         return ExitCode::from(2);
     }
-    if let Err(code) = super::require_backends(&args.solvers) {
+    if let Err(code) = super::require_backends(&settings.solvers) {
         return code;
     }
     let swap = match FolderSwap::begin(out, "scaling study", study_files) {
@@ -107,19 +121,6 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
             eprintln!("error: cannot find the trajbench binary: {e}");
             return ExitCode::from(EXIT_FAILURE);
         }
-    };
-    let mut steps = args.steps.clone();
-    steps.sort_unstable();
-    steps.dedup();
-    let settings = StudySettings {
-        bases: args.bases.clone(),
-        steps,
-        dofs: args.dofs.clone(),
-        dof_steps: args.dof_steps,
-        solvers: args.solvers.clone(),
-        transcriptions: args.transcriptions.clone(),
-        max_time: args.max_time,
-        passes: args.passes as usize,
     };
     let study = run_study(&exe, &settings, swap.dir(), |pass, r| {
         eprintln!(
@@ -146,4 +147,65 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
             ExitCode::from(EXIT_FAILURE)
         }
     }
+}
+
+/// The study's settings: what the arguments give, the study's defaults
+/// for the rest.
+fn settings(args: &ScaleArgs) -> Result<StudySettings, String> {
+    let paths = |list: &[&str]| list.iter().map(PathBuf::from).collect::<Vec<_>>();
+    let grids = args.study == StudyKind::Grids;
+    if grids && args.dofs.is_some() {
+        return Err("--dofs belongs to the scaling study: the grid study sweeps N only".into());
+    }
+    let (bases, steps, dofs, solvers, transcriptions) = if grids {
+        let mut solvers = vec![
+            SolverName::Ald,
+            SolverName::Aldp,
+            SolverName::Sqp,
+            SolverName::Penalty,
+        ];
+        if SolverName::Ipopt.available().is_ok() {
+            solvers.push(SolverName::Ipopt);
+        }
+        (
+            paths(&["problems/pkm-line.toml", "problems/serial3r-line.toml"]),
+            vec![10, 30, 100, 300],
+            vec![],
+            solvers,
+            vec![TranscriptionKind::MultipleShooting],
+        )
+    } else {
+        (
+            paths(&[
+                "problems/pkm-line-uniform.toml",
+                "problems/serial3r-line-uniform.toml",
+            ]),
+            vec![10, 30, 100, 300, 1000],
+            vec![2, 3, 5, 7],
+            SolverName::ALL.to_vec(),
+            vec![
+                TranscriptionKind::SingleShooting,
+                TranscriptionKind::MultipleShooting,
+            ],
+        )
+    };
+    let mut steps = args.steps.clone().unwrap_or(steps);
+    steps.sort_unstable();
+    steps.dedup();
+    Ok(StudySettings {
+        kind: args.study,
+        bases: args.bases.clone().unwrap_or(bases),
+        grids: if grids {
+            vec![TimeGrid::Variable, TimeGrid::Uniform]
+        } else {
+            Vec::new()
+        },
+        steps,
+        dofs: args.dofs.clone().unwrap_or(dofs),
+        dof_steps: args.dof_steps,
+        solvers: args.solvers.clone().unwrap_or(solvers),
+        transcriptions: args.transcriptions.clone().unwrap_or(transcriptions),
+        max_time: args.max_time,
+        passes: args.passes as usize,
+    })
 }

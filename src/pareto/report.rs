@@ -377,45 +377,90 @@ fn ends(out: &mut String, rows: &[Row]) {
     let _ = writeln!(out);
 }
 
-/// The sweep's wall time against the cold solves of the same points.
+/// The sweep's wall time against the cold solves of the same points,
+/// for each method's sweep and for the whole front.
 fn timing(out: &mut String, rows: &[Row]) {
-    let total = |f: &dyn Fn(&Row) -> Option<f64>| -> f64 { rows.iter().filter_map(f).sum() };
-    let warm = total(&|r| r.warm.report().map(|s| s.wall_time_s));
-    let cold = total(&|r| r.cold.report().map(|s| s.wall_time_s));
-    let inner = |f: &dyn Fn(&Row) -> Option<usize>| -> usize { rows.iter().filter_map(f).sum() };
-    let warm_it = inner(&|r| r.warm.report().map(|s| s.iterations_inner));
-    let cold_it = inner(&|r| r.cold.report().map(|s| s.iterations_inner));
     let one = rows
         .first()
         .and_then(|r| r.cold.report())
         .map(|s| s.wall_time_s);
-    let cold_ok = rows
-        .iter()
-        .filter(|r| {
-            r.cold
-                .report()
-                .is_some_and(|s| s.status == Status::Converged)
-        })
-        .count();
-    let _ = writeln!(out, "## Warm starts\n");
     let _ = writeln!(
         out,
-        "| | wall time (s) | inner iterations | converged |\n|---|---|---|---|\n| the sweep, warm-started | {} | {warm_it} | {} of {} |\n| the same points, cold | {} | {cold_it} | {cold_ok} of {} |\n",
-        secs(warm),
-        rows.iter().filter(|r| r.converged().is_some()).count(),
-        rows.len(),
-        secs(cold),
-        rows.len()
+        "## Warm starts
+"
     );
-    if let Some(one) = one.filter(|&t| t > 0.0) {
+    let _ = writeln!(out, "| sweep | points | wall time, warm-started (s) | inner iterations | converged | wall time, cold (s) | inner iterations | converged | warm / one cold solve of the file's problem |");
+    let _ = writeln!(out, "|---|---:|---:|---:|---|---:|---:|---|---:|");
+    let sweeps: [(&str, Option<&str>); 3] = [
+        ("weighted sum", Some("weighted")),
+        ("ε-constraint", Some("epsilon")),
+        ("the whole front", None),
+    ];
+    for (label, method) in sweeps {
+        let chosen: Vec<&Row> = rows
+            .iter()
+            .filter(|r| method.is_none_or(|m| r.point.scalarization.method() == m))
+            .collect();
+        if chosen.is_empty() || (method.is_none() && sweeps_in(rows) < 2) {
+            continue;
+        }
+        let sum = |f: &dyn Fn(&SolveReport) -> f64, cold: bool| -> f64 {
+            chosen
+                .iter()
+                .filter_map(|r| {
+                    if cold {
+                        r.cold.report()
+                    } else {
+                        r.warm.report()
+                    }
+                })
+                .map(f)
+                .sum()
+        };
+        let count = |cold: bool| {
+            chosen
+                .iter()
+                .filter(|r| {
+                    let o = if cold { &r.cold } else { &r.warm };
+                    o.report().is_some_and(|s| s.status == Status::Converged)
+                })
+                .count()
+        };
+        let warm = sum(&|s| s.wall_time_s, false);
         let _ = writeln!(
             out,
-            "The whole warm-started sweep took {:.2} times one cold solve of the file's problem ({} s), and {:.2} times the cold solves of its points.\n",
-            warm / one,
-            secs(one),
-            if cold > 0.0 { warm / cold } else { f64::NAN }
+            "| {label} | {} | {} | {} | {} of {} | {} | {} | {} of {} | {} |",
+            chosen.len(),
+            secs(warm),
+            sum(&|s| s.iterations_inner as f64, false),
+            count(false),
+            chosen.len(),
+            secs(sum(&|s| s.wall_time_s, true)),
+            sum(&|s| s.iterations_inner as f64, true),
+            count(true),
+            chosen.len(),
+            one.filter(|&t| t > 0.0)
+                .map_or("—".into(), |t| format!("{:.2}", warm / t)),
         );
     }
+    if let Some(one) = one {
+        let _ = writeln!(
+            out,
+            "\nOne cold solve of the file's problem (`weighted-00`) took {} s. The ε-constraint sweep starts from the weighted sum's first point, so its time does not count that point's solve.\n",
+            secs(one)
+        );
+    }
+}
+
+/// How many methods' sweeps the front has.
+fn sweeps_in(rows: &[Row]) -> usize {
+    let w = rows
+        .iter()
+        .any(|r| r.point.scalarization.method() == "weighted");
+    let e = rows
+        .iter()
+        .any(|r| r.point.scalarization.method() == "epsilon");
+    usize::from(w) + usize::from(e)
 }
 
 fn table(out: &mut String, rows: &[Row], g: &Geometry) {

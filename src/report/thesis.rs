@@ -107,6 +107,13 @@ pub fn section(out: &mut String, summaries: &[ProblemSummary<'_>]) {
          (the thesis's method) first run, wall times the median over the runs. The thesis's energy \
          unit and weights are not recoverable, so energies compare in trend only.\n"
     );
+    let _ = writeln!(
+        out,
+        "The thesis plans on a variable time grid, every sampling period a variable. What that buys \
+         against a uniform grid, in the objective reached per second of solving, is measured by \
+         `trajbench scale --study grids` (the repository's `reports/grids/report.md`); time against \
+         energy, by `trajbench pareto` (`reports/pareto/`).\n"
+    );
     table_4_2(out, summaries);
     claims(out, summaries);
 }

@@ -10,6 +10,8 @@
 use serde::{Deserialize, Serialize};
 use toml_edit::{value, DocumentMut};
 
+use crate::ocp::TimeGrid;
+
 /// Which sweep a case belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -30,8 +32,39 @@ pub struct Case {
     pub robot: String,
     pub dof: usize,
     pub steps: usize,
+    /// The time grid the case sets (the grid study's), or `None` where it
+    /// keeps its base's.
+    pub grid: Option<TimeGrid>,
     /// The problem file.
     pub text: String,
+}
+
+/// The label of a time grid in case names and reports.
+pub fn grid_label(grid: TimeGrid) -> &'static str {
+    match grid {
+        TimeGrid::Variable => "variable",
+        TimeGrid::Uniform => "uniform",
+    }
+}
+
+/// `case` on the time grid `grid`, named `<base>-<grid>-N<steps>`.
+pub fn with_grid(case: Case, grid: TimeGrid) -> Result<Case, String> {
+    let mut doc: DocumentMut = case
+        .text
+        .parse()
+        .map_err(|e| format!("{}: {e}", case.name))?;
+    doc["grid"]["time_grid"] = value(grid_label(grid));
+    let name = match case.name.rsplit_once("-N") {
+        Some((base, n)) => format!("{base}-{}-N{n}", grid_label(grid)),
+        None => format!("{}-{}", case.name, grid_label(grid)),
+    };
+    doc["name"] = value(name.clone());
+    Ok(Case {
+        name,
+        grid: Some(grid),
+        text: doc.to_string(),
+        ..case
+    })
 }
 
 /// `base` (a problem file's text, `base_name` its name) with `steps` steps.
@@ -65,6 +98,7 @@ pub fn with_steps(base: &str, base_name: &str, steps: usize) -> Result<Case, Str
         robot,
         dof,
         steps,
+        grid: None,
         text: doc.to_string(),
     })
 }
@@ -184,6 +218,7 @@ profile = "cycloidal"
         robot: "serial".into(),
         dof: n,
         steps,
+        grid: None,
         text,
     }
 }
@@ -211,5 +246,10 @@ mod tests {
         let doc: DocumentMut = c.text.parse().unwrap();
         assert!((doc["limits"]["step_max"].as_float().unwrap() - 0.07).abs() < 1e-15);
         assert_eq!(c.name, "b-N300");
+        let u = with_grid(c, TimeGrid::Uniform).unwrap();
+        assert_eq!(u.name, "b-uniform-N300");
+        let doc: DocumentMut = u.text.parse().unwrap();
+        assert_eq!(doc["grid"]["time_grid"].as_str(), Some("uniform"));
+        assert_eq!(doc["name"].as_str(), Some("b-uniform-N300"));
     }
 }

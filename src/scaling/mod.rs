@@ -5,6 +5,7 @@
 //! log–log figures and fitted growth exponents.
 
 pub mod cases;
+mod grids;
 mod report;
 pub mod run;
 
@@ -19,11 +20,27 @@ pub use run::ScaleRun;
 use crate::ocp::TranscriptionKind;
 use crate::suite::{Machine, SolverName};
 
+/// Which study: what is swept, and what the report asks of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyKind {
+    /// Growth with N and with the arm's links: exponents and the scaling
+    /// targets.
+    #[default]
+    Scaling,
+    /// Both time grids at each N: which grid, N and backend reach a given
+    /// accuracy of the objective fastest.
+    Grids,
+}
+
 /// What to sweep.
 #[derive(Debug, Clone)]
 pub struct StudySettings {
+    pub kind: StudyKind,
     /// Base problem files of the step sweep.
     pub bases: Vec<PathBuf>,
+    /// The time grids each base is swept on (empty: the base's own).
+    pub grids: Vec<crate::ocp::TimeGrid>,
     pub steps: Vec<usize>,
     /// Link counts of the arm sweep.
     pub dofs: Vec<usize>,
@@ -42,6 +59,9 @@ pub struct StudySettings {
 /// A finished study, as saved in `runs.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Study {
+    /// Which study (absent in studies saved before the grid study: scaling).
+    #[serde(default)]
+    pub kind: StudyKind,
     pub machine: Machine,
     pub date: String,
     pub commit: String,
@@ -67,7 +87,13 @@ pub fn cases(settings: &StudySettings) -> Result<Vec<Case>, String> {
             .map_err(|e| format!("{}: {e}", base.display()))?;
         let problem = crate::problem::load(base).map_err(|e| e.to_string())?;
         for &n in &settings.steps {
-            out.push(cases::with_steps(&text, &problem.name, n)?);
+            let case = cases::with_steps(&text, &problem.name, n)?;
+            for &g in &settings.grids {
+                out.push(cases::with_grid(case.clone(), g)?);
+            }
+            if settings.grids.is_empty() {
+                out.push(case);
+            }
         }
     }
     for &n in &settings.dofs {
@@ -169,6 +195,7 @@ pub fn run_study(
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
     let study = Study {
+        kind: settings.kind,
         machine: Machine::current(),
         date: crate::suite::utc_timestamp(now),
         commit: crate::suite::current_commit(),
@@ -190,13 +217,22 @@ pub fn run_study(
 /// tool can read, or one whose case names would lead out of the folder.
 pub fn study_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let study = load_study(dir)?;
-    let mut files = vec![
-        PathBuf::from(RUNS),
-        PathBuf::from("report.md"),
-        PathBuf::from("figures/arms.svg"),
-    ];
-    for f in report::families(&study) {
-        files.push(PathBuf::from(format!("figures/{f}-steps.svg")));
+    let mut files = vec![PathBuf::from(RUNS), PathBuf::from("report.md")];
+    match study.kind {
+        StudyKind::Scaling => {
+            files.push(PathBuf::from("figures/arms.svg"));
+            for f in report::families(&study) {
+                files.push(PathBuf::from(format!("figures/{f}-steps.svg")));
+            }
+        }
+        StudyKind::Grids => {
+            for p in grids::problems(&study) {
+                if !crate::fsio::is_plain_name(&p) {
+                    return Err(format!("its runs name the problem \"{p}\""));
+                }
+                files.push(PathBuf::from(grids::figure_path(&p)));
+            }
+        }
     }
     for r in &study.runs {
         if !crate::fsio::is_plain_name(&r.case) {

@@ -421,6 +421,9 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
 /// Writes `report.md` and `figures/*.svg` of the study in `dir`.
 pub fn write_report(dir: &Path) -> Result<(), String> {
     let study = load_study(dir)?;
+    if study.kind == super::StudyKind::Grids {
+        return super::grids::write_report(dir, &study);
+    }
     let figures = dir.join("figures");
     std::fs::create_dir_all(&figures).map_err(|e| format!("{}: {e}", figures.display()))?;
     let write = |name: &str, text: &str| {

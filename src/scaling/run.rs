@@ -12,7 +12,7 @@ use std::process::{Command, Stdio};
 use serde::{Deserialize, Serialize};
 
 use super::cases::{Case, Sweep};
-use crate::ocp::TranscriptionKind;
+use crate::ocp::{TimeGrid, TranscriptionKind};
 use crate::solve::SolveReport;
 use crate::suite::SolverName;
 use trajbench_solvers::result::PhaseTimings;
@@ -25,6 +25,9 @@ pub struct ScaleRun {
     pub robot: String,
     pub dof: usize,
     pub steps: usize,
+    /// The time grid the case set (the grid study's runs only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_grid: Option<TimeGrid>,
     pub transcription: TranscriptionKind,
     pub solver: SolverName,
     /// Decision variables of the NLP.
@@ -259,6 +262,7 @@ fn blank(
         robot: case.robot.clone(),
         dof: case.dof,
         steps: case.steps,
+        time_grid: case.grid,
         transcription,
         solver,
         n_vars,
@@ -293,6 +297,7 @@ mod tests {
             robot: "parallel".into(),
             dof: 2,
             steps: 10,
+            grid: None,
             text: String::new(),
         };
         let mut r = blank(
