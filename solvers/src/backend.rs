@@ -131,3 +131,54 @@ impl Backend {
         Ok(result)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::result::IterationRecord;
+
+    fn ended_at(penalty: Option<f64>) -> Vec<IterationRecord> {
+        vec![IterationRecord {
+            penalty,
+            ..IterationRecord::default()
+        }]
+    }
+
+    fn initial_penalty(b: &Backend) -> Option<f64> {
+        match b {
+            Backend::Ald(s) => s.schedule.as_ref().and_then(|c| c.initial_penalty),
+            _ => None,
+        }
+    }
+
+    /// The ALD continues at the earlier solve's final penalty (capped at its
+    /// largest), keeping its other schedule changes; without a penalty in
+    /// the history, and for the other backends, the settings stay.
+    #[test]
+    fn a_continuing_ald_starts_at_the_earlier_final_penalty() {
+        let s = AldSettings {
+            schedule: Some(Box::new(crate::ald::ScheduleChanges {
+                penalty_factor: Some(5.0),
+                ..Default::default()
+            })),
+            ..AldSettings::default()
+        };
+        let ald = Backend::Ald(s.clone());
+        let next = ald.continuing(&ended_at(Some(300.0)));
+        assert_eq!(initial_penalty(&next), Some(300.0));
+        match &next {
+            Backend::Ald(n) => {
+                assert_eq!(n.schedule.as_ref().unwrap().penalty_factor, Some(5.0));
+                assert_eq!(n.variant, s.variant);
+            }
+            _ => unreachable!(),
+        }
+        let capped = ald.continuing(&ended_at(Some(1e300)));
+        assert_eq!(initial_penalty(&capped), Some(s.max_penalty));
+        assert_eq!(ald.continuing(&ended_at(None)), ald);
+        assert_eq!(ald.continuing(&ended_at(Some(f64::NAN))), ald);
+        assert_eq!(ald.continuing(&[]), ald);
+        let sqp = Backend::Sqp(SqpSettings::default());
+        assert_eq!(sqp.continuing(&ended_at(Some(300.0))), sqp);
+    }
+}

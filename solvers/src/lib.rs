@@ -15,12 +15,14 @@
 
 pub mod ald;
 pub mod backend;
+pub mod bounds;
 pub mod counting;
 pub mod dense;
 pub mod derivative_check;
 pub mod error;
 pub mod ipopt;
 pub mod kkt;
+pub mod least_squares;
 pub mod nlp;
 pub mod observer;
 pub mod options;

@@ -28,6 +28,7 @@ use std::time::Instant;
 
 pub use settings::{AldSettings, InnerDirection, Preset, Schedule, ScheduleChanges, Variant};
 
+use crate::bounds::bound_multipliers;
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals};
 use crate::nlp::Nlp;
@@ -42,23 +43,6 @@ use tangent::Tangent;
 /// iterate's restarts the outer loop from its point
 /// ([`AldSettings::polish_restart`](settings::AldSettings::polish_restart)).
 pub const RESTART_GAIN: f64 = 1e-2;
-
-/// Bound multipliers read off the gradient `r` of the Lagrangian: a
-/// variable on a bound (to within 1e-12 relative) that `r` pushes against
-/// it gets the multiplier `|r_j|` (docs/formulation.md §2.5 signs); anywhere else
-/// `r_j` stays in the stationarity residual.
-pub(crate) fn bound_multipliers(w: &[f64], r: &[f64], lo: &[f64], hi: &[f64], m: &mut Multipliers) {
-    let on = |w: f64, b: f64| b.is_finite() && (w - b).abs() <= 1e-12 * b.abs().max(1.0);
-    for j in 0..w.len() {
-        m.z_lo[j] = 0.0;
-        m.z_hi[j] = 0.0;
-        if r[j] > 0.0 && on(w[j], lo[j]) {
-            m.z_lo[j] = r[j];
-        } else if r[j] < 0.0 && on(w[j], hi[j]) {
-            m.z_hi[j] = -r[j];
-        }
-    }
-}
 
 /// Jacobi scales for L-BFGS's initial matrix from the diagonal of the
 /// augmented Lagrangian's Hessian, `diag(∇²L) + ρ Σ_rows (∂row/∂w_j)²` over

@@ -5,9 +5,8 @@
 //!     min  f(P(w)) + (ρ/2) (‖c(P(w))‖² + ‖max(g(P(w)), 0)‖² + ‖w − P(w)‖²)
 //! ```
 //!
-//! with `P` the projection onto the simple bounds.
-//!
-//! is minimized by argmin's L-BFGS with a More–Thuente line search, warm
+//! (`P` the projection onto the simple bounds) is minimized by argmin's
+//! L-BFGS with a More–Thuente line search, warm
 //! started; `ρ` grows geometrically until the primal tolerance or `ρ_max`.
 //!
 //! The simple bounds are a penalty on the distance to the box, while the
@@ -17,9 +16,17 @@
 //! below (negative step lengths make the energy `∝ h·τ² ∝ 1/h³` fall
 //! without limit — the first version ended at negative total times); and a
 //! smooth map such as `w = lo + (hi − lo)(1 + sin u)/2` would make every
-//! bound a flat point where the gradient vanishes. The multipliers for the
-//! common KKT evaluator are the first-order estimates `λ = ρc`,
-//! `μ = ρ max(g, 0)`, `z = ρ(w − P(w))`.
+//! bound a flat point where the gradient vanishes.
+//!
+//! The multipliers for the common KKT evaluator are the first-order
+//! estimates `λ = ρc`, `μ = ρ max(g, 0)` with the bound multipliers read
+//! off the Lagrangian gradient, or the least-squares multipliers of the
+//! rows at their limit where those meet the rule of convergence and the
+//! first-order ones do not. The method stops when the evaluator finds the
+//! point converged (all four residuals within the tolerances), when `ρ`
+//! reaches `ρ_max` (`infeasible` if the last subproblem was minimized and
+//! the point is still not feasible, else `insufficient_progress`), or at
+//! the iteration or time limit.
 
 pub mod settings;
 mod trace;
@@ -34,6 +41,7 @@ use argmin::solver::quasinewton::LBFGS;
 
 pub use settings::PenaltySettings;
 
+use crate::bounds::{bound_multipliers, on_bound};
 use crate::kkt;
 use crate::nlp::Nlp;
 use crate::observer::Observer;
@@ -140,7 +148,12 @@ impl Gradient for PenaltyProblem<'_> {
 
 /// The point the model sees, `P(w)` (`w` projected into the bounds), and
 /// the first-order multiplier estimates there for penalty `ρ`:
-/// `λ = ρc(P(w))`, `μ = ρ max(g(P(w)), 0)`, `z = ρ × (w − P(w))` split by sign.
+/// `λ = ρc(P(w))`, `μ = ρ max(g(P(w)), 0)`, and the bound multipliers read
+/// off the Lagrangian gradient at `P(w)` ([`bound_multipliers`]). Not from
+/// the distance `w − P(w)`: the model's `f∘P` is flat outside the box, so a
+/// subproblem's minimizer sits on an active bound with `w = P(w)`, and the
+/// distance says nothing (on HS004 the stationarity stayed at the missing
+/// multiplier, 4.0).
 fn estimates(
     nlp: &dyn Nlp,
     w: &[f64],
@@ -158,11 +171,56 @@ fn estimates(
     for i in 0..d.n_ineq {
         m.mu[i] = rho * g[i].max(0.0);
     }
-    for j in 0..d.n_vars {
-        m.z_lo[j] = rho * (wp[j] - w[j]).max(0.0);
-        m.z_hi[j] = rho * (w[j] - wp[j]).max(0.0);
-    }
+    let mut r = vec![0.0; d.n_vars];
+    nlp.lagrangian_gradient(&wp, 1.0, &m.lambda, &m.mu, &mut r)?;
+    bound_multipliers(&wp, &r, lo, hi, &mut m);
     Ok((wp, m))
+}
+
+/// The multipliers the common evaluator judges the point `wp` by: the
+/// first-order estimates `m`, or the least-squares ones
+/// ([`crate::least_squares`]) of the equalities and the inequalities
+/// within the primal tolerance of their limit, whichever the rule of
+/// convergence accepts, else whichever leaves the smaller dual residual.
+/// At `ρ = 1e10` the first-order `λ = ρc` rests on a `c` of round-off
+/// size (stationarity 1e-5 to 1e-3 on HS010, HS040, HS043).
+fn judged(
+    nlp: &dyn Nlp,
+    wp: &[f64],
+    m: Multipliers,
+    tol: &crate::kkt::Tolerances,
+) -> Result<(Multipliers, crate::kkt::KktResiduals), crate::EvalError> {
+    let k = kkt::evaluate(nlp, wp, &m)?;
+    if k.is_converged(tol) {
+        return Ok((m, k));
+    }
+    let d = nlp.dims();
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
+    nlp.constraints(wp, &mut c, &mut g)?;
+    let active: Vec<bool> = g.iter().map(|&v| v > -tol.primal).collect();
+    let mut r = vec![0.0; d.n_vars];
+    nlp.lagrangian_gradient(wp, 1.0, &m.lambda, &m.mu, &mut r)?;
+    let free: Vec<usize> = (0..d.n_vars)
+        .filter(|&j| {
+            !(on_bound(wp[j], lo[j]) && r[j] > 0.0 || on_bound(wp[j], hi[j]) && r[j] < 0.0)
+        })
+        .collect();
+    let js = nlp.jacobian_structure();
+    let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
+    let sparse = crate::symmetric::is_sparse(js.eq.nnz() + js.ineq.nnz(), d.n_vars);
+    let lsq = crate::least_squares::trial(
+        nlp, wp, &active, &free, &js, &mut jc, &mut jg, &mut r, sparse, &mut None,
+    );
+    let dual = |k: &crate::kkt::KktResiduals| {
+        k.stationarity
+            .max(k.complementarity)
+            .max(k.dual_infeasibility)
+    };
+    Ok(match lsq {
+        Some((kl, ml)) if kl.is_converged(tol) || dual(&kl) < dual(&k) => (ml, kl),
+        _ => (m, k),
+    })
 }
 
 /// Subproblem restarts with a first step ten times shorter, at most.
@@ -188,7 +246,9 @@ pub fn solve(
     let mut iterations = Iterations::default();
     let mut history = Vec::new();
     let finish =
-        |status, message, w: &[f64], rho: f64, iterations, history| match estimates(nlp, w, rho) {
+        |status, message, w: &[f64], rho: f64, iterations, history| match estimates(nlp, w, rho)
+            .and_then(|(wp, m)| judged(nlp, &wp, m, &tol).map(|(m, _)| (wp, m)))
+        {
             Ok((wp, m)) => SolveResult::finished(status, message, wp, m, iterations, history, t0),
             Err(_) => SolveResult::finished(
                 status,
@@ -272,8 +332,7 @@ pub fn solve(
             note
         };
         iterations.inner += inner;
-        let evaluated =
-            estimates(nlp, &w, rho).and_then(|(wp, m)| kkt::evaluate(nlp, &wp, &m).map(|k| (m, k)));
+        let evaluated = estimates(nlp, &w, rho).and_then(|(wp, m)| judged(nlp, &wp, m, &tol));
         let (m, k) = match evaluated {
             Ok(v) => v,
             Err(e) => {

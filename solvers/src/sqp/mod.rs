@@ -17,7 +17,7 @@ use std::time::Instant;
 
 pub use settings::{Convexification, Globalization, HessianKind, SqpSettings};
 
-use crate::ald::bound_multipliers;
+use crate::bounds::bound_multipliers;
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals};
 use crate::nlp::Nlp;

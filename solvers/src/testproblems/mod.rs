@@ -44,7 +44,9 @@ macro_rules! bounds_only {
     };
 }
 
+pub mod auto;
 mod box_qp;
+pub mod classic;
 mod hs071;
 mod qp;
 mod rosenbrock;

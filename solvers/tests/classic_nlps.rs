@@ -1,0 +1,121 @@
+//! Every backend on the classic test set (30 Hock–Schittkowski problems,
+//! `testproblems::classic`) from the collection's starts, judged by the
+//! common KKT evaluator: how many each solves (converged at the known
+//! optimal objective) may not fall below what it solves today, and the
+//! defects once found on such problems stay fixed.
+
+use trajbench_solvers::ald::{AldSettings, Variant};
+use trajbench_solvers::testproblems::classic::{self, Outcome};
+use trajbench_solvers::{Backend, SolveOptions, Status, Tolerances};
+
+fn options() -> SolveOptions {
+    SolveOptions {
+        tolerances: Tolerances::default(),
+        max_time: Some(std::time::Duration::from_secs(30)),
+    }
+}
+
+fn run(backend: &Backend) -> Vec<(&'static str, Outcome)> {
+    classic::all()
+        .iter()
+        .map(|p| (p.name, classic::solve(p, backend, &options())))
+        .collect()
+}
+
+fn solved(outcomes: &[(&'static str, Outcome)]) -> Vec<&'static str> {
+    outcomes
+        .iter()
+        .filter(|(_, o)| o.solved())
+        .map(|(n, _)| *n)
+        .collect()
+}
+
+/// Asserts that `backend` solves at least `floor` problems, and every one
+/// of `must`; the message lists what it did not solve and how it ended.
+fn check(label: &str, backend: Backend, floor: usize, must: &[&str]) {
+    let outcomes = run(&backend);
+    let ok = solved(&outcomes);
+    let missed: Vec<String> = outcomes
+        .iter()
+        .filter(|(_, o)| !o.solved())
+        .map(|(n, o)| format!("{n}: {} (f = {:.6}) {}", o.status, o.objective, o.message))
+        .collect();
+    assert!(
+        ok.len() >= floor,
+        "{label} solved {} of {}, at least {floor} expected; not solved:\n{}",
+        ok.len(),
+        outcomes.len(),
+        missed.join("\n")
+    );
+    for name in must {
+        assert!(
+            ok.contains(name),
+            "{label} no longer solves {name}:\n{}",
+            missed.join("\n")
+        );
+    }
+    // A status other than converged names what the point still lacks.
+    for (n, o) in &outcomes {
+        if o.status != Status::Converged {
+            assert!(
+                !o.message.is_empty(),
+                "{label} on {n}: {} without a message",
+                o.status
+            );
+        }
+    }
+}
+
+#[test]
+fn the_ald_solves_the_classic_set() {
+    check(
+        "ald",
+        Backend::Ald(AldSettings::default()),
+        29,
+        &["hs009", "hs016"],
+    );
+}
+
+#[test]
+fn the_projected_ald_solves_the_classic_set() {
+    let s = AldSettings {
+        variant: Variant::Projected,
+        ..AldSettings::default()
+    };
+    check("aldp", Backend::Ald(s), 29, &["hs039", "hs040"]);
+}
+
+/// HS009's Lagrangian Hessian is exactly zero at its start: the SQP's
+/// first QP needs the identity shift (it ended in `numerical_error` at
+/// iteration 0 before).
+#[test]
+fn the_sqp_solves_the_classic_set_and_starts_where_the_hessian_vanishes() {
+    check("sqp", Backend::Sqp(Default::default()), 28, &["hs009"]);
+}
+
+/// The penalty method's bound multipliers come from the Lagrangian
+/// gradient on the bound: with the distance to the box (zero at a
+/// subproblem's minimizer, where the model is flat outside the box) it
+/// solved none of HS003, HS004, HS016, HS021, where a bound is active.
+#[test]
+fn the_penalty_method_solves_with_active_bounds() {
+    check(
+        "penalty",
+        Backend::Penalty(Default::default()),
+        17,
+        &["hs003", "hs004", "hs016", "hs021"],
+    );
+}
+
+#[test]
+fn ipopt_solves_the_classic_set_where_installed() {
+    if trajbench_solvers::ipopt::available().is_err() {
+        assert!(
+            std::env::var_os("TRAJBENCH_REQUIRE_IPOPT").is_none(),
+            "IPOPT is required here"
+        );
+        eprintln!("note: IPOPT's library is not installed; its part of the classic set is skipped");
+        return;
+    }
+    check("ipopt", Backend::Ipopt(Default::default()), 29, &[]);
+}
