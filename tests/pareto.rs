@@ -207,3 +207,25 @@ fn bad_input_is_refused_with_the_reason() {
     // Nothing was written where no front was made.
     assert!(!out.join("runs").exists());
 }
+
+/// The committed fronts are rebuilt from their saved records byte for
+/// byte (every record checked against its problem copy on the way).
+#[test]
+fn the_committed_fronts_are_rebuilt_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["serial3r-line", "pkm-line"] {
+        let committed = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("reports/pareto")
+            .join(name);
+        let copy = dir.path().join(name);
+        common::copy_dir(&committed, &copy);
+        trajbench_ok(&["pareto".as_ref(), "--rebuild".as_ref(), copy.as_os_str()]);
+        for f in ["report.md", "front.csv", "figures/front.svg"] {
+            assert_eq!(
+                std::fs::read(copy.join(f)).unwrap(),
+                std::fs::read(committed.join(f)).unwrap(),
+                "reports/pareto/{name}/{f}"
+            );
+        }
+    }
+}

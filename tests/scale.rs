@@ -3,6 +3,8 @@
 //! rebuilt byte for byte from runs.json; a second pass re-runs what ended
 //! in time; a foreign folder is refused.
 
+mod common;
+
 use std::process::Command;
 
 fn trajbench() -> Command {
@@ -167,4 +169,30 @@ fn a_small_grid_study_answers_from_its_runs_and_rebuilds() {
         .unwrap();
     assert_eq!(refused.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&refused.stderr).contains("--dofs"));
+}
+
+/// The committed grid study is rebuilt from its runs.json byte for byte.
+#[test]
+fn the_committed_grid_study_is_rebuilt_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let committed = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/grids");
+    let copy = dir.path().join("grids");
+    common::copy_dir(&committed, &copy);
+    let r = trajbench()
+        .args(["scale", "--rebuild"])
+        .arg(&copy)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for f in [
+        "report.md",
+        "figures/pkm-line-grids.svg",
+        "figures/serial3r-line-grids.svg",
+    ] {
+        assert_eq!(
+            std::fs::read(copy.join(f)).unwrap(),
+            std::fs::read(committed.join(f)).unwrap(),
+            "reports/grids/{f}"
+        );
+    }
 }

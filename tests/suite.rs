@@ -289,7 +289,7 @@ fn the_committed_bench_reports_are_rebuilt_byte_for_byte() {
             .join("reports")
             .join(name);
         let copy = dir.path().join(name);
-        copy_dir(&committed, &copy);
+        common::copy_dir(&committed, &copy);
         let r = trajbench(&["report", copy.to_str().unwrap()]);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         assert_eq!(
@@ -297,18 +297,5 @@ fn the_committed_bench_reports_are_rebuilt_byte_for_byte() {
             std::fs::read_to_string(committed.join("report.md")).unwrap(),
             "reports/{name}"
         );
-    }
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let target = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &target);
-        } else {
-            std::fs::copy(e.path(), &target).unwrap();
-        }
     }
 }

@@ -318,8 +318,12 @@ fn summary(out: &mut String, rows: &[Row], g: &Geometry) {
     } else {
         let _ = writeln!(
             out,
-            "- {} point(s) of the front lie above its lower convex hull, where no weighted sum of T and energy reaches: {}.",
-            unreachable.len(),
+            "- {} of the front {} above its lower convex hull, where no weighted sum of T and energy reaches: {}.",
+            match unreachable.len() {
+                1 => "One point".to_string(),
+                n => format!("{n} points"),
+            },
+            if unreachable.len() == 1 { "lies" } else { "lie" },
             unreachable.join(", ")
         );
     }
@@ -371,6 +375,19 @@ fn ends(out: &mut String, rows: &[Row]) {
             }
             _ => {
                 let _ = writeln!(out, "| {label} | {w} | — | — | — | — | — |");
+            }
+        }
+    }
+    for (label, row) in [("time-weighted", first), ("energy-only", last)] {
+        if let (Some(a), Some(b)) = (row.warm.report(), row.cold.report()) {
+            let d = relative(a.objective, b.objective);
+            if d > 1e-6 {
+                let _ = writeln!(
+                    out,
+                    "\nThe sweep's {label} end is {} than the cold solve's by {}: the two solves ended at different KKT points of the problem (on a variable grid the bundled problems have several nearby ones, docs/formulation.md §2.2).",
+                    if a.objective < b.objective { "lower" } else { "higher" },
+                    sci(d)
+                );
             }
         }
     }
