@@ -53,6 +53,35 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     );
     assert!(last < 0.2, "the network fits the data: RMS {last}");
 
+    // Clustering and the epochs on samples of the rows, the consequents
+    // fitted on every row at the end: every row still counts, and the
+    // samples are what the model says.
+    let sampled = dir.path().join("sampled.json");
+    trajbench_ok(&[
+        "nefumop",
+        "train",
+        data.to_str().unwrap(),
+        "--out",
+        sampled.to_str().unwrap(),
+        "--epochs",
+        "5",
+        "--cluster-rows",
+        "50",
+        "--epoch-rows",
+        "80",
+    ]);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&sampled).unwrap()).unwrap();
+    assert_eq!(s["train_rows"], m["train_rows"]);
+    assert_eq!(s["settings"]["cluster_rows"], 50);
+    assert_eq!(s["settings"]["epoch_rows"], 80);
+    assert_ne!(s["network"], m["network"], "a sample changes the rules");
+    let sampled_last = s["history"][5]["train_rms"].as_f64().unwrap();
+    assert!(
+        sampled_last < 0.3,
+        "the sampled model fits the data: RMS {sampled_last}"
+    );
+
     // `nefumop plan` of this model from (−0.6, −1.0) to (0.5, −1.5) m.
     let plan = |extra: &[&str]| -> serde_json::Value {
         let mut args = vec!["nefumop", "plan", model.to_str().unwrap(), "--problem", p];

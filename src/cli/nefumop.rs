@@ -43,6 +43,15 @@ pub enum NefumopCommand {
         /// The most rules kept (centres of highest potential).
         #[arg(long, default_value_t = 30)]
         max_rules: usize,
+        /// Subtractive clustering sees at most this many training rows (an
+        /// evenly spaced sample; its time grows as their square).
+        #[arg(long, default_value_t = 4000)]
+        cluster_rows: usize,
+        /// The epochs train on at most this many training rows (an evenly
+        /// spaced sample; their memory and time grow with them), and the
+        /// consequents are fitted on every training row at the end.
+        #[arg(long, default_value_t = 20_000)]
+        epoch_rows: usize,
     },
     /// Plan a motion with a trained model from `--from` to `--to` (end
     /// effector positions, m) under a problem's robot, grid and limits, and
@@ -131,9 +140,11 @@ pub(super) fn run(args: &NefumopArgs) -> ExitCode {
             epochs,
             radius,
             max_rules,
+            cluster_rows,
+            epoch_rows,
         } => {
-            if *max_rules == 0 {
-                eprintln!("error: --max-rules must be at least 1");
+            if *max_rules == 0 || *cluster_rows == 0 || *epoch_rows == 0 {
+                eprintln!("error: --max-rules, --cluster-rows and --epoch-rows must be at least 1");
                 return ExitCode::from(2);
             }
             if let Err(code) = super::refuse_input_as_output(out, &[data]) {
@@ -146,6 +157,8 @@ pub(super) fn run(args: &NefumopArgs) -> ExitCode {
                 },
                 epochs: *epochs,
                 max_rules: *max_rules,
+                cluster_rows: *cluster_rows,
+                epoch_rows: *epoch_rows,
                 ..Default::default()
             };
             let result = Dataset::read(data).and_then(|d| train(&d, &settings));

@@ -85,6 +85,26 @@ pub struct TrainSettings {
     pub ridge: f64,
     /// At most this many rules (the centres of highest potential).
     pub max_rules: usize,
+    /// Subtractive clustering runs on at most this many training rows, an
+    /// evenly spaced sample ([`evenly_spaced`]): its cost grows as the
+    /// square of the rows it sees.
+    #[serde(default = "default_cluster_rows")]
+    pub cluster_rows: usize,
+    /// The epochs train on at most this many training rows, an evenly
+    /// spaced sample, and the consequents are fitted once more on every
+    /// training row at the end: a Levenberg–Marquardt step forms the
+    /// Jacobian of every residual (rows × outputs × 12 per rule), 2.3 GB at
+    /// 200 000 rows of the arm.
+    #[serde(default = "default_epoch_rows")]
+    pub epoch_rows: usize,
+}
+
+fn default_cluster_rows() -> usize {
+    4000
+}
+
+fn default_epoch_rows() -> usize {
+    20_000
 }
 
 impl Default for TrainSettings {
@@ -94,8 +114,19 @@ impl Default for TrainSettings {
             epochs: 20,
             ridge: 1e-8,
             max_rules: 30,
+            cluster_rows: default_cluster_rows(),
+            epoch_rows: default_epoch_rows(),
         }
     }
+}
+
+/// `k` indices evenly spaced over `0..n` (`⌊i n / k⌋`, every row when
+/// `n ≤ k`): the rows are ordered by task, so the sample spans every task.
+pub fn evenly_spaced(n: usize, k: usize) -> Vec<usize> {
+    if n <= k {
+        return (0..n).collect();
+    }
+    (0..k).map(|i| i * n / k).collect()
 }
 
 /// One epoch's errors (unit-hypercube outputs).
@@ -254,25 +285,43 @@ pub fn train(d: &Dataset, settings: &TrainSettings) -> Result<Model, String> {
                 .into(),
         );
     }
-    // Clustering on joint input–output rows (docs/formulation.md §5).
-    let joint: Vec<Vec<f64>> = s
-        .train_x
+    if settings.cluster_rows == 0 || settings.epoch_rows == 0 {
+        return Err("cluster_rows and epoch_rows must be at least 1".into());
+    }
+    // Clustering on joint input–output rows (docs/formulation.md §5), of a
+    // sample when there are many.
+    let sample = evenly_spaced(s.train_x.len(), settings.cluster_rows);
+    let joint: Vec<Vec<f64>> = sample
         .iter()
-        .zip(&s.train_y)
-        .map(|(x, y)| x.iter().chain(y).copied().collect())
+        .map(|&i| s.train_x[i].iter().chain(&s.train_y[i]).copied().collect())
         .collect();
     let centres = subtractive(&joint, &settings.clustering)?;
     let found = centres.len();
     let a: Vec<Vec<f64>> = centres
         .iter()
         .take(settings.max_rules)
-        .map(|&i| s.train_x[i].clone())
+        .map(|&i| s.train_x[sample[i]].clone())
         .collect();
+    // The rows the epochs train on.
+    let rows = evenly_spaced(s.train_x.len(), settings.epoch_rows);
+    let sampled = rows.len() < s.train_x.len();
+    let (ex, ey): (Vec<Vec<f64>>, Vec<Vec<f64>>) = if sampled {
+        rows.iter()
+            .map(|&i| (s.train_x[i].clone(), s.train_y[i].clone()))
+            .unzip()
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    let (ex, ey) = if sampled {
+        (&ex[..], &ey[..])
+    } else {
+        (&s.train_x[..], &s.train_y[..])
+    };
     // b = r_a (max − min)/√8 per input; the unit box has max − min = 1.
     let width = settings.clustering.radius / 8f64.sqrt();
     let n_out = d.n_actuators + 1;
     let mut net = Network::new(a, vec![width; N_INPUTS], n_out);
-    net.fit_consequents(&s.train_x, &s.train_y, settings.ridge)?;
+    net.fit_consequents(ex, ey, settings.ridge)?;
     let mut history = vec![Epoch {
         epoch: 0,
         train_rms: rms(&net, &s.train_x, &s.train_y),
@@ -280,8 +329,14 @@ pub fn train(d: &Dataset, settings: &TrainSettings) -> Result<Model, String> {
     }];
     let mut mu = 1e-2;
     for epoch in 1..=settings.epochs {
-        mu = net.premise_step(&s.train_x, &s.train_y, mu).0;
-        net.fit_consequents(&s.train_x, &s.train_y, settings.ridge)?;
+        mu = net.premise_step(ex, ey, mu).0;
+        let last = epoch == settings.epochs;
+        // The last fit of the consequents sees every training row.
+        if sampled && last {
+            net.fit_consequents(&s.train_x, &s.train_y, settings.ridge)?;
+        } else {
+            net.fit_consequents(ex, ey, settings.ridge)?;
+        }
         history.push(Epoch {
             epoch,
             train_rms: rms(&net, &s.train_x, &s.train_y),
@@ -300,4 +355,19 @@ pub fn train(d: &Dataset, settings: &TrainSettings) -> Result<Model, String> {
         history,
         training_seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_evenly_spaced_sample_spans_the_rows() {
+        assert_eq!(evenly_spaced(5, 10), vec![0, 1, 2, 3, 4]);
+        assert_eq!(evenly_spaced(10, 4), vec![0, 2, 5, 7]);
+        let s = evenly_spaced(200_000, 4000);
+        assert_eq!(s.len(), 4000);
+        assert!(s.windows(2).all(|w| w[1] > w[0]));
+        assert!(*s.last().unwrap() >= 199_950);
+    }
 }

@@ -4,11 +4,26 @@
 //!
 //! Outer loop: Powell–Hestenes–Rockafellar augmented Lagrangian `Φ` over
 //! `c = 0` and `g ≤ 0` (`merit.rs`); each subproblem `min Φ` over the bounds
-//! is solved by projected L-BFGS (`inner.rs`) to the tolerance `ω`; then the
-//! multipliers are updated if the violation is within `η`, the penalty is
-//! raised otherwise, and both tolerances shrink ([`settings::Schedule`]).
-//! The projected variant (ALDP) keeps the equalities satisfied at every
-//! iterate (`tangent.rs`).
+//! is solved by a projected line search (`inner.rs`) to the tolerance `ω`;
+//! then the multipliers are updated if the violation is within `η`, the
+//! penalty is raised otherwise, and both tolerances shrink
+//! ([`settings::Schedule`]). The projected variant (ALDP) keeps the
+//! equalities satisfied at every iterate (`tangent.rs`). Near the end, a
+//! polish (`polish.rs`) takes Newton steps on the KKT system of the active
+//! rows.
+//!
+//! The inner direction (`inner`, [`InnerDirection`]):
+//!
+//! * **what runs by default**, `inner = "auto"`: Newton on the free
+//!   variables (`newton.rs`, a sparse factorization of `∇²Φ`) where the
+//!   problem's Hessian is sparse — every multiple-shooting problem — and
+//!   L-BFGS preconditioned by that Hessian (`precond.rs`) where it is
+//!   dense, as in single shooting; plain L-BFGS only for a problem without
+//!   a Hessian;
+//! * **the thesis's method**, `inner = "lbfgs"` with `preset = "thesis"`
+//!   (its schedule, [`settings::Schedule::thesis`]): projected L-BFGS
+//!   (`lbfgs.rs`) with gradient projection onto the bounds, as the
+//!   thesis's Fig. 3.4 and annex A describe.
 //!
 //! Convergence is decided by the common KKT evaluator, at the multipliers
 //! `λ + ρc`, `max(0, μ + ρg)` and the bound multipliers read off the
