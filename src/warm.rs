@@ -22,6 +22,7 @@ use crate::ocp::guess::Controls;
 use crate::ocp::TimeGrid;
 use crate::solve::SolveReport;
 use crate::suite::RunOutcome;
+use crate::trajectory::Trajectory;
 use crate::transcription::{convert_multipliers, transcribe, Transcription};
 
 /// The largest relative spread of the saved step lengths that a uniform
@@ -116,9 +117,32 @@ pub fn warm_start(path: &Path, to: &dyn Transcription) -> Result<WarmStart, Warm
 
 /// The start for `to` from `record`, or why the record cannot give one.
 pub fn start_from(record: &SolveReport, to: &dyn Transcription) -> Result<WarmStart, String> {
+    let (w, mut notes) = point_of(&record.trajectory, &record.problem, to)?;
+    let multipliers = match saved_multipliers(record, to) {
+        Ok(m) => Some(m),
+        Err(why) => {
+            notes.push(format!("the multipliers start at zero: {why}"));
+            None
+        }
+    };
+    Ok(WarmStart {
+        w,
+        multipliers,
+        notes,
+    })
+}
+
+/// The point of `to` that flies the trajectory `tr` (of the problem named
+/// `of`, for messages), with what the user should know of it; or why `tr`
+/// cannot give one (sizes, non-finite values, several step lengths for a
+/// uniform grid).
+pub fn point_of(
+    tr: &Trajectory,
+    of: &str,
+    to: &dyn Transcription,
+) -> Result<(Vec<f64>, Vec<String>), String> {
     let problem = to.problem();
     let (n, steps) = (problem.robot.dof(), problem.grid.steps);
-    let tr = &record.trajectory;
     // Each array's own size, so that the message says which one is off.
     let arrays: [(&str, &[Vec<f64>], usize); 3] = [
         ("v", &tr.v, steps),
@@ -129,14 +153,14 @@ pub fn start_from(record: &SolveReport, to: &dyn Transcription) -> Result<WarmSt
         if rows.len() != want {
             return Err(format!(
                 "its trajectory ({}) has {} entries in {name}, the problem needs {want} ({steps} steps of {n} joints)",
-                record.problem,
+                of,
                 rows.len()
             ));
         }
         if let Some((k, r)) = rows.iter().enumerate().find(|(_, r)| r.len() != n) {
             return Err(format!(
                 "its trajectory ({}) has {} joints in {name}[{k}], where the problem has {n} joints",
-                record.problem,
+                of,
                 r.len()
             ));
         }
@@ -144,7 +168,7 @@ pub fn start_from(record: &SolveReport, to: &dyn Transcription) -> Result<WarmSt
     if tr.h.len() != steps {
         return Err(format!(
             "its trajectory ({}) has {} step lengths h, the problem {steps} steps",
-            record.problem,
+            of,
             tr.h.len()
         ));
     }
@@ -192,18 +216,7 @@ pub fn start_from(record: &SolveReport, to: &dyn Transcription) -> Result<WarmSt
             "the saved trajectory starts {start_gap:.3e} (rad, rad/s) away from the problem's start state"
         ));
     }
-    let multipliers = match saved_multipliers(record, to) {
-        Ok(m) => Some(m),
-        Err(why) => {
-            notes.push(format!("the multipliers start at zero: {why}"));
-            None
-        }
-    };
-    Ok(WarmStart {
-        w,
-        multipliers,
-        notes,
-    })
+    Ok((w, notes))
 }
 
 /// The record's multipliers in `to`'s rows, or why they cannot be carried.

@@ -82,6 +82,40 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
         "the sampled model fits the data: RMS {sampled_last}"
     );
 
+    // The model's plan as the offline solve's initial guess.
+    let out = trajbench_ok(&[
+        "solve",
+        p,
+        "--guess-from",
+        model.to_str().unwrap(),
+        "--json",
+    ]);
+    let learned: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(learned["status"].is_string(), "{learned}");
+    let note = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        note.contains("--guess-from") && note.contains("from the target"),
+        "{note}"
+    );
+    let file: serde_json::Value =
+        serde_json::from_slice(&trajbench_ok(&["solve", p, "--json"]).stdout).unwrap();
+    assert_ne!(
+        learned["w"], file["w"],
+        "the plan is another start than the file's guess"
+    );
+    let both = common::trajbench(&[
+        "solve",
+        p,
+        "--guess-from",
+        model.to_str().unwrap(),
+        "--warm-start",
+        model.to_str().unwrap(),
+    ]);
+    assert_eq!(both.status.code(), Some(2));
+    let bad = common::trajbench(&["solve", p, "--guess-from", p]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("not a model"));
+
     // `nefumop plan` of this model from (−0.6, −1.0) to (0.5, −1.5) m.
     let plan = |extra: &[&str]| -> serde_json::Value {
         let mut args = vec!["nefumop", "plan", model.to_str().unwrap(), "--problem", p];

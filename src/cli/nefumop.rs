@@ -211,14 +211,7 @@ fn fail(msg: String) -> ExitCode {
 }
 
 fn read_model(path: &Path) -> Result<Model, String> {
-    let text = trajbench::fsio::read_capped(path, trajbench::fsio::MAX_TEXT_FILE)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    let model: Model =
-        serde_json::from_str(&text).map_err(|e| format!("{}: not a model: {e}", path.display()))?;
-    model
-        .validate()
-        .map_err(|e| format!("{}: not a usable model: {e}", path.display()))?;
-    Ok(model)
+    Model::read(path)
 }
 
 fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {

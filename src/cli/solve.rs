@@ -92,6 +92,13 @@ pub struct SolveArgs {
     /// both solves'.
     #[arg(long, conflicts_with = "warm_start")]
     pub grid_continuation: bool,
+    /// Start from a trained online planner's plan (a model that `nefumop
+    /// train` wrote): its motion from the problem's start to its target,
+    /// as the initial guess in place of the file's `[initial_guess]`
+    /// (docs/formulation.md §5). The multipliers start at zero; stderr
+    /// says how far the plan ends from the target.
+    #[arg(long, value_name = "MODEL", conflicts_with_all = ["warm_start", "grid_continuation"])]
+    pub guess_from: Option<PathBuf>,
     /// Print one JSON object (the full record, trajectory included) on
     /// stdout instead of the summary.
     #[arg(long)]
@@ -164,6 +171,7 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
     if let Some(out) = &args.out {
         let mut inputs = vec![args.problem.as_path()];
         inputs.extend(args.warm_start.as_deref());
+        inputs.extend(args.guess_from.as_deref());
         if let Err(code) = super::refuse_input_as_output(out, &inputs) {
             return code;
         }
@@ -215,9 +223,25 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
             }
         };
     }
-    let (w0, warm) = match &args.warm_start {
-        None => (nlp.initial_point(), None),
-        Some(path) => match warm_start(path, nlp.as_ref()) {
+    let (w0, warm) = match (&args.warm_start, &args.guess_from) {
+        (None, Some(path)) => {
+            let guess = trajbench::online::train::Model::read(path)
+                .and_then(|m| trajbench::online::plan::learned_guess(&m, nlp.as_ref()));
+            match guess {
+                Ok((w, notes)) => {
+                    for note in &notes {
+                        eprintln!("note: --guess-from {}: {note}", path.display());
+                    }
+                    (w, None)
+                }
+                Err(e) => {
+                    eprintln!("error: --guess-from: {e}");
+                    return ExitCode::from(EXIT_FAILURE);
+                }
+            }
+        }
+        (None, None) => (nlp.initial_point(), None),
+        (Some(path), _) => match warm_start(path, nlp.as_ref()) {
             Ok(start) => {
                 for note in &start.notes {
                     eprintln!("note: --warm-start {}: {note}", path.display());

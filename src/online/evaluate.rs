@@ -27,6 +27,27 @@ pub struct HeldOut {
     pub online_violation: f64,
     pub final_position_error: f64,
     pub query_time_per_step_s: f64,
+    /// The offline solve from the problem file's guess: inner iterations
+    /// and wall time (absent in evaluations saved before learned guesses).
+    #[serde(default)]
+    pub offline_inner: Option<usize>,
+    #[serde(default)]
+    pub offline_wall_s: Option<f64>,
+    /// The offline solve from the model's plan as the initial guess
+    /// ([`super::plan::learned_guess`]): status, inner iterations, wall
+    /// time, and its objective against the file's guess's.
+    #[serde(default)]
+    pub learned: Option<LearnedStart>,
+}
+
+/// An offline solve started from the model's plan.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LearnedStart {
+    pub status: String,
+    pub inner: usize,
+    pub wall_s: f64,
+    /// `(J − J_file) / |J_file|`, `J_file` the solve from the file's guess.
+    pub objective_change: f64,
 }
 
 /// Everything the report shows.
@@ -70,6 +91,8 @@ pub fn evaluate(
             &mut Silent,
         )
         .map_err(|e| format!("task {}: {e}", t.id))?;
+        let learned = learned_start(model, &t.problem, solver, &options, offline.objective)
+            .map_err(|e| format!("task {}: {e}", t.id))?;
         held_out.push(HeldOut {
             task: t.id,
             offline_status: offline.status.to_string(),
@@ -81,6 +104,9 @@ pub fn evaluate(
             online_violation: online.max_violation,
             final_position_error: online.final_position_error,
             query_time_per_step_s: online.query_time_per_step_s,
+            offline_inner: Some(offline.iterations_inner),
+            offline_wall_s: Some(offline.wall_time_s),
+            learned: Some(learned),
         });
     }
     let started = std::time::SystemTime::now()
@@ -99,6 +125,33 @@ pub fn evaluate(
         machine: Machine::current(),
         date: crate::suite::utc_timestamp(started),
         commit: crate::suite::current_commit(),
+    })
+}
+
+/// `problem` solved by `solver` from the model's plan.
+fn learned_start(
+    model: &Model,
+    problem: &crate::ocp::Problem,
+    solver: SolverName,
+    options: &SolveOptions,
+    file_objective: f64,
+) -> Result<LearnedStart, String> {
+    let nlp = crate::transcription::transcribe(problem).map_err(|e| e.to_string())?;
+    let (w0, _) = super::plan::learned_guess(model, nlp.as_ref())?;
+    let r = crate::solve::solve_from(
+        nlp.as_ref(),
+        &w0,
+        None,
+        &solver.backend(problem),
+        options,
+        &mut Silent,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(LearnedStart {
+        status: r.status.to_string(),
+        inner: r.iterations_inner,
+        wall_s: r.wall_time_s,
+        objective_change: (r.objective - file_objective) / file_objective.abs().max(1e-300),
     })
 }
 
@@ -176,6 +229,7 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
             1e6 * h.query_time_per_step_s
         );
     }
+    learned_section(&mut o, e);
     let errs: Vec<f64> = e.held_out.iter().map(|h| h.final_position_error).collect();
     let viol: Vec<f64> = e.held_out.iter().map(|h| h.online_violation).collect();
     let q = median(e.held_out.iter().map(|h| h.query_time_per_step_s).collect());
@@ -203,6 +257,52 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
         1e6 * q
     );
     o
+}
+
+/// The held-out tasks solved offline from the model's plan against the
+/// file's guess.
+fn learned_section(o: &mut String, e: &Evaluation) {
+    let rows: Vec<(&HeldOut, &LearnedStart, usize, f64)> = e
+        .held_out
+        .iter()
+        .filter_map(|h| Some((h, h.learned.as_ref()?, h.offline_inner?, h.offline_wall_s?)))
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        o,
+        "\n## Learned warm starts: the offline solve from the plan
+"
+    );
+    let _ = writeln!(o, "Each held-out task solved offline again, from the model's plan as the initial guess (`solve --guess-from model.json`) instead of the file's `[initial_guess]`; the multipliers start at zero both times.\n");
+    let _ = writeln!(o, "| task | file's guess: inner, wall (s) | plan: status | inner | wall (s) | inner, plan / file | objective change |");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|");
+    for (h, l, inner, wall) in &rows {
+        let _ = writeln!(
+            o,
+            "| {} | {inner}, {wall:.3} | `{}` | {} | {:.3} | {:.2} | {:+.2e} |",
+            h.task,
+            l.status,
+            l.inner,
+            l.wall_s,
+            l.inner as f64 / (*inner).max(1) as f64,
+            l.objective_change
+        );
+    }
+    let med = |f: &dyn Fn(&(&HeldOut, &LearnedStart, usize, f64)) -> f64| {
+        median(rows.iter().map(f).collect())
+    };
+    let (mi_file, mi_plan) = (med(&|r| r.2 as f64), med(&|r| r.1.inner as f64));
+    let _ = writeln!(
+        o,
+        "\nMedian inner iterations {mi_plan:.0} from the plan against {mi_file:.0} from the file's guess ({:.2} of them); median wall time {:.3} s against {:.3} s; {} of {} converged from the plan.",
+        mi_plan / mi_file,
+        med(&|r| r.1.wall_s),
+        med(&|r| r.3),
+        rows.iter().filter(|r| r.1.status == "converged").count(),
+        rows.len()
+    );
 }
 
 /// Training and test RMS against the epoch (log scale).

@@ -141,3 +141,31 @@ pub fn plan(model: &Model, problem: &Problem) -> Result<PlanReport, String> {
         trajectory,
     })
 }
+
+/// The initial guess a trained model gives the transcribed problem `to`:
+/// its plan from the problem's start to its target, as the point of `to`
+/// that flies it ([`crate::warm::point_of`]), with notes on the plan (how
+/// far from the target it ends, its worst violation). On a uniform grid
+/// the plan's step lengths are replaced by their mean. The plan's
+/// violations are the solve's to remove.
+pub fn learned_guess(
+    model: &Model,
+    to: &dyn crate::transcription::Transcription,
+) -> Result<(Vec<f64>, Vec<String>), String> {
+    let problem = to.problem();
+    let planned = plan(model, problem)?;
+    let mut tr = planned.trajectory.clone();
+    if problem.grid.time_grid == crate::ocp::TimeGrid::Uniform && !tr.h.is_empty() {
+        let mean = tr.h.iter().sum::<f64>() / tr.h.len() as f64;
+        tr.h.iter_mut().for_each(|h| *h = mean);
+    }
+    let (w, mut notes) = crate::warm::point_of(&tr, &planned.problem, to)?;
+    notes.insert(
+        0,
+        format!(
+            "the model's plan ends {:.3e} m from the target, its worst scaled violation {:.3e}",
+            planned.final_position_error, planned.max_violation
+        ),
+    );
+    Ok((w, notes))
+}

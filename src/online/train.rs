@@ -154,6 +154,19 @@ pub struct Model {
 }
 
 impl Model {
+    /// Reads a model file (`nefumop train`'s JSON) and checks it
+    /// ([`Model::validate`]); the message names the file.
+    pub fn read(path: &Path) -> Result<Model, String> {
+        let text = crate::fsio::read_capped(path, crate::fsio::MAX_TEXT_FILE)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let model: Model = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: not a model: {e}", path.display()))?;
+        model
+            .validate()
+            .map_err(|e| format!("{}: not a usable model: {e}", path.display()))?;
+        Ok(model)
+    }
+
     /// Checks a model read from a file as strictly as a problem file: at
     /// least one rule; every array of the size the network says (inputs,
     /// outputs = actuators + 1); every number finite, widths and the
