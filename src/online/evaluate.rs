@@ -259,10 +259,14 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
     o
 }
 
+/// A held-out task with its learned start, and the file's guess's inner
+/// iterations and wall time.
+type LearnedRow<'a> = (&'a HeldOut, &'a LearnedStart, usize, f64);
+
 /// The held-out tasks solved offline from the model's plan against the
 /// file's guess.
 fn learned_section(o: &mut String, e: &Evaluation) {
-    let rows: Vec<(&HeldOut, &LearnedStart, usize, f64)> = e
+    let rows: Vec<LearnedRow<'_>> = e
         .held_out
         .iter()
         .filter_map(|h| Some((h, h.learned.as_ref()?, h.offline_inner?, h.offline_wall_s?)))
@@ -290,7 +294,7 @@ fn learned_section(o: &mut String, e: &Evaluation) {
             l.objective_change
         );
     }
-    let med = |f: &dyn Fn(&(&HeldOut, &LearnedStart, usize, f64)) -> f64| {
+    let med = |f: &dyn Fn(&LearnedRow<'_>) -> f64| {
         median(rows.iter().map(f).collect())
     };
     let (mi_file, mi_plan) = (med(&|r| r.2 as f64), med(&|r| r.1.inner as f64));
