@@ -134,7 +134,24 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
         (start[0].as_f64().unwrap() + 0.6).abs() < 1e-12
             && (start[1].as_f64().unwrap() + 1.0).abs() < 1e-12
     );
-    assert!(r["final_position_error"].as_f64().unwrap().is_finite());
+    // The repaired plan ends on the target at rest; the network's own
+    // plan is there with --no-repair.
+    assert!(
+        r["repair"].as_str().unwrap().starts_with("repaired"),
+        "{}",
+        r["repair"]
+    );
+    assert!(
+        r["final_position_error"].as_f64().unwrap() < 1e-9,
+        "{}",
+        r["final_position_error"]
+    );
+    let raw = plan(&["--no-repair"]);
+    assert_eq!(raw["repair"], "not asked for");
+    assert_eq!(
+        raw["final_position_error"],
+        r["unrepaired_final_position_error"]
+    );
     // The base problem takes `--set`s, as everywhere.
     let r = plan(&["--set", "grid.steps=12"]);
     assert_eq!(r["trajectory"]["h"].as_array().unwrap().len(), 12);

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::{Args, Subcommand};
 use trajbench::ocp::Target;
 use trajbench::online::clustering::ClusteringSettings;
-use trajbench::online::plan::plan;
+use trajbench::online::plan::plan_with;
 use trajbench::online::tasks::{document, with_task};
 use trajbench::online::train::{train, Dataset, Model, TrainSettings};
 use trajbench::problem::Override;
@@ -76,6 +76,11 @@ pub enum NefumopCommand {
         /// Also write the JSON to this file.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// The network's own plan, without the terminal repair that ends it
+        /// at rest on the target (the least change of its accelerations,
+        /// its steps stretched until every limit holds).
+        #[arg(long)]
+        no_repair: bool,
         #[command(flatten)]
         set: super::Sets,
     },
@@ -198,8 +203,16 @@ pub(super) fn run(args: &NefumopArgs) -> ExitCode {
             from,
             to,
             out,
+            no_repair,
             set,
-        } => plan_cmd(model, problem, &set.overrides, *from, *to, out.as_ref()),
+        } => plan_cmd(
+            model,
+            problem,
+            &set.overrides,
+            (*from, *to),
+            !*no_repair,
+            out.as_ref(),
+        ),
         NefumopCommand::Evaluate(args) => evaluate_cmd(args),
     }
 }
@@ -395,8 +408,8 @@ fn plan_cmd(
     model: &Path,
     problem: &Path,
     overrides: &[Override],
-    from: [f64; 2],
-    to: [f64; 2],
+    (from, to): ([f64; 2], [f64; 2]),
+    repair: bool,
     out: Option<&PathBuf>,
 ) -> ExitCode {
     if let Some(o) = out {
@@ -465,7 +478,7 @@ fn plan_cmd(
             return report_problem_error(&e, false);
         }
     };
-    match plan(&model, &task.problem) {
+    match plan_with(&model, &task.problem, repair) {
         Ok(r) => {
             let json = serde_json::to_string_pretty(&r).expect("serializable");
             if let Some(o) = out {

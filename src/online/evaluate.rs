@@ -38,6 +38,21 @@ pub struct HeldOut {
     /// time, and its objective against the file's guess's.
     #[serde(default)]
     pub learned: Option<LearnedStart>,
+    /// The objectives of the offline solve and of the plan, and how the
+    /// plan's terminal repair went (absent in older evaluations).
+    #[serde(default)]
+    pub offline_objective: Option<f64>,
+    #[serde(default)]
+    pub online_objective: Option<f64>,
+    #[serde(default)]
+    pub repair: Option<String>,
+    #[serde(default)]
+    pub unrepaired_final_position_error: Option<f64>,
+    #[serde(default)]
+    pub planning_time_s: Option<f64>,
+    /// The constraint family of the plan's worst violation.
+    #[serde(default)]
+    pub online_worst_family: Option<String>,
 }
 
 /// An offline solve started from the model's plan.
@@ -107,6 +122,17 @@ pub fn evaluate(
             offline_inner: Some(offline.iterations_inner),
             offline_wall_s: Some(offline.wall_time_s),
             learned: Some(learned),
+            offline_objective: Some(offline.objective),
+            online_objective: Some(online.objective),
+            repair: Some(online.repair.clone()),
+            unrepaired_final_position_error: Some(online.unrepaired_final_position_error),
+            planning_time_s: Some(online.planning_time_s),
+            online_worst_family: online
+                .violations
+                .iter()
+                .filter(|v| v.scaled > 0.0)
+                .max_by(|a, b| a.scaled.total_cmp(&b.scaled))
+                .map(|v| v.family.label().to_string()),
         });
     }
     let started = std::time::SystemTime::now()
@@ -211,51 +237,79 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
         o,
         "## Held-out tasks: planned online against solved offline\n"
     );
-    let _ = writeln!(o, "| task | offline status | offline T (s) | offline energy | offline violation | online T (s) | online energy | online worst violation | final position error (m) | query + step (µs) |");
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(o, "Each plan is the network's, its end then repaired onto the target at rest (the least change of its accelerations, its steps stretched where the limits ask; docs/formulation.md §5). *Objective* is the plan's over the offline solve's, less one.\n");
+    let _ = writeln!(o, "| task | offline status | offline T (s) | offline energy | online T (s) | online energy | objective | online worst violation | final position error (m), repaired / network's | planning (µs) | repair |");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
     for h in &e.held_out {
+        let objective = match (h.online_objective, h.offline_objective) {
+            (Some(a), Some(b)) => format!("{:+.1} %", 100.0 * (a / b - 1.0)),
+            _ => "—".into(),
+        };
         let _ = writeln!(
             o,
-            "| {} | `{}` | {:.4} | {:.4} | {:.1e} | {:.4} | {:.4} | {:.2e} | {:.3e} | {:.2} |",
+            "| {} | `{}` | {:.4} | {:.4} | {:.4} | {:.4} | {objective} | {:.2e} | {:.2e} / {} | {} | {} |",
             h.task,
             h.offline_status,
             h.offline_time,
             h.offline_energy,
-            h.offline_violation,
             h.online_time,
             h.online_energy,
             h.online_violation,
             h.final_position_error,
-            1e6 * h.query_time_per_step_s
+            h.unrepaired_final_position_error
+                .map_or("—".into(), |x| format!("{x:.2e}")),
+            h.planning_time_s.map_or("—".into(), |t| format!("{:.0}", 1e6 * t)),
+            h.repair.as_deref().unwrap_or("—"),
         );
     }
-    learned_section(&mut o, e);
     let errs: Vec<f64> = e.held_out.iter().map(|h| h.final_position_error).collect();
     let viol: Vec<f64> = e.held_out.iter().map(|h| h.online_violation).collect();
     let q = median(e.held_out.iter().map(|h| h.query_time_per_step_s).collect());
-    let _ = writeln!(o, "\n## Where the learned planner falls short\n");
+    let _ = writeln!(o, "\n## The plans against the targets\n");
+    let raw: Vec<f64> = e
+        .held_out
+        .iter()
+        .filter_map(|h| h.unrepaired_final_position_error)
+        .collect();
     let _ = writeln!(
         o,
-        "- Final position: the median error is {:.3e} m (worst {:.3e} m); the offline optimum meets the \
-         target to the solver's tolerance. The network predicts each step's effort and length from the \
-         state and the target; its errors accumulate through the double integrator and nothing corrects them.",
+        "- Final position (target ≤ 1e-3 m): median error {:.2e} m, worst {:.2e} m; the network's own plans ended a median {:.2e} m away (worst {:.2e} m).",
         median(errs.clone()),
-        errs.iter().copied().fold(0.0, f64::max)
+        errs.iter().copied().fold(0.0, f64::max),
+        median(raw.clone()),
+        raw.iter().copied().fold(0.0, f64::max)
     );
     let _ = writeln!(
         o,
-        "- Constraints: the median worst scaled violation of a plan is {:.2e} (worst {:.2e}); the plans \
-         clip efforts and step lengths to their limits but nothing enforces the rate limits, the terminal \
-         velocity or the workspace.",
+        "- Limits (target: worst scaled violation ≤ 1e-3): median {:.2e}, worst {:.2e}.",
         median(viol.clone()),
         viol.iter().copied().fold(0.0, f64::max)
     );
+    let plan_times: Vec<f64> = e
+        .held_out
+        .iter()
+        .filter_map(|h| h.planning_time_s)
+        .collect();
     let _ = writeln!(
         o,
-        "- Speed: a query and one step take a median {:.2} µs (the target: under 10 µs per step), \
-         against the offline solve's seconds.",
+        "- Planning time (target: median ≤ 1 ms): median {:.0} µs, worst {:.0} µs per plan, of which a query and one step take a median {:.2} µs.",
+        1e6 * median(plan_times.clone()),
+        1e6 * plan_times.iter().copied().fold(0.0, f64::max),
         1e6 * q
     );
+    let gaps: Vec<f64> = e
+        .held_out
+        .iter()
+        .filter_map(|h| Some(h.online_objective? / h.offline_objective? - 1.0))
+        .collect();
+    let _ = writeln!(
+        o,
+        "- Objective (target: within 5 % of the offline optimum): median {:+.1} %, from {:+.1} % to {:+.1} %. The repair slows a plan down until its efforts fit, and time is weighed in the objective.",
+        100.0 * median(gaps.clone()),
+        100.0 * gaps.iter().copied().fold(f64::INFINITY, f64::min),
+        100.0 * gaps.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    );
+    learned_section(&mut o, e);
     o
 }
 
@@ -294,9 +348,7 @@ fn learned_section(o: &mut String, e: &Evaluation) {
             l.objective_change
         );
     }
-    let med = |f: &dyn Fn(&LearnedRow<'_>) -> f64| {
-        median(rows.iter().map(f).collect())
-    };
+    let med = |f: &dyn Fn(&LearnedRow<'_>) -> f64| median(rows.iter().map(f).collect());
     let (mi_file, mi_plan) = (med(&|r| r.2 as f64), med(&|r| r.1.inner as f64));
     let _ = writeln!(
         o,

@@ -7,6 +7,7 @@ pub mod clustering;
 pub mod dataset;
 pub mod evaluate;
 pub mod plan;
+pub mod repair;
 pub mod rng;
 pub mod tasks;
 pub mod train;

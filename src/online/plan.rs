@@ -19,6 +19,25 @@ use crate::solve::SavedViolation;
 use crate::trajectory::Trajectory;
 use crate::transcription::{Family, SingleShooting};
 
+/// The worst scaled violation of any row or bound of `nlp` at `w`, or
+/// `None` if `w` cannot be evaluated.
+fn nlp_violation(nlp: &SingleShooting, w: &[f64]) -> Option<f64> {
+    let d = nlp.dims();
+    let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
+    nlp.constraints(w, &mut c, &mut g).ok()?;
+    let rows = c
+        .iter()
+        .map(|x| x.abs())
+        .chain(g.iter().map(|x| x.max(0.0)));
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    let box_ = (0..d.n_vars).map(|j| (lo[j] - w[j]).max(w[j] - hi[j]).max(0.0));
+    Some(rows.chain(box_).fold(0.0, f64::max))
+}
+
+/// The step-length stretches (by 1.15 each) the terminal repair tries
+/// before it gives up.
+const REPAIR_STRETCHES: usize = 12;
+
 /// A planned trajectory and what it is worth.
 #[derive(Debug, Clone, Serialize)]
 pub struct PlanReport {
@@ -29,11 +48,19 @@ pub struct PlanReport {
     pub energy: f64,
     /// `‖p(q_N) − p_T‖` (m).
     pub final_position_error: f64,
+    /// The same before the terminal repair ([`super::repair`]): the
+    /// network's own plan.
+    pub unrepaired_final_position_error: f64,
+    /// Whether the terminal repair ran (and how it failed, if it did).
+    pub repair: String,
     /// Worst scaled violation of any row or bound.
     pub max_violation: f64,
     pub violations: Vec<SavedViolation>,
     /// Mean wall time of one network query plus one step (s).
     pub query_time_per_step_s: f64,
+    /// Wall time of the whole plan: every query and step, and the repair
+    /// (s).
+    pub planning_time_s: f64,
     pub w: Vec<f64>,
     pub trajectory: Trajectory,
 }
@@ -50,8 +77,16 @@ fn solve_dense(mut a: Vec<f64>, mut r: Vec<f64>, n: usize) -> Option<Vec<f64>> {
     Some(r)
 }
 
-/// Plans `problem` (its start, target, grid and limits) with `model`.
+/// Plans `problem` (its start, target, grid and limits) with `model`, and
+/// repairs the plan's end onto the target at rest
+/// ([`super::repair::repair_terminal`]).
 pub fn plan(model: &Model, problem: &Problem) -> Result<PlanReport, String> {
+    plan_with(model, problem, true)
+}
+
+/// [`plan`], with the terminal repair or without it (`repair = false`:
+/// the network's own plan).
+pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanReport, String> {
     let robot = &problem.robot;
     let n = robot.dof();
     if model.n_actuators != robot.n_actuators() {
@@ -117,6 +152,124 @@ pub fn plan(model: &Model, problem: &Problem) -> Result<PlanReport, String> {
         w[hc] = h;
     }
     let per_step = t0.elapsed().as_secs_f64() / layout.steps as f64;
+    let unrepaired = w.clone();
+    let repair = if repair {
+        let steps = layout.steps;
+        let v: Vec<f64> = (0..steps)
+            .flat_map(|k| (0..n).map(move |j| (k, j)))
+            .map(|(k, j)| w[layout.v_col(k, j)])
+            .collect();
+        let h: Vec<f64> = (0..steps).map(|k| w[layout.h_col(k)]).collect();
+        let bound = |b: &[f64]| -> Vec<f64> {
+            (0..steps)
+                .flat_map(|k| (0..n).map(move |j| (k, j)))
+                .map(|(k, j)| b[layout.v_col(k, j)])
+                .collect()
+        };
+        let (vlo, vhi) = (bound(&lo), bound(&hi));
+        // Slower if need be: every step s times as long and the
+        // accelerations 1/s² of theirs fly the same path (h²v is kept), with
+        // 1/s² of the accelerations left to repair; up to the step bounds
+        // and T_max.
+        // The first stretch whose repaired plan meets every limit, else the
+        // first that ends on the target.
+        let place = |w: &mut [f64], vs: &[f64], hs: &[f64]| {
+            for k in 0..steps {
+                for j in 0..n {
+                    w[layout.v_col(k, j)] = vs[k * n + j];
+                }
+                w[layout.h_col(k)] = hs[k];
+            }
+        };
+        // One stretch tried: the repaired plan and whether it meets every
+        // limit, or why it could not be repaired.
+        let attempt = |stretch: f64| -> Option<Result<(Vec<f64>, bool), String>> {
+            let hs: Vec<f64> = (0..steps)
+                .map(|k| (h[k] * stretch).clamp(lo[layout.h_col(k)], hi[layout.h_col(k)]))
+                .collect();
+            if problem
+                .limits
+                .total_time_max
+                .is_some_and(|t| hs.iter().sum::<f64>() > t)
+            {
+                return None;
+            }
+            let mut vs: Vec<f64> = v.iter().map(|x| x / (stretch * stretch)).collect();
+            Some(
+                super::repair::repair_terminal(problem, &mut vs, &hs, &vlo, &vhi).map(|()| {
+                    let mut trial = w.clone();
+                    place(&mut trial, &vs, &hs);
+                    let within = nlp_violation(&nlp, &trial)
+                        .is_some_and(|worst| worst <= problem.tolerances.primal);
+                    (trial, within)
+                }),
+            )
+        };
+        let mut outcome: Result<(Vec<f64>, f64, bool), String> = Err(String::new());
+        let mut below = None;
+        for stretch in (0..REPAIR_STRETCHES).map(|i| 1.15f64.powi(i as i32)) {
+            let Some(tried) = attempt(stretch) else { break };
+            match tried {
+                Ok((trial, within)) => {
+                    if within || outcome.is_err() {
+                        outcome = Ok((trial, stretch, within));
+                    }
+                    if within {
+                        break;
+                    }
+                    below = Some(stretch);
+                }
+                Err(e) => {
+                    if outcome.is_err() {
+                        outcome = Err(e);
+                    }
+                    below = Some(stretch);
+                }
+            }
+        }
+        // The least stretch that meets every limit, to within 1 %: bisected
+        // between the last that did not and the first that did.
+        if let (Ok((_, mut high, true)), Some(mut low)) = (&outcome, below) {
+            let high_start = high;
+            while high / low > 1.01 {
+                let mid = (low * high).sqrt();
+                match attempt(mid) {
+                    Some(Ok((trial, true))) => {
+                        outcome = Ok((trial, mid, true));
+                        high = mid;
+                    }
+                    _ => low = mid,
+                }
+            }
+            debug_assert!(high <= high_start);
+        }
+        match outcome {
+            Ok((trial, stretch, within)) => {
+                w = trial;
+                let slower = if stretch > 1.0 {
+                    format!(", every step {stretch:.3} times as long")
+                } else {
+                    String::new()
+                };
+                let limits = if within {
+                    ""
+                } else {
+                    "; a limit is still violated"
+                };
+                format!("repaired{slower}{limits}")
+            }
+            Err(e) => format!("not repaired: {e}"),
+        }
+    } else {
+        "not asked for".to_string()
+    };
+    let planning_time_s = t0.elapsed().as_secs_f64();
+    let end_of = |w: &[f64]| -> Result<f64, String> {
+        let tr = Trajectory::of(&nlp, w).map_err(|e| e.to_string())?;
+        let end = tr.ee.last().copied().unwrap_or([f64::NAN; 2]);
+        Ok((end[0] - target[0]).hypot(end[1] - target[1]))
+    };
+    let unrepaired_final_position_error = end_of(&unrepaired)?;
     let summary = summarize(&nlp, &w).map_err(|e| format!("the plan cannot be evaluated: {e}"))?;
     let trajectory = Trajectory::of(&nlp, &w).map_err(|e| e.to_string())?;
     let end = trajectory.ee.last().copied().unwrap_or([f64::NAN; 2]);
@@ -134,9 +287,12 @@ pub fn plan(model: &Model, problem: &Problem) -> Result<PlanReport, String> {
         total_time: summary.total_time,
         energy: summary.energy,
         final_position_error,
+        unrepaired_final_position_error,
+        repair,
         max_violation: summary.max_violation,
         violations,
         query_time_per_step_s: per_step,
+        planning_time_s,
         w,
         trajectory,
     })
