@@ -125,7 +125,7 @@ pub fn evaluate(
             offline_objective: Some(offline.objective),
             online_objective: Some(online.objective),
             repair: Some(online.repair.clone()),
-            unrepaired_final_position_error: Some(online.unrepaired_final_position_error),
+            unrepaired_final_position_error: online.unrepaired_final_position_error,
             planning_time_s: Some(online.planning_time_s),
             online_worst_family: online
                 .violations

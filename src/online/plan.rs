@@ -36,7 +36,7 @@ fn nlp_violation(nlp: &SingleShooting, w: &[f64]) -> Option<f64> {
 
 /// The step-length stretches (by 1.15 each) the terminal repair tries
 /// before it gives up.
-const REPAIR_STRETCHES: usize = 12;
+const REPAIR_STRETCHES: usize = 40;
 
 /// A planned trajectory and what it is worth.
 #[derive(Debug, Clone, Serialize)]
@@ -49,10 +49,14 @@ pub struct PlanReport {
     /// `‖p(q_N) − p_T‖` (m).
     pub final_position_error: f64,
     /// The same before the terminal repair ([`super::repair`]): the
-    /// network's own plan.
-    pub unrepaired_final_position_error: f64,
+    /// network's own plan (absent where that plan leaves the model's
+    /// domain and cannot be evaluated).
+    pub unrepaired_final_position_error: Option<f64>,
     /// Whether the terminal repair ran (and how it failed, if it did).
     pub repair: String,
+    /// Steps where the robot's inertia was singular, whose acceleration
+    /// was set to zero.
+    pub singular_steps: usize,
     /// Worst scaled violation of any row or bound.
     pub max_violation: f64,
     pub violations: Vec<SavedViolation>,
@@ -109,6 +113,7 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
     let mut out = vec![0.0; n + 1];
     let zeros = vec![0.0; n];
     let t0 = Instant::now();
+    let mut singular_steps = 0;
     for k in 0..layout.steps {
         let qq: Vec<Dual64> = q
             .iter()
@@ -140,8 +145,13 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
             }
         }
         let rhs: Vec<f64> = (0..n).map(|r| tau[r] - b[r]).collect();
-        let v = solve_dense(a, rhs, n)
-            .ok_or(format!("the robot's inertia is singular at sample {k}"))?;
+        // Where the inertia is singular (a plan that strays to the edge of
+        // the manipulator's workspace) no effort fixes the acceleration: the
+        // step coasts, and the repair and the judgement see it.
+        let v = solve_dense(a, rhs, n).unwrap_or_else(|| {
+            singular_steps += 1;
+            vec![0.0; n]
+        });
         for j in 0..n {
             let c = layout.v_col(k, j);
             let vj = v[j].clamp(lo[c], hi[c]);
@@ -264,12 +274,14 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
         "not asked for".to_string()
     };
     let planning_time_s = t0.elapsed().as_secs_f64();
-    let end_of = |w: &[f64]| -> Result<f64, String> {
-        let tr = Trajectory::of(&nlp, w).map_err(|e| e.to_string())?;
-        let end = tr.ee.last().copied().unwrap_or([f64::NAN; 2]);
-        Ok((end[0] - target[0]).hypot(end[1] - target[1]))
-    };
-    let unrepaired_final_position_error = end_of(&unrepaired)?;
+    // The network's own plan may leave the model's domain (the
+    // manipulator's closed chain no longer assembles) where the repaired
+    // one does not: its end is then not a number to report.
+    let unrepaired_final_position_error = Trajectory::of(&nlp, &unrepaired)
+        .ok()
+        .and_then(|tr| tr.ee.last().copied())
+        .map(|end| (end[0] - target[0]).hypot(end[1] - target[1]))
+        .filter(|e| e.is_finite());
     let summary = summarize(&nlp, &w).map_err(|e| format!("the plan cannot be evaluated: {e}"))?;
     let trajectory = Trajectory::of(&nlp, &w).map_err(|e| e.to_string())?;
     let end = trajectory.ee.last().copied().unwrap_or([f64::NAN; 2]);
@@ -289,6 +301,7 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
         final_position_error,
         unrepaired_final_position_error,
         repair,
+        singular_steps,
         max_violation: summary.max_violation,
         violations,
         query_time_per_step_s: per_step,
