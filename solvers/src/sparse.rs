@@ -78,6 +78,18 @@ impl SparsityPattern {
 
     /// The pattern with every position of a dense `n_rows × n_cols` matrix,
     /// row by row.
+    /// The lower triangle of a dense `n × n` matrix, row by row (a dense
+    /// Hessian's pattern).
+    pub fn lower_triangle(n: usize) -> Self {
+        let mut p = Self::new(n, n);
+        for r in 0..n {
+            for c in 0..=r {
+                p.push(r, c);
+            }
+        }
+        p
+    }
+
     pub fn dense(n_rows: usize, n_cols: usize) -> Self {
         let mut p = Self::new(n_rows, n_cols);
         for r in 0..n_rows {

@@ -182,6 +182,28 @@ pub(crate) fn write_output(path: &std::path::Path, bytes: &[u8]) -> Result<(), E
     })
 }
 
+/// Prepares to replace the output folder `out` of a `what` ("scaling
+/// study") whose files `owned` lists ([`trajbench::fsio::FolderSwap`]):
+/// a folder that is not such an output is refused (exit 2), and folders
+/// left by interrupted runs are named on stderr.
+pub(crate) fn begin_swap(
+    out: &std::path::Path,
+    what: &str,
+    owned: impl Fn(&std::path::Path) -> Result<Vec<std::path::PathBuf>, String>,
+) -> Result<trajbench::fsio::FolderSwap, ExitCode> {
+    let swap = trajbench::fsio::FolderSwap::begin(out, what, owned).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(2)
+    })?;
+    for s in &swap.stale {
+        eprintln!(
+            "note: {} is left from an interrupted {what}; remove it when you no longer need it",
+            s.display()
+        );
+    }
+    Ok(swap)
+}
+
 /// Refuses an output path that is one of the command's inputs (exit 2).
 pub(crate) fn refuse_input_as_output(
     output: &std::path::Path,

@@ -4,7 +4,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use trajbench::fsio::FolderSwap;
 use trajbench::pareto::{front_files, run_front, write_report, FrontSettings, Method};
 use trajbench::suite::{outcome_status, SolverName};
 
@@ -94,19 +93,10 @@ pub(super) fn run(args: &ParetoArgs) -> ExitCode {
     if let Err(code) = super::refuse_input_as_output(&out, &[problem]) {
         return code;
     }
-    let swap = match FolderSwap::begin(&out, "Pareto front", front_files) {
+    let swap = match super::begin_swap(&out, "Pareto front", front_files) {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
-    for s in &swap.stale {
-        eprintln!(
-            "note: {} is left from an interrupted front; remove it when you no longer need it",
-            s.display()
-        );
-    }
     let settings = FrontSettings {
         points: args.points,
         method: args.method,

@@ -4,7 +4,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use trajbench::fsio::FolderSwap;
 use trajbench::ocp::TimeGrid;
 use trajbench::ocp::TranscriptionKind;
 use trajbench::scaling::{run_study, study_files, write_report, StudyKind, StudySettings};
@@ -102,19 +101,10 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
     if let Err(code) = super::require_backends(&settings.solvers) {
         return code;
     }
-    let swap = match FolderSwap::begin(out, "scaling study", study_files) {
+    let swap = match super::begin_swap(out, "scaling study", study_files) {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
-    for s in &swap.stale {
-        eprintln!(
-            "note: {} is left from an interrupted study; remove it when you no longer need it",
-            s.display()
-        );
-    }
     let exe = match std::env::current_exe() {
         Ok(e) => e,
         Err(e) => {

@@ -50,6 +50,16 @@ pub fn non_dominated(points: &[(f64, f64)]) -> Vec<bool> {
         .collect()
 }
 
+/// The points marked in `among`.
+fn marked(points: &[(f64, f64)], among: &[bool]) -> Vec<(f64, f64)> {
+    points
+        .iter()
+        .zip(among)
+        .filter(|(_, &a)| a)
+        .map(|(&p, _)| p)
+        .collect()
+}
+
 /// The range `(min, max)` of one figure over `points` (`(0, 0)` for none).
 fn span(points: &[(f64, f64)], f: impl Fn(&(f64, f64)) -> f64) -> (f64, f64) {
     let lo = points.iter().map(&f).fold(f64::INFINITY, f64::min);
@@ -142,12 +152,7 @@ fn distance_above(hull: &[(f64, f64)], p: (f64, f64)) -> f64 {
 /// span (the point where trading one figure for the other stops paying
 /// most). `None` for fewer than three points.
 pub fn knee(points: &[(f64, f64)], among: &[bool]) -> Option<usize> {
-    let chosen: Vec<(f64, f64)> = points
-        .iter()
-        .zip(among)
-        .filter(|(_, &a)| a)
-        .map(|(&p, _)| p)
-        .collect();
+    let chosen = marked(points, among);
     if chosen.len() < 3 {
         return None;
     }
@@ -176,12 +181,7 @@ pub fn knee(points: &[(f64, f64)], among: &[bool]) -> Option<usize> {
 /// each figure, moved out by a tenth of the front's span (the usual
 /// choice, so that the ends count too).
 pub fn reference_point(points: &[(f64, f64)], among: &[bool]) -> (f64, f64) {
-    let chosen: Vec<(f64, f64)> = points
-        .iter()
-        .zip(among)
-        .filter(|(_, &a)| a)
-        .map(|(&p, _)| p)
-        .collect();
+    let chosen = marked(points, among);
     let (t0, t1) = span(&chosen, |p| p.0);
     let (e0, e1) = span(&chosen, |p| p.1);
     (t1 + 0.1 * (t1 - t0), e1 + 0.1 * (e1 - e0))

@@ -16,6 +16,19 @@ pub struct Machine {
 }
 
 impl Machine {
+    /// `AMD EPYC (2 cores, 23.5 GiB, linux x86_64)`, as report headers name
+    /// it.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} ({} cores{}, {})",
+            self.cpu,
+            self.cores,
+            self.memory_gib
+                .map_or(String::new(), |g| format!(", {g:.1} GiB")),
+            self.os
+        )
+    }
+
     /// The machine this process runs on.
     pub fn current() -> Self {
         let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();

@@ -106,15 +106,7 @@ impl<P: Functions> Nlp for AutoNlp<P> {
 
 impl<P: Functions> LagrangianHessian for AutoNlp<P> {
     fn hessian_structure(&self) -> SparsityPattern {
-        let n = self.dims.n_vars;
-        let mut p = SparsityPattern::new(n, n);
-        for i in 0..n {
-            for j in 0..=i {
-                p.rows.push(i);
-                p.cols.push(j);
-            }
-        }
-        p
+        SparsityPattern::lower_triangle(self.dims.n_vars)
     }
     fn hessian_values(
         &self,

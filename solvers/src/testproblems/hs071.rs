@@ -96,14 +96,7 @@ impl Nlp for Hs071 {
 /// `σ∇²f + λ∇²c + μ∇²g`, lower triangle, row-major.
 impl LagrangianHessian for Hs071 {
     fn hessian_structure(&self) -> SparsityPattern {
-        let mut p = SparsityPattern::new(4, 4);
-        for i in 0..4 {
-            for j in 0..=i {
-                p.rows.push(i);
-                p.cols.push(j);
-            }
-        }
-        p
+        SparsityPattern::lower_triangle(4)
     }
     fn hessian_values(
         &self,
