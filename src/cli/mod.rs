@@ -204,6 +204,18 @@ pub(crate) fn begin_swap(
     Ok(swap)
 }
 
+/// The end of a command that writes `dir/report.md`: its path on stdout,
+/// or the error on stderr (exit 1).
+pub(crate) fn wrote_report(dir: &std::path::Path, done: Result<(), String>) -> ExitCode {
+    match done {
+        Ok(()) => emit(&format!("{}\n", dir.join("report.md").display())),
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+    }
+}
+
 /// Refuses an output path that is one of the command's inputs (exit 2).
 pub(crate) fn refuse_input_as_output(
     output: &std::path::Path,

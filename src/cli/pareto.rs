@@ -7,7 +7,7 @@ use clap::Args;
 use trajbench::pareto::{front_files, run_front, write_report, FrontSettings, Method};
 use trajbench::suite::{outcome_status, SolverName};
 
-use super::{Sets, EXIT_FAILURE, EXIT_INVALID_PROBLEM};
+use super::{Sets, EXIT_INVALID_PROBLEM};
 
 #[derive(Debug, Args)]
 pub struct ParetoArgs {
@@ -53,13 +53,7 @@ pub struct ParetoArgs {
 
 pub(super) fn run(args: &ParetoArgs) -> ExitCode {
     if let Some(dir) = &args.rebuild {
-        return match write_report(dir) {
-            Ok(()) => super::emit(&format!("{}\n", dir.join("report.md").display())),
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(EXIT_FAILURE)
-            }
-        };
+        return super::wrote_report(dir, write_report(dir));
     }
     let Some(problem) = &args.problem else {
         eprintln!("error: a problem file is required");
@@ -123,11 +117,5 @@ pub(super) fn run(args: &ParetoArgs) -> ExitCode {
                 .map_or("—".into(), |r| format!("{:.3} s", r.wall_time_s))
         );
     });
-    match done.and_then(|_| swap.finish()) {
-        Ok(()) => super::emit(&format!("{}\n", out.join("report.md").display())),
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(EXIT_FAILURE)
-        }
-    }
+    super::wrote_report(&out, done.and_then(|_| swap.finish()))
 }

@@ -72,13 +72,7 @@ pub struct ScaleArgs {
 
 pub(super) fn run(args: &ScaleArgs) -> ExitCode {
     if let Some(dir) = &args.rebuild {
-        return match write_report(dir) {
-            Ok(()) => super::emit(&format!("{}\n", dir.join("report.md").display())),
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(EXIT_FAILURE)
-            }
-        };
+        return super::wrote_report(dir, write_report(dir));
     }
     if let Err(code) = super::max_time(Some(args.max_time)) {
         return code;
@@ -127,16 +121,10 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
             r.wall_time_s.map_or("—".into(), |w| format!("{w:.3} s"))
         );
     });
-    match study
+    let done = study
         .and_then(|_| write_report(swap.dir()))
-        .and_then(|()| swap.finish())
-    {
-        Ok(()) => super::emit(&format!("{}\n", out.join("report.md").display())),
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(EXIT_FAILURE)
-        }
-    }
+        .and_then(|()| swap.finish());
+    super::wrote_report(out, done)
 }
 
 /// The study's settings: what the arguments give, the study's defaults
