@@ -131,6 +131,7 @@ impl GramPlan {
     /// The plan of the rows of `pattern` in the storage of `m`; an error if
     /// a product falls outside a sparse pattern.
     pub fn new(m: &Symmetric, pattern: &SparsityPattern) -> Result<Self, String> {
+        check_gram_size(gram_products(rows_of(pattern).iter()))?;
         let mut rows: Vec<Vec<(usize, usize)>> = vec![Vec::new(); pattern.n_rows];
         for (e, (&r, &c)) in pattern.rows.iter().zip(&pattern.cols).enumerate() {
             rows[r].push((c, e));
@@ -277,13 +278,39 @@ impl Symmetric {
             .copied()
             .zip(hessian.cols.iter().copied())
             .collect();
-        for p in [&jacobian.eq, &jacobian.ineq] {
-            for row in rows_of(p) {
-                for &a in &row {
-                    for &b in &row {
-                        if a > b {
-                            entries.push((a, b));
-                        }
+        // The pattern of the Gram products, column by column with a marker
+        // (the symbolic phase of a sparse product): each entry once, where
+        // listing every row's pairs made 4e9 entries for a 200-link arm
+        // (its effort rows span a step's 600 variables) and ran out of
+        // memory. Rows of one support are taken once.
+        let mut supports: Vec<Vec<usize>> = [&jacobian.eq, &jacobian.ineq]
+            .into_iter()
+            .flat_map(rows_of)
+            .map(|mut row| {
+                row.sort_unstable();
+                row.dedup();
+                row
+            })
+            .collect();
+        supports.sort_unstable();
+        supports.dedup();
+        check_gram_size(gram_products(supports.iter()))?;
+        let mut containing: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (s, row) in supports.iter().enumerate() {
+            for &a in row {
+                if a >= n {
+                    return Err(format!("a Jacobian column {a} outside {n} variables"));
+                }
+                containing[a].push(s);
+            }
+        }
+        let mut marked = vec![usize::MAX; n];
+        for (a, rows) in containing.iter().enumerate() {
+            for &s in rows {
+                for &b in &supports[s] {
+                    if b < a && marked[b] != a {
+                        marked[b] = a;
+                        entries.push((a, b));
                     }
                 }
             }
@@ -662,6 +689,31 @@ impl Symmetric {
 }
 
 /// The column indices of each row of a pattern.
+/// The most products `a_j a_k` of the constraint rows a Gram matrix `JᵀJ`
+/// may be assembled from: each is an index into the matrix (8 bytes), so
+/// 5e7 are 400 MB. Beyond it (a 200-link arm's effort rows span a step's
+/// 600 variables: 4e9 products) the SQP refuses the problem and the ALD's
+/// Newton direction gives way to L-BFGS.
+pub const MAX_GRAM_PRODUCTS: u64 = 50_000_000;
+
+/// The products `a_j a_k` (`j ≥ k`) of the rows.
+fn gram_products<'a>(rows: impl Iterator<Item = &'a Vec<usize>>) -> u64 {
+    rows.map(|r| {
+        let k = r.len() as u64;
+        k * (k + 1) / 2
+    })
+    .sum()
+}
+
+fn check_gram_size(products: u64) -> Result<(), String> {
+    if products > MAX_GRAM_PRODUCTS {
+        return Err(format!(
+            "the Gram products JᵀJ of the constraint rows would need {products} entries, above the limit of {MAX_GRAM_PRODUCTS}: the rows are too wide for a second-order method that forms them (use the ALD with inner = \"lbfgs\" or \"preconditioned\")"
+        ));
+    }
+    Ok(())
+}
+
 fn rows_of(p: &SparsityPattern) -> Vec<Vec<usize>> {
     let mut rows = vec![Vec::new(); p.n_rows];
     for (&r, &c) in p.rows.iter().zip(&p.cols) {
@@ -673,6 +725,26 @@ fn rows_of(p: &SparsityPattern) -> Vec<Vec<usize>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Rows too wide for their Gram products to be held are refused with
+    /// the count, before anything is allocated for them; a narrower one is
+    /// planned.
+    #[test]
+    fn gram_products_beyond_the_limit_are_refused() {
+        let n = 10_001;
+        let wide = SparsityPattern::dense(1, n);
+        let m = Symmetric::dense(2);
+        let e = GramPlan::new(&m, &wide).err().unwrap();
+        assert!(e.contains("50015001") && e.contains("lbfgs"), "{e}");
+        let hessian = SparsityPattern::new(n, n);
+        let js = JacobianStructure {
+            eq: wide,
+            ineq: SparsityPattern::new(0, n),
+        };
+        assert!(Symmetric::for_problem(n, &hessian, &js).is_err());
+        let narrow = SparsityPattern::dense(1, 2);
+        assert!(GramPlan::new(&m, &narrow).is_ok());
+    }
 
     /// The same operations on both storages give the same matrix, factor
     /// and solution.
