@@ -102,3 +102,41 @@ fn iteration_limits_stop_every_backend_with_max_iterations() {
         assert_eq!(r.iterations_outer, limit, "{}", backend.name());
     }
 }
+
+/// A wide arm in multiple shooting, whose one Hessian evaluation outlasts
+/// the limit many times over: the ALD does not start it (it took 100 s
+/// under a 1 s limit), and its Newton direction, whose Gram products would
+/// not fit in memory, gives way to L-BFGS instead of aborting; the SQP
+/// refuses the problem with the reason.
+#[test]
+fn a_two_hundred_link_arm_keeps_a_one_second_limit() {
+    let case = trajbench::scaling::cases::arm_text(200, 30);
+    let mut p = trajbench::problem::parse(&case.text, &case.name, &case.name).unwrap();
+    p.grid.transcription = trajbench::ocp::TranscriptionKind::MultipleShooting;
+    let options = SolveOptions {
+        tolerances: p.tolerances,
+        max_time: Some(Duration::from_secs(1)),
+    };
+    let t0 = Instant::now();
+    let r = solve(
+        &p,
+        &Backend::Ald(AldSettings::default()),
+        &options,
+        &mut Silent,
+    )
+    .unwrap();
+    let took = t0.elapsed();
+    assert_eq!(r.status, Status::MaxTime, "{}", r.message);
+    assert!(
+        took < Duration::from_secs(10),
+        "the 1 s limit took {took:?}"
+    );
+    let e = solve(
+        &p,
+        &Backend::Sqp(SqpSettings::default()),
+        &options,
+        &mut Silent,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("Gram products"), "{e}");
+}

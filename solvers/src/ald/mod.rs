@@ -294,6 +294,9 @@ pub fn solve(
 
     // The starting point: restored onto c = 0 for ALDP, then evaluated.
     let restore_tol = (eta_star * 1e-2).max(1e-12);
+    // What the start's gradient took: the yardstick of a first Hessian
+    // evaluation's cost, before one has been timed.
+    let mut gradient_time = std::time::Duration::ZERO;
     let start = (|| -> Result<bool, EvalError> {
         let mut restored = true;
         if let Some(t) = tangent.as_mut() {
@@ -309,7 +312,9 @@ pub fn solve(
             )?;
         }
         merit.value(nlp, &mut p)?;
+        let t = Instant::now();
         merit.gradient(nlp, &mut p)?;
+        gradient_time = t.elapsed();
         Ok(restored)
     })();
     match start {
@@ -334,7 +339,15 @@ pub fn solve(
     // Hessian preconditioner (either variant) the scales come from its
     // first assembly in each subproblem instead, the same Hessian at the
     // same point (precond.rs), and no second evaluation is made here.
-    let mut scales_time = std::time::Duration::ZERO;
+    // Before the first, a Hessian evaluation is expected to take what
+    // `nnz(H)/n` gradients take (one per variable's row of the Hessian:
+    // second-order numbers cost about a gradient per Hessian column of a
+    // row), so that a Hessian that outlasts the time limit is not started
+    // (a 200-link arm's took 100 s under `--max-time 1`).
+    let mut scales_time = nlp.hessian().map_or(std::time::Duration::ZERO, |h| {
+        let per_row = h.hessian_structure().nnz() as f64 / d.n_vars.max(1) as f64;
+        gradient_time.mul_f64(per_row.max(1.0))
+    });
     let own_scales = inner.has_preconditioner();
     loop {
         if !own_scales && deadline.allows(scales_time) {
