@@ -131,7 +131,7 @@ impl GramPlan {
     /// The plan of the rows of `pattern` in the storage of `m`; an error if
     /// a product falls outside a sparse pattern.
     pub fn new(m: &Symmetric, pattern: &SparsityPattern) -> Result<Self, String> {
-        check_gram_size(gram_products(rows_of(pattern).iter()))?;
+        check_gram_size(row_products(pattern))?;
         let mut rows: Vec<Vec<(usize, usize)>> = vec![Vec::new(); pattern.n_rows];
         for (e, (&r, &c)) in pattern.rows.iter().zip(&pattern.cols).enumerate() {
             rows[r].push((c, e));
@@ -703,6 +703,16 @@ fn gram_products<'a>(rows: impl Iterator<Item = &'a Vec<usize>>) -> u64 {
         k * (k + 1) / 2
     })
     .sum()
+}
+
+/// The products `a_j a_k` (`j ≥ k`) of the rows of `pattern`, from their
+/// lengths alone.
+fn row_products(pattern: &SparsityPattern) -> u64 {
+    let mut len = vec![0u64; pattern.n_rows];
+    for &r in &pattern.rows {
+        len[r] += 1;
+    }
+    len.iter().map(|&k| k * (k + 1) / 2).sum()
 }
 
 fn check_gram_size(products: u64) -> Result<(), String> {
