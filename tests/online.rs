@@ -91,7 +91,7 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
         "--json",
     ]);
     let learned: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!(learned["status"].is_string(), "{learned}");
+    assert_eq!(learned["status"], "converged", "{}", learned["message"]);
     let note = String::from_utf8_lossy(&out.stderr);
     assert!(
         note.contains("--guess-from") && note.contains("from the target"),

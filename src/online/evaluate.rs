@@ -65,6 +65,52 @@ pub struct LearnedStart {
     pub objective_change: f64,
 }
 
+/// One variant of the fit study: the model's data trained with another
+/// clustering radius and rule cap (everything else the model's).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FitRow {
+    pub radius: f64,
+    pub max_rules: usize,
+    pub rules: usize,
+    pub clusters_found: usize,
+    pub train_rms: f64,
+    pub test_rms: f64,
+}
+
+/// The radii and rule caps of the fit study.
+const FIT_RADII: [f64; 3] = [0.3, 0.5, 0.9];
+const FIT_RULES: [usize; 3] = [10, 30, 60];
+
+/// The fit study: `data` trained with every radius × rule cap.
+fn fit_study(model: &Model, data: &Dataset) -> Result<Vec<FitRow>, String> {
+    let mut rows = Vec::new();
+    for radius in FIT_RADII {
+        for max_rules in FIT_RULES {
+            let mut settings = model.settings.clone();
+            settings.clustering.radius = radius;
+            settings.max_rules = max_rules;
+            let m = super::train::train(data, &settings)?;
+            let last = m.history.last().ok_or("a training with no epoch")?;
+            // A cap above the rules clustering found repeats the row before.
+            if rows
+                .last()
+                .is_some_and(|r: &FitRow| r.radius == radius && r.rules == m.network.rules.len())
+            {
+                continue;
+            }
+            rows.push(FitRow {
+                radius,
+                max_rules,
+                rules: m.network.rules.len(),
+                clusters_found: m.clusters_found,
+                train_rms: last.train_rms,
+                test_rms: last.test_rms,
+            });
+        }
+    }
+    Ok(rows)
+}
+
 /// Everything the report shows.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Evaluation {
@@ -77,6 +123,9 @@ pub struct Evaluation {
     pub perturbed_rms: f64,
     pub training_seconds: f64,
     pub held_out: Vec<HeldOut>,
+    /// The fit study (absent in evaluations saved before it).
+    #[serde(default)]
+    pub fit_study: Vec<FitRow>,
     pub machine: Machine,
     pub date: String,
     pub commit: String,
@@ -148,6 +197,7 @@ pub fn evaluate(
         perturbed_rms: rms(net, &perturbed(&s.test_x, 0.05, 5), &s.test_y),
         training_seconds: model.training_seconds,
         held_out,
+        fit_study: fit_study(model, data)?,
         machine: Machine::current(),
         date: crate::suite::utc_timestamp(started),
         commit: crate::suite::current_commit(),
@@ -233,6 +283,7 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
         e.training_seconds
     );
     let _ = writeln!(o, "![RMS error per epoch](rms.svg)\n");
+    fit_section(&mut o, e);
     let _ = writeln!(
         o,
         "## Held-out tasks: planned online against solved offline\n"
@@ -311,6 +362,70 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
     );
     learned_section(&mut o, e);
     o
+}
+
+/// The fit study against the targets: training RMS ≤ 1e-2, test RMS ≤ 2×
+/// the training RMS.
+fn fit_section(o: &mut String, e: &Evaluation) {
+    if e.fit_study.is_empty() {
+        return;
+    }
+    let _ = writeln!(o, "## The fit: rules and radius\n");
+    let _ = writeln!(o, "The same data trained with each clustering radius `r_a` and rule cap, everything else as the model's (targets: training RMS ≤ 1e-2, test RMS ≤ 2 × training RMS).\n");
+    let _ = writeln!(
+        o,
+        "| r_a | rules kept (found) | train RMS | test RMS | test / train |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|");
+    for r in &e.fit_study {
+        let _ = writeln!(
+            o,
+            "| {} | {} ({}) | {:.3e} | {:.3e} | {:.2} |",
+            r.radius,
+            r.rules,
+            r.clusters_found,
+            r.train_rms,
+            r.test_rms,
+            r.test_rms / r.train_rms
+        );
+    }
+    let best_train = e
+        .fit_study
+        .iter()
+        .min_by(|a, b| a.train_rms.total_cmp(&b.train_rms));
+    let best_test = e
+        .fit_study
+        .iter()
+        .min_by(|a, b| a.test_rms.total_cmp(&b.test_rms));
+    if let (Some(a), Some(b)) = (best_train, best_test) {
+        let _ = write!(
+            o,
+            "\nThe lowest training error, {:.3e} (r_a = {}, {} rules), is {:.1} times the target of 1e-2, and its test error {:.2} times its training error; the lowest test error, {:.3e}, comes with {} rules.",
+            a.train_rms,
+            a.radius,
+            a.rules,
+            a.train_rms / 1e-2,
+            a.test_rms / a.train_rms,
+            b.test_rms,
+            b.rules,
+        );
+    }
+    // Said only where the runs show it: the most rules against the fewest.
+    let most = e.fit_study.iter().max_by_key(|r| r.rules);
+    let fewest = e.fit_study.iter().min_by_key(|r| r.rules);
+    if let (Some(m), Some(f)) = (most, fewest) {
+        if m.train_rms < f.train_rms && m.test_rms > f.test_rms {
+            let _ = write!(
+                o,
+                " With {} rules instead of {}, the training error falls from {:.3e} to {:.3e} and the test error rises from {:.3e} to {:.3e}: the network overfits the {} training rows before it fits them.",
+                m.rules, f.rules, f.train_rms, m.train_rms, f.test_rms, m.test_rms, e.train_rows
+            );
+        }
+    }
+    let _ = writeln!(
+        o,
+        " docs/online-fit.md keeps the measurements this report does not make (four times the tasks).\n"
+    );
 }
 
 /// A held-out task with its learned start, and the file's guess's inner
