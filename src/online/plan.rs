@@ -164,112 +164,7 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
     let per_step = t0.elapsed().as_secs_f64() / layout.steps as f64;
     let unrepaired = w.clone();
     let repair = if repair {
-        let steps = layout.steps;
-        let v: Vec<f64> = (0..steps)
-            .flat_map(|k| (0..n).map(move |j| (k, j)))
-            .map(|(k, j)| w[layout.v_col(k, j)])
-            .collect();
-        let h: Vec<f64> = (0..steps).map(|k| w[layout.h_col(k)]).collect();
-        let bound = |b: &[f64]| -> Vec<f64> {
-            (0..steps)
-                .flat_map(|k| (0..n).map(move |j| (k, j)))
-                .map(|(k, j)| b[layout.v_col(k, j)])
-                .collect()
-        };
-        let (vlo, vhi) = (bound(&lo), bound(&hi));
-        // Slower if need be: every step s times as long and the
-        // accelerations 1/s² of theirs fly the same path (h²v is kept), with
-        // 1/s² of the accelerations left to repair; up to the step bounds
-        // and T_max.
-        // The first stretch whose repaired plan meets every limit, else the
-        // first that ends on the target.
-        let place = |w: &mut [f64], vs: &[f64], hs: &[f64]| {
-            for k in 0..steps {
-                for j in 0..n {
-                    w[layout.v_col(k, j)] = vs[k * n + j];
-                }
-                w[layout.h_col(k)] = hs[k];
-            }
-        };
-        // One stretch tried: the repaired plan and whether it meets every
-        // limit, or why it could not be repaired.
-        let attempt = |stretch: f64| -> Option<Result<(Vec<f64>, bool), String>> {
-            let hs: Vec<f64> = (0..steps)
-                .map(|k| (h[k] * stretch).clamp(lo[layout.h_col(k)], hi[layout.h_col(k)]))
-                .collect();
-            if problem
-                .limits
-                .total_time_max
-                .is_some_and(|t| hs.iter().sum::<f64>() > t)
-            {
-                return None;
-            }
-            let mut vs: Vec<f64> = v.iter().map(|x| x / (stretch * stretch)).collect();
-            Some(
-                super::repair::repair_terminal(problem, &mut vs, &hs, &vlo, &vhi).map(|()| {
-                    let mut trial = w.clone();
-                    place(&mut trial, &vs, &hs);
-                    let within = nlp_violation(&nlp, &trial)
-                        .is_some_and(|worst| worst <= problem.tolerances.primal);
-                    (trial, within)
-                }),
-            )
-        };
-        let mut outcome: Result<(Vec<f64>, f64, bool), String> = Err(String::new());
-        let mut below = None;
-        for stretch in (0..REPAIR_STRETCHES).map(|i| 1.15f64.powi(i as i32)) {
-            let Some(tried) = attempt(stretch) else { break };
-            match tried {
-                Ok((trial, within)) => {
-                    if within || outcome.is_err() {
-                        outcome = Ok((trial, stretch, within));
-                    }
-                    if within {
-                        break;
-                    }
-                    below = Some(stretch);
-                }
-                Err(e) => {
-                    if outcome.is_err() {
-                        outcome = Err(e);
-                    }
-                    below = Some(stretch);
-                }
-            }
-        }
-        // The least stretch that meets every limit, to within 1 %: bisected
-        // between the last that did not and the first that did.
-        if let (Ok((_, mut high, true)), Some(mut low)) = (&outcome, below) {
-            let high_start = high;
-            while high / low > 1.01 {
-                let mid = (low * high).sqrt();
-                match attempt(mid) {
-                    Some(Ok((trial, true))) => {
-                        outcome = Ok((trial, mid, true));
-                        high = mid;
-                    }
-                    _ => low = mid,
-                }
-            }
-            debug_assert!(high <= high_start);
-        }
-        match outcome {
-            Ok((trial, stretch, within)) => {
-                w = trial;
-                let slower = if stretch > 1.0 {
-                    format!(", every step {stretch:.3} times as long")
-                } else {
-                    String::new()
-                };
-                let limits = if within {
-                    ""
-                } else {
-                    "; a limit is still violated"
-                };
-                format!("repaired{slower}{limits}")
-            }
-            Err(e) => format!("not repaired: {e}"),
-        }
+        repaired(problem, &nlp, &mut w)
     } else {
         "not asked for".to_string()
     };
@@ -309,6 +204,123 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
         w,
         trajectory,
     })
+}
+
+/// Repairs the plan `w` of `nlp` onto `problem`'s target at rest
+/// ([`super::repair::repair_terminal`]), stretching its steps where the
+/// limits ask: the first stretch (by 1.15) whose repaired plan meets every
+/// limit, bisected down to within 1 % of the least such stretch; else the
+/// first that ends on the target. Says what it did.
+fn repaired(problem: &Problem, nlp: &SingleShooting, w: &mut Vec<f64>) -> String {
+    let layout = nlp.layout();
+    let n = problem.robot.dof();
+    let (lo, hi) = (nlp.lower_bounds().to_vec(), nlp.upper_bounds().to_vec());
+    let steps = layout.steps;
+    let v: Vec<f64> = (0..steps)
+        .flat_map(|k| (0..n).map(move |j| (k, j)))
+        .map(|(k, j)| w[layout.v_col(k, j)])
+        .collect();
+    let h: Vec<f64> = (0..steps).map(|k| w[layout.h_col(k)]).collect();
+    let bound = |b: &[f64]| -> Vec<f64> {
+        (0..steps)
+            .flat_map(|k| (0..n).map(move |j| (k, j)))
+            .map(|(k, j)| b[layout.v_col(k, j)])
+            .collect()
+    };
+    let (vlo, vhi) = (bound(&lo), bound(&hi));
+    // Slower if need be: every step s times as long and the
+    // accelerations 1/s² of theirs fly the same path (h²v is kept), with
+    // 1/s² of the accelerations left to repair; up to the step bounds
+    // and T_max.
+    // The first stretch whose repaired plan meets every limit, else the
+    // first that ends on the target.
+    let place = |w: &mut [f64], vs: &[f64], hs: &[f64]| {
+        for k in 0..steps {
+            for j in 0..n {
+                w[layout.v_col(k, j)] = vs[k * n + j];
+            }
+            w[layout.h_col(k)] = hs[k];
+        }
+    };
+    // One stretch tried: the repaired plan and whether it meets every
+    // limit, or why it could not be repaired.
+    let attempt = |stretch: f64| -> Option<Result<(Vec<f64>, bool), String>> {
+        let hs: Vec<f64> = (0..steps)
+            .map(|k| (h[k] * stretch).clamp(lo[layout.h_col(k)], hi[layout.h_col(k)]))
+            .collect();
+        if problem
+            .limits
+            .total_time_max
+            .is_some_and(|t| hs.iter().sum::<f64>() > t)
+        {
+            return None;
+        }
+        let mut vs: Vec<f64> = v.iter().map(|x| x / (stretch * stretch)).collect();
+        Some(
+            super::repair::repair_terminal(problem, &mut vs, &hs, &vlo, &vhi).map(|()| {
+                let mut trial = w.clone();
+                place(&mut trial, &vs, &hs);
+                let within = nlp_violation(nlp, &trial)
+                    .is_some_and(|worst| worst <= problem.tolerances.primal);
+                (trial, within)
+            }),
+        )
+    };
+    let mut outcome: Result<(Vec<f64>, f64, bool), String> = Err(String::new());
+    let mut below = None;
+    for stretch in (0..REPAIR_STRETCHES).map(|i| 1.15f64.powi(i as i32)) {
+        let Some(tried) = attempt(stretch) else { break };
+        match tried {
+            Ok((trial, within)) => {
+                if within || outcome.is_err() {
+                    outcome = Ok((trial, stretch, within));
+                }
+                if within {
+                    break;
+                }
+                below = Some(stretch);
+            }
+            Err(e) => {
+                if outcome.is_err() {
+                    outcome = Err(e);
+                }
+                below = Some(stretch);
+            }
+        }
+    }
+    // The least stretch that meets every limit, to within 1 %: bisected
+    // between the last that did not and the first that did.
+    if let (Ok((_, mut high, true)), Some(mut low)) = (&outcome, below) {
+        let high_start = high;
+        while high / low > 1.01 {
+            let mid = (low * high).sqrt();
+            match attempt(mid) {
+                Some(Ok((trial, true))) => {
+                    outcome = Ok((trial, mid, true));
+                    high = mid;
+                }
+                _ => low = mid,
+            }
+        }
+        debug_assert!(high <= high_start);
+    }
+    match outcome {
+        Ok((trial, stretch, within)) => {
+            *w = trial;
+            let slower = if stretch > 1.0 {
+                format!(", every step {stretch:.3} times as long")
+            } else {
+                String::new()
+            };
+            let limits = if within {
+                ""
+            } else {
+                "; a limit is still violated"
+            };
+            format!("repaired{slower}{limits}")
+        }
+        Err(e) => format!("not repaired: {e}"),
+    }
 }
 
 /// The initial guess a trained model gives the transcribed problem `to`:
