@@ -20,9 +20,9 @@
 //!
 //! The multipliers for the common KKT evaluator are the first-order
 //! estimates `λ = ρc`, `μ = ρ max(g, 0)` with the bound multipliers read
-//! off the Lagrangian gradient, or the least-squares multipliers of the
-//! rows at their limit where those meet the rule of convergence and the
-//! first-order ones do not. The method stops when the evaluator finds the
+//! off the Lagrangian gradient; the point returned is judged by the
+//! least-squares multipliers of the rows at their limit instead where
+//! those leave a smaller dual residual. The method stops when the evaluator finds the
 //! point converged (all four residuals within the tolerances), when `ρ`
 //! reaches `ρ_max` (`infeasible` if the last subproblem was minimized and
 //! the point is still not feasible, else `insufficient_progress`), or at
@@ -183,7 +183,8 @@ fn estimates(
 /// within the primal tolerance of their limit, whichever the rule of
 /// convergence accepts, else whichever leaves the smaller dual residual.
 /// At `ρ = 1e10` the first-order `λ = ρc` rests on a `c` of round-off
-/// size (stationarity 1e-5 to 1e-3 on HS010, HS040, HS043).
+/// size; on the bundled problems the least-squares multipliers lower the
+/// stationarity they leave 10–30 times (pkm-line 1.06 → 3.9e-2).
 fn judged(
     nlp: &dyn Nlp,
     wp: &[f64],
@@ -332,7 +333,12 @@ pub fn solve(
             note
         };
         iterations.inner += inner;
-        let evaluated = estimates(nlp, &w, rho).and_then(|(wp, m)| judged(nlp, &wp, m, &tol));
+        // The cheap first-order estimates judge each subproblem; the
+        // least-squares ones only the point returned (`finish`): at N = 1000
+        // in single shooting their dense factorization at every penalty made
+        // the solve 4.6 times as long.
+        let evaluated =
+            estimates(nlp, &w, rho).and_then(|(wp, m)| kkt::evaluate(nlp, &wp, &m).map(|k| (m, k)));
         let (m, k) = match evaluated {
             Ok(v) => v,
             Err(e) => {
