@@ -19,19 +19,14 @@ use crate::solve::SavedViolation;
 use crate::trajectory::Trajectory;
 use crate::transcription::{Family, SingleShooting};
 
-/// The worst scaled violation of any row or bound of `nlp` at `w`, or
-/// `None` if `w` cannot be evaluated.
+/// The worst scaled violation of any row or bound of `nlp` at `w`
+/// (the common evaluator's primal infeasibility), or `None` if `w` cannot
+/// be evaluated.
 fn nlp_violation(nlp: &SingleShooting, w: &[f64]) -> Option<f64> {
     let d = nlp.dims();
     let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
     nlp.constraints(w, &mut c, &mut g).ok()?;
-    let rows = c
-        .iter()
-        .map(|x| x.abs())
-        .chain(g.iter().map(|x| x.max(0.0)));
-    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
-    let box_ = (0..d.n_vars).map(|j| (lo[j] - w[j]).max(w[j] - hi[j]).max(0.0));
-    Some(rows.chain(box_).fold(0.0, f64::max))
+    Some(trajbench_solvers::kkt::primal_infeasibility(nlp, w, &c, &g))
 }
 
 /// The step-length stretches (by 1.15 each) the terminal repair tries
@@ -154,12 +149,11 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
         });
         for j in 0..n {
             let c = layout.v_col(k, j);
-            let vj = v[j].clamp(lo[c], hi[c]);
-            w[c] = vj;
-            q[j] += h * qd[j] + 0.5 * h * h * vj;
-            qd[j] += h * vj;
+            w[c] = v[j].clamp(lo[c], hi[c]);
         }
         w[hc] = h;
+        let vk: Vec<f64> = (0..n).map(|j| w[layout.v_col(k, j)]).collect();
+        super::repair::step(&mut q, &mut qd, &vk, h);
     }
     let per_step = t0.elapsed().as_secs_f64() / layout.steps as f64;
     let unrepaired = w.clone();

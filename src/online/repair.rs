@@ -25,17 +25,31 @@ const MAX_STEPS: usize = 8;
 /// The end-effector error (m) at which the repair stops.
 const POSITION_TOLERANCE: f64 = 1e-12;
 
+/// One step of the transcription's double integrator
+/// ([`crate::transcription::step::double_integrator`], T4.54): `(q, q̇)`
+/// moved by the acceleration `v` over `h`, in place.
+pub fn step(q: &mut [f64], qd: &mut [f64], v: &[f64], h: f64) {
+    let n = q.len();
+    let z: Vec<f64> = q
+        .iter()
+        .chain(qd.iter())
+        .chain(v)
+        .copied()
+        .chain([h])
+        .collect();
+    let mut next = vec![0.0; 2 * n];
+    crate::transcription::step::double_integrator(&z, &mut next);
+    q.copy_from_slice(&next[..n]);
+    qd.copy_from_slice(&next[n..]);
+}
+
 /// The terminal state of the double integrator from `q0` at rest under
 /// `v` (step-major, `n` joints) and `h`.
 fn terminal(q0: &[f64], v: &[f64], h: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let n = q0.len();
     let (mut q, mut qd) = (q0.to_vec(), vec![0.0; n]);
     for (k, &hk) in h.iter().enumerate() {
-        for j in 0..n {
-            let a = v[k * n + j];
-            q[j] += hk * qd[j] + 0.5 * hk * hk * a;
-            qd[j] += hk * a;
-        }
+        step(&mut q, &mut qd, &v[k * n..(k + 1) * n], hk);
     }
     (q, qd)
 }

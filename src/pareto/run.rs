@@ -13,7 +13,7 @@ use crate::ocp::Problem;
 use crate::problem::Override;
 use crate::solve::SolveReport;
 use crate::suite::{RunOutcome, SolverName};
-use crate::transcription::transcribe;
+use crate::transcription::{transcribe, Transcription};
 
 /// The most points a sweep may have: beyond it a front is a mistake (each
 /// point is two solves).
@@ -73,24 +73,17 @@ pub fn point_problem(
         .map_err(|e| e.to_string().trim().to_string())
 }
 
-/// Solves `problem` with `solver`, from `from`'s point and multipliers when
-/// given (a record of a problem of the same shape), else from the
-/// problem's guess.
+/// Solves the transcribed problem `nlp` with `solver`, from `from`'s
+/// point and multipliers when given (a record of a problem of the same
+/// shape), else from the problem's guess.
 pub fn solve_point(
-    problem: &Problem,
+    nlp: &dyn Transcription,
     solver: SolverName,
     from: Option<&SolveReport>,
     max_time: Option<Duration>,
 ) -> RunOutcome {
-    let nlp = match transcribe(problem) {
-        Ok(n) => n,
-        Err(e) => {
-            return RunOutcome::Failed {
-                error: e.to_string(),
-            }
-        }
-    };
-    let d = trajbench_solvers::Nlp::dims(nlp.as_ref());
+    let problem = nlp.problem();
+    let d = trajbench_solvers::Nlp::dims(nlp);
     let (w0, warm) = match from {
         Some(r) if r.w.len() == d.n_vars => {
             let m = &r.multipliers;
@@ -109,7 +102,7 @@ pub fn solve_point(
         Some(r) => solver.backend(problem).continuing(&r.history),
         None => solver.backend(problem),
     };
-    match crate::solve::solve_from(nlp.as_ref(), &w0, warm, &backend, &options, &mut Silent) {
+    match crate::solve::solve_from(nlp, &w0, warm, &backend, &options, &mut Silent) {
         Ok(r) => RunOutcome::Solved(Box::new(r)),
         Err(e) => RunOutcome::Failed {
             error: e.to_string(),
@@ -140,8 +133,19 @@ fn solve_and_save(
     let copy = super::problem_path(dir, &id);
     crate::fsio::write_atomic_in(&copy, text.as_bytes())
         .map_err(|e| format!("{}: cannot write: {e}", copy.display()))?;
-    let warm = solve_point(&problem, settings.solver, from, settings.max_time);
-    let cold = solve_point(&problem, settings.solver, None, settings.max_time);
+    // One transcription for both solves.
+    let (warm, cold) = match transcribe(&problem) {
+        Ok(nlp) => (
+            solve_point(nlp.as_ref(), settings.solver, from, settings.max_time),
+            solve_point(nlp.as_ref(), settings.solver, None, settings.max_time),
+        ),
+        Err(e) => {
+            let failed = RunOutcome::Failed {
+                error: e.to_string(),
+            };
+            (failed.clone(), failed)
+        }
+    };
     save(&super::run_path(dir, &id, false), &warm)?;
     save(&super::run_path(dir, &id, true), &cold)?;
     progress(point, &warm, &cold);

@@ -154,11 +154,7 @@ impl Gradient for PenaltyProblem<'_> {
 /// subproblem's minimizer sits on an active bound with `w = P(w)`, and the
 /// distance says nothing (on HS004 the stationarity stayed at the missing
 /// multiplier, 4.0).
-fn estimates(
-    nlp: &dyn Nlp,
-    w: &[f64],
-    rho: f64,
-) -> Result<(Vec<f64>, Multipliers), crate::EvalError> {
+fn estimates(nlp: &dyn Nlp, w: &[f64], rho: f64) -> Result<Estimates, crate::EvalError> {
     let d = nlp.dims();
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
     let wp: Vec<f64> = (0..d.n_vars).map(|j| w[j].clamp(lo[j], hi[j])).collect();
@@ -174,11 +170,20 @@ fn estimates(
     let mut r = vec![0.0; d.n_vars];
     nlp.lagrangian_gradient(&wp, 1.0, &m.lambda, &m.mu, &mut r)?;
     bound_multipliers(&wp, &r, lo, hi, &mut m);
-    Ok((wp, m))
+    Ok(Estimates { wp, m, r })
 }
 
-/// The multipliers the common evaluator judges the point `wp` by: the
-/// first-order estimates `m`, or the least-squares ones
+/// What [`estimates`] gives: the projected point, the multipliers, and the
+/// gradient of the Lagrangian at them without the bound multipliers.
+struct Estimates {
+    wp: Vec<f64>,
+    m: Multipliers,
+    r: Vec<f64>,
+}
+
+/// The point returned and the multipliers the common evaluator judges it
+/// by: of the [`estimates`] at it, the first-order multipliers, or the
+/// least-squares ones
 /// ([`crate::least_squares`]) of the equalities and the inequalities
 /// within the primal tolerance of their limit, whichever the rule of
 /// convergence accepts, else whichever leaves the smaller dual residual.
@@ -187,21 +192,23 @@ fn estimates(
 /// stationarity they leave 10–30 times (pkm-line 1.06 → 3.9e-2).
 fn judged(
     nlp: &dyn Nlp,
-    wp: &[f64],
-    m: Multipliers,
+    Estimates {
+        wp: point,
+        m,
+        mut r,
+    }: Estimates,
     tol: &crate::kkt::Tolerances,
-) -> Result<(Multipliers, crate::kkt::KktResiduals), crate::EvalError> {
+) -> Result<(Vec<f64>, Multipliers), crate::EvalError> {
+    let wp = &point[..];
     let k = kkt::evaluate(nlp, wp, &m)?;
     if k.is_converged(tol) {
-        return Ok((m, k));
+        return Ok((point, m));
     }
     let d = nlp.dims();
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
     let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
     nlp.constraints(wp, &mut c, &mut g)?;
     let active: Vec<bool> = g.iter().map(|&v| v > -tol.primal).collect();
-    let mut r = vec![0.0; d.n_vars];
-    nlp.lagrangian_gradient(wp, 1.0, &m.lambda, &m.mu, &mut r)?;
     let free: Vec<usize> = (0..d.n_vars)
         .filter(|&j| {
             !(on_bound(wp[j], lo[j]) && r[j] > 0.0 || on_bound(wp[j], hi[j]) && r[j] < 0.0)
@@ -218,10 +225,11 @@ fn judged(
             .max(k.complementarity)
             .max(k.dual_infeasibility)
     };
-    Ok(match lsq {
-        Some((kl, ml)) if kl.is_converged(tol) || dual(&kl) < dual(&k) => (ml, kl),
-        _ => (m, k),
-    })
+    let m = match lsq {
+        Some((kl, ml)) if kl.is_converged(tol) || dual(&kl) < dual(&k) => ml,
+        _ => m,
+    };
+    Ok((point, m))
 }
 
 /// Subproblem restarts with a first step ten times shorter, at most.
@@ -248,7 +256,7 @@ pub fn solve(
     let mut history = Vec::new();
     let finish =
         |status, message, w: &[f64], rho: f64, iterations, history| match estimates(nlp, w, rho)
-            .and_then(|(wp, m)| judged(nlp, &wp, m, &tol).map(|(m, _)| (wp, m)))
+            .and_then(|e| judged(nlp, e, &tol))
         {
             Ok((wp, m)) => SolveResult::finished(status, message, wp, m, iterations, history, t0),
             Err(_) => SolveResult::finished(
@@ -338,7 +346,7 @@ pub fn solve(
         // in single shooting their dense factorization at every penalty made
         // the solve 4.6 times as long.
         let evaluated =
-            estimates(nlp, &w, rho).and_then(|(wp, m)| kkt::evaluate(nlp, &wp, &m).map(|k| (m, k)));
+            estimates(nlp, &w, rho).and_then(|e| kkt::evaluate(nlp, &e.wp, &e.m).map(|k| (e.m, k)));
         let (m, k) = match evaluated {
             Ok(v) => v,
             Err(e) => {
