@@ -109,6 +109,8 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
     let zeros = vec![0.0; n];
     let t0 = Instant::now();
     let mut singular_steps = 0;
+    let mut integrator = super::repair::Integrator::new(n);
+    let mut vk = vec![0.0; n];
     for k in 0..layout.steps {
         let qq: Vec<Dual64> = q
             .iter()
@@ -152,8 +154,10 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
             w[c] = v[j].clamp(lo[c], hi[c]);
         }
         w[hc] = h;
-        let vk: Vec<f64> = (0..n).map(|j| w[layout.v_col(k, j)]).collect();
-        super::repair::step(&mut q, &mut qd, &vk, h);
+        for j in 0..n {
+            vk[j] = w[layout.v_col(k, j)];
+        }
+        integrator.step(&mut q, &mut qd, &vk, h);
     }
     let per_step = t0.elapsed().as_secs_f64() / layout.steps as f64;
     let unrepaired = w.clone();

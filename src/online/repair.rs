@@ -25,22 +25,33 @@ const MAX_STEPS: usize = 8;
 /// The end-effector error (m) at which the repair stops.
 const POSITION_TOLERANCE: f64 = 1e-12;
 
-/// One step of the transcription's double integrator
-/// ([`crate::transcription::step::double_integrator`], T4.54): `(q, q̇)`
-/// moved by the acceleration `v` over `h`, in place.
-pub fn step(q: &mut [f64], qd: &mut [f64], v: &[f64], h: f64) {
-    let n = q.len();
-    let z: Vec<f64> = q
-        .iter()
-        .chain(qd.iter())
-        .chain(v)
-        .copied()
-        .chain([h])
-        .collect();
-    let mut next = vec![0.0; 2 * n];
-    crate::transcription::step::double_integrator(&z, &mut next);
-    q.copy_from_slice(&next[..n]);
-    qd.copy_from_slice(&next[n..]);
+/// Steps of the transcription's double integrator
+/// ([`crate::transcription::step::double_integrator`], T4.54), with its
+/// packed input and output kept between steps (no allocation per step).
+pub struct Integrator {
+    z: Vec<f64>,
+    next: Vec<f64>,
+}
+
+impl Integrator {
+    pub fn new(n: usize) -> Self {
+        Self {
+            z: vec![0.0; 3 * n + 1],
+            next: vec![0.0; 2 * n],
+        }
+    }
+
+    /// `(q, q̇)` moved by the acceleration `v` over `h`, in place.
+    pub fn step(&mut self, q: &mut [f64], qd: &mut [f64], v: &[f64], h: f64) {
+        let n = q.len();
+        self.z[..n].copy_from_slice(q);
+        self.z[n..2 * n].copy_from_slice(qd);
+        self.z[2 * n..3 * n].copy_from_slice(v);
+        self.z[3 * n] = h;
+        crate::transcription::step::double_integrator(&self.z, &mut self.next);
+        q.copy_from_slice(&self.next[..n]);
+        qd.copy_from_slice(&self.next[n..]);
+    }
 }
 
 /// The terminal state of the double integrator from `q0` at rest under
@@ -48,8 +59,9 @@ pub fn step(q: &mut [f64], qd: &mut [f64], v: &[f64], h: f64) {
 fn terminal(q0: &[f64], v: &[f64], h: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let n = q0.len();
     let (mut q, mut qd) = (q0.to_vec(), vec![0.0; n]);
+    let mut integrator = Integrator::new(n);
     for (k, &hk) in h.iter().enumerate() {
-        step(&mut q, &mut qd, &v[k * n..(k + 1) * n], hk);
+        integrator.step(&mut q, &mut qd, &v[k * n..(k + 1) * n], hk);
     }
     (q, qd)
 }
