@@ -26,7 +26,7 @@ const MAX_STEPS: usize = 8;
 const POSITION_TOLERANCE: f64 = 1e-12;
 
 /// Steps of the transcription's double integrator
-/// ([`crate::transcription::step::double_integrator`], T4.54), with its
+/// (`transcription::step::double_integrator`, T4.54), with its
 /// packed input and output kept between steps (no allocation per step).
 pub struct Integrator {
     z: Vec<f64>,
