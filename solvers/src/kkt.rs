@@ -98,8 +98,9 @@ impl std::fmt::Display for Residual {
     }
 }
 
-/// The KKT residuals at a point with its multipliers.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The KKT residuals at a point with its multipliers (the default: all
+/// zero, no worst entry).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct KktResiduals {
     pub objective: f64,
     /// `‖r‖_∞ / s_d`.

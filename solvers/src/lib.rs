@@ -19,6 +19,7 @@ pub mod bounds;
 pub mod counting;
 pub mod dense;
 pub mod derivative_check;
+mod driver;
 pub mod error;
 pub mod ipopt;
 pub mod kkt;

@@ -10,8 +10,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
-    /// Primal infeasibility and stationarity within tolerance (as judged by
-    /// the common KKT evaluator).
+    /// Every KKT residual (primal infeasibility, stationarity,
+    /// complementarity, dual infeasibility) within its tolerance, as the
+    /// common evaluator judges it ([`crate::KktResiduals::is_converged`]).
     Converged,
     /// The iteration limit was reached.
     MaxIterations,

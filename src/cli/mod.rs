@@ -56,9 +56,10 @@ pub enum Command {
     /// evaluator, iterations, evaluations and wall time.
     ///
     /// The status is `converged` only when the common KKT evaluator finds
-    /// the primal infeasibility and stationarity within the problem's
-    /// tolerances; otherwise the message names the worst violated
-    /// constraint family. Exit code 0 whenever the solve ran (whatever its
+    /// all four residuals (primal infeasibility, stationarity,
+    /// complementarity, dual infeasibility) within the problem's
+    /// tolerances; otherwise the message names the residuals that are
+    /// not. Exit code 0 whenever the solve ran (whatever its
     /// status), 3 for an invalid problem file, 1 for a failure.
     Solve(solve::SolveArgs),
     /// Run problem files × backends several times, save every run's full

@@ -245,8 +245,14 @@ impl Inner {
         restore_tol: f64,
         (outer, observer): (usize, &mut dyn Observer),
     ) -> Result<InnerResult, EvalError> {
-        let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
-        let n = p.w.len();
+        let cx = Context {
+            nlp,
+            settings,
+            deadline,
+            restore_tol,
+            lo: nlp.lower_bounds(),
+            hi: nlp.upper_bounds(),
+        };
         self.lbfgs.reset();
         if let Some(pc) = self.precond.as_mut() {
             pc.reset();
@@ -254,237 +260,47 @@ impl Inner {
         let mut it = 0;
         let mut steepest_retry = false;
         loop {
-            let pg = self.update_free(p, lo, hi);
-            let measure = match tangent.as_deref_mut() {
-                Some(t) => {
-                    t.refresh(nlp, &p.w, &self.free)?;
-                    t.track_multipliers(
-                        &mut merit.lambda,
-                        &p.c,
-                        &mut p.phi,
-                        &mut p.grad,
-                        &self.free,
-                    );
-                    self.tangent_measure(p, lo, hi, t)
-                }
-                None => pg,
-            };
-            if measure <= omega {
-                return Ok(InnerResult {
+            let stopped = |stop| {
+                Ok(InnerResult {
                     iterations: it,
-                    stop: InnerStop::Converged,
-                });
+                    stop,
+                })
+            };
+            let (pg, measure) = self.measure(&cx, merit, p, tangent.as_deref_mut())?;
+            if measure <= omega {
+                return stopped(InnerStop::Converged);
             }
             if it >= max_iterations {
-                return Ok(InnerResult {
-                    iterations: it,
-                    stop: InnerStop::MaxIterations,
-                });
+                return stopped(InnerStop::MaxIterations);
             }
             // A Newton iteration is started only if it ends before the
             // limit (Deadline::allows): one costs seconds at thousands of
             // variables.
             let newton_on = self.newton.is_some() && tangent.is_none();
             if deadline.passed() || (newton_on && !deadline.allows(self.newton_time)) {
-                return Ok(InnerResult {
-                    iterations: it,
-                    stop: InnerStop::MaxTime,
-                });
+                return stopped(InnerStop::MaxTime);
             }
-            // Direction: d = −P H P ∇Φ on the free variables.
-            let mut qmax: f64 = 0.0;
-            for j in 0..n {
-                self.q[j] = if self.free[j] { p.grad[j] } else { 0.0 };
-                qmax = qmax.max(self.q[j].abs());
-            }
-            if let Some(t) = tangent.as_deref_mut() {
-                t.project(&mut self.q, &self.free);
-            }
-            // Newton directions when enabled (`enable_newton`).
-            let newton_ok = newton_on && {
-                let t = Instant::now();
-                let ok = self.newton_direction(nlp, p, merit, pg, lo, hi)?;
-                self.newton_time = t.elapsed();
-                ok
-            };
-            if !newton_ok {
-                // The projected variant's directions live in the tangent
-                // space: its initial matrix is the preconditioner's
-                // restricted to it (`apply_tangent`).
-                let preconditioned = match self.precond.as_mut() {
-                    Some(pc) => {
-                        pc.update(nlp, p, merit, &self.free, it, &mut self.lbfgs, deadline)?
-                            && match tangent.as_deref().and_then(|t| t.jacobian()) {
-                                None => pc.apply(&mut self.lbfgs, &self.q, &mut self.d, &self.free),
-                                Some((rows, m)) => pc.apply_tangent(
-                                    &mut self.lbfgs,
-                                    &self.q,
-                                    &mut self.d,
-                                    &self.free,
-                                    rows,
-                                    m,
-                                ),
-                            }
-                    }
-                    None => false,
+            let newton_ok =
+                match self.direction(&cx, merit, p, pg, it, newton_on, tangent.as_deref_mut())? {
+                    Some(newton_ok) => newton_ok,
+                    None => return stopped(InnerStop::LineSearchFailed),
                 };
-                if !preconditioned {
-                    let gamma0 = self.steepest_step(qmax);
-                    self.lbfgs.apply(&self.q, &mut self.d, gamma0);
-                }
-                for j in 0..n {
-                    self.d[j] = if self.free[j] { -self.d[j] } else { 0.0 };
-                }
-            }
-            if let Some(t) = tangent.as_deref_mut() {
-                t.project(&mut self.d, &self.free);
-            }
-            // Variables held by the gradient against a bound step onto it
-            // (reached at α = 1): a descent step, since the gradient points out.
-            for j in 0..n {
-                if !self.free[j] {
-                    self.d[j] = if p.grad[j] > 0.0 {
-                        lo[j] - p.w[j]
-                    } else {
-                        hi[j] - p.w[j]
-                    };
-                }
-            }
-            let mut slope: f64 = self.d.iter().zip(&p.grad).map(|(d, g)| d * g).sum();
-            if !(slope < 0.0) || !slope.is_finite() {
-                // Not a descent direction: restart from scaled steepest descent.
-                self.lbfgs.reset();
-                let gamma0 = self.steepest_step(qmax);
-                for j in 0..n {
-                    self.d[j] = if self.free[j] {
-                        -gamma0 * self.q[j]
-                    } else if p.grad[j] > 0.0 {
-                        lo[j] - p.w[j]
-                    } else {
-                        hi[j] - p.w[j]
-                    };
-                }
-                slope = self.d.iter().zip(&p.grad).map(|(d, g)| d * g).sum();
-                if !(slope < 0.0) {
-                    return Ok(InnerResult {
-                        iterations: it,
-                        stop: InnerStop::LineSearchFailed,
-                    });
-                }
-            }
-            // Armijo backtracking along the projected path (`backtrack`).
-            let mut alpha = 1.0;
-            let mut accepted = false;
-            let mut trials = 0;
-            for _ in 0..settings.max_backtracks {
-                trials += 1;
-                project_along(&p.w, &self.d, alpha, lo, hi, &mut self.trial.w);
-                let ok = match tangent.as_deref_mut() {
-                    Some(t) => {
-                        match nlp.equality_constraints(
-                            &self.trial.w,
-                            &mut self.trial.c,
-                            &mut self.trial.g,
-                        ) {
-                            Ok(()) => t
-                                .restore(
-                                    nlp,
-                                    &mut self.trial.w,
-                                    &mut self.trial.c,
-                                    lo,
-                                    hi,
-                                    &self.free,
-                                    restore_tol,
-                                    settings.max_restoration_steps,
-                                    deadline,
-                                )
-                                .unwrap_or(false),
-                            Err(_) => false,
-                        }
-                    }
-                    None => true,
-                };
-                let evaluated = ok && merit.value(nlp, &mut self.trial).is_ok();
-                // The full step may also stay within Φ's rounding error: near
-                // a minimizer whose curvature is large (the penalty's ρJᵀJ)
-                // the decrease a step can make falls below ε|Φ| before the
-                // projected gradient reaches ω, and a test on values alone
-                // then backtracks to nothing. The gradient decides there.
-                let slack = if alpha == 1.0 {
-                    rounding_slack(p.phi)
-                } else {
-                    0.0
-                };
-                if evaluated && sufficient_decrease(p, &self.trial, settings.armijo, slack) {
-                    accepted = true;
-                    break;
-                }
-                // Newton directions keep halving: interpolated, their
-                // steps were cut shorter and multiple shooting took 1.1–1.9
-                // times more iterations (pkm-line-uniform 119 → 172,
-                // serial3r-line-uniform 183 → 343).
-                alpha = if evaluated && !newton_ok {
-                    backtrack(p, &self.trial, alpha)
-                } else {
-                    0.5 * alpha
-                };
-            }
-            // A full step along a direction from a shifted matrix (negative
-            // curvature shifted away) may stop short of where Φ keeps
-            // falling: extend it, doubling, while it does.
-            if accepted
-                && alpha == 1.0
-                && newton_ok
-                && self.newton.as_ref().is_some_and(|nw| nw.shifted)
-            {
-                let mut a = 1.0;
-                for _ in 0..6 {
-                    a *= 2.0;
-                    trials += 1;
-                    project_along(&p.w, &self.d, a, lo, hi, &mut self.probe.w);
-                    if merit.value(nlp, &mut self.probe).is_err()
-                        || !(self.probe.phi < self.trial.phi
-                            && sufficient_decrease(p, &self.probe, settings.armijo, 0.0))
-                    {
-                        break;
-                    }
-                    std::mem::swap(&mut self.trial, &mut self.probe);
-                    alpha = a;
-                }
-            }
-            if !accepted {
+            let Some((alpha, trials)) =
+                self.line_search(&cx, merit, p, newton_ok, tangent.as_deref_mut())
+            else {
                 if !steepest_retry && !self.lbfgs.is_empty() {
                     steepest_retry = true;
                     self.lbfgs.reset();
                     continue;
                 }
-                let stop = if tangent.is_some() {
+                return stopped(if tangent.is_some() {
                     InnerStop::RestorationFailed
                 } else {
                     InnerStop::LineSearchFailed
-                };
-                return Ok(InnerResult {
-                    iterations: it,
-                    stop,
                 });
-            }
+            };
             steepest_retry = false;
-            merit.gradient(nlp, &mut self.trial)?;
-            for j in 0..n {
-                self.s[j] = self.trial.w[j] - p.w[j];
-                self.y[j] = self.trial.grad[j] - p.grad[j];
-            }
-            // The projected variant's pairs are taken in the tangent space
-            // its directions live in (the restoration adds a normal part
-            // to `s`). On the nine instances of the twelve problems (at
-            // 197e3dd) the mean inner iterations sum to 10 901, against
-            // 14 788 with unprojected pairs (pkm-line-n10 854 against
-            // 5 567; the arm's three variable-grid problems 15–20 % more).
-            if let Some(t) = tangent.as_deref_mut() {
-                t.project(&mut self.s, &self.free);
-                t.project(&mut self.y, &self.free);
-            }
-            self.lbfgs.push(&self.s, &self.y);
+            self.take_pair(nlp, merit, p, tangent.as_deref_mut())?;
             observer.observe_inner(&InnerRecord {
                 outer,
                 iteration: it,
@@ -499,6 +315,282 @@ impl Inner {
             it += 1;
         }
     }
+
+    /// The free set at `p` and the inner optimality measure: the projected
+    /// gradient's norm, and for the projected variant (its tangent space
+    /// refreshed, the tracked multipliers corrected) the tangent measure.
+    fn measure(
+        &mut self,
+        cx: &Context,
+        merit: &mut Merit,
+        p: &mut Point,
+        tangent: Option<&mut Tangent>,
+    ) -> Result<(f64, f64), EvalError> {
+        let pg = self.update_free(p, cx.lo, cx.hi);
+        let measure = match tangent {
+            Some(t) => {
+                t.refresh(cx.nlp, &p.w, &self.free)?;
+                t.track_multipliers(&mut merit.lambda, &p.c, &mut p.phi, &mut p.grad, &self.free);
+                self.tangent_measure(p, cx.lo, cx.hi, t)
+            }
+            None => pg,
+        };
+        Ok((pg, measure))
+    }
+
+    /// The search direction at `p` into `self.d`: Newton's where enabled
+    /// and it factors, else L-BFGS's (preconditioned where enabled), on
+    /// the free variables, projected onto the tangent space (ALDP); the
+    /// held variables step onto their bound. Returns whether it is a
+    /// Newton direction, or `None` where not even scaled steepest descent
+    /// descends.
+    #[allow(clippy::too_many_arguments)]
+    fn direction(
+        &mut self,
+        cx: &Context,
+        merit: &mut Merit,
+        p: &Point,
+        pg: f64,
+        it: usize,
+        newton_on: bool,
+        mut tangent: Option<&mut Tangent>,
+    ) -> Result<Option<bool>, EvalError> {
+        let (n, lo, hi) = (p.w.len(), cx.lo, cx.hi);
+        // Direction: d = −P H P ∇Φ on the free variables.
+        let mut qmax: f64 = 0.0;
+        for j in 0..n {
+            self.q[j] = if self.free[j] { p.grad[j] } else { 0.0 };
+            qmax = qmax.max(self.q[j].abs());
+        }
+        if let Some(t) = tangent.as_deref_mut() {
+            t.project(&mut self.q, &self.free);
+        }
+        // Newton directions when enabled (`enable_newton`).
+        let newton_ok = newton_on && {
+            let t = Instant::now();
+            let ok = self.newton_direction(cx.nlp, p, merit, pg, lo, hi)?;
+            self.newton_time = t.elapsed();
+            ok
+        };
+        if !newton_ok {
+            self.quasi_newton_direction(cx, merit, p, it, qmax, tangent.as_deref())?;
+        }
+        if let Some(t) = tangent {
+            t.project(&mut self.d, &self.free);
+        }
+        // Variables held by the gradient against a bound step onto it
+        // (reached at α = 1): a descent step, since the gradient points out.
+        for j in 0..n {
+            if !self.free[j] {
+                self.d[j] = if p.grad[j] > 0.0 {
+                    lo[j] - p.w[j]
+                } else {
+                    hi[j] - p.w[j]
+                };
+            }
+        }
+        let slope: f64 = self.d.iter().zip(&p.grad).map(|(d, g)| d * g).sum();
+        if !(slope < 0.0) || !slope.is_finite() {
+            // Not a descent direction: restart from scaled steepest descent.
+            self.lbfgs.reset();
+            let gamma0 = self.steepest_step(qmax);
+            for j in 0..n {
+                self.d[j] = if self.free[j] {
+                    -gamma0 * self.q[j]
+                } else if p.grad[j] > 0.0 {
+                    lo[j] - p.w[j]
+                } else {
+                    hi[j] - p.w[j]
+                };
+            }
+            let slope: f64 = self.d.iter().zip(&p.grad).map(|(d, g)| d * g).sum();
+            if !(slope < 0.0) {
+                return Ok(None);
+            }
+        }
+        Ok(Some(newton_ok))
+    }
+
+    /// L-BFGS's direction `−H q` on the free variables into `self.d`, its
+    /// initial matrix the Hessian preconditioner's where enabled and
+    /// current, else the diagonal scaled to steepest descent's step. The
+    /// projected variant's directions live in the tangent space: its
+    /// initial matrix is the preconditioner's restricted to it
+    /// (`apply_tangent`).
+    fn quasi_newton_direction(
+        &mut self,
+        cx: &Context,
+        merit: &mut Merit,
+        p: &Point,
+        it: usize,
+        qmax: f64,
+        tangent: Option<&Tangent>,
+    ) -> Result<(), EvalError> {
+        let preconditioned = match self.precond.as_mut() {
+            Some(pc) => {
+                pc.update(
+                    cx.nlp,
+                    p,
+                    merit,
+                    &self.free,
+                    it,
+                    &mut self.lbfgs,
+                    cx.deadline,
+                )? && match tangent.and_then(|t| t.jacobian()) {
+                    None => pc.apply(&mut self.lbfgs, &self.q, &mut self.d, &self.free),
+                    Some((rows, m)) => {
+                        pc.apply_tangent(&mut self.lbfgs, &self.q, &mut self.d, &self.free, rows, m)
+                    }
+                }
+            }
+            None => false,
+        };
+        if !preconditioned {
+            let gamma0 = self.steepest_step(qmax);
+            self.lbfgs.apply(&self.q, &mut self.d, gamma0);
+        }
+        for j in 0..p.w.len() {
+            self.d[j] = if self.free[j] { -self.d[j] } else { 0.0 };
+        }
+        Ok(())
+    }
+
+    /// Armijo backtracking along the projected path from `p` along
+    /// `self.d` (`backtrack`), a full step from a shifted Newton matrix
+    /// extended: the accepted step and the trial points it took, the point
+    /// in `self.trial`, or `None`.
+    fn line_search(
+        &mut self,
+        cx: &Context,
+        merit: &mut Merit,
+        p: &Point,
+        newton_ok: bool,
+        mut tangent: Option<&mut Tangent>,
+    ) -> Option<(f64, usize)> {
+        let (nlp, settings) = (cx.nlp, cx.settings);
+        let mut alpha = 1.0;
+        let mut accepted = false;
+        let mut trials = 0;
+        for _ in 0..settings.max_backtracks {
+            trials += 1;
+            project_along(&p.w, &self.d, alpha, cx.lo, cx.hi, &mut self.trial.w);
+            let ok = match tangent.as_deref_mut() {
+                Some(t) => self.restore_trial(cx, t),
+                None => true,
+            };
+            let evaluated = ok && merit.value(nlp, &mut self.trial).is_ok();
+            // The full step may also stay within Φ's rounding error: near
+            // a minimizer whose curvature is large (the penalty's ρJᵀJ)
+            // the decrease a step can make falls below ε|Φ| before the
+            // projected gradient reaches ω, and a test on values alone
+            // then backtracks to nothing. The gradient decides there.
+            let slack = if alpha == 1.0 {
+                rounding_slack(p.phi)
+            } else {
+                0.0
+            };
+            if evaluated && sufficient_decrease(p, &self.trial, settings.armijo, slack) {
+                accepted = true;
+                break;
+            }
+            // Newton directions keep halving: interpolated, their
+            // steps were cut shorter and multiple shooting took 1.1–1.9
+            // times more iterations (pkm-line-uniform 119 → 172,
+            // serial3r-line-uniform 183 → 343).
+            alpha = if evaluated && !newton_ok {
+                backtrack(p, &self.trial, alpha)
+            } else {
+                0.5 * alpha
+            };
+        }
+        if !accepted {
+            return None;
+        }
+        // A full step along a direction from a shifted matrix (negative
+        // curvature shifted away) may stop short of where Φ keeps
+        // falling: extend it, doubling, while it does.
+        if alpha == 1.0 && newton_ok && self.newton.as_ref().is_some_and(|nw| nw.shifted) {
+            let mut a = 1.0;
+            for _ in 0..6 {
+                a *= 2.0;
+                trials += 1;
+                project_along(&p.w, &self.d, a, cx.lo, cx.hi, &mut self.probe.w);
+                if merit.value(nlp, &mut self.probe).is_err()
+                    || !(self.probe.phi < self.trial.phi
+                        && sufficient_decrease(p, &self.probe, settings.armijo, 0.0))
+                {
+                    break;
+                }
+                std::mem::swap(&mut self.trial, &mut self.probe);
+                alpha = a;
+            }
+        }
+        Some((alpha, trials))
+    }
+
+    /// The projected variant's trial point restored onto `c = 0`; `false`
+    /// where it could not be (or its equalities not evaluated).
+    fn restore_trial(&mut self, cx: &Context, t: &mut Tangent) -> bool {
+        let trial = &mut self.trial;
+        match cx
+            .nlp
+            .equality_constraints(&trial.w, &mut trial.c, &mut trial.g)
+        {
+            Ok(()) => t
+                .restore(
+                    cx.nlp,
+                    &mut trial.w,
+                    &mut trial.c,
+                    cx.lo,
+                    cx.hi,
+                    &self.free,
+                    cx.restore_tol,
+                    cx.settings.max_restoration_steps,
+                    cx.deadline,
+                )
+                .unwrap_or(false),
+            Err(_) => false,
+        }
+    }
+
+    /// The accepted trial point's gradient, and L-BFGS's pair from `p` to it.
+    ///
+    /// The projected variant's pairs are taken in the tangent space its
+    /// directions live in (the restoration adds a normal part to `s`). On
+    /// the nine instances of the twelve problems (at 197e3dd) the mean
+    /// inner iterations sum to 10 901, against 14 788 with unprojected
+    /// pairs (pkm-line-n10 854 against 5 567; the arm's three variable-grid
+    /// problems 15–20 % more).
+    fn take_pair(
+        &mut self,
+        nlp: &dyn Nlp,
+        merit: &mut Merit,
+        p: &Point,
+        tangent: Option<&mut Tangent>,
+    ) -> Result<(), EvalError> {
+        merit.gradient(nlp, &mut self.trial)?;
+        for j in 0..p.w.len() {
+            self.s[j] = self.trial.w[j] - p.w[j];
+            self.y[j] = self.trial.grad[j] - p.grad[j];
+        }
+        if let Some(t) = tangent {
+            t.project(&mut self.s, &self.free);
+            t.project(&mut self.y, &self.free);
+        }
+        self.lbfgs.push(&self.s, &self.y);
+        Ok(())
+    }
+}
+
+/// What an inner solve works with besides its buffers and the merit.
+struct Context<'c> {
+    nlp: &'c dyn Nlp,
+    settings: &'c AldSettings,
+    deadline: &'c Deadline,
+    /// The projected variant's restoration tolerance.
+    restore_tol: f64,
+    lo: &'c [f64],
+    hi: &'c [f64],
 }
 
 /// `out = P(w + α d)`: the point at `α` on the projected path.

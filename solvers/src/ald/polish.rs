@@ -36,9 +36,10 @@
 
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals, Tolerances};
-use crate::nlp::Nlp;
+use crate::nlp::{JacobianStructure, LagrangianHessian, Nlp};
 use crate::options::Deadline;
 use crate::result::Multipliers;
+use crate::sparse::SparsityPattern;
 
 use super::polish_kkt::{KktMatrix, SymbolicCache};
 use crate::bounds::on_bound;
@@ -90,57 +91,150 @@ pub fn polish(
     let Some(hess) = nlp.hessian() else {
         return Ok(None);
     };
-    let d = nlp.dims();
-    let (nv, ne, ni) = (d.n_vars, d.n_eq, d.n_ineq);
-    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
-    let js = nlp.jacobian_structure();
-    let hs = hess.hessian_structure();
-    let sparse = crate::symmetric::is_sparse(hs.nnz(), nv);
-    let (mut jc, mut jg, mut hv) = (
-        vec![0.0; js.eq.nnz()],
-        vec![0.0; js.ineq.nnz()],
-        vec![0.0; hs.nnz()],
-    );
-    let (mut c, mut g, mut r) = (vec![0.0; ne], vec![0.0; ni], vec![0.0; nv]);
-    // The constraints at a trial point.
-    let (mut ct, mut gt) = (vec![0.0; ne], vec![0.0; ni]);
-
-    let mut w = w0.to_vec();
-    let mut lambda = m0.lambda.clone();
-    let mut mu = m0.mu.clone();
-    nlp.constraints(&w, &mut c, &mut g)?;
-    // The working set: rows with a positive multiplier, and rows within
-    // `NEAR` of their limit (the augmented Lagrangian leaves nearly active
-    // rows with zero multipliers; a Newton step would cross them).
-    const NEAR: f64 = 1e-4;
-    let mut active: Vec<bool> = (0..ni).map(|i| mu[i] > 0.0 || g[i] > -NEAR).collect();
-    for i in 0..ni {
-        if !active[i] {
-            mu[i] = 0.0;
-        }
-    }
-    let mut lsq: Option<Lsq> = None;
-    let mut symbolic = SymbolicCache::default();
-    let mut best = Polished {
-        w: w.clone(),
-        multipliers: m0.clone(),
-        kkt: kkt0.clone(),
-        steps: 0,
-    };
+    let mut ws = Polisher::new(nlp, hess, w0, m0, kkt0)?;
     let mut step_time = first_step;
     // Whether the last step failed and is being taken again with a smaller
     // working set.
     let mut retried = false;
-    // The violation of each row when it last left the working set (zero if
-    // it never did).
-    let mut left_at = vec![0.0; ni];
     for step in 1..=max_steps {
         if !deadline.allows(step_time) {
             break;
         }
         let started = std::time::Instant::now();
+        let Some(mut system) = ws.system()? else {
+            break;
+        };
+        let (w_base, lambda_base, mu_base) = (ws.w.clone(), ws.lambda.clone(), ws.mu.clone());
+        let (improved, leaving) = ws.damped_step(&mut system, step, retried, deadline);
+        step_time = started.elapsed();
+        if !improved {
+            if leaving.is_empty() || retried {
+                break;
+            }
+            // Once more from the same point, without the leaving rows.
+            retried = true;
+            ws.w.copy_from_slice(&w_base);
+            ws.lambda.copy_from_slice(&lambda_base);
+            ws.mu.copy_from_slice(&mu_base);
+            ws.leave(&leaving);
+            continue;
+        }
+        retried = false;
+        if ws.best.kkt.is_converged(tol) {
+            break;
+        }
+        ws.revise(&leaving, tol.primal)?;
+    }
+    Ok(Some(ws.best))
+}
+
+/// The polish's point, multipliers, working set and buffers.
+struct Polisher<'a> {
+    nlp: &'a dyn Nlp,
+    hess: &'a dyn LagrangianHessian,
+    js: JacobianStructure,
+    hs: SparsityPattern,
+    sparse: bool,
+    jc: Vec<f64>,
+    jg: Vec<f64>,
+    hv: Vec<f64>,
+    c: Vec<f64>,
+    g: Vec<f64>,
+    r: Vec<f64>,
+    /// The constraints at a trial point.
+    ct: Vec<f64>,
+    gt: Vec<f64>,
+    w: Vec<f64>,
+    lambda: Vec<f64>,
+    mu: Vec<f64>,
+    /// The working set of inequality rows.
+    active: Vec<bool>,
+    /// The violation of each row when it last left the working set (zero
+    /// if it never did).
+    left_at: Vec<f64>,
+    lsq: Option<Lsq>,
+    symbolic: SymbolicCache,
+    best: Polished,
+}
+
+/// One step's Newton system: the free variables, the working set's rows,
+/// the KKT matrix and its right-hand side.
+struct System {
+    free: Vec<usize>,
+    rows: Vec<usize>,
+    matrix: KktMatrix,
+    rhs: Vec<f64>,
+    /// The Hessian's largest diagonal entry (at least 1): the scale of
+    /// the damping.
+    hnorm: f64,
+}
+
+impl<'a> Polisher<'a> {
+    /// The polish at `(w0, m0)`, whose residuals are `kkt0`.
+    fn new(
+        nlp: &'a dyn Nlp,
+        hess: &'a dyn LagrangianHessian,
+        w0: &[f64],
+        m0: &Multipliers,
+        kkt0: &KktResiduals,
+    ) -> Result<Self, EvalError> {
+        let d = nlp.dims();
+        let (nv, ne, ni) = (d.n_vars, d.n_eq, d.n_ineq);
+        let js = nlp.jacobian_structure();
+        let hs = hess.hessian_structure();
+        let (mut c, mut g) = (vec![0.0; ne], vec![0.0; ni]);
+        let w = w0.to_vec();
+        let mut mu = m0.mu.clone();
         nlp.constraints(&w, &mut c, &mut g)?;
-        nlp.lagrangian_gradient(&w, 1.0, &lambda, &mu, &mut r)?;
+        // The working set: rows with a positive multiplier, and rows within
+        // `NEAR` of their limit (the augmented Lagrangian leaves nearly
+        // active rows with zero multipliers; a Newton step would cross them).
+        const NEAR: f64 = 1e-4;
+        let active: Vec<bool> = (0..ni).map(|i| mu[i] > 0.0 || g[i] > -NEAR).collect();
+        for i in 0..ni {
+            if !active[i] {
+                mu[i] = 0.0;
+            }
+        }
+        Ok(Self {
+            nlp,
+            hess,
+            sparse: crate::symmetric::is_sparse(hs.nnz(), nv),
+            jc: vec![0.0; js.eq.nnz()],
+            jg: vec![0.0; js.ineq.nnz()],
+            hv: vec![0.0; hs.nnz()],
+            js,
+            hs,
+            c,
+            g,
+            r: vec![0.0; nv],
+            ct: vec![0.0; ne],
+            gt: vec![0.0; ni],
+            best: Polished {
+                w: w.clone(),
+                multipliers: m0.clone(),
+                kkt: kkt0.clone(),
+                steps: 0,
+            },
+            w,
+            lambda: m0.lambda.clone(),
+            mu,
+            active,
+            left_at: vec![0.0; ni],
+            lsq: None,
+            symbolic: SymbolicCache::default(),
+        })
+    }
+
+    /// The Newton system at the current point, assembled once per step
+    /// (entries summed per position); `None` where it cannot be.
+    fn system(&mut self) -> Result<Option<System>, EvalError> {
+        let nlp = self.nlp;
+        let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+        let (w, nv, ne) = (&self.w, self.w.len(), self.c.len());
+        nlp.constraints(w, &mut self.c, &mut self.g)?;
+        nlp.lagrangian_gradient(w, 1.0, &self.lambda, &self.mu, &mut self.r)?;
+        let r = &self.r;
         let free: Vec<usize> = (0..nv)
             .filter(|&j| {
                 !((on_bound(w[j], lo[j]) && r[j] > 0.0) || (on_bound(w[j], hi[j]) && r[j] < 0.0))
@@ -150,15 +244,16 @@ pub fn polish(
         for (k, &j) in free.iter().enumerate() {
             col_of[j] = k;
         }
-        let rows: Vec<usize> = (0..ni).filter(|&i| active[i]).collect();
-        let (nf, na) = (free.len(), ne + rows.len());
-        let dim = nf + na;
-        hess.hessian_values(&w, 1.0, &lambda, &mu, &mut hv)?;
-        nlp.jacobian_values(&w, &mut jc, &mut jg)?;
-        // The KKT matrix, assembled once per step (entries summed per position).
+        let rows: Vec<usize> = (0..self.g.len()).filter(|&i| self.active[i]).collect();
+        let nf = free.len();
+        let dim = nf + ne + rows.len();
+        self.hess
+            .hessian_values(w, 1.0, &self.lambda, &self.mu, &mut self.hv)?;
+        nlp.jacobian_values(w, &mut self.jc, &mut self.jg)?;
         let mut entries: Vec<(usize, usize, f64)> = Vec::new();
         let mut h_diag = vec![0.0; nf];
-        for ((&a, &b), &v) in hs.rows.iter().zip(&hs.cols).zip(&hv) {
+        let hs = &self.hs;
+        for ((&a, &b), &v) in hs.rows.iter().zip(&hs.cols).zip(&self.hv) {
             let (ca, cb) = (col_of[a], col_of[b]);
             if ca != usize::MAX && cb != usize::MAX {
                 entries.push((ca, cb, v));
@@ -169,17 +264,18 @@ pub fn polish(
                 }
             }
         }
-        let mut row_of = vec![usize::MAX; ni];
+        let mut row_of = vec![usize::MAX; self.g.len()];
         for (k, &i) in rows.iter().enumerate() {
             row_of[i] = nf + ne + k;
         }
-        for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(&jc) {
+        let js = &self.js;
+        for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(&self.jc) {
             if col_of[j] != usize::MAX {
                 entries.push((nf + i, col_of[j], v));
                 entries.push((col_of[j], nf + i, v));
             }
         }
-        for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(&jg) {
+        for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(&self.jg) {
             if row_of[i] != usize::MAX && col_of[j] != usize::MAX {
                 entries.push((row_of[i], col_of[j], v));
                 entries.push((col_of[j], row_of[i], v));
@@ -189,31 +285,47 @@ pub fn polish(
         for k in 0..dim {
             entries.push((k, k, if k >= nf { -1e-12 * hnorm } else { 0.0 }));
         }
-        let Some(mut kkt_matrix) = KktMatrix::assemble(&entries, dim, nf, sparse, &mut symbolic)
+        let Some(matrix) = KktMatrix::assemble(&entries, dim, nf, self.sparse, &mut self.symbolic)
         else {
-            break;
+            return Ok(None);
         };
         let mut rhs = vec![0.0; dim];
         for (k, &j) in free.iter().enumerate() {
-            rhs[k] = -r[j];
+            rhs[k] = -self.r[j];
         }
         for i in 0..ne {
-            rhs[nf + i] = -c[i];
+            rhs[nf + i] = -self.c[i];
         }
         for (k, &i) in rows.iter().enumerate() {
-            rhs[nf + ne + k] = -g[i];
+            rhs[nf + ne + k] = -self.g[i];
         }
-        // Levenberg–Marquardt damping: for δ = 0, 1e-8, …, 1 (relative to
-        // the Hessian's diagonal) solve, then backtrack; keep the first step
-        // that lowers the KKT error. The flat directions of a nearly
-        // degenerate reduced Hessian need δ > 0.
-        let (w_base, lambda_base, mu_base) = (w.clone(), lambda.clone(), mu.clone());
-        let mut improved = false;
-        // The working-set rows with a negative Newton multiplier: at the
-        // undamped full step, replaced by those at the accepted step.
+        Ok(Some(System {
+            free,
+            rows,
+            matrix,
+            rhs,
+            hnorm,
+        }))
+    }
+
+    /// Levenberg–Marquardt damping: for δ = 0, 1e-8, …, 1 (relative to the
+    /// Hessian's diagonal) solve, then backtrack; keep the first step that
+    /// lowers the KKT error (into `best`). The flat directions of a nearly
+    /// degenerate reduced Hessian need δ > 0. Returns whether a step was
+    /// kept, and the working-set rows with a negative Newton multiplier: at
+    /// the undamped full step, replaced by those at the accepted step.
+    fn damped_step(
+        &mut self,
+        system: &mut System,
+        step: usize,
+        retried: bool,
+        deadline: &Deadline,
+    ) -> (bool, Vec<usize>) {
+        let (nf, ne) = (system.free.len(), self.c.len());
+        let (w_base, lambda_base, mu_base) = (self.w.clone(), self.lambda.clone(), self.mu.clone());
         let mut leaving: Vec<usize> = Vec::new();
         let mut solve_time = std::time::Duration::ZERO;
-        'damping: for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
+        for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {
             // Each damping factorizes anew (seconds for a dense system of
             // thousands of rows): the next is started only if it ends
             // before the limit, judged by the last.
@@ -221,14 +333,16 @@ pub fn polish(
                 break;
             }
             let solve_started = std::time::Instant::now();
-            let solved = kkt_matrix.solve(delta * hnorm, &rhs);
+            let solved = system.matrix.solve(delta * system.hnorm, &system.rhs);
             solve_time = solve_started.elapsed();
             let Some(x) = solved else {
                 continue;
             };
             if delta == 0.0 {
                 leaving.extend(
-                    rows.iter()
+                    system
+                        .rows
+                        .iter()
                         .enumerate()
                         .filter(|&(k, &i)| mu_base[i] + x[nf + ne + k] < 0.0)
                         .map(|(_, &i)| i),
@@ -236,80 +350,104 @@ pub fn polish(
             }
             let mut alpha = 1.0;
             for _ in 0..3 {
-                for (k, &j) in free.iter().enumerate() {
-                    w[j] = (w_base[j] + alpha * x[k]).clamp(lo[j], hi[j]);
+                for (k, &j) in system.free.iter().enumerate() {
+                    let (lo, hi) = (self.nlp.lower_bounds()[j], self.nlp.upper_bounds()[j]);
+                    self.w[j] = (w_base[j] + alpha * x[k]).clamp(lo, hi);
                 }
                 for i in 0..ne {
-                    lambda[i] = lambda_base[i] + alpha * x[nf + i];
+                    self.lambda[i] = lambda_base[i] + alpha * x[nf + i];
                 }
-                for (k, &i) in rows.iter().enumerate() {
-                    mu[i] = mu_base[i] + alpha * x[nf + ne + k];
+                for (k, &i) in system.rows.iter().enumerate() {
+                    self.mu[i] = mu_base[i] + alpha * x[nf + ne + k];
                 }
-                // The KKT error is at least the primal infeasibility: a trial
-                // point no more feasible than the best error is rejected
-                // before its least-squares multipliers are formed (most
-                // rejected trials are; the decision is the same).
-                let hopeful = nlp.constraints(&w, &mut ct, &mut gt).is_ok()
-                    && kkt::primal_infeasibility(nlp, &w, &ct, &gt) < best.kkt.overall_error();
-                if !hopeful {
-                    alpha *= 0.5;
-                    continue;
-                }
-                if let Some(k) = trial(
-                    nlp, &w, &active, &free, &js, &mut jc, &mut jg, &mut r, sparse, &mut lsq,
-                ) {
-                    if k.0.overall_error() < best.kkt.overall_error() {
-                        leaving.clear();
-                        leaving.extend(rows.iter().filter(|&&i| mu[i] < 0.0));
-                        best = Polished {
-                            w: w.clone(),
-                            multipliers: k.1,
-                            kkt: k.0,
-                            steps: step,
-                        };
-                        mu.copy_from_slice(&best.multipliers.mu);
-                        improved = true;
-                        break 'damping;
-                    }
+                if self.improves(&system.free, step) {
+                    leaving.clear();
+                    leaving.extend(system.rows.iter().filter(|&&i| self.mu[i] < 0.0));
+                    self.mu.copy_from_slice(&self.best.multipliers.mu);
+                    return (true, leaving);
                 }
                 alpha *= 0.5;
             }
             // The undamped step failed with rows whose Newton multipliers
             // are negative: take it again without them before damping.
             if delta == 0.0 && !leaving.is_empty() && !retried {
-                break 'damping;
-            }
-        }
-        step_time = started.elapsed();
-        if !improved {
-            if leaving.is_empty() || retried {
                 break;
             }
-            // Once more from the same point, without the leaving rows.
-            retried = true;
-            w.copy_from_slice(&w_base);
-            lambda.copy_from_slice(&lambda_base);
-            mu.copy_from_slice(&mu_base);
-            leave(&leaving, &g, &mut active, &mut mu, &mut left_at);
-            continue;
         }
-        retried = false;
-        if best.kkt.is_converged(tol) {
-            break;
+        (false, leaving)
+    }
+
+    /// Whether the trial point `w` lowers the KKT error at its
+    /// least-squares multipliers; if so it becomes `best` (of step `step`).
+    ///
+    /// The KKT error is at least the primal infeasibility: a trial point no
+    /// more feasible than the best error is rejected before its
+    /// least-squares multipliers are formed (most rejected trials are; the
+    /// decision is the same).
+    fn improves(&mut self, free: &[usize], step: usize) -> bool {
+        let (nlp, w) = (self.nlp, &self.w);
+        let hopeful = nlp.constraints(w, &mut self.ct, &mut self.gt).is_ok()
+            && kkt::primal_infeasibility(nlp, w, &self.ct, &self.gt)
+                < self.best.kkt.overall_error();
+        if !hopeful {
+            return false;
         }
-        // Revise the working set at the new point.
-        w.copy_from_slice(&best.w);
-        lambda.copy_from_slice(&best.multipliers.lambda);
-        nlp.constraints(&w, &mut c, &mut g)?;
-        leave(&leaving, &g, &mut active, &mut mu, &mut left_at);
-        for i in 0..ni {
-            if !active[i] && g[i] > tol.primal && g[i] > ENTRY_GROWTH * left_at[i] {
-                active[i] = true;
-                left_at[i] = 0.0;
+        let judged = trial(
+            nlp,
+            w,
+            &self.active,
+            free,
+            &self.js,
+            &mut self.jc,
+            &mut self.jg,
+            &mut self.r,
+            self.sparse,
+            &mut self.lsq,
+        );
+        match judged {
+            Some((kkt, multipliers)) if kkt.overall_error() < self.best.kkt.overall_error() => {
+                self.best = Polished {
+                    w: w.clone(),
+                    multipliers,
+                    kkt,
+                    steps: step,
+                };
+                true
             }
+            _ => false,
         }
     }
-    Ok(Some(best))
+
+    /// Takes the rows `leaving` out of the working set (see [`leave`]).
+    fn leave(&mut self, leaving: &[usize]) {
+        leave(
+            leaving,
+            &self.g,
+            &mut self.active,
+            &mut self.mu,
+            &mut self.left_at,
+        );
+    }
+
+    /// The working set revised at the best point: the `leaving` rows out,
+    /// the rows violated beyond `tol_primal` (and beyond [`ENTRY_GROWTH`]
+    /// times their violation when they left) in.
+    fn revise(&mut self, leaving: &[usize], tol_primal: f64) -> Result<(), EvalError> {
+        self.w.copy_from_slice(&self.best.w);
+        self.lambda.copy_from_slice(&self.best.multipliers.lambda);
+        self.nlp.constraints(&self.w, &mut self.c, &mut self.g)?;
+        self.leave(leaving);
+        for i in 0..self.g.len() {
+            if !self.active[i]
+                && self.g[i] > tol_primal
+                && self.g[i] > ENTRY_GROWTH * self.left_at[i]
+            {
+                self.active[i] = true;
+                self.left_at[i] = 0.0;
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -32,7 +32,6 @@ pub mod settings;
 mod trace;
 
 use std::cell::RefCell;
-use std::time::Instant;
 
 use argmin::core::observers::ObserverMode;
 use argmin::core::{CostFunction, Executor, Gradient, State, TerminationReason, TerminationStatus};
@@ -42,10 +41,11 @@ use argmin::solver::quasinewton::LBFGS;
 pub use settings::PenaltySettings;
 
 use crate::bounds::{bound_multipliers, on_bound};
+use crate::driver::{drive, residuals, Final, Iterate, Judged, Run, Stop};
 use crate::kkt;
 use crate::nlp::Nlp;
 use crate::observer::Observer;
-use crate::options::{Deadline, SolveOptions};
+use crate::options::SolveOptions;
 use crate::result::{IterationRecord, Iterations, Multipliers, SolveResult, Status};
 
 /// Buffers of the penalty function: `c`, `g` and the multipliers `ρc`,
@@ -246,35 +246,59 @@ pub fn solve(
 ) -> Result<SolveResult, String> {
     settings.validate()?;
     crate::options::check_start(nlp, w0, options)?;
-    let t0 = Instant::now();
-    let d = nlp.dims();
-    let tol = options.tolerances;
-    let deadline = Deadline::new(options.max_time);
-    let mut w = w0.to_vec();
-    let mut rho = settings.initial_penalty;
-    let mut iterations = Iterations::default();
-    let mut history = Vec::new();
-    let finish =
-        |status, message, w: &[f64], rho: f64, iterations, history| match estimates(nlp, w, rho)
-            .and_then(|e| judged(nlp, e, &tol))
-        {
-            Ok((wp, m)) => SolveResult::finished(status, message, wp, m, iterations, history, t0),
-            Err(_) => SolveResult::finished(
-                status,
-                message,
-                w.to_vec(),
-                Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq),
-                iterations,
-                history,
-                t0,
-            ),
-        };
-    loop {
-        // argmin's L-BFGS takes its first step along −∇P with a unit trial
-        // step: with gradients of order 1e4 that leaves the model's domain.
-        // Dividing P by σ = max(1, 100 ‖∇P(w)‖_∞) bounds that first step by
-        // 0.01; L-BFGS is invariant to the scale after its first pair.
-        let base_scale = match PenaltyProblem::new(nlp, rho).gradient(&w) {
+    line_search().map_err(|e| format!("argmin line search: {e}"))?;
+    let run = Run::new(options, observer);
+    let mut state = Penalty {
+        nlp,
+        settings,
+        w: w0.to_vec(),
+        rho: settings.initial_penalty,
+        tolerances: options.tolerances,
+        residuals: String::new(),
+        primal_infeasibility: f64::INFINITY,
+        stalled: false,
+    };
+    Ok(drive(&mut state, run))
+}
+
+/// argmin's More–Thuente line search with the curvature condition of
+/// L-BFGS.
+fn line_search() -> Result<MoreThuenteLineSearch<Vec<f64>, Vec<f64>, f64>, argmin::core::Error> {
+    MoreThuenteLineSearch::new().with_c(1e-4, 0.9)
+}
+
+/// The penalty method's state between subproblems.
+struct Penalty<'a> {
+    nlp: &'a dyn Nlp,
+    settings: &'a PenaltySettings,
+    /// The last subproblem's minimizer (not projected into the bounds).
+    w: Vec<f64>,
+    rho: f64,
+    tolerances: crate::kkt::Tolerances,
+    /// The judged iterate's residuals, as the messages state them, and
+    /// its primal infeasibility.
+    residuals: String,
+    primal_infeasibility: f64,
+    /// Whether the last subproblem made no step at all.
+    stalled: bool,
+}
+
+impl Penalty<'_> {
+    /// Minimizes the penalty function at `ρ` from `w` by argmin's L-BFGS;
+    /// returns the iterations and what the subproblem ran into.
+    ///
+    /// argmin's L-BFGS takes its first step along −∇P with a unit trial
+    /// step: with gradients of order 1e4 that leaves the model's domain.
+    /// Dividing P by σ = max(1, 100 ‖∇P(w)‖_∞) bounds that first step by
+    /// 0.01; L-BFGS is invariant to the scale after its first pair. When
+    /// even that first step leaves the model's domain (single shooting at
+    /// large N: a small change of every control moves the late samples
+    /// far), argmin's line search stops with an error at its first trial
+    /// instead of backtracking; the subproblem is then run again with a
+    /// first step ten times shorter, up to `FIRST_STEP_RETRIES` times.
+    fn subproblem(&mut self, run: &Run) -> Result<(usize, String), Stop> {
+        let (nlp, rho) = (self.nlp, self.rho);
+        let base_scale = match PenaltyProblem::new(nlp, rho).gradient(&self.w) {
             Ok(g) => g
                 .iter()
                 .fold(0.0f64, |a, v| a.max(v.abs()))
@@ -282,56 +306,16 @@ pub fn solve(
                 .max(1.0),
             Err(_) => 1.0,
         };
-        // When even that first step leaves the model's domain (single
-        // shooting at large N: a small change of every control moves the
-        // late samples far), argmin's line search stops with an error at
-        // its first trial instead of backtracking; the subproblem is then
-        // run again with a first step ten times shorter, up to
-        // `FIRST_STEP_RETRIES` times.
         let mut attempt = 0;
-        let (inner, note, stalled) = loop {
+        let (inner, note) = loop {
             let mut problem = PenaltyProblem::new(nlp, rho);
             problem.scale = base_scale * 10f64.powi(attempt);
             let scale = problem.scale;
-            let solver = match MoreThuenteLineSearch::new().with_c(1e-4, 0.9) {
-                Ok(ls) => LBFGS::new(ls, settings.lbfgs_memory),
-                Err(e) => return Err(format!("argmin line search: {e}")),
-            };
-            let start = w.clone();
-            let trace = trace::InnerTrace::default();
-            let mut executor = Executor::new(problem, solver)
-                .configure(|state| state.param(start).max_iters(settings.max_inner_iterations))
-                .add_observer(trace.clone(), ObserverMode::Always);
-            if let Some(left) = deadline.remaining() {
-                executor = executor.timeout(left);
-            }
-            let run = executor.run();
-            // argmin's errors (a line search that finds no descent, a failed
-            // evaluation) end the subproblem; the last good point is kept.
-            let (inner, note, failed) = match run {
-                Ok(res) => {
-                    let state = res.state();
-                    if let Some(best) = state.get_best_param() {
-                        if best.iter().all(|v| v.is_finite()) {
-                            w.clone_from(best);
-                        }
-                    }
-                    let (note, exited) = match state.get_termination_status() {
-                        TerminationStatus::Terminated(reason) => (
-                            format!("{reason}"),
-                            matches!(reason, TerminationReason::SolverExit(_)),
-                        ),
-                        TerminationStatus::NotTerminated => ("not terminated".into(), false),
-                    };
-                    // A line search that fails ends L-BFGS as a solver exit.
-                    (state.get_iter() as usize, note, exited)
-                }
-                Err(e) => (trace.iterations(), format!("argmin stopped: {e}"), true),
-            };
+            let (inner, note, failed, trace) = self.minimize(problem, run)?;
             let note = format!("{}; {note}", trace.summary(scale));
-            let stalled = failed && trace.iterations() == 0;
-            if !stalled || attempt == FIRST_STEP_RETRIES || deadline.passed() {
-                break (inner, note, stalled);
+            self.stalled = failed && trace.iterations() == 0;
+            if !self.stalled || attempt == FIRST_STEP_RETRIES || run.deadline.passed() {
+                break (inner, note);
             }
             attempt += 1;
         };
@@ -340,29 +324,81 @@ pub fn solve(
         } else {
             note
         };
-        iterations.inner += inner;
+        Ok((inner, note))
+    }
+
+    /// One run of argmin's L-BFGS on `problem` from `w`, which it leaves at
+    /// the best point found: its iterations, its termination, whether it
+    /// failed (argmin's errors — a line search that finds no descent, a
+    /// failed evaluation — end the subproblem, the last good point kept),
+    /// and its trace.
+    fn minimize(
+        &mut self,
+        problem: PenaltyProblem<'_>,
+        run: &Run,
+    ) -> Result<(usize, String, bool, trace::InnerTrace), Stop> {
+        let solver = match line_search() {
+            Ok(ls) => LBFGS::new(ls, self.settings.lbfgs_memory),
+            Err(e) => {
+                let why = format!("argmin line search: {e}");
+                return Err(Stop::plain(Status::NumericalError, why));
+            }
+        };
+        let start = self.w.clone();
+        let trace = trace::InnerTrace::default();
+        let max_inner = self.settings.max_inner_iterations;
+        let mut executor = Executor::new(problem, solver)
+            .configure(|state| state.param(start).max_iters(max_inner))
+            .add_observer(trace.clone(), ObserverMode::Always);
+        if let Some(left) = run.deadline.remaining() {
+            executor = executor.timeout(left);
+        }
+        Ok(match executor.run() {
+            Ok(res) => {
+                let state = res.state();
+                if let Some(best) = state.get_best_param() {
+                    if best.iter().all(|v| v.is_finite()) {
+                        self.w.clone_from(best);
+                    }
+                }
+                let (note, exited) = match state.get_termination_status() {
+                    TerminationStatus::Terminated(reason) => (
+                        format!("{reason}"),
+                        matches!(reason, TerminationReason::SolverExit(_)),
+                    ),
+                    TerminationStatus::NotTerminated => ("not terminated".into(), false),
+                };
+                // A line search that fails ends L-BFGS as a solver exit.
+                (state.get_iter() as usize, note, exited, trace)
+            }
+            Err(e) => (
+                trace.iterations(),
+                format!("argmin stopped: {e}"),
+                true,
+                trace,
+            ),
+        })
+    }
+}
+
+impl Iterate for Penalty<'_> {
+    fn start(&mut self, _run: &mut Run) -> Result<(), Stop> {
+        Ok(())
+    }
+
+    fn judge(&mut self, run: &mut Run) -> Result<Judged, Stop> {
+        let (nlp, rho) = (self.nlp, self.rho);
+        let (inner, note) = self.subproblem(run)?;
+        run.iterations.inner += inner;
         // The cheap first-order estimates judge each subproblem; the
         // least-squares ones only the point returned (`finish`): at N = 1000
         // in single shooting their dense factorization at every penalty made
         // the solve 4.6 times as long.
-        let evaluated =
-            estimates(nlp, &w, rho).and_then(|e| kkt::evaluate(nlp, &e.wp, &e.m).map(|k| (e.m, k)));
-        let (m, k) = match evaluated {
-            Ok(v) => v,
-            Err(e) => {
-                let msg = format!("evaluation failed: {e}");
-                return Ok(finish(
-                    Status::EvaluationError,
-                    msg,
-                    &w,
-                    rho,
-                    iterations,
-                    history,
-                ));
-            }
-        };
+        let e = estimates(nlp, &self.w, rho)?;
+        let k = kkt::evaluate(nlp, &e.wp, &e.m)?;
+        let m = e.m;
         let record = IterationRecord {
-            outer: iterations.outer,
+            outer: run.iterations.outer,
             inner,
             objective: k.objective,
             primal_infeasibility: k.primal_infeasibility,
@@ -378,65 +414,59 @@ pub fn solve(
             note: Some(note),
             ..Default::default()
         };
-        observer.observe(&record);
-        history.push(record);
-        iterations.outer += 1;
-        let summary = format!(
-            "primal infeasibility {:.2e}, stationarity {:.2e} at ρ = {rho:.1e}",
-            k.primal_infeasibility, k.stationarity
-        );
-        if k.is_converged(&tol) {
-            return Ok(finish(
-                Status::Converged,
-                summary,
-                &w,
-                rho,
-                iterations,
-                history,
-            ));
-        }
-        if deadline.passed() {
-            return Ok(finish(
-                Status::MaxTime,
-                format!("the wall-time limit was reached: {summary}"),
-                &w,
-                rho,
-                iterations,
-                history,
-            ));
-        }
-        if iterations.outer >= settings.max_outer_iterations {
-            return Ok(finish(
-                Status::MaxIterations,
-                format!("{} subproblems: {summary}", iterations.outer),
-                &w,
-                rho,
-                iterations,
-                history,
-            ));
-        }
-        if rho >= settings.max_penalty {
+        run.iterations.outer += 1;
+        self.residuals = format!("{} at ρ = {rho:.1e}", residuals(&k));
+        self.primal_infeasibility = k.primal_infeasibility;
+        Ok(Judged {
+            kkt: k,
+            record,
+            via: None,
+            out_of_time: false,
+        })
+    }
+
+    fn limit(&self, iterations: &Iterations) -> Option<String> {
+        (iterations.outer >= self.settings.max_outer_iterations)
+            .then(|| format!("{} subproblems", iterations.outer))
+    }
+
+    fn advance(&mut self, run: &mut Run) -> Result<(), Stop> {
+        let settings = self.settings;
+        if self.rho >= settings.max_penalty {
             // Infeasible only if the last subproblem was minimized: one that
             // argmin could not even start says nothing about the problem.
-            let status = if !stalled && k.primal_infeasibility > tol.primal {
+            let status = if !self.stalled && self.primal_infeasibility > run.tolerances.primal {
                 Status::Infeasible
             } else {
                 Status::InsufficientProgress
             };
-            let why = if stalled {
+            let why = if self.stalled {
                 "the last subproblem made no step (argmin's line search failed at its first trial)"
             } else {
                 "the penalty reached its limit"
             };
-            return Ok(finish(
-                status,
-                format!("{why}: {summary}"),
-                &w,
-                rho,
-                iterations,
-                history,
-            ));
+            return Err(Stop::judged(status, why));
         }
-        rho = (rho * settings.penalty_factor).min(settings.max_penalty);
+        self.rho = (self.rho * settings.penalty_factor).min(settings.max_penalty);
+        Ok(())
+    }
+
+    fn finish(&mut self, _stop: &Stop) -> Final {
+        let (nlp, d) = (self.nlp, self.nlp.dims());
+        let (w, multipliers) = match estimates(nlp, &self.w, self.rho)
+            .and_then(|e| judged(nlp, e, &self.tolerances))
+        {
+            Ok(v) => v,
+            Err(_) => (
+                self.w.clone(),
+                Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq),
+            ),
+        };
+        Final {
+            w,
+            multipliers,
+            residuals: self.residuals.clone(),
+            note: String::new(),
+        }
     }
 }

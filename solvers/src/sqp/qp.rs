@@ -300,28 +300,30 @@ fn settings(
         .ok()
 }
 
-fn solve_one(
-    cached: &mut Option<Cached>,
-    builds: &mut usize,
-    interior_iterations: &mut usize,
-    lin: &Linearization<'_>,
-    elastic: Option<f64>,
-    max_iter: u32,
-    tol: f64,
-    deadline: &Deadline,
-) -> Option<QpStep> {
-    // Past the deadline not even a build is started (seconds at hundreds
-    // of variables).
-    if deadline.passed() {
-        return None;
-    }
+/// A QP in Clarabel's form `min ½xᵀPx + qᵀx` s.t. `Ax + s = b`, `s` in
+/// `cones`: `P` and `A` as triplets (in an order that depends on the
+/// patterns only), `A`'s rows the equalities, the inequalities, the finite
+/// bounds and (elastic) the slacks' signs.
+struct Assembled {
+    p: (Vec<usize>, Vec<usize>, Vec<f64>),
+    q: Vec<f64>,
+    a: (Vec<usize>, Vec<usize>, Vec<f64>),
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    /// The numbers of rows of `A` and of variables (with the slacks).
+    rows: usize,
+    nx: usize,
+}
+
+/// The QP of `lin`, or with `elastic` its ℓ1 relaxation: slacks on every
+/// row, penalized by that weight.
+fn assemble(lin: &Linearization<'_>, elastic: Option<f64>) -> Assembled {
     let n = lin.w.len();
     let (ne, ni) = (lin.c.len(), lin.g.len());
     let extra = if elastic.is_some() { 2 * ne + ni } else { 0 };
-    let nx = n + extra;
     // P: the upper triangle of B on its whole pattern, zeros included, so
     // that the pattern never changes (the slacks carry no curvature).
-    let (pi, pj, pv) = lin.b.upper_triplets();
+    let p = lin.b.upper_triplets();
     let mut q = lin.grad.to_vec();
     if let Some(rho) = elastic {
         q.extend(std::iter::repeat_n(rho, extra));
@@ -387,6 +389,47 @@ fn solve_one(
     if row > ne {
         cones.push(SupportedConeT::NonnegativeConeT(row - ne));
     }
+    Assembled {
+        p,
+        q,
+        a: (ai, aj, av),
+        b,
+        cones,
+        rows: row,
+        nx: n + extra,
+    }
+}
+
+/// Solves the QP of `lin` (or its elastic relaxation) with the solver in
+/// `cached`, updated with the new values, or built anew where there is
+/// none or its patterns differ.
+#[allow(clippy::too_many_arguments)]
+fn solve_one(
+    cached: &mut Option<Cached>,
+    builds: &mut usize,
+    interior_iterations: &mut usize,
+    lin: &Linearization<'_>,
+    elastic: Option<f64>,
+    max_iter: u32,
+    tol: f64,
+    deadline: &Deadline,
+) -> Option<QpStep> {
+    // Past the deadline not even a build is started (seconds at hundreds
+    // of variables).
+    if deadline.passed() {
+        return None;
+    }
+    let n = lin.w.len();
+    let (ne, ni) = (lin.c.len(), lin.g.len());
+    let Assembled {
+        p: (pi, pj, pv),
+        q,
+        a: (ai, aj, av),
+        b,
+        cones,
+        rows: row,
+        nx,
+    } = assemble(lin, elastic);
     // The patterns are the same at every QP of a workspace: new values are
     // scattered into compressed-column order by the positions found when
     // the solver was built.
