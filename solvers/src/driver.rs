@@ -136,9 +136,9 @@ pub(crate) trait Iterate {
     fn limit(&self, iterations: &Iterations) -> Option<String>;
     /// Moves on from a judged point that does not stop the solve.
     fn advance(&mut self, run: &mut Run) -> Result<(), Stop>;
-    /// The point, its multipliers and their residuals that a solve
-    /// stopping with `stop` returns.
-    fn finish(&mut self, stop: &Stop) -> Final;
+    /// The point, its multipliers and their residuals that the solve
+    /// returns, now that it stops.
+    fn finish(&mut self) -> Final;
     /// Adds the backend's own phases to the result's timings.
     fn timings(&self, _timings: &mut PhaseTimings) {}
 }
@@ -154,7 +154,7 @@ pub(crate) fn residuals(kkt: &KktResiduals) -> String {
 /// Runs `state` to its stop (see the module docs).
 pub(crate) fn drive(state: &mut dyn Iterate, mut run: Run) -> SolveResult {
     let stop = iterate(state, &mut run);
-    let end = state.finish(&stop);
+    let end = state.finish();
     let message = match (stop.with_residuals, stop.why.is_empty()) {
         (false, _) => format!("{}{}", stop.why, end.note),
         (true, true) => format!("{}{}", end.residuals, end.note),
@@ -245,7 +245,7 @@ mod tests {
             k.dual_infeasibility *= 0.5;
             Ok(())
         }
-        fn finish(&mut self, _stop: &Stop) -> Final {
+        fn finish(&mut self) -> Final {
             Final {
                 w: vec![1.0],
                 multipliers: Multipliers::zeros(1, 0, 0),
@@ -340,8 +340,8 @@ mod tests {
                 self.0.kkt.complementarity = 1.0;
                 Ok(())
             }
-            fn finish(&mut self, stop: &Stop) -> Final {
-                self.0.finish(stop)
+            fn finish(&mut self) -> Final {
+                self.0.finish()
             }
         }
         let options = SolveOptions {

@@ -6,7 +6,7 @@
 //! and the penalty method, which has no multipliers of its own, estimates
 //! its final ones so.
 
-use crate::bounds::bound_multipliers;
+use crate::bounds::{bound_multipliers, on_bound};
 use crate::kkt::{self, KktResiduals};
 use crate::nlp::Nlp;
 use crate::result::Multipliers;
@@ -134,4 +134,32 @@ pub fn trial(
     bound_multipliers(w, r, lo, hi, &mut m);
     let k = kkt::evaluate(nlp, w, &m).ok()?;
     Some((k, m))
+}
+
+/// The least-squares multipliers at `w` on the working set of the
+/// equalities and the inequalities within `tol_primal` of their limit, the
+/// variables on a bound that `r` (a gradient of the Lagrangian at some
+/// multipliers, or the objective's) pushes against held ([`trial`]);
+/// `None` where `w` cannot be evaluated or the working set is degenerate.
+/// `r` is overwritten.
+pub fn at(
+    nlp: &dyn Nlp,
+    w: &[f64],
+    r: &mut [f64],
+    tol_primal: f64,
+) -> Option<(KktResiduals, Multipliers)> {
+    let d = nlp.dims();
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
+    nlp.constraints(w, &mut c, &mut g).ok()?;
+    let active: Vec<bool> = g.iter().map(|&v| v > -tol_primal).collect();
+    let free: Vec<usize> = (0..d.n_vars)
+        .filter(|&j| !(on_bound(w[j], lo[j]) && r[j] > 0.0 || on_bound(w[j], hi[j]) && r[j] < 0.0))
+        .collect();
+    let js = nlp.jacobian_structure();
+    let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
+    let sparse = crate::symmetric::is_sparse(js.eq.nnz() + js.ineq.nnz(), d.n_vars);
+    trial(
+        nlp, w, &active, &free, &js, &mut jc, &mut jg, r, sparse, &mut None,
+    )
 }

@@ -21,6 +21,7 @@ pub mod dense;
 pub mod derivative_check;
 mod driver;
 pub mod error;
+pub mod infeasibility;
 pub mod ipopt;
 pub mod kkt;
 pub mod least_squares;

@@ -18,7 +18,9 @@ pub enum Status {
     MaxIterations,
     /// The wall-time limit was reached.
     MaxTime,
-    /// The backend converged to a point that is (locally) infeasible.
+    /// The backend stopped at evidence of local infeasibility: a
+    /// stationary point of the violation, the violation above the
+    /// tolerance ([`crate::infeasibility`]; IPOPT by its own test).
     Infeasible,
     /// The backend could make no further progress.
     InsufficientProgress,

@@ -1,4 +1,4 @@
-//! Every backend on the classic test set (30 Hock–Schittkowski problems,
+//! Every backend on the classic test set (51 Hock–Schittkowski problems,
 //! `testproblems::classic`) from the collection's starts, judged by the
 //! common KKT evaluator: how many each solves (converged at the known
 //! optimal objective) may not fall below what it solves today, and the
@@ -54,6 +54,18 @@ fn check(label: &str, backend: Backend, floor: usize, must: &[&str]) {
             missed.join("\n")
         );
     }
+    // Every problem of the set is feasible: `infeasible` is a claim that
+    // needs evidence (a stationary point of the violation), and a backend
+    // that stalls short of feasibility says so instead. The penalty method
+    // called HS019 infeasible at ρ = 1e10 where its violation, 0.49, still
+    // fell along its gradient.
+    for (n, o) in &outcomes {
+        assert!(
+            o.status != Status::Infeasible,
+            "{label} calls the feasible {n} infeasible: {}",
+            o.message
+        );
+    }
     // A status other than converged names what the point still lacks.
     for (n, o) in &outcomes {
         if o.status != Status::Converged {
@@ -71,8 +83,8 @@ fn the_ald_solves_the_classic_set() {
     check(
         "ald",
         Backend::Ald(AldSettings::default()),
-        29,
-        &["hs009", "hs016"],
+        47,
+        &["hs009", "hs016", "hs019", "hs034"],
     );
 }
 
@@ -82,7 +94,7 @@ fn the_projected_ald_solves_the_classic_set() {
         variant: Variant::Projected,
         ..AldSettings::default()
     };
-    check("aldp", Backend::Ald(s), 29, &["hs039", "hs040"]);
+    check("aldp", Backend::Ald(s), 47, &["hs039", "hs040"]);
 }
 
 /// HS009's Lagrangian Hessian is exactly zero at its start: the SQP's
@@ -90,7 +102,7 @@ fn the_projected_ald_solves_the_classic_set() {
 /// iteration 0 before).
 #[test]
 fn the_sqp_solves_the_classic_set_and_starts_where_the_hessian_vanishes() {
-    check("sqp", Backend::Sqp(Default::default()), 28, &["hs009"]);
+    check("sqp", Backend::Sqp(Default::default()), 46, &["hs009"]);
 }
 
 /// The penalty method's bound multipliers come from the Lagrangian
@@ -102,7 +114,7 @@ fn the_penalty_method_solves_with_active_bounds() {
     check(
         "penalty",
         Backend::Penalty(Default::default()),
-        17,
+        25,
         &["hs003", "hs004", "hs016", "hs021"],
     );
 }
@@ -117,5 +129,5 @@ fn ipopt_solves_the_classic_set_where_installed() {
         eprintln!("note: IPOPT's library is not installed; its part of the classic set is skipped");
         return;
     }
-    check("ipopt", Backend::Ipopt(Default::default()), 29, &[]);
+    check("ipopt", Backend::Ipopt(Default::default()), 48, &[]);
 }

@@ -95,8 +95,8 @@ pub struct SolveArgs {
     /// Start from a trained online planner's plan (a model that `nefumop
     /// train` wrote): its motion from the problem's start to its target,
     /// as the initial guess in place of the file's `[initial_guess]`
-    /// (docs/formulation.md §5). The multipliers start at zero; stderr
-    /// says how far the plan ends from the target.
+    /// (docs/formulation.md §5), with the least-squares multipliers at
+    /// that point; stderr says how far the plan ends from the target.
     #[arg(long, value_name = "MODEL", conflicts_with_all = ["warm_start", "grid_continuation"])]
     pub guess_from: Option<PathBuf>,
     /// Print one JSON object (the full record, trajectory included) on
@@ -228,11 +228,11 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
             let guess = trajbench::online::train::Model::read(path)
                 .and_then(|m| trajbench::online::plan::learned_guess(&m, nlp.as_ref()));
             match guess {
-                Ok((w, notes)) => {
-                    for note in &notes {
+                Ok(guess) => {
+                    for note in &guess.notes {
                         eprintln!("note: --guess-from {}: {note}", path.display());
                     }
-                    (w, None)
+                    (guess.w, guess.multipliers)
                 }
                 Err(e) => {
                     eprintln!("error: --guess-from: {e}");

@@ -213,11 +213,11 @@ fn learned_start(
     file_objective: f64,
 ) -> Result<LearnedStart, String> {
     let nlp = crate::transcription::transcribe(problem).map_err(|e| e.to_string())?;
-    let (w0, _) = super::plan::learned_guess(model, nlp.as_ref())?;
+    let guess = super::plan::learned_guess(model, nlp.as_ref())?;
     let r = crate::solve::solve_from(
         nlp.as_ref(),
-        &w0,
-        None,
+        &guess.w,
+        guess.multipliers.as_ref(),
         &solver.backend(problem),
         options,
         &mut Silent,
@@ -448,7 +448,7 @@ fn learned_section(o: &mut String, e: &Evaluation) {
         "\n## Learned warm starts: the offline solve from the plan
 "
     );
-    let _ = writeln!(o, "Each held-out task solved offline again, from the model's plan as the initial guess (`solve --guess-from model.json`) instead of the file's `[initial_guess]`; the multipliers start at zero both times.\n");
+    let _ = writeln!(o, "Each held-out task solved offline again, from the model's plan as the initial guess (`solve --guess-from model.json`) instead of the file's `[initial_guess]`, with the least-squares multipliers at the plan's point (from the file's guess they start at zero).\n");
     let _ = writeln!(o, "| task | file's guess: inner, wall (s) | plan: status | inner | wall (s) | inner, plan / file | objective change |");
     let _ = writeln!(o, "|---|---|---|---|---|---|---|");
     for (h, l, inner, wall) in &rows {

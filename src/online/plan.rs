@@ -10,7 +10,7 @@ use std::time::Instant;
 use num_dual::Dual64;
 use serde::Serialize;
 use trajbench_solvers::dense::{lu_in_place, lu_solve};
-use trajbench_solvers::Nlp;
+use trajbench_solvers::{least_squares, Multipliers, Nlp};
 
 use super::train::{Model, N_INPUTS};
 use crate::metrics::summarize;
@@ -324,13 +324,14 @@ fn repaired(problem: &Problem, nlp: &SingleShooting, w: &mut Vec<f64>) -> String
 /// The initial guess a trained model gives the transcribed problem `to`:
 /// its plan from the problem's start to its target, as the point of `to`
 /// that flies it ([`crate::warm::point_of`]), with notes on the plan (how
-/// far from the target it ends, its worst violation). On a uniform grid
-/// the plan's step lengths are replaced by their mean. The plan's
-/// violations are the solve's to remove.
+/// far from the target it ends, its worst violation), and the
+/// least-squares multipliers at that point (`None` where they cannot be
+/// formed). On a uniform grid the plan's step lengths are replaced by their
+/// mean. The plan's violations are the solve's to remove.
 pub fn learned_guess(
     model: &Model,
     to: &dyn crate::transcription::Transcription,
-) -> Result<(Vec<f64>, Vec<String>), String> {
+) -> Result<LearnedGuess, String> {
     let problem = to.problem();
     let planned = plan(model, problem)?;
     let mut tr = planned.trajectory.clone();
@@ -346,5 +347,31 @@ pub fn learned_guess(
             planned.final_position_error, planned.max_violation
         ),
     );
-    Ok((w, notes))
+    // The plan is repaired onto the constraints, and near an optimum: the
+    // multipliers that best make the Lagrangian stationary there start
+    // the solve too (from zero, the augmented Lagrangian's first
+    // subproblems pull such a start away and climb back).
+    let mut r = vec![0.0; w.len()];
+    let multipliers = match to.gradient(&w, &mut r) {
+        Ok(()) => least_squares::at(to, &w, &mut r, problem.tolerances.primal).map(|(_, m)| m),
+        Err(_) => None,
+    };
+    if multipliers.is_none() {
+        notes.push("no least-squares multipliers at the plan: they start at zero".into());
+    }
+    Ok(LearnedGuess {
+        w,
+        multipliers,
+        notes,
+    })
+}
+
+/// What [`learned_guess`] gives a solve.
+pub struct LearnedGuess {
+    /// The point of the transcription that flies the plan.
+    pub w: Vec<f64>,
+    /// The least-squares multipliers at `w`, if they could be formed.
+    pub multipliers: Option<Multipliers>,
+    /// Notes on the plan and the multipliers.
+    pub notes: Vec<String>,
 }

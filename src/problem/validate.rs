@@ -101,132 +101,140 @@ fn robot(ck: &mut Checker, r: &RobotFile) -> Option<Robot> {
         }
     }
     let gravity = r.gravity.unwrap_or(9.81);
-    let mut ok = ck.is_clean() & ck.scalar("robot.gravity", gravity, Rule::Finite);
+    let ok = ck.is_clean() & ck.scalar("robot.gravity", gravity, Rule::Finite);
     match r.kind {
-        RobotKind::Serial => {
-            let (Some(lengths), Some(masses), Some(inertias)) =
-                (&r.lengths, &r.masses, &r.inertias)
-            else {
-                for (field, v) in [
-                    ("lengths", &r.lengths),
-                    ("masses", &r.masses),
-                    ("inertias", &r.inertias),
-                ] {
-                    if v.is_none() {
-                        ck.fail(
-                            "robot",
-                            format!("missing field `{field}`, required for a serial arm"),
-                        );
-                    }
-                }
-                return None;
-            };
-            let n = lengths.len();
-            if n < 2 {
-                ck.fail(
-                    "robot.lengths",
-                    format!("a serial arm needs at least 2 links, got {n}"),
-                );
-                return None;
-            }
-            let link = "link";
-            let size = Rule::Physical { zero: false };
-            ok &= ck.vector("robot.lengths", lengths, n, link, size);
-            ok &= ck.vector("robot.masses", masses, n, link, size);
-            ok &= ck.vector(
-                "robot.inertias",
-                inertias,
-                n,
-                link,
-                Rule::Physical { zero: true },
-            );
-            let mut opt =
-                |field: &str, v: &Option<Vec<f64>>, default: f64, rule: Rule| -> Vec<f64> {
-                    match v {
-                        Some(v) => {
-                            ok &= ck.vector(field, v, n, "joint", rule);
-                            v.clone()
-                        }
-                        None => vec![default; n],
-                    }
-                };
-            let viscous_friction = opt(
-                "robot.viscous_friction",
-                &r.viscous_friction,
-                0.0,
-                Rule::NonNegative,
-            );
-            let coulomb_friction = opt(
-                "robot.coulomb_friction",
-                &r.coulomb_friction,
-                0.0,
-                Rule::NonNegative,
-            );
-            let gear_ratio = opt("robot.gear_ratio", &r.gear_ratio, 1.0, Rule::Positive);
-            let rotor_inertia = opt(
-                "robot.rotor_inertia",
-                &r.rotor_inertia,
-                0.0,
-                Rule::NonNegative,
-            );
-            let rotor_damping = opt(
-                "robot.rotor_damping",
-                &r.rotor_damping,
-                0.0,
-                Rule::NonNegative,
-            );
-            let coulomb_smoothing = r.coulomb_smoothing.unwrap_or(0.01);
-            ok &= ck.scalar("robot.coulomb_smoothing", coulomb_smoothing, Rule::Positive);
-            ok.then(|| {
-                Robot::Serial(SerialArm {
-                    lengths: lengths.clone(),
-                    masses: masses.clone(),
-                    inertias: inertias.clone(),
-                    viscous_friction,
-                    coulomb_friction,
-                    coulomb_smoothing,
-                    gravity,
-                    gear_ratio,
-                    rotor_inertia,
-                    rotor_damping,
-                })
-            })
-        }
-        RobotKind::Parallel => {
-            let mut get = |field: &str, v: Option<f64>, rule: Rule| -> f64 {
-                match v {
-                    Some(x) => {
-                        ok &= ck.scalar(&format!("robot.{field}"), x, rule);
-                        x
-                    }
-                    None => {
-                        ck.fail(
-                            "robot",
-                            format!(
-                                "missing field `{field}`, required for the parallel manipulator"
-                            ),
-                        );
-                        ok = false;
-                        f64::NAN
-                    }
-                }
-            };
-            let (size, size_or_zero) = (
-                Rule::Physical { zero: false },
-                Rule::Physical { zero: true },
-            );
-            let p = ParallelManipulator {
-                platform_radius: get("platform_radius", r.platform_radius, size),
-                base_radius: get("base_radius", r.base_radius, size),
-                leg_length: get("leg_length", r.leg_length, size),
-                platform_mass: get("platform_mass", r.platform_mass, size),
-                slider_mass: get("slider_mass", r.slider_mass, size_or_zero),
-                leg_mass: get("leg_mass", r.leg_mass, size_or_zero),
-                gravity,
-            };
-            ok.then_some(Robot::Parallel(p))
-        }
+        RobotKind::Serial => serial_arm(ck, r, gravity, ok),
+        RobotKind::Parallel => parallel_manipulator(ck, r, gravity, ok),
     }
+}
+
+/// The serial arm of `r` (its gravity checked; `ok` whether the fields
+/// so far were).
+fn serial_arm(ck: &mut Checker, r: &RobotFile, gravity: f64, mut ok: bool) -> Option<Robot> {
+    let (Some(lengths), Some(masses), Some(inertias)) = (&r.lengths, &r.masses, &r.inertias) else {
+        for (field, v) in [
+            ("lengths", &r.lengths),
+            ("masses", &r.masses),
+            ("inertias", &r.inertias),
+        ] {
+            if v.is_none() {
+                ck.fail(
+                    "robot",
+                    format!("missing field `{field}`, required for a serial arm"),
+                );
+            }
+        }
+        return None;
+    };
+    let n = lengths.len();
+    if n < 2 {
+        ck.fail(
+            "robot.lengths",
+            format!("a serial arm needs at least 2 links, got {n}"),
+        );
+        return None;
+    }
+    let link = "link";
+    let size = Rule::Physical { zero: false };
+    ok &= ck.vector("robot.lengths", lengths, n, link, size);
+    ok &= ck.vector("robot.masses", masses, n, link, size);
+    ok &= ck.vector(
+        "robot.inertias",
+        inertias,
+        n,
+        link,
+        Rule::Physical { zero: true },
+    );
+    let mut opt = |field: &str, v: &Option<Vec<f64>>, default: f64, rule: Rule| -> Vec<f64> {
+        match v {
+            Some(v) => {
+                ok &= ck.vector(field, v, n, "joint", rule);
+                v.clone()
+            }
+            None => vec![default; n],
+        }
+    };
+    let viscous_friction = opt(
+        "robot.viscous_friction",
+        &r.viscous_friction,
+        0.0,
+        Rule::NonNegative,
+    );
+    let coulomb_friction = opt(
+        "robot.coulomb_friction",
+        &r.coulomb_friction,
+        0.0,
+        Rule::NonNegative,
+    );
+    let gear_ratio = opt("robot.gear_ratio", &r.gear_ratio, 1.0, Rule::Positive);
+    let rotor_inertia = opt(
+        "robot.rotor_inertia",
+        &r.rotor_inertia,
+        0.0,
+        Rule::NonNegative,
+    );
+    let rotor_damping = opt(
+        "robot.rotor_damping",
+        &r.rotor_damping,
+        0.0,
+        Rule::NonNegative,
+    );
+    let coulomb_smoothing = r.coulomb_smoothing.unwrap_or(0.01);
+    ok &= ck.scalar("robot.coulomb_smoothing", coulomb_smoothing, Rule::Positive);
+    ok.then(|| {
+        Robot::Serial(SerialArm {
+            lengths: lengths.clone(),
+            masses: masses.clone(),
+            inertias: inertias.clone(),
+            viscous_friction,
+            coulomb_friction,
+            coulomb_smoothing,
+            gravity,
+            gear_ratio,
+            rotor_inertia,
+            rotor_damping,
+        })
+    })
+}
+
+/// The parallel manipulator of `r` (its gravity checked; `ok` whether
+/// the fields so far were).
+fn parallel_manipulator(
+    ck: &mut Checker,
+    r: &RobotFile,
+    gravity: f64,
+    mut ok: bool,
+) -> Option<Robot> {
+    let mut get = |field: &str, v: Option<f64>, rule: Rule| -> f64 {
+        match v {
+            Some(x) => {
+                ok &= ck.scalar(&format!("robot.{field}"), x, rule);
+                x
+            }
+            None => {
+                ck.fail(
+                    "robot",
+                    format!("missing field `{field}`, required for the parallel manipulator"),
+                );
+                ok = false;
+                f64::NAN
+            }
+        }
+    };
+    let (size, size_or_zero) = (
+        Rule::Physical { zero: false },
+        Rule::Physical { zero: true },
+    );
+    let p = ParallelManipulator {
+        platform_radius: get("platform_radius", r.platform_radius, size),
+        base_radius: get("base_radius", r.base_radius, size),
+        leg_length: get("leg_length", r.leg_length, size),
+        platform_mass: get("platform_mass", r.platform_mass, size),
+        slider_mass: get("slider_mass", r.slider_mass, size_or_zero),
+        leg_mass: get("leg_mass", r.leg_mass, size_or_zero),
+        gravity,
+    };
+    ok.then_some(Robot::Parallel(p))
 }
 
 fn grid(ck: &mut Checker, g: &GridFile) -> Grid {
@@ -353,11 +361,11 @@ fn ordered(ck: &mut Checker, field_min: &str, field_max: &str, min: &[f64], max:
     ok
 }
 
-fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
-    let n = robot.dof();
-    let before = ck.issues.len();
+/// The actuator limits: `effort_max`, and `effort_min` (by default
+/// `−effort_max`, which then must be positive), ordered.
+fn effort(ck: &mut Checker, l: &LimitsFile, n: usize) -> Option<Interval<Vec<f64>>> {
     let act = "actuator";
-    let effort = match (&l.effort_min, &l.effort_max) {
+    match (&l.effort_min, &l.effort_max) {
         (_, Some(max)) => {
             let max_ok = ck.vector("limits.effort_max", max, n, act, Rule::Finite);
             let min = match &l.effort_min {
@@ -395,7 +403,43 @@ fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
             None
         }
         (None, None) => None,
-    };
+    }
+}
+
+/// A pair `limits.{name}_min`, `limits.{name}_max` of `len` finite
+/// entries (`what` each): both given and ordered, or neither.
+fn min_max(
+    ck: &mut Checker,
+    name: &str,
+    (min, max): (&Option<Vec<f64>>, &Option<Vec<f64>>),
+    len: usize,
+    what: &str,
+) -> Option<(Vec<f64>, Vec<f64>)> {
+    let (min_field, max_field) = (format!("limits.{name}_min"), format!("limits.{name}_max"));
+    match (min, max) {
+        (Some(min), Some(max)) => {
+            let ok = ck.vector(&min_field, min, len, what, Rule::Finite)
+                & ck.vector(&max_field, max, len, what, Rule::Finite);
+            (ok && ordered(ck, &min_field, &max_field, min, max))
+                .then(|| (min.clone(), max.clone()))
+        }
+        (None, None) => None,
+        (Some(_), None) => {
+            ck.fail(min_field, format!("is given without {max_field}"));
+            None
+        }
+        (None, Some(_)) => {
+            ck.fail(max_field, format!("is given without {min_field}"));
+            None
+        }
+    }
+}
+
+fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
+    let n = robot.dof();
+    let before = ck.issues.len();
+    let act = "actuator";
+    let effort = effort(ck, l, n);
     let rate_max = ck.opt_vector("limits.rate_max", &l.rate_max, n, act, Rule::Positive);
     let acceleration_max = ck.opt_vector(
         "limits.acceleration_max",
@@ -414,66 +458,26 @@ fn limits(ck: &mut Checker, l: &LimitsFile, robot: &Robot) -> Option<Limits> {
             format!("{h_min} s is above limits.step_max = {h_max} s"),
         );
     }
-    let coordinates = match (&l.coordinate_min, &l.coordinate_max) {
-        (Some(min), Some(max)) => {
-            let ok = ck.vector("limits.coordinate_min", min, n, "coordinate", Rule::Finite)
-                & ck.vector("limits.coordinate_max", max, n, "coordinate", Rule::Finite);
-            (ok && ordered(
-                ck,
-                "limits.coordinate_min",
-                "limits.coordinate_max",
-                min,
-                max,
-            ))
-            .then(|| Interval {
-                min: min.clone(),
-                max: max.clone(),
-            })
-        }
-        (None, None) => None,
-        (Some(_), None) => {
-            ck.fail(
-                "limits.coordinate_min",
-                "is given without limits.coordinate_max",
-            );
-            None
-        }
-        (None, Some(_)) => {
-            ck.fail(
-                "limits.coordinate_max",
-                "is given without limits.coordinate_min",
-            );
-            None
-        }
-    };
-    let workspace = match (&l.workspace_min, &l.workspace_max) {
-        (Some(min), Some(max)) => {
-            let ok = ck.vector("limits.workspace_min", min, 2, "axis", Rule::Finite)
-                & ck.vector("limits.workspace_max", max, 2, "axis", Rule::Finite);
-            // Lazily: `pair` needs the two entries the checks demand.
-            (ok && ordered(ck, "limits.workspace_min", "limits.workspace_max", min, max)).then(
-                || Interval {
-                    min: pair(min),
-                    max: pair(max),
-                },
-            )
-        }
-        (None, None) => None,
-        (Some(_), None) => {
-            ck.fail(
-                "limits.workspace_min",
-                "is given without limits.workspace_max",
-            );
-            None
-        }
-        (None, Some(_)) => {
-            ck.fail(
-                "limits.workspace_max",
-                "is given without limits.workspace_min",
-            );
-            None
-        }
-    };
+    let coordinates = min_max(
+        ck,
+        "coordinate",
+        (&l.coordinate_min, &l.coordinate_max),
+        n,
+        "coordinate",
+    )
+    .map(|(min, max)| Interval { min, max });
+    // `pair` needs the two entries the checks demand.
+    let workspace = min_max(
+        ck,
+        "workspace",
+        (&l.workspace_min, &l.workspace_max),
+        2,
+        "axis",
+    )
+    .map(|(min, max)| Interval {
+        min: pair(&min),
+        max: pair(&max),
+    });
     if let Some(t) = l.total_time_max {
         ck.scalar("limits.total_time_max", t, Rule::Positive);
     }
@@ -619,42 +623,7 @@ fn guess(
         return None;
     }
     let start = &task.start;
-    let goal = match (posture, &task.target, robot) {
-        (Some(p), _, _) => p,
-        (None, Target::Joints(q), _) => q.clone(),
-        (None, Target::Position(p), Robot::Parallel(_)) => p.to_vec(),
-        (None, Target::Position(p), Robot::Serial(arm)) => {
-            if n > 3 {
-                ck.fail("initial_guess.posture", format!("is required for a {n}-link arm with a Cartesian target (inverse kinematics is built in for n ≤ 3)"));
-                return None;
-            }
-            let phi = g.orientation.unwrap_or_else(|| start.iter().sum());
-            let elbow = g
-                .elbow
-                .map_or(if start[1] < 0.0 { -1.0 } else { 1.0 }, |e| e.sign());
-            match arm.inverse_kinematics(*p, phi, elbow) {
-                Some(q) => q,
-                None => {
-                    let whence = if g.orientation.is_some() {
-                        ""
-                    } else {
-                        " (the start's: the sum of task.start's angles)"
-                    };
-                    // Angles beyond a turn are most likely degrees.
-                    let degrees = if start.iter().any(|q| q.abs() > std::f64::consts::TAU) {
-                        "; angles are in radians, and task.start's look like degrees"
-                    } else {
-                        ""
-                    };
-                    ck.fail(
-                        if g.orientation.is_some() { "initial_guess.orientation" } else { "task.target_position" },
-                        format!("no posture reaches ({}, {}) m with end-effector orientation {:.2}°{whence}: set initial_guess.orientation or initial_guess.posture{degrees}", p[0], p[1], phi.to_degrees()),
-                    );
-                    return None;
-                }
-            }
-        }
-    };
+    let goal = guess_goal(ck, g, robot, task, posture)?;
     let delta: Vec<f64> = goal.iter().zip(start).map(|(g, s)| g - s).collect();
     let (speed, acceleration) = match profile {
         GuessProfile::Cycloidal => (0.0, 0.0),
@@ -717,6 +686,55 @@ fn guess(
         speed,
         acceleration,
     })
+}
+
+/// The posture the initial guess moves to: `initial_guess.posture`, the
+/// joint target, or the inverse kinematics of a Cartesian target (at the
+/// guess's or the start's orientation, on the start's elbow).
+fn guess_goal(
+    ck: &mut Checker,
+    g: &GuessFile,
+    robot: &Robot,
+    task: &Task,
+    posture: Option<Vec<f64>>,
+) -> Option<Vec<f64>> {
+    let (n, start) = (robot.dof(), &task.start);
+    match (posture, &task.target, robot) {
+        (Some(p), _, _) => Some(p),
+        (None, Target::Joints(q), _) => Some(q.clone()),
+        (None, Target::Position(p), Robot::Parallel(_)) => Some(p.to_vec()),
+        (None, Target::Position(p), Robot::Serial(arm)) => {
+            if n > 3 {
+                ck.fail("initial_guess.posture", format!("is required for a {n}-link arm with a Cartesian target (inverse kinematics is built in for n ≤ 3)"));
+                return None;
+            }
+            let phi = g.orientation.unwrap_or_else(|| start.iter().sum());
+            let elbow = g
+                .elbow
+                .map_or(if start[1] < 0.0 { -1.0 } else { 1.0 }, |e| e.sign());
+            match arm.inverse_kinematics(*p, phi, elbow) {
+                Some(q) => Some(q),
+                None => {
+                    let whence = if g.orientation.is_some() {
+                        ""
+                    } else {
+                        " (the start's: the sum of task.start's angles)"
+                    };
+                    // Angles beyond a turn are most likely degrees.
+                    let degrees = if start.iter().any(|q| q.abs() > std::f64::consts::TAU) {
+                        "; angles are in radians, and task.start's look like degrees"
+                    } else {
+                        ""
+                    };
+                    ck.fail(
+                        if g.orientation.is_some() { "initial_guess.orientation" } else { "task.target_position" },
+                        format!("no posture reaches ({}, {}) m with end-effector orientation {:.2}°{whence}: set initial_guess.orientation or initial_guess.posture{degrees}", p[0], p[1], phi.to_degrees()),
+                    );
+                    None
+                }
+            }
+        }
+    }
 }
 
 /// Checks that need the whole problem: reachability and an admissible start.

@@ -237,12 +237,17 @@ pub fn velocity_scale(problem: &Problem, j: usize) -> f64 {
 
 /// Builds the rows of `problem`.
 pub fn build(problem: &Problem) -> Rows {
+    Rows {
+        eq: equalities(problem),
+        ineq: inequalities(problem),
+    }
+}
+
+/// The equality rows: the terminal position and velocity, the via points.
+fn equalities(problem: &Problem) -> Vec<Row> {
     let n = problem.robot.dof();
     let o = Outputs { n };
-    let steps = problem.grid.steps;
-    let last = steps - 1;
-    let lim = &problem.limits;
-
+    let last = problem.grid.steps - 1;
     let mut eq = Builder { rows: Vec::new() };
     match &problem.task.target {
         Target::Joints(q) => {
@@ -296,7 +301,16 @@ pub fn build(problem: &Problem) -> Rows {
             );
         }
     }
+    eq.rows
+}
 
+/// The inequality rows: the limits of docs/formulation.md §2.3 at every
+/// sample, the total time, the manipulator's singularity margins.
+fn inequalities(problem: &Problem) -> Vec<Row> {
+    let n = problem.robot.dof();
+    let o = Outputs { n };
+    let steps = problem.grid.steps;
+    let lim = &problem.limits;
     let mut ineq = Builder { rows: Vec::new() };
     if let Some(e) = &lim.effort {
         for k in 0..steps {
@@ -371,8 +385,5 @@ pub fn build(problem: &Problem) -> Rows {
             ineq.push(Family::JacobianMargin, k, o.margin_next(1), -1.0, e2, e2, 0);
         }
     }
-    Rows {
-        eq: eq.rows,
-        ineq: ineq.rows,
-    }
+    ineq.rows
 }

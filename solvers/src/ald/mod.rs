@@ -158,13 +158,23 @@ pub const STALL_FACTOR: f64 = 10.0;
 
 /// The status and message of an outer loop whose violation `inf` no
 /// longer falls (`why`: as the penalty grows, or at its limit):
-/// `Infeasible` (locally) unless `inf` is within [`STALL_FACTOR`] times
-/// the tolerance `tol`, where the solve stalled short of it.
-fn stagnation(inf: f64, tol: f64, why: &str) -> (Status, String) {
+/// `Infeasible` (locally) only where the point is evidence of it
+/// (`stationary`: a stationary point of the violation,
+/// [`crate::infeasibility`]) and `inf` is beyond [`STALL_FACTOR`] times
+/// the tolerance `tol`; otherwise the solve stalled short of feasibility.
+fn stagnation(inf: f64, tol: f64, stationary: bool, why: &str) -> (Status, String) {
     if inf <= STALL_FACTOR * tol {
         (
             Status::InsufficientProgress,
             format!("the violation stays at {inf:.2e}, just above the tolerance {tol:.1e}, {why}"),
+        )
+    } else if !stationary {
+        (
+            Status::InsufficientProgress,
+            format!(
+                "the violation stays at {inf:.2e} {why}, at a point where it could still fall \
+                 (not a stationary point of the violation)"
+            ),
         )
     } else {
         (
@@ -225,10 +235,13 @@ mod tests {
     /// with both figures in the message.
     #[test]
     fn a_stalled_violation_near_the_tolerance_is_not_called_infeasible() {
-        let (s, msg) = stagnation(0.3, 1e-6, "as the penalty grows to 1.0e6");
+        let (s, msg) = stagnation(0.3, 1e-6, true, "as the penalty grows to 1.0e6");
         assert_eq!(s, Status::Infeasible);
         assert!(msg.contains("3.00e-1"), "{msg}");
-        let (s, msg) = stagnation(1.62e-6, 1e-6, "as the penalty grows to 3.0e6");
+        let (s, msg) = stagnation(0.3, 1e-6, false, "as the penalty grows to 1.0e6");
+        assert_eq!(s, Status::InsufficientProgress);
+        assert!(msg.contains("could still fall"), "{msg}");
+        let (s, msg) = stagnation(1.62e-6, 1e-6, true, "as the penalty grows to 3.0e6");
         assert_eq!(s, Status::InsufficientProgress);
         assert!(msg.contains("1.62e-6") && msg.contains("1.0e-6"), "{msg}");
     }

@@ -259,7 +259,8 @@ impl<'a> Ald<'a> {
                 .est
                 .as_ref()
                 .map_or(f64::INFINITY, |e| e.kkt.primal_infeasibility);
-            let (status, msg) = stagnation(inf, tol_primal, &why);
+            let stationary = crate::infeasibility::is_stationary_violation(self.nlp, &self.p.w);
+            let (status, msg) = stagnation(inf, tol_primal, stationary, &why);
             return Err(Stop::plain(status, msg));
         }
         let rho = (rho * sched.penalty_factor).min(settings.max_penalty);
@@ -410,7 +411,7 @@ impl Iterate for Ald<'_> {
         Ok(())
     }
 
-    fn finish(&mut self, _stop: &Stop) -> Final {
+    fn finish(&mut self) -> Final {
         if let Some(pol) = self.converged.take() {
             self.p.w.copy_from_slice(&pol.w);
             return Final {

@@ -25,8 +25,8 @@
 //! those leave a smaller dual residual. The method stops when the evaluator finds the
 //! point converged (all four residuals within the tolerances), when `ρ`
 //! reaches `ρ_max` (`infeasible` if the last subproblem was minimized and
-//! the point is still not feasible, else `insufficient_progress`), or at
-//! the iteration or time limit.
+//! the point is still not feasible, at a stationary point of the violation,
+//! else `insufficient_progress`), or at the iteration or time limit.
 
 pub mod settings;
 mod trace;
@@ -40,7 +40,7 @@ use argmin::solver::quasinewton::LBFGS;
 
 pub use settings::PenaltySettings;
 
-use crate::bounds::{bound_multipliers, on_bound};
+use crate::bounds::bound_multipliers;
 use crate::driver::{drive, residuals, Final, Iterate, Judged, Run, Stop};
 use crate::kkt;
 use crate::nlp::Nlp;
@@ -204,22 +204,7 @@ fn judged(
     if k.is_converged(tol) {
         return Ok((point, m));
     }
-    let d = nlp.dims();
-    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
-    let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
-    nlp.constraints(wp, &mut c, &mut g)?;
-    let active: Vec<bool> = g.iter().map(|&v| v > -tol.primal).collect();
-    let free: Vec<usize> = (0..d.n_vars)
-        .filter(|&j| {
-            !(on_bound(wp[j], lo[j]) && r[j] > 0.0 || on_bound(wp[j], hi[j]) && r[j] < 0.0)
-        })
-        .collect();
-    let js = nlp.jacobian_structure();
-    let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
-    let sparse = crate::symmetric::is_sparse(js.eq.nnz() + js.ineq.nnz(), d.n_vars);
-    let lsq = crate::least_squares::trial(
-        nlp, wp, &active, &free, &js, &mut jc, &mut jg, &mut r, sparse, &mut None,
-    );
+    let lsq = crate::least_squares::at(nlp, wp, &mut r, tol.primal);
     let dual = |k: &crate::kkt::KktResiduals| {
         k.stationarity
             .max(k.complementarity)
@@ -284,6 +269,14 @@ struct Penalty<'a> {
 }
 
 impl Penalty<'_> {
+    /// The iterate projected into the bounds: the point the model sees.
+    fn projected(&self) -> Vec<f64> {
+        let (lo, hi) = (self.nlp.lower_bounds(), self.nlp.upper_bounds());
+        (0..self.w.len())
+            .map(|j| self.w[j].clamp(lo[j], hi[j]))
+            .collect()
+    }
+
     /// Minimizes the penalty function at `ρ` from `w` by argmin's L-BFGS;
     /// returns the iterations and what the subproblem ran into.
     ///
@@ -433,15 +426,23 @@ impl Iterate for Penalty<'_> {
     fn advance(&mut self, run: &mut Run) -> Result<(), Stop> {
         let settings = self.settings;
         if self.rho >= settings.max_penalty {
-            // Infeasible only if the last subproblem was minimized: one that
-            // argmin could not even start says nothing about the problem.
-            let status = if !self.stalled && self.primal_infeasibility > run.tolerances.primal {
+            // Infeasible only if the last subproblem was minimized (one that
+            // argmin could not even start says nothing about the problem),
+            // and only at evidence of it: a stationary point of the
+            // violation (`crate::infeasibility`) at the point the model sees.
+            let infeasible = !self.stalled
+                && self.primal_infeasibility > run.tolerances.primal
+                && crate::infeasibility::is_stationary_violation(self.nlp, &self.projected());
+            let status = if infeasible {
                 Status::Infeasible
             } else {
                 Status::InsufficientProgress
             };
             let why = if self.stalled {
                 "the last subproblem made no step (argmin's line search failed at its first trial)"
+            } else if self.primal_infeasibility > run.tolerances.primal && !infeasible {
+                "the penalty reached its limit at a point whose violation could still fall \
+                 (not a stationary point of the violation)"
             } else {
                 "the penalty reached its limit"
             };
@@ -451,7 +452,7 @@ impl Iterate for Penalty<'_> {
         Ok(())
     }
 
-    fn finish(&mut self, _stop: &Stop) -> Final {
+    fn finish(&mut self) -> Final {
         let (nlp, d) = (self.nlp, self.nlp.dims());
         let (w, multipliers) = match estimates(nlp, &self.w, self.rho)
             .and_then(|e| judged(nlp, e, &self.tolerances))

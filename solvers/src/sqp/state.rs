@@ -696,7 +696,7 @@ impl Iterate for Sqp<'_> {
         Ok(())
     }
 
-    fn finish(&mut self, _stop: &Stop) -> Final {
+    fn finish(&mut self) -> Final {
         Final {
             w: self.cur.w.clone(),
             multipliers: self.m.clone(),

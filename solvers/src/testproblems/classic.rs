@@ -240,6 +240,116 @@ functions!(Hs079, |x, c, g| {
         + (x[3] - x[4]).powi(4)
 });
 
+functions!(Hs013, |x, c, g| {
+    g[0] = -((-x[0] + 1.0).powi(3) - x[1]);
+    (x[0] - 2.0).powi(2) + x[1] * x[1]
+});
+functions!(Hs017, |x, c, g| {
+    g[0] = -(x[1] * x[1] - x[0]);
+    g[1] = -(x[0] * x[0] - x[1]);
+    rosenbrock(x)
+});
+functions!(Hs019, |x, c, g| {
+    g[0] = -((x[0] - 5.0).powi(2) + (x[1] - 5.0).powi(2) - 100.0);
+    g[1] = (x[1] - 5.0).powi(2) + (x[0] - 6.0).powi(2) - 82.81;
+    (x[0] - 10.0).powi(3) + (x[1] - 20.0).powi(3)
+});
+functions!(Hs020, |x, c, g| {
+    g[0] = -(x[0] + x[1] * x[1]);
+    g[1] = -(x[0] * x[0] + x[1]);
+    g[2] = -(x[0] * x[0] + x[1] * x[1] - 1.0);
+    rosenbrock(x)
+});
+functions!(Hs023, |x, c, g| {
+    g[0] = -(x[0] + x[1] - 1.0);
+    g[1] = -(x[0] * x[0] + x[1] * x[1] - 1.0);
+    g[2] = -(x[0] * x[0] * 9.0 + x[1] * x[1] - 9.0);
+    g[3] = -(x[0] * x[0] - x[1]);
+    g[4] = -(x[1] * x[1] - x[0]);
+    x[0] * x[0] + x[1] * x[1]
+});
+functions!(Hs024, |x, c, g| {
+    let s3 = 3f64.sqrt();
+    g[0] = -(x[0] / s3 - x[1]);
+    g[1] = -(x[0] + x[1] * s3);
+    g[2] = x[0] + x[1] * s3 - 6.0;
+    ((x[0] - 3.0).powi(2) - 9.0) * x[1].powi(3) / (27.0 * s3)
+});
+functions!(Hs026, |x, c, g| {
+    c[0] = (x[1] * x[1] + 1.0) * x[0] + x[2].powi(4) - 3.0;
+    (x[0] - x[1]).powi(2) + (x[1] - x[2]).powi(4)
+});
+functions!(Hs027, |x, c, g| {
+    c[0] = x[0] + x[2] * x[2] + 1.0;
+    (x[0] - 1.0).powi(2) * 0.01 + (x[1] - x[0] * x[0]).powi(2)
+});
+functions!(Hs029, |x, c, g| {
+    g[0] = x[0] * x[0] + x[1] * x[1] * 2.0 + x[2] * x[2] * 4.0 - 48.0;
+    -(x[0] * x[1] * x[2])
+});
+functions!(Hs030, |x, c, g| {
+    g[0] = -(x[0] * x[0] + x[1] * x[1] - 1.0);
+    x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
+});
+functions!(Hs032, |x, c, g| {
+    c[0] = -x[0] - x[1] - x[2] + 1.0;
+    g[0] = -(x[1] * 6.0 + x[2] * 4.0 - x[0].powi(3) - 3.0);
+    (x[0] + x[1] * 3.0 + x[2]).powi(2) + (x[0] - x[1]).powi(2) * 4.0
+});
+functions!(Hs033, |x, c, g| {
+    g[0] = x[0] * x[0] + x[1] * x[1] - x[2] * x[2];
+    g[1] = -(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] - 4.0);
+    (x[0] - 1.0) * (x[0] - 2.0) * (x[0] - 3.0) + x[2]
+});
+functions!(Hs034, |x, c, g| {
+    g[0] = x[0].exp() - x[1];
+    g[1] = x[1].exp() - x[2];
+    -x[0]
+});
+functions!(Hs036, |x, c, g| {
+    g[0] = x[0] + x[1] * 2.0 + x[2] * 2.0 - 72.0;
+    -(x[0] * x[1] * x[2])
+});
+functions!(Hs037, |x, c, g| {
+    g[0] = x[0] + x[1] * 2.0 + x[2] * 2.0 - 72.0;
+    g[1] = -(x[0] + x[1] * 2.0 + x[2] * 2.0);
+    -(x[0] * x[1] * x[2])
+});
+functions!(Hs041, |x, c, g| {
+    c[0] = x[0] + x[1] * 2.0 + x[2] * 2.0 - x[3];
+    -(x[0] * x[1] * x[2]) + 2.0
+});
+functions!(Hs042, |x, c, g| {
+    c[0] = x[0] - 2.0;
+    c[1] = x[2] * x[2] + x[3] * x[3] - 2.0;
+    (x[0] - 1.0).powi(2) + (x[1] - 2.0).powi(2) + (x[2] - 3.0).powi(2) + (x[3] - 4.0).powi(2)
+});
+functions!(Hs046, |x, c, g| {
+    c[0] = x[0] * x[0] * x[3] + (x[3] - x[4]).sin() - 1.0;
+    c[1] = x[1] + x[2].powi(4) * x[3] * x[3] - 2.0;
+    (x[0] - x[1]).powi(2) + (x[2] - 1.0).powi(2) + (x[3] - 1.0).powi(4) + (x[4] - 1.0).powi(6)
+});
+functions!(Hs060, |x, c, g| {
+    c[0] = x[0] * (x[1] * x[1] + 1.0) + x[2].powi(4) - 4.0 - 3.0 * std::f64::consts::SQRT_2;
+    (x[0] - 1.0).powi(2) + (x[0] - x[1]).powi(2) + (x[1] - x[2]).powi(4)
+});
+functions!(Hs077, |x, c, g| {
+    let s2 = std::f64::consts::SQRT_2;
+    c[0] = x[0] * x[0] * x[3] + (x[3] - x[4]).sin() - 2.0 * s2;
+    c[1] = x[1] + x[2].powi(4) * x[3] * x[3] - 8.0 - s2;
+    (x[0] - 1.0).powi(2)
+        + (x[0] - x[1]).powi(2)
+        + (x[2] - 1.0).powi(2)
+        + (x[3] - 1.0).powi(4)
+        + (x[4] - 1.0).powi(6)
+});
+functions!(Hs080, |x, c, g| {
+    c[0] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3] + x[4] * x[4] - 10.0;
+    c[1] = x[1] * x[2] - x[3] * x[4] * 5.0;
+    c[2] = x[0].powi(3) + x[1].powi(3) + 1.0;
+    (x[0] * x[1] * x[2] * x[3] * x[4]).exp()
+});
+
 /// Every problem of the set, in the collection's order.
 pub fn all() -> Vec<Classic> {
     let free2 = [-INF, -INF];
@@ -253,7 +363,7 @@ pub fn all() -> Vec<Classic> {
     };
     let pi3 = std::f64::consts::FRAC_PI_3;
     let s7 = 7f64.sqrt();
-    vec![
+    let mut set = vec![
         spec(
             "hs001",
             "bounds",
@@ -505,7 +615,194 @@ pub fn all() -> Vec<Classic> {
             0.078_776_821_1,
             None,
         ),
-    ]
+        spec(
+            "hs013",
+            "inequality, no constraint qualification at the optimum",
+            Hs013,
+            sh(0, 1, &[0.0, 0.0], &up2, &[-2.0, -2.0]),
+            1.0,
+            Some(&[1.0, 0.0]),
+        ),
+        spec(
+            "hs017",
+            "inequalities and bounds, Rosenbrock",
+            Hs017,
+            sh(0, 2, &[-0.5, -INF], &[0.5, 1.0], &[-2.0, 1.0]),
+            1.0,
+            Some(&[0.0, 0.0]),
+        ),
+        spec(
+            "hs019",
+            "inequalities and bounds, cubic",
+            Hs019,
+            sh(0, 2, &[13.0, 0.0], &[100.0, 100.0], &[20.1, 5.84]),
+            -6_961.813_875_580,
+            Some(&[14.095, 0.842_960_789]),
+        ),
+        spec(
+            "hs020",
+            "inequalities and a bound, Rosenbrock",
+            Hs020,
+            sh(0, 3, &[-0.5, -INF], &[0.5, INF], &[-2.0, 1.0]),
+            81.5 - 25.0 * 3f64.sqrt(),
+            Some(&[0.5, 0.5 * 3f64.sqrt()]),
+        ),
+        spec(
+            "hs023",
+            "five inequalities and bounds",
+            Hs023,
+            sh(0, 5, &[-50.0; 2], &[50.0; 2], &[3.0, 1.0]),
+            2.0,
+            Some(&[1.0, 1.0]),
+        ),
+        spec(
+            "hs024",
+            "linear inequalities, cubic objective",
+            Hs024,
+            sh(0, 3, &[0.0, 0.0], &up2, &[1.0, 0.5]),
+            -1.0,
+            Some(&[3.0, 3f64.sqrt()]),
+        ),
+        spec(
+            "hs026",
+            "equality, singular Hessian at the optimum",
+            Hs026,
+            sh(1, 0, &[-INF; 3], &[INF; 3], &[-2.6, 2.0, 2.0]),
+            0.0,
+            Some(&[1.0, 1.0, 1.0]),
+        ),
+        spec(
+            "hs027",
+            "equality",
+            Hs027,
+            sh(1, 0, &[-INF; 3], &[INF; 3], &[2.0, 2.0, 2.0]),
+            0.04,
+            Some(&[-1.0, 1.0, 0.0]),
+        ),
+        spec(
+            "hs029",
+            "inequality, ellipsoid",
+            Hs029,
+            sh(0, 1, &[-INF; 3], &[INF; 3], &[1.0, 1.0, 1.0]),
+            -16.0 * std::f64::consts::SQRT_2,
+            None,
+        ),
+        spec(
+            "hs030",
+            "inequality and bounds",
+            Hs030,
+            sh(0, 1, &[1.0, -10.0, -10.0], &[10.0; 3], &[1.0, 1.0, 1.0]),
+            1.0,
+            Some(&[1.0, 0.0, 0.0]),
+        ),
+        spec(
+            "hs032",
+            "equality, inequality and bounds",
+            Hs032,
+            sh(1, 1, &[0.0; 3], &[INF; 3], &[0.1, 0.7, 0.2]),
+            1.0,
+            Some(&[0.0, 0.0, 1.0]),
+        ),
+        spec(
+            "hs033",
+            "inequalities and bounds, cubic",
+            Hs033,
+            sh(0, 2, &[0.0; 3], &[INF, INF, 5.0], &[0.0, 0.0, 3.0]),
+            std::f64::consts::SQRT_2 - 6.0,
+            None,
+        ),
+        spec(
+            "hs034",
+            "exponential inequalities and bounds",
+            Hs034,
+            sh(0, 2, &[0.0; 3], &[100.0, 100.0, 10.0], &[0.0, 1.05, 2.9]),
+            -(10f64.ln().ln()),
+            Some(&[10f64.ln().ln(), 10f64.ln(), 10.0]),
+        ),
+        spec(
+            "hs036",
+            "linear inequality and bounds",
+            Hs036,
+            sh(0, 1, &[0.0; 3], &[20.0, 11.0, 42.0], &[10.0; 3]),
+            -3300.0,
+            Some(&[20.0, 11.0, 15.0]),
+        ),
+        spec(
+            "hs037",
+            "linear inequalities and bounds",
+            Hs037,
+            sh(0, 2, &[0.0; 3], &[42.0; 3], &[10.0; 3]),
+            -3456.0,
+            Some(&[24.0, 12.0, 12.0]),
+        ),
+        spec(
+            "hs041",
+            "linear equality and bounds, start outside the box",
+            Hs041,
+            sh(1, 0, &[0.0; 4], &[1.0, 1.0, 1.0, 2.0], &[2.0; 4]),
+            52.0 / 27.0,
+            Some(&[2.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0, 2.0]),
+        ),
+        spec(
+            "hs042",
+            "equalities",
+            Hs042,
+            sh(2, 0, &[-INF; 4], &[INF; 4], &[1.0; 4]),
+            28.0 - 10.0 * std::f64::consts::SQRT_2,
+            Some(&[
+                2.0,
+                2.0,
+                0.6 * std::f64::consts::SQRT_2,
+                0.8 * std::f64::consts::SQRT_2,
+            ]),
+        ),
+        spec(
+            "hs046",
+            "equalities, singular Hessian at the optimum",
+            Hs046,
+            sh(
+                2,
+                0,
+                &[-INF; 5],
+                &[INF; 5],
+                &[0.5 * std::f64::consts::SQRT_2, 1.75, 0.5, 2.0, 2.0],
+            ),
+            0.0,
+            Some(&[1.0; 5]),
+        ),
+        spec(
+            "hs060",
+            "equality and bounds",
+            Hs060,
+            sh(1, 0, &[-10.0; 3], &[10.0; 3], &[2.0; 3]),
+            0.032_568_200_25,
+            None,
+        ),
+        spec(
+            "hs077",
+            "equalities, trigonometric",
+            Hs077,
+            sh(2, 0, &[-INF; 5], &[INF; 5], &[2.0; 5]),
+            0.241_505_128_8,
+            None,
+        ),
+        spec(
+            "hs080",
+            "equalities and bounds, exponential",
+            Hs080,
+            sh(
+                3,
+                0,
+                &[-2.3, -2.3, -3.2, -3.2, -3.2],
+                &[2.3, 2.3, 3.2, 3.2, 3.2],
+                &[-2.0, 2.0, 2.0, -1.0, -1.0],
+            ),
+            0.053_949_847_8,
+            None,
+        ),
+    ];
+    set.sort_by_key(|p| p.name);
+    set
 }
 
 #[cfg(test)]
