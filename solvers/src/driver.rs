@@ -113,6 +113,18 @@ pub(crate) struct Judged {
     pub out_of_time: bool,
 }
 
+impl Judged {
+    /// A point reached by the iteration itself, within its time.
+    pub fn new(kkt: KktResiduals, record: IterationRecord) -> Self {
+        Self {
+            kkt,
+            record,
+            via: None,
+            out_of_time: false,
+        }
+    }
+}
+
 /// What a stopped solve returns.
 pub(crate) struct Final {
     pub w: Vec<f64>,
@@ -224,12 +236,7 @@ mod tests {
                 ..Default::default()
             };
             run.iterations.outer += 1;
-            Ok(Judged {
-                kkt: self.kkt.clone(),
-                record,
-                via: None,
-                out_of_time: false,
-            })
+            Ok(Judged::new(self.kkt.clone(), record))
         }
         fn limit(&self, it: &Iterations) -> Option<String> {
             (it.outer >= self.max_iterations).then(|| format!("{} iterations", it.outer))

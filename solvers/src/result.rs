@@ -72,6 +72,14 @@ impl Multipliers {
         }
     }
 
+    /// `‖(λ, μ)‖_∞`: the largest multiplier of a constraint row.
+    pub fn constraint_norm(&self) -> f64 {
+        self.lambda
+            .iter()
+            .chain(&self.mu)
+            .fold(0.0f64, |a, v| a.max(v.abs()))
+    }
+
     /// Splits a signed bound multiplier `z` (`z > 0` on an upper bound,
     /// `z < 0` on a lower one, as `∇f + … + z = 0`) into `z_lo, z_hi`.
     pub fn set_bound_multipliers_from_signed(&mut self, z: &[f64]) {

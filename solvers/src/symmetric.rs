@@ -131,7 +131,13 @@ impl GramPlan {
     /// The plan of the rows of `pattern` in the storage of `m`; an error if
     /// a product falls outside a sparse pattern.
     pub fn new(m: &Symmetric, pattern: &SparsityPattern) -> Result<Self, String> {
-        check_gram_size(row_products(pattern))?;
+        // Only a sparse landing holds a position per product; a dense one
+        // is arithmetic, and its rows may be as wide as single shooting's
+        // (3.3e8 products on the manipulator at N = 300, which the SQP
+        // solves in seven iterations).
+        if m.is_sparse() {
+            check_gram_size(row_products(pattern))?;
+        }
         let mut rows: Vec<Vec<(usize, usize)>> = vec![Vec::new(); pattern.n_rows];
         for (e, (&r, &c)) in pattern.rows.iter().zip(&pattern.cols).enumerate() {
             rows[r].push((c, e));
@@ -689,11 +695,12 @@ impl Symmetric {
 }
 
 /// The column indices of each row of a pattern.
-/// The most products `a_j a_k` of the constraint rows a Gram matrix `JᵀJ`
-/// may be assembled from: each is an index into the matrix (8 bytes), so
-/// 5e7 are 400 MB. Beyond it (a 200-link arm's effort rows span a step's
-/// 600 variables: 4e9 products) the SQP refuses the problem and the ALD's
-/// Newton direction gives way to L-BFGS.
+/// The most products `a_j a_k` of the constraint rows a sparse Gram
+/// matrix `JᵀJ` may be assembled from: each is an index into the matrix (8
+/// bytes), so 5e7 are 400 MB. Beyond it (a 200-link arm's effort rows span
+/// a step's 600 variables: 4e9 products) the SQP refuses the problem and
+/// the ALD's Newton direction gives way to L-BFGS. A dense matrix (single
+/// shooting) holds no such index and has no such limit.
 pub const MAX_GRAM_PRODUCTS: u64 = 50_000_000;
 
 /// The products `a_j a_k` (`j ≥ k`) of the rows.
@@ -736,16 +743,20 @@ fn rows_of(p: &SparsityPattern) -> Vec<Vec<usize>> {
 mod tests {
     use super::*;
 
-    /// Rows too wide for their Gram products to be held are refused with
-    /// the count, before anything is allocated for them; a narrower one is
-    /// planned.
+    /// Rows too wide for their Gram products' positions in a sparse matrix
+    /// to be held are refused with the count, before anything is allocated
+    /// for them; a narrower one is planned, and a dense matrix, which holds
+    /// no positions, takes the wide rows too (the SQP solved the
+    /// manipulator at N = 300 in single shooting before the limit, and
+    /// refused it with the limit applied to dense matrices as well).
     #[test]
     fn gram_products_beyond_the_limit_are_refused() {
         let n = 10_001;
         let wide = SparsityPattern::dense(1, n);
-        let m = Symmetric::dense(2);
+        let m = Symmetric::sparse(2, [(1, 0)]).unwrap();
         let e = GramPlan::new(&m, &wide).err().unwrap();
         assert!(e.contains("50015001") && e.contains("lbfgs"), "{e}");
+        assert!(GramPlan::new(&Symmetric::dense(2), &wide).is_ok());
         let hessian = SparsityPattern::new(n, n);
         let js = JacobianStructure {
             eq: wide,

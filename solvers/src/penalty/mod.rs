@@ -397,12 +397,7 @@ impl Iterate for Penalty<'_> {
             primal_infeasibility: k.primal_infeasibility,
             stationarity: k.stationarity,
             penalty: Some(rho),
-            multiplier_norm: Some(
-                m.lambda
-                    .iter()
-                    .chain(&m.mu)
-                    .fold(0.0f64, |a, v| a.max(v.abs())),
-            ),
+            multiplier_norm: Some(m.constraint_norm()),
             step: None,
             note: Some(note),
             ..Default::default()
@@ -410,12 +405,7 @@ impl Iterate for Penalty<'_> {
         run.iterations.outer += 1;
         self.residuals = format!("{} at ρ = {rho:.1e}", residuals(&k));
         self.primal_infeasibility = k.primal_infeasibility;
-        Ok(Judged {
-            kkt: k,
-            record,
-            via: None,
-            out_of_time: false,
-        })
+        Ok(Judged::new(k, record))
     }
 
     fn limit(&self, iterations: &Iterations) -> Option<String> {

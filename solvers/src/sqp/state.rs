@@ -619,23 +619,13 @@ impl Iterate for Sqp<'_> {
             primal_infeasibility: k.primal_infeasibility,
             stationarity: k.stationarity,
             penalty: Some(self.nu),
-            multiplier_norm: Some(
-                m.lambda
-                    .iter()
-                    .chain(&m.mu)
-                    .fold(0.0f64, |a, v| a.max(v.abs())),
-            ),
+            multiplier_norm: Some(m.constraint_norm()),
             step: self.last_step,
             note: self.last_note.take(),
             ..Default::default()
         };
         self.kkt = Some(k.clone());
-        Ok(Judged {
-            kkt: k,
-            record,
-            via: None,
-            out_of_time: false,
-        })
+        Ok(Judged::new(k, record))
     }
 
     fn limit(&self, iterations: &Iterations) -> Option<String> {

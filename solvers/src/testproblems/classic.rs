@@ -352,23 +352,36 @@ functions!(Hs080, |x, c, g| {
 
 /// Every problem of the set, in the collection's order.
 pub fn all() -> Vec<Classic> {
-    let free2 = [-INF, -INF];
-    let up2 = [INF, INF];
-    let sh = |n_eq, n_ineq, lo, hi, x0| Shape {
+    let mut set: Vec<Classic> = [first(), second(), third(), fourth()]
+        .into_iter()
+        .flatten()
+        .collect();
+    set.sort_by_key(|p| p.name);
+    set
+}
+
+const FREE2: [f64; 2] = [-INF, -INF];
+const UP2: [f64; 2] = [INF, INF];
+
+/// A problem's sizes, box and start.
+fn shape<'a>(n_eq: usize, n_ineq: usize, lo: &'a [f64], hi: &'a [f64], x0: &'a [f64]) -> Shape<'a> {
+    Shape {
         n_eq,
         n_ineq,
         lo,
         hi,
         x0,
-    };
-    let pi3 = std::f64::consts::FRAC_PI_3;
-    let s7 = 7f64.sqrt();
-    let mut set = vec![
+    }
+}
+
+/// The set's first part (the list is long; [`all`] joins the parts).
+fn first() -> Vec<Classic> {
+    vec![
         spec(
             "hs001",
             "bounds",
             Hs001,
-            sh(0, 0, &[-INF, -1.5], &up2, &[-2.0, 1.0]),
+            shape(0, 0, &[-INF, -1.5], &UP2, &[-2.0, 1.0]),
             0.0,
             Some(&[1.0, 1.0]),
         ),
@@ -376,7 +389,7 @@ pub fn all() -> Vec<Classic> {
             "hs002",
             "active bound",
             Hs001,
-            sh(0, 0, &[-INF, 1.5], &up2, &[-2.0, 1.0]),
+            shape(0, 0, &[-INF, 1.5], &UP2, &[-2.0, 1.0]),
             0.050_426_187_9,
             Some(&[1.224_370_748_7, 1.5]),
         ),
@@ -384,7 +397,7 @@ pub fn all() -> Vec<Classic> {
             "hs003",
             "bounds, degenerate",
             Hs003,
-            sh(0, 0, &[-INF, 0.0], &up2, &[10.0, 1.0]),
+            shape(0, 0, &[-INF, 0.0], &UP2, &[10.0, 1.0]),
             0.0,
             Some(&[0.0, 0.0]),
         ),
@@ -392,7 +405,7 @@ pub fn all() -> Vec<Classic> {
             "hs004",
             "active bounds",
             Hs004,
-            sh(0, 0, &[1.0, 0.0], &up2, &[1.125, 0.125]),
+            shape(0, 0, &[1.0, 0.0], &UP2, &[1.125, 0.125]),
             8.0 / 3.0,
             Some(&[1.0, 0.0]),
         ),
@@ -400,15 +413,18 @@ pub fn all() -> Vec<Classic> {
             "hs005",
             "bounds, trigonometric",
             Hs005,
-            sh(0, 0, &[-1.5, -3.0], &[4.0, 3.0], &[0.0, 0.0]),
-            -0.5 * 3f64.sqrt() - pi3,
-            Some(&[0.5 - pi3, -0.5 - pi3]),
+            shape(0, 0, &[-1.5, -3.0], &[4.0, 3.0], &[0.0, 0.0]),
+            -0.5 * 3f64.sqrt() - std::f64::consts::FRAC_PI_3,
+            Some(&[
+                0.5 - std::f64::consts::FRAC_PI_3,
+                -0.5 - std::f64::consts::FRAC_PI_3,
+            ]),
         ),
         spec(
             "hs006",
             "equality",
             Hs006,
-            sh(1, 0, &free2, &up2, &[-1.2, 1.0]),
+            shape(1, 0, &FREE2, &UP2, &[-1.2, 1.0]),
             0.0,
             Some(&[1.0, 1.0]),
         ),
@@ -416,7 +432,7 @@ pub fn all() -> Vec<Classic> {
             "hs007",
             "equality",
             Hs007,
-            sh(1, 0, &free2, &up2, &[2.0, 2.0]),
+            shape(1, 0, &FREE2, &UP2, &[2.0, 2.0]),
             -(3f64.sqrt()),
             Some(&[0.0, 3f64.sqrt()]),
         ),
@@ -424,7 +440,7 @@ pub fn all() -> Vec<Classic> {
             "hs008",
             "constant objective, two equalities",
             Hs008,
-            sh(2, 0, &free2, &up2, &[2.0, 1.0]),
+            shape(2, 0, &FREE2, &UP2, &[2.0, 1.0]),
             -1.0,
             None,
         ),
@@ -432,7 +448,7 @@ pub fn all() -> Vec<Classic> {
             "hs009",
             "equality, zero Hessian at the start",
             Hs009,
-            sh(1, 0, &free2, &up2, &[0.0, 0.0]),
+            shape(1, 0, &FREE2, &UP2, &[0.0, 0.0]),
             -0.5,
             None,
         ),
@@ -440,7 +456,7 @@ pub fn all() -> Vec<Classic> {
             "hs010",
             "inequality",
             Hs010,
-            sh(0, 1, &free2, &up2, &[-10.0, 10.0]),
+            shape(0, 1, &FREE2, &UP2, &[-10.0, 10.0]),
             -1.0,
             Some(&[0.0, 1.0]),
         ),
@@ -448,7 +464,7 @@ pub fn all() -> Vec<Classic> {
             "hs011",
             "inequality",
             Hs011,
-            sh(0, 1, &free2, &up2, &[4.9, 0.1]),
+            shape(0, 1, &FREE2, &UP2, &[4.9, 0.1]),
             -8.498_464_223_154_677,
             Some(&[1.234_772_825_053_297, 1.524_663_929_490_1]),
         ),
@@ -456,7 +472,7 @@ pub fn all() -> Vec<Classic> {
             "hs012",
             "inequality",
             Hs012,
-            sh(0, 1, &free2, &up2, &[0.0, 0.0]),
+            shape(0, 1, &FREE2, &UP2, &[0.0, 0.0]),
             -30.0,
             Some(&[2.0, 3.0]),
         ),
@@ -464,15 +480,21 @@ pub fn all() -> Vec<Classic> {
             "hs014",
             "equality and inequality",
             Hs014,
-            sh(1, 1, &free2, &up2, &[2.0, 2.0]),
-            9.0 - 2.875 * s7,
-            Some(&[0.5 * (s7 - 1.0), 0.25 * (s7 + 1.0)]),
+            shape(1, 1, &FREE2, &UP2, &[2.0, 2.0]),
+            9.0 - 2.875 * 7f64.sqrt(),
+            Some(&[0.5 * (7f64.sqrt() - 1.0), 0.25 * (7f64.sqrt() + 1.0)]),
         ),
+    ]
+}
+
+/// The set's second part (the list is long; [`all`] joins the parts).
+fn second() -> Vec<Classic> {
+    vec![
         spec(
             "hs015",
             "inequalities and a bound",
             Hs015,
-            sh(0, 2, &[-INF, -INF], &[0.5, INF], &[-2.0, 1.0]),
+            shape(0, 2, &[-INF, -INF], &[0.5, INF], &[-2.0, 1.0]),
             306.5,
             Some(&[0.5, 2.0]),
         ),
@@ -480,7 +502,7 @@ pub fn all() -> Vec<Classic> {
             "hs016",
             "inequalities, start outside the box",
             Hs016,
-            sh(0, 2, &[-0.5, -INF], &[0.5, 1.0], &[-2.0, 1.0]),
+            shape(0, 2, &[-0.5, -INF], &[0.5, 1.0], &[-2.0, 1.0]),
             0.25,
             Some(&[0.5, 0.25]),
         ),
@@ -488,7 +510,7 @@ pub fn all() -> Vec<Classic> {
             "hs018",
             "inequalities and bounds",
             Hs018,
-            sh(0, 2, &[2.0, 0.0], &[50.0, 50.0], &[2.0, 2.0]),
+            shape(0, 2, &[2.0, 0.0], &[50.0, 50.0], &[2.0, 2.0]),
             5.0,
             Some(&[250f64.sqrt(), 2.5f64.sqrt()]),
         ),
@@ -496,7 +518,7 @@ pub fn all() -> Vec<Classic> {
             "hs021",
             "inequality, start outside the box",
             Hs021,
-            sh(0, 1, &[2.0, -50.0], &[50.0, 50.0], &[-1.0, -1.0]),
+            shape(0, 1, &[2.0, -50.0], &[50.0, 50.0], &[-1.0, -1.0]),
             -99.96,
             Some(&[2.0, 0.0]),
         ),
@@ -504,7 +526,7 @@ pub fn all() -> Vec<Classic> {
             "hs022",
             "inequalities",
             Hs022,
-            sh(0, 2, &free2, &up2, &[2.0, 2.0]),
+            shape(0, 2, &FREE2, &UP2, &[2.0, 2.0]),
             1.0,
             Some(&[1.0, 1.0]),
         ),
@@ -512,7 +534,7 @@ pub fn all() -> Vec<Classic> {
             "hs028",
             "linear equality",
             Hs028,
-            sh(1, 0, &[-INF; 3], &[INF; 3], &[-4.0, 1.0, 1.0]),
+            shape(1, 0, &[-INF; 3], &[INF; 3], &[-4.0, 1.0, 1.0]),
             0.0,
             Some(&[0.5, -0.5, 0.5]),
         ),
@@ -520,7 +542,7 @@ pub fn all() -> Vec<Classic> {
             "hs035",
             "convex QP, bounds",
             Hs035,
-            sh(0, 1, &[0.0; 3], &[INF; 3], &[0.5, 0.5, 0.5]),
+            shape(0, 1, &[0.0; 3], &[INF; 3], &[0.5, 0.5, 0.5]),
             1.0 / 9.0,
             Some(&[4.0 / 3.0, 7.0 / 9.0, 4.0 / 9.0]),
         ),
@@ -528,7 +550,7 @@ pub fn all() -> Vec<Classic> {
             "hs038",
             "bounds, Colville's",
             Hs038,
-            sh(0, 0, &[-10.0; 4], &[10.0; 4], &[-3.0, -1.0, -3.0, -1.0]),
+            shape(0, 0, &[-10.0; 4], &[10.0; 4], &[-3.0, -1.0, -3.0, -1.0]),
             0.0,
             Some(&[1.0; 4]),
         ),
@@ -536,7 +558,7 @@ pub fn all() -> Vec<Classic> {
             "hs039",
             "equalities",
             Hs039,
-            sh(2, 0, &[-INF; 4], &[INF; 4], &[2.0; 4]),
+            shape(2, 0, &[-INF; 4], &[INF; 4], &[2.0; 4]),
             -1.0,
             Some(&[1.0, 1.0, 0.0, 0.0]),
         ),
@@ -544,7 +566,7 @@ pub fn all() -> Vec<Classic> {
             "hs040",
             "equalities",
             Hs040,
-            sh(3, 0, &[-INF; 4], &[INF; 4], &[0.8; 4]),
+            shape(3, 0, &[-INF; 4], &[INF; 4], &[0.8; 4]),
             -0.25,
             Some(&[
                 2f64.powf(-1.0 / 3.0),
@@ -557,7 +579,7 @@ pub fn all() -> Vec<Classic> {
             "hs043",
             "inequalities (Rosen–Suzuki)",
             Hs043,
-            sh(0, 3, &[-INF; 4], &[INF; 4], &[0.0; 4]),
+            shape(0, 3, &[-INF; 4], &[INF; 4], &[0.0; 4]),
             -44.0,
             Some(&[0.0, 1.0, 2.0, -1.0]),
         ),
@@ -565,7 +587,7 @@ pub fn all() -> Vec<Classic> {
             "hs048",
             "linear equalities",
             Hs048,
-            sh(2, 0, &[-INF; 5], &[INF; 5], &[3.0, 5.0, -3.0, 2.0, -2.0]),
+            shape(2, 0, &[-INF; 5], &[INF; 5], &[3.0, 5.0, -3.0, 2.0, -2.0]),
             0.0,
             Some(&[1.0; 5]),
         ),
@@ -573,15 +595,21 @@ pub fn all() -> Vec<Classic> {
             "hs051",
             "linear equalities",
             Hs051,
-            sh(3, 0, &[-INF; 5], &[INF; 5], &[2.5, 0.5, 2.0, -1.0, 0.5]),
+            shape(3, 0, &[-INF; 5], &[INF; 5], &[2.5, 0.5, 2.0, -1.0, 0.5]),
             0.0,
             Some(&[1.0; 5]),
         ),
+    ]
+}
+
+/// The set's third part (the list is long; [`all`] joins the parts).
+fn third() -> Vec<Classic> {
+    vec![
         spec(
             "hs065",
             "inequality and bounds",
             Hs065,
-            sh(
+            shape(
                 0,
                 1,
                 &[-4.5, -4.5, -5.0],
@@ -595,7 +623,7 @@ pub fn all() -> Vec<Classic> {
             "hs076",
             "convex QP, inequalities and bounds",
             Hs076,
-            sh(0, 3, &[0.0; 4], &[INF; 4], &[0.5; 4]),
+            shape(0, 3, &[0.0; 4], &[INF; 4], &[0.5; 4]),
             -4.681_818_181_8,
             Some(&[3.0 / 11.0, 23.0 / 11.0, 0.0, 6.0 / 11.0]),
         ),
@@ -603,7 +631,7 @@ pub fn all() -> Vec<Classic> {
             "hs078",
             "equalities",
             Hs078,
-            sh(3, 0, &[-INF; 5], &[INF; 5], &[-2.0, 1.5, 2.0, -1.0, -1.0]),
+            shape(3, 0, &[-INF; 5], &[INF; 5], &[-2.0, 1.5, 2.0, -1.0, -1.0]),
             -2.919_700_0,
             None,
         ),
@@ -611,7 +639,7 @@ pub fn all() -> Vec<Classic> {
             "hs079",
             "equalities",
             Hs079,
-            sh(3, 0, &[-INF; 5], &[INF; 5], &[2.0; 5]),
+            shape(3, 0, &[-INF; 5], &[INF; 5], &[2.0; 5]),
             0.078_776_821_1,
             None,
         ),
@@ -619,7 +647,7 @@ pub fn all() -> Vec<Classic> {
             "hs013",
             "inequality, no constraint qualification at the optimum",
             Hs013,
-            sh(0, 1, &[0.0, 0.0], &up2, &[-2.0, -2.0]),
+            shape(0, 1, &[0.0, 0.0], &UP2, &[-2.0, -2.0]),
             1.0,
             Some(&[1.0, 0.0]),
         ),
@@ -627,7 +655,7 @@ pub fn all() -> Vec<Classic> {
             "hs017",
             "inequalities and bounds, Rosenbrock",
             Hs017,
-            sh(0, 2, &[-0.5, -INF], &[0.5, 1.0], &[-2.0, 1.0]),
+            shape(0, 2, &[-0.5, -INF], &[0.5, 1.0], &[-2.0, 1.0]),
             1.0,
             Some(&[0.0, 0.0]),
         ),
@@ -635,7 +663,7 @@ pub fn all() -> Vec<Classic> {
             "hs019",
             "inequalities and bounds, cubic",
             Hs019,
-            sh(0, 2, &[13.0, 0.0], &[100.0, 100.0], &[20.1, 5.84]),
+            shape(0, 2, &[13.0, 0.0], &[100.0, 100.0], &[20.1, 5.84]),
             -6_961.813_875_580,
             Some(&[14.095, 0.842_960_789]),
         ),
@@ -643,7 +671,7 @@ pub fn all() -> Vec<Classic> {
             "hs020",
             "inequalities and a bound, Rosenbrock",
             Hs020,
-            sh(0, 3, &[-0.5, -INF], &[0.5, INF], &[-2.0, 1.0]),
+            shape(0, 3, &[-0.5, -INF], &[0.5, INF], &[-2.0, 1.0]),
             81.5 - 25.0 * 3f64.sqrt(),
             Some(&[0.5, 0.5 * 3f64.sqrt()]),
         ),
@@ -651,7 +679,7 @@ pub fn all() -> Vec<Classic> {
             "hs023",
             "five inequalities and bounds",
             Hs023,
-            sh(0, 5, &[-50.0; 2], &[50.0; 2], &[3.0, 1.0]),
+            shape(0, 5, &[-50.0; 2], &[50.0; 2], &[3.0, 1.0]),
             2.0,
             Some(&[1.0, 1.0]),
         ),
@@ -659,7 +687,7 @@ pub fn all() -> Vec<Classic> {
             "hs024",
             "linear inequalities, cubic objective",
             Hs024,
-            sh(0, 3, &[0.0, 0.0], &up2, &[1.0, 0.5]),
+            shape(0, 3, &[0.0, 0.0], &UP2, &[1.0, 0.5]),
             -1.0,
             Some(&[3.0, 3f64.sqrt()]),
         ),
@@ -667,7 +695,7 @@ pub fn all() -> Vec<Classic> {
             "hs026",
             "equality, singular Hessian at the optimum",
             Hs026,
-            sh(1, 0, &[-INF; 3], &[INF; 3], &[-2.6, 2.0, 2.0]),
+            shape(1, 0, &[-INF; 3], &[INF; 3], &[-2.6, 2.0, 2.0]),
             0.0,
             Some(&[1.0, 1.0, 1.0]),
         ),
@@ -675,7 +703,7 @@ pub fn all() -> Vec<Classic> {
             "hs027",
             "equality",
             Hs027,
-            sh(1, 0, &[-INF; 3], &[INF; 3], &[2.0, 2.0, 2.0]),
+            shape(1, 0, &[-INF; 3], &[INF; 3], &[2.0, 2.0, 2.0]),
             0.04,
             Some(&[-1.0, 1.0, 0.0]),
         ),
@@ -683,15 +711,21 @@ pub fn all() -> Vec<Classic> {
             "hs029",
             "inequality, ellipsoid",
             Hs029,
-            sh(0, 1, &[-INF; 3], &[INF; 3], &[1.0, 1.0, 1.0]),
+            shape(0, 1, &[-INF; 3], &[INF; 3], &[1.0, 1.0, 1.0]),
             -16.0 * std::f64::consts::SQRT_2,
             None,
         ),
+    ]
+}
+
+/// The set's fourth part (the list is long; [`all`] joins the parts).
+fn fourth() -> Vec<Classic> {
+    vec![
         spec(
             "hs030",
             "inequality and bounds",
             Hs030,
-            sh(0, 1, &[1.0, -10.0, -10.0], &[10.0; 3], &[1.0, 1.0, 1.0]),
+            shape(0, 1, &[1.0, -10.0, -10.0], &[10.0; 3], &[1.0, 1.0, 1.0]),
             1.0,
             Some(&[1.0, 0.0, 0.0]),
         ),
@@ -699,7 +733,7 @@ pub fn all() -> Vec<Classic> {
             "hs032",
             "equality, inequality and bounds",
             Hs032,
-            sh(1, 1, &[0.0; 3], &[INF; 3], &[0.1, 0.7, 0.2]),
+            shape(1, 1, &[0.0; 3], &[INF; 3], &[0.1, 0.7, 0.2]),
             1.0,
             Some(&[0.0, 0.0, 1.0]),
         ),
@@ -707,7 +741,7 @@ pub fn all() -> Vec<Classic> {
             "hs033",
             "inequalities and bounds, cubic",
             Hs033,
-            sh(0, 2, &[0.0; 3], &[INF, INF, 5.0], &[0.0, 0.0, 3.0]),
+            shape(0, 2, &[0.0; 3], &[INF, INF, 5.0], &[0.0, 0.0, 3.0]),
             std::f64::consts::SQRT_2 - 6.0,
             None,
         ),
@@ -715,7 +749,7 @@ pub fn all() -> Vec<Classic> {
             "hs034",
             "exponential inequalities and bounds",
             Hs034,
-            sh(0, 2, &[0.0; 3], &[100.0, 100.0, 10.0], &[0.0, 1.05, 2.9]),
+            shape(0, 2, &[0.0; 3], &[100.0, 100.0, 10.0], &[0.0, 1.05, 2.9]),
             -(10f64.ln().ln()),
             Some(&[10f64.ln().ln(), 10f64.ln(), 10.0]),
         ),
@@ -723,7 +757,7 @@ pub fn all() -> Vec<Classic> {
             "hs036",
             "linear inequality and bounds",
             Hs036,
-            sh(0, 1, &[0.0; 3], &[20.0, 11.0, 42.0], &[10.0; 3]),
+            shape(0, 1, &[0.0; 3], &[20.0, 11.0, 42.0], &[10.0; 3]),
             -3300.0,
             Some(&[20.0, 11.0, 15.0]),
         ),
@@ -731,7 +765,7 @@ pub fn all() -> Vec<Classic> {
             "hs037",
             "linear inequalities and bounds",
             Hs037,
-            sh(0, 2, &[0.0; 3], &[42.0; 3], &[10.0; 3]),
+            shape(0, 2, &[0.0; 3], &[42.0; 3], &[10.0; 3]),
             -3456.0,
             Some(&[24.0, 12.0, 12.0]),
         ),
@@ -739,7 +773,7 @@ pub fn all() -> Vec<Classic> {
             "hs041",
             "linear equality and bounds, start outside the box",
             Hs041,
-            sh(1, 0, &[0.0; 4], &[1.0, 1.0, 1.0, 2.0], &[2.0; 4]),
+            shape(1, 0, &[0.0; 4], &[1.0, 1.0, 1.0, 2.0], &[2.0; 4]),
             52.0 / 27.0,
             Some(&[2.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0, 2.0]),
         ),
@@ -747,7 +781,7 @@ pub fn all() -> Vec<Classic> {
             "hs042",
             "equalities",
             Hs042,
-            sh(2, 0, &[-INF; 4], &[INF; 4], &[1.0; 4]),
+            shape(2, 0, &[-INF; 4], &[INF; 4], &[1.0; 4]),
             28.0 - 10.0 * std::f64::consts::SQRT_2,
             Some(&[
                 2.0,
@@ -760,7 +794,7 @@ pub fn all() -> Vec<Classic> {
             "hs046",
             "equalities, singular Hessian at the optimum",
             Hs046,
-            sh(
+            shape(
                 2,
                 0,
                 &[-INF; 5],
@@ -774,7 +808,7 @@ pub fn all() -> Vec<Classic> {
             "hs060",
             "equality and bounds",
             Hs060,
-            sh(1, 0, &[-10.0; 3], &[10.0; 3], &[2.0; 3]),
+            shape(1, 0, &[-10.0; 3], &[10.0; 3], &[2.0; 3]),
             0.032_568_200_25,
             None,
         ),
@@ -782,7 +816,7 @@ pub fn all() -> Vec<Classic> {
             "hs077",
             "equalities, trigonometric",
             Hs077,
-            sh(2, 0, &[-INF; 5], &[INF; 5], &[2.0; 5]),
+            shape(2, 0, &[-INF; 5], &[INF; 5], &[2.0; 5]),
             0.241_505_128_8,
             None,
         ),
@@ -790,7 +824,7 @@ pub fn all() -> Vec<Classic> {
             "hs080",
             "equalities and bounds, exponential",
             Hs080,
-            sh(
+            shape(
                 3,
                 0,
                 &[-2.3, -2.3, -3.2, -3.2, -3.2],
@@ -800,9 +834,7 @@ pub fn all() -> Vec<Classic> {
             0.053_949_847_8,
             None,
         ),
-    ];
-    set.sort_by_key(|p| p.name);
-    set
+    ]
 }
 
 #[cfg(test)]
