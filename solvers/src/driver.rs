@@ -163,6 +163,12 @@ pub(crate) fn residuals(kkt: &KktResiduals) -> String {
     )
 }
 
+/// `count` followed by `noun`, plural unless the count is one ("1 outer
+/// iteration", "60 outer iterations").
+pub(crate) fn counted(count: usize, noun: &str) -> String {
+    format!("{count} {noun}{}", if count == 1 { "" } else { "s" })
+}
+
 /// Runs `state` to its stop (see the module docs).
 pub(crate) fn drive(state: &mut dyn Iterate, mut run: Run) -> SolveResult {
     let stop = iterate(state, &mut run);

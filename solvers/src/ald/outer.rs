@@ -16,7 +16,7 @@ use super::{
     estimate, jacobi_scales, stagnation, stop_point, AldSettings, Estimate, InnerDirection,
     Schedule, Variant, RESTART_GAIN, START_RESTORATION_STEPS,
 };
-use crate::driver::{residuals, Final, Iterate, Judged, Run, Stop};
+use crate::driver::{counted, residuals, Final, Iterate, Judged, Run, Stop};
 use crate::error::EvalError;
 use crate::nlp::Nlp;
 use crate::result::{IterationRecord, Iterations, Multipliers, Status};
@@ -373,9 +373,12 @@ impl Iterate for Ald<'_> {
 
     fn limit(&self, iterations: &Iterations) -> Option<String> {
         if iterations.outer >= self.settings.max_outer_iterations {
-            Some(format!("{} outer iterations", iterations.outer))
+            Some(counted(iterations.outer, "outer iteration"))
         } else if iterations.inner >= self.settings.max_total_inner_iterations {
-            Some(format!("{} inner iterations in all", iterations.inner))
+            Some(format!(
+                "{} in all",
+                counted(iterations.inner, "inner iteration")
+            ))
         } else {
             None
         }

@@ -41,7 +41,7 @@ use argmin::solver::quasinewton::LBFGS;
 pub use settings::PenaltySettings;
 
 use crate::bounds::bound_multipliers;
-use crate::driver::{drive, residuals, Final, Iterate, Judged, Run, Stop};
+use crate::driver::{counted, drive, residuals, Final, Iterate, Judged, Run, Stop};
 use crate::kkt;
 use crate::nlp::Nlp;
 use crate::observer::Observer;
@@ -410,7 +410,7 @@ impl Iterate for Penalty<'_> {
 
     fn limit(&self, iterations: &Iterations) -> Option<String> {
         (iterations.outer >= self.settings.max_outer_iterations)
-            .then(|| format!("{} subproblems", iterations.outer))
+            .then(|| counted(iterations.outer, "subproblem"))
     }
 
     fn advance(&mut self, run: &mut Run) -> Result<(), Stop> {

@@ -13,7 +13,7 @@ use super::{
 };
 use super::{Convexification, Globalization, HessianKind, SqpSettings};
 use crate::bounds::bound_multipliers;
-use crate::driver::{residuals, Final, Iterate, Judged, Run, Stop};
+use crate::driver::{counted, residuals, Final, Iterate, Judged, Run, Stop};
 use crate::kkt::{self, KktResiduals};
 use crate::nlp::{JacobianStructure, LagrangianHessian, Nlp};
 use crate::options::Deadline;
@@ -630,7 +630,7 @@ impl Iterate for Sqp<'_> {
 
     fn limit(&self, iterations: &Iterations) -> Option<String> {
         (iterations.outer >= self.settings.max_iterations)
-            .then(|| format!("{} iterations", iterations.outer))
+            .then(|| counted(iterations.outer, "iteration"))
     }
 
     fn advance(&mut self, run: &mut Run) -> Result<(), Stop> {
