@@ -92,12 +92,14 @@ pub fn load_record(path: &Path) -> Result<SolveReport, WarmStartError> {
     })
 }
 
-/// A start for `to` from a saved record.
+/// A start for `to` from a saved record (`--warm-start`) or a trained
+/// model's plan (`--guess-from`, [`crate::online::plan::learned_guess`]).
 #[derive(Debug, Clone)]
 pub struct WarmStart {
-    /// The point of `to` that flies the saved trajectory.
+    /// The point of `to` that flies the saved (or planned) trajectory.
     pub w: Vec<f64>,
-    /// The saved multipliers in `to`'s rows, when they could be carried over.
+    /// The saved multipliers in `to`'s rows, when they could be carried
+    /// over (for a plan: the least-squares ones at its point).
     pub multipliers: Option<Multipliers>,
     /// What the user should know of the start: why the multipliers were
     /// not carried over, or that the saved trajectory starts elsewhere than

@@ -27,3 +27,12 @@ pub fn bound_multipliers(w: &[f64], r: &[f64], lo: &[f64], hi: &[f64], m: &mut M
         }
     }
 }
+
+/// The variables not held at a bound: all but those on a bound (to within
+/// 1e-12 relative) that the Lagrangian's gradient `r` pushes against it —
+/// the ones that [`bound_multipliers`] gives a multiplier.
+pub fn free_variables(w: &[f64], r: &[f64], lo: &[f64], hi: &[f64]) -> Vec<usize> {
+    (0..w.len())
+        .filter(|&j| !(on_bound(w[j], lo[j]) && r[j] > 0.0 || on_bound(w[j], hi[j]) && r[j] < 0.0))
+        .collect()
+}

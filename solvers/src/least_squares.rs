@@ -6,7 +6,7 @@
 //! and the penalty method, which has no multipliers of its own, estimates
 //! its final ones so.
 
-use crate::bounds::{bound_multipliers, on_bound};
+use crate::bounds::{bound_multipliers, free_variables};
 use crate::kkt::{self, KktResiduals};
 use crate::nlp::Nlp;
 use crate::result::Multipliers;
@@ -153,9 +153,7 @@ pub fn at(
     let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
     nlp.constraints(w, &mut c, &mut g).ok()?;
     let active: Vec<bool> = g.iter().map(|&v| v > -tol_primal).collect();
-    let free: Vec<usize> = (0..d.n_vars)
-        .filter(|&j| !(on_bound(w[j], lo[j]) && r[j] > 0.0 || on_bound(w[j], hi[j]) && r[j] < 0.0))
-        .collect();
+    let free = free_variables(w, r, lo, hi);
     let js = nlp.jacobian_structure();
     let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
     let sparse = crate::symmetric::is_sparse(js.eq.nnz() + js.ineq.nnz(), d.n_vars);

@@ -223,36 +223,28 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
             }
         };
     }
-    let (w0, warm) = match (&args.warm_start, &args.guess_from) {
-        (None, Some(path)) => {
-            let guess = trajbench::online::train::Model::read(path)
-                .and_then(|m| trajbench::online::plan::learned_guess(&m, nlp.as_ref()));
-            match guess {
-                Ok(guess) => {
-                    for note in &guess.notes {
-                        eprintln!("note: --guess-from {}: {note}", path.display());
-                    }
-                    (guess.w, guess.multipliers)
-                }
-                Err(e) => {
-                    eprintln!("error: --guess-from: {e}");
-                    return ExitCode::from(EXIT_FAILURE);
-                }
+    let start = match (&args.warm_start, &args.guess_from) {
+        (None, None) => Ok(None),
+        (None, Some(path)) => trajbench::online::train::Model::read(path)
+            .and_then(|m| trajbench::online::plan::learned_guess(&m, nlp.as_ref()))
+            .map(|s| Some(("--guess-from", path, s)))
+            .map_err(|e| format!("--guess-from: {e}")),
+        (Some(path), _) => warm_start(path, nlp.as_ref())
+            .map(|s| Some(("--warm-start", path, s)))
+            .map_err(|e| format!("--warm-start: {e}")),
+    };
+    let (w0, warm) = match start {
+        Ok(None) => (nlp.initial_point(), None),
+        Ok(Some((flag, path, start))) => {
+            for note in &start.notes {
+                eprintln!("note: {flag} {}: {note}", path.display());
             }
+            (start.w, start.multipliers)
         }
-        (None, None) => (nlp.initial_point(), None),
-        (Some(path), _) => match warm_start(path, nlp.as_ref()) {
-            Ok(start) => {
-                for note in &start.notes {
-                    eprintln!("note: --warm-start {}: {note}", path.display());
-                }
-                (start.w, start.multipliers)
-            }
-            Err(e) => {
-                eprintln!("error: --warm-start: {e}");
-                return ExitCode::from(EXIT_FAILURE);
-            }
-        },
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_FAILURE);
+        }
     };
     let mut report = match solve_from(
         nlp.as_ref(),

@@ -10,7 +10,7 @@ use std::time::Instant;
 use num_dual::Dual64;
 use serde::Serialize;
 use trajbench_solvers::dense::{lu_in_place, lu_solve};
-use trajbench_solvers::{least_squares, Multipliers, Nlp};
+use trajbench_solvers::{least_squares, Nlp};
 
 use super::train::{Model, N_INPUTS};
 use crate::metrics::summarize;
@@ -331,7 +331,7 @@ fn repaired(problem: &Problem, nlp: &SingleShooting, w: &mut Vec<f64>) -> String
 pub fn learned_guess(
     model: &Model,
     to: &dyn crate::transcription::Transcription,
-) -> Result<LearnedGuess, String> {
+) -> Result<crate::warm::WarmStart, String> {
     let problem = to.problem();
     let planned = plan(model, problem)?;
     let mut tr = planned.trajectory.clone();
@@ -359,19 +359,9 @@ pub fn learned_guess(
     if multipliers.is_none() {
         notes.push("no least-squares multipliers at the plan: they start at zero".into());
     }
-    Ok(LearnedGuess {
+    Ok(crate::warm::WarmStart {
         w,
         multipliers,
         notes,
     })
-}
-
-/// What [`learned_guess`] gives a solve.
-pub struct LearnedGuess {
-    /// The point of the transcription that flies the plan.
-    pub w: Vec<f64>,
-    /// The least-squares multipliers at `w`, if they could be formed.
-    pub multipliers: Option<Multipliers>,
-    /// Notes on the plan and the multipliers.
-    pub notes: Vec<String>,
 }

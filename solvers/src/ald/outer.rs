@@ -42,8 +42,6 @@ pub(super) struct Ald<'a> {
     restore_tol: f64,
     /// What the last Jacobi scaling took, or is expected to take.
     scales_time: Duration,
-    /// The violation `max(|c|, g⁺)` at the judged point.
-    violation: f64,
     /// The judged point's multipliers and residuals.
     est: Option<Estimate>,
     /// A failed polish that ended nearer a KKT point than the iterate: the
@@ -134,7 +132,6 @@ impl<'a> Ald<'a> {
             violations_at_increase: Vec::new(),
             restore_tol: (eta_star * 1e-2).max(1e-12),
             scales_time: Duration::ZERO,
-            violation: 0.0,
             est: None,
             polished: None,
             restart: false,
@@ -237,12 +234,12 @@ impl<'a> Ald<'a> {
         None
     }
 
-    /// The penalty raised (or, where the violation no longer falls as it
-    /// grows, or it is at its limit, the stop) and the tolerances reset
-    /// from it.
-    fn raise_penalty(&mut self, tol_primal: f64) -> Result<(), Stop> {
+    /// The penalty raised (or, where the judged point's `violation` no
+    /// longer falls as it grows, or it is at its limit, the stop) and the
+    /// tolerances reset from it.
+    fn raise_penalty(&mut self, violation: f64, tol_primal: f64) -> Result<(), Stop> {
         let (sched, settings) = (&self.sched, self.settings);
-        let (violation, rho) = (self.violation, self.merit.rho);
+        let rho = self.merit.rho;
         // Local infeasibility: the violation no longer falls as the
         // penalty grows (by less than 1 % over the last two increases, at
         // a penalty of 1e6 or more).
@@ -343,7 +340,6 @@ impl Iterate for Ald<'_> {
             &self.inner.free,
             self.tangent.as_mut(),
         )?;
-        self.violation = self.merit.violation(&p.c, &p.g);
         let mut record = IterationRecord {
             outer: run.iterations.outer,
             inner: inner.iterations,
@@ -386,13 +382,15 @@ impl Iterate for Ald<'_> {
 
     fn advance(&mut self, run: &mut Run) -> Result<(), Stop> {
         let sched = &self.sched;
-        if self.violation <= self.eta {
+        // The judged point's violation (the point is unchanged since).
+        let violation = self.merit.violation(&self.p.c, &self.p.g);
+        if violation <= self.eta {
             let rho = self.merit.rho;
             self.merit.update_multipliers(&self.p.c, &self.p.g);
             self.omega = (self.omega * rho.powf(-sched.beta_omega)).max(self.omega_star);
             self.eta = (self.eta * rho.powf(-sched.beta_eta)).max(self.eta_star);
         } else {
-            self.raise_penalty(run.tolerances.primal)?;
+            self.raise_penalty(violation, run.tolerances.primal)?;
         }
         // The projected equalities' multipliers are the least-squares ones
         // (the others follow the schedule above).

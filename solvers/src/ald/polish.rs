@@ -42,7 +42,7 @@ use crate::result::Multipliers;
 use crate::sparse::SparsityPattern;
 
 use super::polish_kkt::{KktMatrix, SymbolicCache};
-use crate::bounds::on_bound;
+use crate::bounds::free_variables;
 use crate::least_squares::{trial, Lsq};
 
 /// What a polish achieved.
@@ -104,8 +104,8 @@ pub fn polish(
         let Some(mut system) = ws.system()? else {
             break;
         };
-        let (w_base, lambda_base, mu_base) = (ws.w.clone(), ws.lambda.clone(), ws.mu.clone());
-        let (improved, leaving) = ws.damped_step(&mut system, step, retried, deadline);
+        let base = (ws.w.clone(), ws.lambda.clone(), ws.mu.clone());
+        let (improved, leaving) = ws.damped_step(&mut system, &base, step, retried, deadline);
         step_time = started.elapsed();
         if !improved {
             if leaving.is_empty() || retried {
@@ -113,9 +113,9 @@ pub fn polish(
             }
             // Once more from the same point, without the leaving rows.
             retried = true;
-            ws.w.copy_from_slice(&w_base);
-            ws.lambda.copy_from_slice(&lambda_base);
-            ws.mu.copy_from_slice(&mu_base);
+            ws.w.copy_from_slice(&base.0);
+            ws.lambda.copy_from_slice(&base.1);
+            ws.mu.copy_from_slice(&base.2);
             ws.leave(&leaving);
             continue;
         }
@@ -234,12 +234,7 @@ impl<'a> Polisher<'a> {
         let (w, nv, ne) = (&self.w, self.w.len(), self.c.len());
         nlp.constraints(w, &mut self.c, &mut self.g)?;
         nlp.lagrangian_gradient(w, 1.0, &self.lambda, &self.mu, &mut self.r)?;
-        let r = &self.r;
-        let free: Vec<usize> = (0..nv)
-            .filter(|&j| {
-                !((on_bound(w[j], lo[j]) && r[j] > 0.0) || (on_bound(w[j], hi[j]) && r[j] < 0.0))
-            })
-            .collect();
+        let free = free_variables(w, &self.r, lo, hi);
         let mut col_of = vec![usize::MAX; nv];
         for (k, &j) in free.iter().enumerate() {
             col_of[j] = k;
@@ -311,18 +306,19 @@ impl<'a> Polisher<'a> {
     /// Levenberg–Marquardt damping: for δ = 0, 1e-8, …, 1 (relative to the
     /// Hessian's diagonal) solve, then backtrack; keep the first step that
     /// lowers the KKT error (into `best`). The flat directions of a nearly
-    /// degenerate reduced Hessian need δ > 0. Returns whether a step was
-    /// kept, and the working-set rows with a negative Newton multiplier: at
+    /// degenerate reduced Hessian need δ > 0; the steps start from `base`,
+    /// the point and multipliers `(w, λ, μ)` the step began at. Returns
+    /// whether a step was kept, and the working-set rows with a negative Newton multiplier: at
     /// the undamped full step, replaced by those at the accepted step.
     fn damped_step(
         &mut self,
         system: &mut System,
+        (w_base, lambda_base, mu_base): &(Vec<f64>, Vec<f64>, Vec<f64>),
         step: usize,
         retried: bool,
         deadline: &Deadline,
     ) -> (bool, Vec<usize>) {
         let (nf, ne) = (system.free.len(), self.c.len());
-        let (w_base, lambda_base, mu_base) = (self.w.clone(), self.lambda.clone(), self.mu.clone());
         let mut leaving: Vec<usize> = Vec::new();
         let mut solve_time = std::time::Duration::ZERO;
         for delta in [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0] {

@@ -157,7 +157,7 @@ impl Gradient for PenaltyProblem<'_> {
 fn estimates(nlp: &dyn Nlp, w: &[f64], rho: f64) -> Result<Estimates, crate::EvalError> {
     let d = nlp.dims();
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
-    let wp: Vec<f64> = (0..d.n_vars).map(|j| w[j].clamp(lo[j], hi[j])).collect();
+    let wp = project(nlp, w);
     let mut m = Multipliers::zeros(d.n_vars, d.n_eq, d.n_ineq);
     let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
     nlp.constraints(&wp, &mut c, &mut g)?;
@@ -171,6 +171,12 @@ fn estimates(nlp: &dyn Nlp, w: &[f64], rho: f64) -> Result<Estimates, crate::Eva
     nlp.lagrangian_gradient(&wp, 1.0, &m.lambda, &m.mu, &mut r)?;
     bound_multipliers(&wp, &r, lo, hi, &mut m);
     Ok(Estimates { wp, m, r })
+}
+
+/// `w` projected into the bounds: the point the model sees, `P(w)`.
+fn project(nlp: &dyn Nlp, w: &[f64]) -> Vec<f64> {
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    (0..w.len()).map(|j| w[j].clamp(lo[j], hi[j])).collect()
 }
 
 /// What [`estimates`] gives: the projected point, the multipliers, and the
@@ -239,8 +245,7 @@ pub fn solve(
         w: w0.to_vec(),
         rho: settings.initial_penalty,
         tolerances: options.tolerances,
-        residuals: String::new(),
-        primal_infeasibility: f64::INFINITY,
+        kkt: None,
         stalled: false,
     };
     Ok(drive(&mut state, run))
@@ -260,23 +265,13 @@ struct Penalty<'a> {
     w: Vec<f64>,
     rho: f64,
     tolerances: crate::kkt::Tolerances,
-    /// The judged iterate's residuals, as the messages state them, and
-    /// its primal infeasibility.
-    residuals: String,
-    primal_infeasibility: f64,
+    /// The judged iterate's residuals (at its first-order multipliers).
+    kkt: Option<crate::kkt::KktResiduals>,
     /// Whether the last subproblem made no step at all.
     stalled: bool,
 }
 
 impl Penalty<'_> {
-    /// The iterate projected into the bounds: the point the model sees.
-    fn projected(&self) -> Vec<f64> {
-        let (lo, hi) = (self.nlp.lower_bounds(), self.nlp.upper_bounds());
-        (0..self.w.len())
-            .map(|j| self.w[j].clamp(lo[j], hi[j]))
-            .collect()
-    }
-
     /// Minimizes the penalty function at `ρ` from `w` by argmin's L-BFGS;
     /// returns the iterations and what the subproblem ran into.
     ///
@@ -403,8 +398,7 @@ impl Iterate for Penalty<'_> {
             ..Default::default()
         };
         run.iterations.outer += 1;
-        self.residuals = format!("{} at ρ = {rho:.1e}", residuals(&k));
-        self.primal_infeasibility = k.primal_infeasibility;
+        self.kkt = Some(k.clone());
         Ok(Judged::new(k, record))
     }
 
@@ -415,14 +409,21 @@ impl Iterate for Penalty<'_> {
 
     fn advance(&mut self, run: &mut Run) -> Result<(), Stop> {
         let settings = self.settings;
+        let primal = self
+            .kkt
+            .as_ref()
+            .map_or(f64::INFINITY, |k| k.primal_infeasibility);
         if self.rho >= settings.max_penalty {
             // Infeasible only if the last subproblem was minimized (one that
             // argmin could not even start says nothing about the problem),
             // and only at evidence of it: a stationary point of the
             // violation (`crate::infeasibility`) at the point the model sees.
             let infeasible = !self.stalled
-                && self.primal_infeasibility > run.tolerances.primal
-                && crate::infeasibility::is_stationary_violation(self.nlp, &self.projected());
+                && primal > run.tolerances.primal
+                && crate::infeasibility::is_stationary_violation(
+                    self.nlp,
+                    &project(self.nlp, &self.w),
+                );
             let status = if infeasible {
                 Status::Infeasible
             } else {
@@ -430,7 +431,7 @@ impl Iterate for Penalty<'_> {
             };
             let why = if self.stalled {
                 "the last subproblem made no step (argmin's line search failed at its first trial)"
-            } else if self.primal_infeasibility > run.tolerances.primal && !infeasible {
+            } else if primal > run.tolerances.primal && !infeasible {
                 "the penalty reached its limit at a point whose violation could still fall \
                  (not a stationary point of the violation)"
             } else {
@@ -456,7 +457,9 @@ impl Iterate for Penalty<'_> {
         Final {
             w,
             multipliers,
-            residuals: self.residuals.clone(),
+            residuals: self.kkt.as_ref().map_or_else(String::new, |k| {
+                format!("{} at ρ = {:.1e}", residuals(k), self.rho)
+            }),
             note: String::new(),
         }
     }
