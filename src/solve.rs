@@ -238,8 +238,8 @@ pub fn report(
 /// Solves a variable-grid `problem` by grid continuation: the same problem
 /// on a uniform grid first (whose optimum is unique or nearly so, and found
 /// in far fewer iterations), then the variable grid from its point and
-/// multipliers ([`crate::transcription::uniform_to_variable_multipliers`]).
-/// The record is the second solve's, its wall time both solves', and its
+/// multipliers ([`crate::transcription::uniform_to_variable_multipliers`]),
+/// the ALD at the penalty the first solve ended with. The record is the second solve's, its wall time both solves', and its
 /// message says what the first took. A uniform-grid problem is solved as
 /// it is; a first solve that does not converge leaves the second to start
 /// from the problem's own guess.
@@ -281,11 +281,20 @@ pub fn solve_by_grid_continuation(
         max_time: left,
         ..*options
     };
+    // From the first solve's multipliers the second continues at the
+    // penalty they were accurate at (`Backend::continuing`), not at the
+    // schedule's first: from ρ₀ = 30 its first subproblems pulled the
+    // uniform optimum away and the schedule climbed back (serial3r-line:
+    // 891 inner iterations against 238; docs/speed-history.md).
+    let second = match warm {
+        Some(_) => backend.continuing(&first.history),
+        None => backend.clone(),
+    };
     let mut r = solve_from(
         nlp.as_ref(),
         &w0,
         warm.as_ref(),
-        backend,
+        &second,
         &options,
         observer,
     )?;

@@ -112,9 +112,19 @@ fn datasets_are_deterministic_across_threads_and_shards_merge_to_the_same_file()
     dataset(&other_seed, &["--shard", "2/2", "--seed", "43"], "2");
     let other_tasks = dir.path().join("d.csv");
     dataset(&other_tasks, &["--shard", "2/2", "--tasks", "7"], "2");
+    let other_start = dir.path().join("e.csv");
+    dataset(
+        &other_start,
+        &["--shard", "2/2", "--grid-continuation"],
+        "2",
+    );
+    assert!(std::fs::read_to_string(dir.path().join("e.run.json"))
+        .unwrap()
+        .contains("\"grid_continuation\": true"));
     for (parts, says) in [
         (vec![&a, &other_seed], "another run"),
         (vec![&a, &other_tasks], "another run"),
+        (vec![&a, &other_start], "another run"),
         (vec![&a], "is missing"),
         (vec![&one], "a whole run"),
     ] {

@@ -264,6 +264,22 @@ fn grid_continuation_starts_the_variable_grid_from_the_uniform_one() {
         "{}",
         r.message
     );
+    // The second solve continues at the penalty the first ended with.
+    let mut uniform = p.clone();
+    uniform.grid.time_grid = trajbench::ocp::TimeGrid::Uniform;
+    let first = trajbench::solve::solve(
+        &uniform,
+        &backend,
+        &common::options(&p),
+        &mut trajbench_solvers::observer::Silent,
+    )
+    .unwrap();
+    let trajbench_solvers::Backend::Ald(ran) = &r.settings else {
+        panic!("{:?}", r.settings)
+    };
+    let ended = first.history.last().and_then(|h| h.penalty);
+    assert!(ended.is_some());
+    assert_eq!(ran.schedule.as_ref().and_then(|s| s.initial_penalty), ended);
     let cold = common::solve_with(&p, trajbench::suite::SolverName::Ald);
     assert!(
         common::rel(r.objective, cold.objective) < 1e-4,
@@ -272,8 +288,6 @@ fn grid_continuation_starts_the_variable_grid_from_the_uniform_one() {
         cold.objective
     );
 
-    let mut uniform = p.clone();
-    uniform.grid.time_grid = trajbench::ocp::TimeGrid::Uniform;
     let (u, v) = (
         trajbench::transcription::transcribe(&uniform).unwrap(),
         trajbench::transcription::transcribe(&common::bundled_problem("pkm-line")).unwrap(),

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use trajbench::online::dataset::{
-    failures_path, merge, render, run_info_path, solve_tasks, RunInfo, Shard, TaskOutcome,
+    failures_path, merge, render, run_info_path, solve_tasks, RunInfo, Shard, Solving, TaskOutcome,
 };
 use trajbench::online::tasks::sample;
 use trajbench::suite::SolverName;
@@ -60,6 +60,14 @@ pub struct GenerateArgs {
     /// Wall-time limit per task, in seconds.
     #[arg(long)]
     pub max_time: Option<f64>,
+    /// Solve each variable-grid task on a uniform grid first and start the
+    /// variable grid from its solution and multipliers (as `solve
+    /// --grid-continuation`). The rows are still the variable grid's
+    /// optimum; a task may reach another local optimum than from the
+    /// file's guess. It pays on the serial arm's tasks (two thirds of the
+    /// time), hardly on the manipulator's (docs/speed-history.md).
+    #[arg(long)]
+    pub grid_continuation: bool,
     #[command(flatten)]
     pub set: super::Sets,
     /// The dataset (CSV); failed tasks go to `<stem>.failures.csv` beside it.
@@ -161,7 +169,12 @@ fn generate(args: &GenerateArgs) -> ExitCode {
         }
         bar.inc(1);
     };
-    let outcomes = solve_tasks(tasks, args.solver, max_time, &progress);
+    let how = Solving {
+        solver: args.solver,
+        max_time,
+        grid_continuation: args.grid_continuation,
+    };
+    let outcomes = solve_tasks(tasks, how, &progress);
     bar.finish_and_clear();
     let (data, failures) = render(&outcomes, base.robot.n_actuators());
     let failed = outcomes
@@ -169,14 +182,7 @@ fn generate(args: &GenerateArgs) -> ExitCode {
         .filter(|(_, o)| matches!(o, TaskOutcome::Failed { .. }))
         .count();
     let fpath = failures_path(&args.out);
-    let info = RunInfo::new(
-        &base.name,
-        &text,
-        args.seed,
-        args.tasks,
-        args.solver,
-        args.shard,
-    );
+    let info = RunInfo::new(&base.name, &text, args.seed, args.tasks, &how, args.shard);
     let info = serde_json::to_string_pretty(&info).expect("serializable") + "\n";
     let ipath = run_info_path(&args.out);
     for (p, t) in [(&args.out, &data), (&fpath, &failures), (&ipath, &info)] {

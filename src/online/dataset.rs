@@ -108,13 +108,26 @@ pub fn rows_of(task: &SampledTask, traj: &crate::trajectory::Trajectory) -> Vec<
         .collect()
 }
 
+/// How each task is solved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Solving {
+    /// The backend, with the base problem's settings for it.
+    pub solver: SolverName,
+    /// Wall-time limit per task.
+    pub max_time: Option<Duration>,
+    /// Solve a variable-grid task on a uniform grid first and start the
+    /// variable grid from its solution (`solve --grid-continuation`). The
+    /// rows are those of the variable grid's optimum either way; from the
+    /// other start a solve may reach another local optimum.
+    pub grid_continuation: bool,
+}
+
 /// Solves every task in parallel (rayon; each solve is single-threaded and
 /// deterministic, so the outcomes do not depend on the thread count), in
 /// task order. `progress` is called as each task finishes.
 pub fn solve_tasks(
     tasks: &[SampledTask],
-    solver: SolverName,
-    max_time: Option<Duration>,
+    how: Solving,
     progress: &(dyn Fn(usize, &TaskOutcome) + Sync),
 ) -> Vec<(usize, TaskOutcome)> {
     tasks
@@ -122,10 +135,20 @@ pub fn solve_tasks(
         .map(|t| {
             let options = SolveOptions {
                 tolerances: t.problem.tolerances,
-                max_time,
+                max_time: how.max_time,
             };
-            let backend = solver.backend(&t.problem);
-            let outcome = match crate::solve::solve(&t.problem, &backend, &options, &mut Silent) {
+            let backend = how.solver.backend(&t.problem);
+            let solved = if how.grid_continuation {
+                crate::solve::solve_by_grid_continuation(
+                    &t.problem,
+                    &backend,
+                    &options,
+                    &mut Silent,
+                )
+            } else {
+                crate::solve::solve(&t.problem, &backend, &options, &mut Silent)
+            };
+            let outcome = match solved {
                 Ok(r) if r.status == Status::Converged => {
                     TaskOutcome::Solved(rows_of(t, &r.trajectory))
                 }
@@ -170,17 +193,21 @@ pub struct RunInfo {
     /// `[I, M]` for slice I of M; absent for the whole run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shard: Option<[usize; 2]>,
+    /// Whether the tasks were solved by grid continuation; absent when
+    /// not.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub grid_continuation: bool,
 }
 
 impl RunInfo {
     /// The description of a run of `tasks` tasks of the base problem
-    /// `name` read as `text`.
+    /// `name` read as `text`, solved `how`.
     pub fn new(
         name: &str,
         text: &str,
         seed: u64,
         tasks: usize,
-        solver: SolverName,
+        how: &Solving,
         shard: Option<Shard>,
     ) -> Self {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -193,8 +220,9 @@ impl RunInfo {
             base_digest: format!("{h:016x}"),
             seed,
             tasks,
-            solver,
+            solver: how.solver,
             shard: shard.map(|s| [s.index, s.count]),
+            grid_continuation: how.grid_continuation,
         }
     }
 }
@@ -359,7 +387,7 @@ fn one_run(parts: &[PathBuf]) -> Result<RunInfo, MergeError> {
             return Err(part_err(
                 p,
                 format!(
-                    "a shard of another run than {} (base, seed, --tasks or backend differ)",
+                    "a shard of another run than {} (base, seed, --tasks, backend or grid continuation differ)",
                     parts[0].display()
                 ),
             ));
