@@ -44,96 +44,180 @@ pub fn trial(
     let (ne, ni) = (d.n_eq, d.n_ineq);
     let mut m = Multipliers::zeros(d.n_vars, ne, ni);
     nlp.gradient(w, r).ok()?;
-    nlp.jacobian_values(w, jc, jg).ok()?;
-    // The working-set rows over the free variables, gathered by column.
-    let mut is_free = vec![false; d.n_vars];
-    for &j in free {
-        is_free[j] = true;
-    }
-    let rows: Vec<usize> = (0..ni).filter(|&i| active[i]).collect();
-    let na = ne + rows.len();
-    let mut row_of = vec![usize::MAX; ni];
-    for (k, &i) in rows.iter().enumerate() {
-        row_of[i] = ne + k;
-    }
-    let mut by_col: Vec<Vec<(usize, f64)>> = vec![Vec::new(); d.n_vars];
-    for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(jc.iter()) {
-        if is_free[j] {
-            by_col[j].push((i, v));
-        }
-    }
-    for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(jg.iter()) {
-        if row_of[i] != usize::MAX && is_free[j] {
-            by_col[j].push((row_of[i], v));
-        }
-    }
-    // (A Aᵀ + εI) y = −A ∇f, A Aᵀ sparse (rows that share a column); its
-    // pattern, symbolic analysis and product positions are kept while the
-    // working set and the free variables stay the same.
-    let fresh = !cache
-        .as_ref()
-        .is_some_and(|c| c.active == active && c.free == free);
-    if fresh {
-        let pairs = by_col.iter().flat_map(|col| {
-            col.iter()
-                .flat_map(move |&(p, _)| col.iter().map(move |&(q, _)| (p, q)))
-        });
-        let aat = if sparse {
-            Symmetric::sparse(na, pairs.filter(|(p, q)| p > q)).ok()?
-        } else {
-            Symmetric::dense(na)
-        };
-        let mut positions = Vec::new();
-        if sparse {
-            for col in &by_col {
-                for &(p, _) in col {
-                    for &(q, _) in col {
-                        if p >= q {
-                            positions.push(aat.position(p, q)?);
-                        }
-                    }
-                }
-            }
-        }
-        *cache = Some(Lsq {
-            active: active.to_vec(),
-            free: free.to_vec(),
-            aat,
-            positions,
-        });
-    }
-    let Lsq { aat, positions, .. } = cache.as_mut()?;
-    aat.fill_zero();
-    let mut rhs = vec![0.0; na];
-    let mut k = 0;
-    for (j, col) in by_col.iter().enumerate() {
+    let rows = Rows::factored(nlp, w, active, free, js, jc, jg, sparse, cache)?;
+    // (A Aᵀ + εI) y = −A ∇f.
+    let mut rhs = vec![0.0; ne + rows.ineq.len()];
+    for (j, col) in rows.by_col.iter().enumerate() {
         for &(p, vp) in col {
             rhs[p] -= vp * r[j];
-            for &(q, vq) in col {
-                if p >= q {
-                    if sparse {
-                        aat.values[positions[k]] += vp * vq;
-                        k += 1;
-                    } else {
-                        aat.add(p, q, vp * vq).ok()?;
-                    }
-                }
-            }
         }
     }
-    let scale = aat.max_diagonal(|_| true, 1e-300);
-    aat.shift(1e-12 * scale);
-    if !aat.factor() || !aat.solve(&mut rhs) {
+    if !cache.as_mut()?.aat.solve(&mut rhs) {
         return None;
     }
     m.lambda.copy_from_slice(&rhs[..ne]);
-    for (k, &i) in rows.iter().enumerate() {
+    for (k, &i) in rows.ineq.iter().enumerate() {
         m.mu[i] = rhs[ne + k].max(0.0);
     }
     nlp.lagrangian_gradient(w, 1.0, &m.lambda, &m.mu, r).ok()?;
     bound_multipliers(w, r, lo, hi, &mut m);
     let k = kkt::evaluate(nlp, w, &m).ok()?;
     Some((k, m))
+}
+
+/// Gauss–Newton steps of least norm onto the working set over the free
+/// variables, `Δ_F = −A_Fᵀ (A_F A_Fᵀ)⁻¹ (c, g_active)`, each projected
+/// into the bounds, until the primal infeasibility is within `tol_primal`
+/// or `steps` were taken: the point a small move off the constraints
+/// (variables placed on their bounds) restores, the others unmoved. The
+/// working set: the equalities and the inequalities within `tol_primal`
+/// of their limit, or past it, at the given `w`. `w` is left at the last
+/// step, and the primal infeasibility there returned; `None` if a point
+/// cannot be evaluated or the working set is degenerate.
+pub fn restore(
+    nlp: &dyn Nlp,
+    w: &mut [f64],
+    free: &[usize],
+    tol_primal: f64,
+    steps: usize,
+) -> Option<f64> {
+    let d = nlp.dims();
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    let js = nlp.jacobian_structure();
+    let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
+    let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
+    let sparse = crate::symmetric::is_sparse(js.eq.nnz() + js.ineq.nnz(), d.n_vars);
+    let mut cache = None;
+    let mut active = Vec::new();
+    for step in 0..=steps {
+        nlp.constraints(w, &mut c, &mut g).ok()?;
+        if step == 0 {
+            active = g.iter().map(|&v| v > -tol_primal).collect();
+        }
+        let inf = kkt::primal_infeasibility(nlp, w, &c, &g);
+        if inf <= tol_primal || step == steps {
+            return Some(inf);
+        }
+        let rows = Rows::factored(
+            nlp, w, &active, free, &js, &mut jc, &mut jg, sparse, &mut cache,
+        )?;
+        let mut y: Vec<f64> = c
+            .iter()
+            .copied()
+            .chain(rows.ineq.iter().map(|&i| g[i]))
+            .collect();
+        if !cache.as_mut()?.aat.solve(&mut y) {
+            return None;
+        }
+        for (j, col) in rows.by_col.iter().enumerate() {
+            let dj: f64 = col.iter().map(|&(p, vp)| vp * y[p]).sum();
+            w[j] = (w[j] - dj).clamp(lo[j], hi[j]);
+        }
+    }
+    None
+}
+
+/// The working set's rows over the free variables, gathered by column
+/// (`(row, value)` pairs; the equalities first, then `ineq` in order),
+/// with `A Aᵀ + εI` assembled and factored in `cache`.
+struct Rows {
+    ineq: Vec<usize>,
+    by_col: Vec<Vec<(usize, f64)>>,
+}
+
+impl Rows {
+    #[allow(clippy::too_many_arguments)]
+    fn factored(
+        nlp: &dyn Nlp,
+        w: &[f64],
+        active: &[bool],
+        free: &[usize],
+        js: &crate::nlp::JacobianStructure,
+        jc: &mut [f64],
+        jg: &mut [f64],
+        sparse: bool,
+        cache: &mut Option<Lsq>,
+    ) -> Option<Rows> {
+        let d = nlp.dims();
+        let (ne, ni) = (d.n_eq, d.n_ineq);
+        nlp.jacobian_values(w, jc, jg).ok()?;
+        let mut is_free = vec![false; d.n_vars];
+        for &j in free {
+            is_free[j] = true;
+        }
+        let ineq: Vec<usize> = (0..ni).filter(|&i| active[i]).collect();
+        let na = ne + ineq.len();
+        let mut row_of = vec![usize::MAX; ni];
+        for (k, &i) in ineq.iter().enumerate() {
+            row_of[i] = ne + k;
+        }
+        let mut by_col: Vec<Vec<(usize, f64)>> = vec![Vec::new(); d.n_vars];
+        for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(jc.iter()) {
+            if is_free[j] {
+                by_col[j].push((i, v));
+            }
+        }
+        for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(jg.iter()) {
+            if row_of[i] != usize::MAX && is_free[j] {
+                by_col[j].push((row_of[i], v));
+            }
+        }
+        // A Aᵀ sparse (rows that share a column): its pattern, symbolic
+        // analysis and product positions are kept while the working set
+        // and the free variables stay the same.
+        let fresh = !cache
+            .as_ref()
+            .is_some_and(|c| c.active == active && c.free == free);
+        if fresh {
+            let pairs = by_col.iter().flat_map(|col| {
+                col.iter()
+                    .flat_map(move |&(p, _)| col.iter().map(move |&(q, _)| (p, q)))
+            });
+            let aat = if sparse {
+                Symmetric::sparse(na, pairs.filter(|(p, q)| p > q)).ok()?
+            } else {
+                Symmetric::dense(na)
+            };
+            let mut positions = Vec::new();
+            if sparse {
+                for col in &by_col {
+                    for &(p, _) in col {
+                        for &(q, _) in col {
+                            if p >= q {
+                                positions.push(aat.position(p, q)?);
+                            }
+                        }
+                    }
+                }
+            }
+            *cache = Some(Lsq {
+                active: active.to_vec(),
+                free: free.to_vec(),
+                aat,
+                positions,
+            });
+        }
+        let Lsq { aat, positions, .. } = cache.as_mut()?;
+        aat.fill_zero();
+        let mut k = 0;
+        for col in &by_col {
+            for &(p, vp) in col {
+                for &(q, vq) in col {
+                    if p >= q {
+                        if sparse {
+                            aat.values[positions[k]] += vp * vq;
+                            k += 1;
+                        } else {
+                            aat.add(p, q, vp * vq).ok()?;
+                        }
+                    }
+                }
+            }
+        }
+        let scale = aat.max_diagonal(|_| true, 1e-300);
+        aat.shift(1e-12 * scale);
+        aat.factor().then_some(Rows { ineq, by_col })
+    }
 }
 
 /// The least-squares multipliers at `w` on the working set of the
@@ -160,4 +244,51 @@ pub fn at(
     trial(
         nlp, w, &active, &free, &js, &mut jc, &mut jg, r, sparse, &mut None,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testproblems::classic;
+
+    fn problem(name: &str) -> classic::Classic {
+        classic::all().into_iter().find(|p| p.name == name).unwrap()
+    }
+
+    /// HS032 (`x₁ + x₂ + x₃ = 1`, `x ≥ 0`): with `x₁` placed on its bound
+    /// 1e-6 short of the optimum and `x₂` held there, the one free
+    /// variable restores the equality in one step of least norm.
+    #[test]
+    fn a_linear_row_is_restored_in_one_step_by_the_free_variables() {
+        let p = problem("hs032");
+        let mut w = vec![0.0, 0.0, 1.0 - 1e-6];
+        let inf = restore(p.nlp.as_ref(), &mut w, &[2], 1e-12, 1).unwrap();
+        assert!(inf <= 1e-15, "{inf}");
+        assert_eq!(&w[..2], &[0.0, 0.0]);
+        assert!((w[2] - 1.0).abs() <= 1e-15, "{w:?}");
+        // No step allowed: the infeasibility is only measured.
+        let mut w = vec![0.0, 0.0, 1.0 - 1e-6];
+        let inf = restore(p.nlp.as_ref(), &mut w, &[2], 1e-12, 0).unwrap();
+        assert!((inf - 1e-6).abs() < 1e-12, "{inf}");
+        assert_eq!(w[2], 1.0 - 1e-6);
+    }
+
+    /// HS071 (`Σx² = 40`, `Πx ≥ 25`, both active at the optimum): moved
+    /// off its optimum, Gauss–Newton brings it back onto both rows within
+    /// a few steps and near the start (a least-norm move, not anywhere on
+    /// the constraints).
+    #[test]
+    fn nonlinear_active_rows_are_restored_near_the_start() {
+        let nlp = crate::testproblems::Hs071::new();
+        let star = [1.0, 4.742_999_64, 3.821_149_98, 1.379_408_29];
+        let start: Vec<f64> = star.iter().map(|x| x + 1e-4).collect();
+        let mut w = start.clone();
+        let inf = restore(&nlp, &mut w, &[0, 1, 2, 3], 1e-12, 5).unwrap();
+        assert!(inf <= 1e-12, "{inf}");
+        let moved = w
+            .iter()
+            .zip(&start)
+            .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+        assert!(moved < 1e-3, "moved {moved}: {w:?}");
+    }
 }

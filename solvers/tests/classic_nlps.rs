@@ -99,10 +99,20 @@ fn the_projected_ald_solves_the_classic_set() {
 
 /// HS009's Lagrangian Hessian is exactly zero at its start: the SQP's
 /// first QP needs the identity shift (it ended in `numerical_error` at
-/// iteration 0 before).
+/// iteration 0 before). At HS032's optimum `(0, 0, 1)` the bound `x₁ ≥ 0`
+/// is active with a zero multiplier: every interior-point QP stopped
+/// `x₁ ≈ 1e-6` short of it, and the point with `x₁` on the bound left
+/// `x₁ + x₂ + x₃ = 1` by as much, so it ended at 1 000 iterations with
+/// stationarity 7.5e-6; the snapped point is now restored onto the
+/// constraints by the other variables.
 #[test]
 fn the_sqp_solves_the_classic_set_and_starts_where_the_hessian_vanishes() {
-    check("sqp", Backend::Sqp(Default::default()), 46, &["hs009"]);
+    check(
+        "sqp",
+        Backend::Sqp(Default::default()),
+        47,
+        &["hs009", "hs032"],
+    );
 }
 
 /// The penalty method's bound multipliers come from the Lagrangian

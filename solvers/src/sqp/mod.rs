@@ -88,6 +88,10 @@ const LANDING_BAND: f64 = 1e-7;
 /// serial3r-energy-only (multiple shooting) from converging.
 const SNAP_BAND: f64 = 1e-5;
 
+/// Gauss–Newton steps at most that bring a snapped point back onto the
+/// constraints (one for linear ones).
+const RESTORATION_STEPS: usize = 3;
+
 /// Whether `x` lies within `band` of the finite bound `b` (relative to `b`).
 fn near_bound(x: f64, b: f64, band: f64) -> bool {
     b.is_finite() && (x - b).abs() <= band * b.abs().max(1.0)

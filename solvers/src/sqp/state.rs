@@ -8,8 +8,8 @@ use super::convexify::{convexify, Convexified, Modification};
 use super::qp::{self, Linearization, QpStep, QpWorkspace};
 use super::{
     damped_bfgs, evaluate, filter, infeasibility_l1, land, snap_onto_bounds, timed_qp, Eval,
-    ACTIVE_DUAL, BLENDS, LOCAL_PHASE, NONMONOTONE_MEMORY, QP_FORCING, STALL_RATIO,
-    STALL_TIGHTENING, STALL_ZONE,
+    ACTIVE_DUAL, BLENDS, LOCAL_PHASE, NONMONOTONE_MEMORY, QP_FORCING, RESTORATION_STEPS,
+    STALL_RATIO, STALL_TIGHTENING, STALL_ZONE,
 };
 use super::{Convexification, Globalization, HessianKind, SqpSettings};
 use crate::bounds::bound_multipliers;
@@ -269,10 +269,25 @@ impl<'a> Sqp<'a> {
     fn snapped(&mut self, run: &Run) -> Option<KktResiduals> {
         let (nlp, lo, hi) = (self.nlp, self.lo, self.hi);
         let m = &self.m;
-        if !snap_onto_bounds(&self.cur.w, &self.r, lo, hi, &mut self.wt)
-            || nlp
-                .lagrangian_gradient(&self.wt, 1.0, &m.lambda, &m.mu, &mut self.r)
-                .is_err()
+        if !snap_onto_bounds(&self.cur.w, &self.r, lo, hi, &mut self.wt) {
+            return None;
+        }
+        // Placed on their bounds, the variables leave the constraints by
+        // as much as they moved (HS032: `x₁ = 9.4e-7` in `x₁ + x₂ + x₃ =
+        // 1`, where an interior-point QP stops short of a bound whose
+        // multiplier is zero): the others restore them, by least-norm
+        // Gauss–Newton steps on the equalities and the active inequalities.
+        let free = crate::bounds::free_variables(&self.wt, &self.r, lo, hi);
+        crate::least_squares::restore(
+            nlp,
+            &mut self.wt,
+            &free,
+            run.tolerances.primal,
+            RESTORATION_STEPS,
+        )?;
+        if nlp
+            .lagrangian_gradient(&self.wt, 1.0, &m.lambda, &m.mu, &mut self.r)
+            .is_err()
         {
             return None;
         }
