@@ -1,4 +1,4 @@
-//! Every backend on the classic test set (51 Hock–Schittkowski problems,
+//! Every backend on the classic test set (56 Hock–Schittkowski problems,
 //! `testproblems::classic`) from the collection's starts, judged by the
 //! common KKT evaluator: how many each solves (converged at the known
 //! optimal objective) may not fall below what it solves today, and the
@@ -58,7 +58,9 @@ fn check(label: &str, backend: Backend, floor: usize, must: &[&str]) {
     // needs evidence (a stationary point of the violation), and a backend
     // that stalls short of feasibility says so instead. The penalty method
     // called HS019 infeasible at ρ = 1e10 where its violation, 0.49, still
-    // fell along its gradient.
+    // fell along its gradient; the ALD and the penalty method called HS106
+    // infeasible where its one violated row, 1e6 times smaller in scale
+    // than the others, could still fall.
     for (n, o) in &outcomes {
         assert!(
             o.status != Status::Infeasible,
@@ -83,7 +85,7 @@ fn the_ald_solves_the_classic_set() {
     check(
         "ald",
         Backend::Ald(AldSettings::default()),
-        47,
+        50,
         &["hs009", "hs016", "hs019", "hs034"],
     );
 }
@@ -94,7 +96,7 @@ fn the_projected_ald_solves_the_classic_set() {
         variant: Variant::Projected,
         ..AldSettings::default()
     };
-    check("aldp", Backend::Ald(s), 47, &["hs039", "hs040"]);
+    check("aldp", Backend::Ald(s), 50, &["hs039", "hs040"]);
 }
 
 /// HS009's Lagrangian Hessian is exactly zero at its start: the SQP's
@@ -124,7 +126,7 @@ fn the_penalty_method_solves_with_active_bounds() {
     check(
         "penalty",
         Backend::Penalty(Default::default()),
-        25,
+        26,
         &["hs003", "hs004", "hs016", "hs021"],
     );
 }
@@ -139,5 +141,5 @@ fn ipopt_solves_the_classic_set_where_installed() {
         eprintln!("note: IPOPT's library is not installed; its part of the classic set is skipped");
         return;
     }
-    check("ipopt", Backend::Ipopt(Default::default()), 48, &[]);
+    check("ipopt", Backend::Ipopt(Default::default()), 53, &[]);
 }

@@ -2,7 +2,7 @@
 //! collection (W. Hock and K. Schittkowski, *Test Examples for Nonlinear
 //! Programming Codes*, 1981): unconstrained, bounded, equality- and
 //! inequality-constrained, convex and not, from the collection's own
-//! starting points (HS016's and HS021's lie outside their boxes; backends
+//! starting points (HS016's, HS021's and HS119's lie outside their boxes; backends
 //! project them). Each is written once, in this crate's form (`c = 0`,
 //! `g ≤ 0`: the collection's `g ≥ 0` rows negated), and differentiated by
 //! [`super::auto::AutoNlp`].
@@ -47,6 +47,8 @@ macro_rules! functions {
         }
     };
 }
+
+mod larger;
 
 /// Arguments of [`spec`]: a problem's sizes, box and start.
 struct Shape<'a> {
@@ -352,7 +354,7 @@ functions!(Hs080, |x, c, g| {
 
 /// Every problem of the set, in the collection's order.
 pub fn all() -> Vec<Classic> {
-    let mut set: Vec<Classic> = [first(), second(), third(), fourth()]
+    let mut set: Vec<Classic> = [first(), second(), third(), fourth(), larger::larger()]
         .into_iter()
         .flatten()
         .collect();
