@@ -436,6 +436,34 @@ impl Symmetric {
             .fold(floor, f64::max)
     }
 
+    /// Gershgorin's bound on the eigenvalues' magnitudes, `max_i Σ_j
+    /// |A_ij|`: `A + δI` is positive definite for every `δ` above it.
+    pub fn gershgorin(&self) -> f64 {
+        let n = self.n;
+        let mut sums = vec![0.0f64; n];
+        match &self.storage {
+            Storage::Dense => {
+                for (i, row) in self.values.chunks_exact(n.max(1)).enumerate().take(n) {
+                    sums[i] = row.iter().map(|v| v.abs()).sum();
+                }
+            }
+            Storage::Sparse { pattern, .. } => {
+                let ptr = pattern.col_ptr();
+                let rows = pattern.row_idx();
+                for c in 0..n {
+                    for k in ptr[c]..ptr[c + 1] {
+                        let (r, v) = (rows[k], self.values[k].abs());
+                        sums[r] += v;
+                        if r != c {
+                            sums[c] += v;
+                        }
+                    }
+                }
+            }
+        }
+        sums.into_iter().fold(0.0, f64::max)
+    }
+
     /// `self = a` (both of one storage and pattern).
     pub fn copy_from(&mut self, a: &Symmetric) {
         self.values.copy_from_slice(&a.values);

@@ -1,4 +1,4 @@
-//! Every backend on the classic test set (56 Hock–Schittkowski problems,
+//! Every backend on the classic test set (62 Hock–Schittkowski problems,
 //! `testproblems::classic`) from the collection's starts, judged by the
 //! common KKT evaluator: how many each solves (converged at the known
 //! optimal objective) may not fall below what it solves today, and the
@@ -85,7 +85,7 @@ fn the_ald_solves_the_classic_set() {
     check(
         "ald",
         Backend::Ald(AldSettings::default()),
-        50,
+        56,
         &["hs009", "hs016", "hs019", "hs034"],
     );
 }
@@ -96,7 +96,7 @@ fn the_projected_ald_solves_the_classic_set() {
         variant: Variant::Projected,
         ..AldSettings::default()
     };
-    check("aldp", Backend::Ald(s), 50, &["hs039", "hs040"]);
+    check("aldp", Backend::Ald(s), 56, &["hs039", "hs040"]);
 }
 
 /// HS009's Lagrangian Hessian is exactly zero at its start: the SQP's
@@ -106,7 +106,11 @@ fn the_projected_ald_solves_the_classic_set() {
 /// `x₁ ≈ 1e-6` short of it, and the point with `x₁` on the bound left
 /// `x₁ + x₂ + x₃ = 1` by as much, so it ended at 1 000 iterations with
 /// stationarity 7.5e-6; the snapped point is now restored onto the
-/// constraints by the other variables.
+/// constraints by the other variables. HS108, after a step to a very
+/// infeasible point, has multipliers of 5e5 on bilinear rows, whose
+/// curvature lies off the diagonal: no shift relative to the diagonal made
+/// the Hessian positive definite, and the SQP ended in `numerical_error`
+/// at primal infeasibility 0.25 (Gershgorin's bound now gives one).
 #[test]
 fn the_sqp_solves_the_classic_set_and_starts_where_the_hessian_vanishes() {
     check(
@@ -126,7 +130,7 @@ fn the_penalty_method_solves_with_active_bounds() {
     check(
         "penalty",
         Backend::Penalty(Default::default()),
-        26,
+        27,
         &["hs003", "hs004", "hs016", "hs021"],
     );
 }
@@ -141,5 +145,5 @@ fn ipopt_solves_the_classic_set_where_installed() {
         eprintln!("note: IPOPT's library is not installed; its part of the classic set is skipped");
         return;
     }
-    check("ipopt", Backend::Ipopt(Default::default()), 53, &[]);
+    check("ipopt", Backend::Ipopt(Default::default()), 58, &[]);
 }

@@ -112,7 +112,23 @@ pub fn convexify(
             return Some(done(Modification::Shifted { rho, delta }, rho));
         }
     }
-    None
+    // The grid's shifts are relative to the largest diagonal entry; large
+    // multipliers on bilinear rows put the curvature off the diagonal
+    // (HS108 after a step to a very infeasible point: multipliers of 5e5
+    // on `x₃x₉ ≥ 0` and `−x₅x₉ ≥ 0`, diagonal entries of 35), and none
+    // sufficed. Twice Gershgorin's bound always does, for a finite `H`.
+    trial.combine(b, rho * ratio, g, 0.0);
+    let bound = trial.gershgorin();
+    if !(bound.is_finite() && bound > 0.0) {
+        return None;
+    }
+    trial.shift(2.0 * bound);
+    if !trial.factor() {
+        return None;
+    }
+    b.values.copy_from_slice(&trial.values);
+    let delta = 2.0 * bound / h_scale;
+    Some(done(Modification::Shifted { rho, delta }, rho))
 }
 
 #[cfg(test)]
@@ -152,6 +168,34 @@ mod tests {
             let mut b = make(2.0, 3.0);
             let m = convexify(&mut b, &g, &mut s, true).unwrap();
             assert_eq!((m.modification, m.gram_weight), (Modification::None, 0.0));
+        }
+    }
+
+    /// Curvature off the diagonal: `H = [[1, 1e6], [1e6, 1]]` (eigenvalues
+    /// 1 ± 1e6) is not made positive definite by any shift of the grid,
+    /// which ends at 100 times the largest diagonal entry; Gershgorin's
+    /// bound (1e6 + 1) gives one, in either storage.
+    #[test]
+    fn curvature_off_the_diagonal_is_shifted_by_gershgorins_bound() {
+        for sparse in [false, true] {
+            let mut b = if sparse {
+                Symmetric::sparse(2, [(1, 0)]).unwrap()
+            } else {
+                Symmetric::dense(2)
+            };
+            b.add(0, 0, 1.0).unwrap();
+            b.add(1, 1, 1.0).unwrap();
+            b.add(1, 0, 1e6).unwrap();
+            assert_eq!(b.gershgorin(), 1e6 + 1.0);
+            let (g, mut s) = (b.clone(), b.clone());
+            let mut g = g;
+            g.fill_zero();
+            let m = convexify(&mut b, &g, &mut s, true).unwrap();
+            let Modification::Shifted { delta, .. } = m.modification else {
+                panic!("{m:?}")
+            };
+            assert_eq!(delta, 2.0 * (1e6 + 1.0));
+            assert_eq!(b.diagonal(0), 1.0 + 2.0 * (1e6 + 1.0));
         }
     }
 }

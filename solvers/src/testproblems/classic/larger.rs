@@ -1,12 +1,125 @@
-//! The set's larger problems: 8 to 16 variables, up to 29 rows (HS106,
-//! HS110, HS116, HS118, HS119), written as the rest of the set is. HS106
-//! and HS116 are badly scaled (variables from 1e-4 to 1e4; multipliers
-//! of 1e3 and more).
+//! The set's larger problems: 7 to 16 variables, up to 29 rows (HS100,
+//! HS104, HS106, HS108, HS110, HS111, HS113, HS114, HS116, HS118, HS119),
+//! written as the rest of the set is. HS106, HS114 and HS116 are badly
+//! scaled (variables from 1e-5 to 1e4; multipliers of 1e3 and more).
 
 use num_dual::DualNum;
 
 use super::super::auto::Functions;
-use super::{shape, spec, Classic};
+use super::{shape, spec, Classic, INF};
+
+functions!(Hs100, |x, c, g| {
+    g[0] =
+        -(-x[0] * x[0] * 2.0 - x[1].powi(4) * 3.0 - x[2] - x[3] * x[3] * 4.0 - x[4] * 5.0 + 127.0);
+    g[1] = -(-x[0] * 7.0 - x[1] * 3.0 - x[2] * x[2] * 10.0 - x[3] + x[4] + 282.0);
+    g[2] = -(-x[0] * 23.0 - x[1] * x[1] - x[5] * x[5] * 6.0 + x[6] * 8.0 + 196.0);
+    g[3] = -(-x[0] * x[0] * 4.0 - x[1] * x[1] + x[0] * x[1] * 3.0 - x[2] * x[2] * 2.0 - x[5] * 5.0
+        + x[6] * 11.0);
+    (x[0] - 10.0).powi(2)
+        + (x[1] - 12.0).powi(2) * 5.0
+        + x[2].powi(4)
+        + (x[3] - 11.0).powi(2) * 3.0
+        + x[4].powi(6) * 10.0
+        + x[5] * x[5] * 7.0
+        + x[6].powi(4)
+        - x[5] * x[6] * 4.0
+        - x[5] * 10.0
+        - x[6] * 8.0
+});
+
+// HS104's objective `f` is also bounded, `1 ≤ f ≤ 4.2` (two rows).
+functions!(Hs104, |x, c, g| {
+    let f = (x[0] / x[6]).powf(0.67) * 0.4 + (x[1] / x[7]).powf(0.67) * 0.4 - x[0] - x[1] + 10.0;
+    g[0] = -(-x[4] * x[6] * 0.0588 - x[0] * 0.1 + 1.0);
+    g[1] = -(-x[5] * x[7] * 0.0588 - x[0] * 0.1 - x[1] * 0.1 + 1.0);
+    g[2] = -(-x[2] * 4.0 / x[4] - x[2].powf(-0.71) * 2.0 / x[4] - x[2].powf(-1.3) * x[6] * 0.0588
+        + 1.0);
+    g[3] = -(-x[3] * 4.0 / x[5] - x[3].powf(-0.71) * 2.0 / x[5] - x[3].powf(-1.3) * x[7] * 0.0588
+        + 1.0);
+    g[4] = -f + 1.0;
+    g[5] = f - 4.2;
+    f
+});
+
+functions!(Hs108, |x, c, g| {
+    g[0] = x[2] * x[2] + x[3] * x[3] - 1.0;
+    g[1] = x[4] * x[4] + x[5] * x[5] - 1.0;
+    g[2] = (x[0] - x[4]).powi(2) + (x[1] - x[5]).powi(2) - 1.0;
+    g[3] = (x[0] - x[6]).powi(2) + (x[1] - x[7]).powi(2) - 1.0;
+    g[4] = (x[2] - x[4]).powi(2) + (x[3] - x[5]).powi(2) - 1.0;
+    g[5] = (x[2] - x[6]).powi(2) + (x[3] - x[7]).powi(2) - 1.0;
+    g[6] = -(x[2] * x[8]);
+    g[7] = -(x[4] * x[7] - x[5] * x[6]);
+    g[8] = x[8] * x[8] - 1.0;
+    g[9] = x[0] * x[0] + (x[1] - x[8]).powi(2) - 1.0;
+    g[10] = -(x[0] * x[3] - x[1] * x[2]);
+    g[11] = x[4] * x[8];
+    g[12] = x[6] * x[6] + (x[7] - x[8]).powi(2) - 1.0;
+    -(x[0] * x[3] - x[1] * x[2] + x[2] * x[8] - x[4] * x[8] + x[4] * x[7] - x[5] * x[6]) * 0.5
+});
+
+const HS111_C: [f64; 10] = [
+    -6.089, -17.164, -34.054, -5.914, -24.721, -14.986, -24.100, -10.708, -26.662, -22.179,
+];
+
+functions!(Hs111, |x, c, g| {
+    let e: Vec<_> = x.iter().map(|&v| v.exp()).collect();
+    c[0] = e[0] + e[1] * 2.0 + e[2] * 2.0 + e[5] + e[9] - 2.0;
+    c[1] = e[3] + e[4] * 2.0 + e[5] + e[6] - 1.0;
+    c[2] = e[2] + e[6] + e[7] + e[8] * 2.0 + e[9] - 1.0;
+    let total = e.iter().fold(x[0] * 0.0, |a, &v| a + v).ln();
+    let mut f = x[0] * 0.0;
+    for j in 0..10 {
+        f += e[j] * (x[j] + HS111_C[j] - total);
+    }
+    f
+});
+
+functions!(Hs113, |x, c, g| {
+    g[0] = -(-x[0] * 4.0 - x[1] * 5.0 + x[6] * 3.0 - x[7] * 9.0 + 105.0);
+    g[1] = -(-x[0] * 10.0 + x[1] * 8.0 + x[6] * 17.0 - x[7] * 2.0);
+    g[2] = -(x[0] * 8.0 - x[1] * 2.0 - x[8] * 5.0 + x[9] * 2.0 + 12.0);
+    g[3] = -(-(x[0] - 2.0).powi(2) * 3.0 - (x[1] - 3.0).powi(2) * 4.0 - x[2] * x[2] * 2.0
+        + x[3] * 7.0
+        + 120.0);
+    g[4] = -(-x[0] * x[0] * 5.0 - x[1] * 8.0 - (x[2] - 6.0).powi(2) + x[3] * 2.0 + 40.0);
+    g[5] = -(-(x[0] - 8.0).powi(2) * 0.5 - (x[1] - 4.0).powi(2) * 2.0 - x[4] * x[4] * 3.0
+        + x[5]
+        + 30.0);
+    g[6] =
+        -(-x[0] * x[0] - (x[1] - 2.0).powi(2) * 2.0 + x[0] * x[1] * 2.0 - x[4] * 14.0 + x[5] * 6.0);
+    g[7] = -(x[0] * 3.0 - x[1] * 6.0 - (x[8] - 8.0).powi(2) * 12.0 + x[9] * 7.0);
+    x[0] * x[0] + x[1] * x[1] + x[0] * x[1] - x[0] * 14.0 - x[1] * 16.0
+        + (x[2] - 10.0).powi(2)
+        + (x[3] - 5.0).powi(2) * 4.0
+        + (x[4] - 3.0).powi(2)
+        + (x[5] - 1.0).powi(2) * 2.0
+        + x[6] * x[6] * 5.0
+        + (x[7] - 11.0).powi(2) * 7.0
+        + (x[8] - 10.0).powi(2) * 2.0
+        + (x[9] - 7.0).powi(2)
+        + 45.0
+});
+
+functions!(Hs114, |x, c, g| {
+    let (a, b) = (0.99, 0.9);
+    let g1 = -x[9] * 0.222 - x[8] * b + 35.82;
+    let g2 = x[6] * 3.0 - x[9] * a - 133.0;
+    let g5 = x[0] * 1.12 + x[0] * x[7] * 0.131_67 - x[0] * x[7] * x[7] * 0.006_67 - x[3] * a;
+    let g6 = x[7] * 1.098 - x[7] * x[7] * 0.038 + x[5] * 0.325 - x[6] * a + 57.425;
+    g[0] = -g1;
+    g[1] = -g2;
+    g[2] = -(-g1 + x[8] * (1.0 / b - b));
+    g[3] = -(-g2 + x[9] * (1.0 / a - a));
+    g[4] = -g5;
+    g[5] = -g6;
+    g[6] = -(-g5 + x[3] * (1.0 / a - a));
+    g[7] = -(-g6 + x[6] * (1.0 / a - a));
+    c[0] = x[3] * 1.22 - x[0] - x[4];
+    c[1] = x[2] * 98_000.0 / (x[3] * x[8] + x[2] * 1000.0) - x[5];
+    c[2] = (x[1] + x[4]) / x[0] - x[7];
+    x[0] * 5.04 + x[1] * 0.035 + x[2] * 10.0 + x[4] * 3.36 - x[3] * x[6] * 0.063
+});
 
 functions!(Hs106, |x, c, g| {
     g[0] = (x[3] + x[5]) * 0.0025 - 1.0;
@@ -215,7 +328,37 @@ pub(super) fn larger() -> Vec<Classic> {
     let hs118_x0 = [
         20.0, 55.0, 15.0, 20.0, 60.0, 20.0, 20.0, 60.0, 20.0, 20.0, 60.0, 20.0, 20.0, 60.0, 20.0,
     ];
+    let mut hs108_lo = [-INF; 9];
+    hs108_lo[8] = 0.0;
     vec![
+        spec(
+            "hs100",
+            "4 inequalities, polynomial (7 variables)",
+            Hs100,
+            shape(
+                0,
+                4,
+                &[-INF; 7],
+                &[INF; 7],
+                &[1.0, 2.0, 0.0, 4.0, 0.0, 1.0, 1.0],
+            ),
+            680.630_057_3,
+            None,
+        ),
+        spec(
+            "hs104",
+            "6 inequalities and bounds, fractional powers (8 variables)",
+            Hs104,
+            shape(
+                0,
+                6,
+                &[0.1; 8],
+                &[10.0; 8],
+                &[6.0, 3.0, 0.4, 0.2, 6.0, 6.0, 1.0, 0.5],
+            ),
+            3.951_163_439_6,
+            None,
+        ),
         spec(
             "hs106",
             "6 inequalities and bounds, badly scaled (8 variables)",
@@ -230,6 +373,46 @@ pub(super) fn larger() -> Vec<Classic> {
                 &[5000.0, 5000.0, 5000.0, 200.0, 350.0, 150.0, 225.0, 425.0],
             ),
             7_049.248_02,
+            None,
+        ),
+        spec(
+            "hs111",
+            "3 equalities of exponentials and bounds (10 variables)",
+            Hs111,
+            shape(3, 0, &[-100.0; 10], &[100.0; 10], &[-2.3; 10]),
+            -47.761_090_26,
+            None,
+        ),
+        spec(
+            "hs113",
+            "8 inequalities, quadratic (10 variables)",
+            Hs113,
+            shape(
+                0,
+                8,
+                &[-INF; 10],
+                &[INF; 10],
+                &[2.0, 3.0, 5.0, 5.0, 1.0, 2.0, 7.0, 3.0, 6.0, 10.0],
+            ),
+            24.306_209_1,
+            None,
+        ),
+        spec(
+            "hs114",
+            "3 equalities, 8 inequalities and bounds, badly scaled (10 variables)",
+            Hs114,
+            shape(
+                3,
+                8,
+                &[1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 85.0, 90.0, 3.0, 1.2, 145.0],
+                &[
+                    2000.0, 16_000.0, 120.0, 5000.0, 2000.0, 93.0, 95.0, 12.0, 4.0, 162.0,
+                ],
+                &[
+                    1745.0, 12_000.0, 110.0, 3048.0, 1974.0, 89.2, 92.8, 8.0, 3.6, 145.0,
+                ],
+            ),
+            -1_768.806_96,
             None,
         ),
         spec(
@@ -254,6 +437,14 @@ pub(super) fn larger() -> Vec<Classic> {
             // start IPOPT and this set's backends converge at 97.587511
             // (feasible to 1e-9), which the table takes.
             97.587_511,
+            None,
+        ),
+        spec(
+            "hs108",
+            "13 quadratic inequalities and a bound (9 variables)",
+            Hs108,
+            shape(0, 13, &hs108_lo, &[INF; 9], &[1.0; 9]),
+            -0.866_025_403_8,
             None,
         ),
         spec(
