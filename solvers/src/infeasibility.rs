@@ -1,19 +1,19 @@
 //! Evidence of local infeasibility. A backend calls a problem `infeasible`
 //! only at a point that is, to first order, a minimizer of the violation
-//! over the bounds while there is one — not merely where its own iteration
-//! stopped reducing the violation (a line search that fails at a large
-//! penalty, a subproblem that argmin could not minimize). Elsewhere the
-//! violation could still fall, and the honest status is
-//! `insufficient_progress`.
+//! `v(w) = ½‖c(w)‖² + ½‖max(g(w), 0)‖²` over the bounds while `v > 0` —
+//! not merely where its own iteration stopped reducing the violation (a
+//! line search that fails at a large penalty, a subproblem that argmin
+//! could not minimize). Elsewhere the violation could still fall, and the
+//! honest status is `insufficient_progress`.
 //!
-//! The violation is measured row by row in each row's own scale,
-//! `v(w) = ½ Σ (r_i(w)/n_i)²` over the violated rows `r = (c, max(g, 0))`,
-//! `n_i` the largest entry of row `i`'s gradient: a problem whose rows
-//! differ in scale by 1e6 (HS106: `0.0025·(x₅ + x₇ − x₄) ≤ 1` beside
-//! bilinear rows with coefficients of 5 000) is then judged on each row,
-//! not on the largest. Measured against the largest Jacobian entry, the
-//! violated small row's gradient (1.4e-4) passed for zero and the ALD
-//! called the feasible HS106 infeasible.
+//! The projected gradient of `v` is measured against what it would be
+//! without cancellation between rows, `‖ |J|ᵀ|r| ‖_∞` (`r = (c, max(g,
+//! 0))`): near zero at a stationary point whatever the rows' scales, near
+//! one where a violated row's own gradient is left. Measured against the
+//! largest Jacobian entry times the largest violation, HS106's one
+//! violated row (`0.0025·(x₅ + x₇ − x₄) ≤ 1`, beside bilinear rows with
+//! coefficients of 5 000) passed for stationary, and the ALD called the
+//! feasible HS106 infeasible.
 
 use crate::error::EvalError;
 use crate::nlp::Nlp;
@@ -21,17 +21,17 @@ use crate::nlp::Nlp;
 /// A violation whose relative stationarity ([`violation_stationarity`])
 /// is at most this is taken as a stationary point of the violation. At a
 /// penalty `ρ` the augmented Lagrangian's and the penalty method's
-/// subproblem minimizers satisfy `∇v = −(∇f + Jᵀλ)/ρ`, about `1/ρ` of the
-/// scale below: 1e-6 at the penalties (1e6 and above) where they give up.
-/// A looser test let the penalty method call HS019 infeasible at a point
-/// whose violation still fell along its gradient.
+/// subproblem minimizers satisfy `∇v = −(∇f + Jᵀλ)/ρ`, small beside the
+/// rows' own gradients at the penalties (1e6 and above) where they give
+/// up. A looser test let the penalty method call HS019 infeasible at a
+/// point whose violation still fell along its gradient.
 pub const STATIONARY_VIOLATION: f64 = 1e-4;
 
-/// The first-order stationarity of the violation `v` (module docs) at `w`
-/// over the bounds, relative to its size: `‖w − P(w − ∇v)‖_∞ / ‖r/n‖_∞`
-/// (`P` the projection onto the bounds, `∇v = Σ (r_i/n_i) ∇r_i/n_i`).
-/// `Some(0)` where every violated row has a zero gradient (nothing moves
-/// it); `None` where nothing is violated.
+/// The first-order stationarity of the violation `v` at `w` over the
+/// bounds, relative to its size without cancellation:
+/// `‖w − P(w − ∇v)‖_∞ / ‖ |J|ᵀ|r| ‖_∞` (`P` the projection onto the
+/// bounds, `∇v = Jᵀr`). `Some(0)` where the violated rows have no
+/// gradient (nothing moves them); `None` where nothing is violated.
 pub fn violation_stationarity(nlp: &dyn Nlp, w: &[f64]) -> Result<Option<f64>, EvalError> {
     let d = nlp.dims();
     let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
@@ -44,23 +44,13 @@ pub fn violation_stationarity(nlp: &dyn Nlp, w: &[f64]) -> Result<Option<f64>, E
     let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
     nlp.jacobian_values(w, &mut jc, &mut jg)?;
     let mut grad = vec![0.0; d.n_vars];
-    let mut size: f64 = 0.0;
-    for (pattern, values, r) in [(&js.eq, &jc, &mut c), (&js.ineq, &jg, &mut g)] {
-        let mut norm = vec![0.0f64; r.len()];
-        for (&i, v) in pattern.rows.iter().zip(values.iter()) {
-            norm[i] = norm[i].max(v.abs());
-        }
-        // r_i/n_i², so that Jᵀ(r/n²) = Σ (r_i/n_i) ∇r_i/n_i.
-        for (ri, &ni) in r.iter_mut().zip(&norm) {
-            if ni > 0.0 {
-                size = size.max((*ri / ni).abs());
-                *ri /= ni * ni;
-            } else {
-                *ri = 0.0;
-            }
-        }
-        pattern.tmul_add(values, r, &mut grad);
-    }
+    js.eq.tmul_add(&jc, &c, &mut grad);
+    js.ineq.tmul_add(&jg, &g, &mut grad);
+    let mut size = vec![0.0; d.n_vars];
+    let abs = |v: &[f64]| v.iter().map(|x| x.abs()).collect::<Vec<f64>>();
+    js.eq.tmul_add(&abs(&jc), &abs(&c), &mut size);
+    js.ineq.tmul_add(&abs(&jg), &g, &mut size);
+    let size = size.iter().fold(0.0f64, |a, &v| a.max(v));
     if size == 0.0 {
         return Ok(Some(0.0));
     }
@@ -103,7 +93,7 @@ mod tests {
     /// gradient passed for zero when measured against the largest
     /// Jacobian entry.
     #[test]
-    fn a_small_rows_violation_is_judged_in_its_own_scale() {
+    fn a_small_rows_violation_is_judged_against_its_own_gradient() {
         let p = crate::testproblems::classic::all()
             .into_iter()
             .find(|p| p.name == "hs106")

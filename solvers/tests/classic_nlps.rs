@@ -59,8 +59,8 @@ fn check(label: &str, backend: Backend, floor: usize, must: &[&str]) {
     // that stalls short of feasibility says so instead. The penalty method
     // called HS019 infeasible at ρ = 1e10 where its violation, 0.49, still
     // fell along its gradient; the ALD and the penalty method called HS106
-    // infeasible where its one violated row, 1e6 times smaller in scale
-    // than the others, could still fall.
+    // infeasible where its one violated row, whose gradient is 1e6 times
+    // smaller than the others', could still fall.
     for (n, o) in &outcomes {
         assert!(
             o.status != Status::Infeasible,
