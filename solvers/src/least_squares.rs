@@ -4,7 +4,9 @@
 //! `min ‖∇f + A_Fᵀ y‖`, then `μ` clipped at 0 and the bound multipliers
 //! read off the gradient. The ALD's polish judges its trial points so,
 //! and the penalty method, which has no multipliers of its own, estimates
-//! its final ones so.
+//! its final ones so. The same working-set system gives the least-norm
+//! steps back onto the constraints ([`restore`]) that the SQP takes after
+//! placing variables on their bounds.
 
 use crate::bounds::{bound_multipliers, free_variables};
 use crate::kkt::{self, KktResiduals};
