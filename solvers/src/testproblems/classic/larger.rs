@@ -316,18 +316,8 @@ functions!(Hs119, |x, c, g| {
     f
 });
 
-/// The larger problems.
-pub(super) fn larger() -> Vec<Classic> {
-    let hs118_lo = [
-        8.0, 43.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    ];
-    let hs118_hi = [
-        21.0, 57.0, 16.0, 90.0, 120.0, 60.0, 90.0, 120.0, 60.0, 90.0, 120.0, 60.0, 90.0, 120.0,
-        60.0,
-    ];
-    let hs118_x0 = [
-        20.0, 55.0, 15.0, 20.0, 60.0, 20.0, 20.0, 60.0, 20.0, 20.0, 60.0, 20.0, 20.0, 60.0, 20.0,
-    ];
+/// The larger problems, HS100 to HS108 ([`larger`] joins the parts).
+fn larger_first() -> Vec<Classic> {
     let mut hs108_lo = [-INF; 9];
     hs108_lo[8] = 0.0;
     vec![
@@ -447,6 +437,22 @@ pub(super) fn larger() -> Vec<Classic> {
             -0.866_025_403_8,
             None,
         ),
+    ]
+}
+
+/// The larger problems, HS110 to HS119.
+fn larger_second() -> Vec<Classic> {
+    let hs118_lo = [
+        8.0, 43.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    ];
+    let hs118_hi = [
+        21.0, 57.0, 16.0, 90.0, 120.0, 60.0, 90.0, 120.0, 60.0, 90.0, 120.0, 60.0, 90.0, 120.0,
+        60.0,
+    ];
+    let hs118_x0 = [
+        20.0, 55.0, 15.0, 20.0, 60.0, 20.0, 20.0, 60.0, 20.0, 20.0, 60.0, 20.0, 20.0, 60.0, 20.0,
+    ];
+    vec![
         spec(
             "hs110",
             "bounds, logarithms (10 variables)",
@@ -472,4 +478,12 @@ pub(super) fn larger() -> Vec<Classic> {
             None,
         ),
     ]
+}
+
+/// The larger problems.
+pub(super) fn larger() -> Vec<Classic> {
+    [larger_first(), larger_second()]
+        .into_iter()
+        .flatten()
+        .collect()
 }
