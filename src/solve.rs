@@ -239,8 +239,9 @@ pub fn report(
 /// on a uniform grid first (whose optimum is unique or nearly so, and found
 /// in far fewer iterations), then the variable grid from its point and
 /// multipliers ([`crate::transcription::uniform_to_variable_multipliers`]),
-/// the ALD at the penalty the first solve ended with. The record is the second solve's, its wall time both solves', and its
-/// message says what the first took. A uniform-grid problem is solved as
+/// the ALD at the penalty the first solve ended with. The record is the
+/// second solve's, its wall time both solves', and its message says what
+/// the first took. A uniform-grid problem is solved as
 /// it is; a first solve that does not converge leaves the second to start
 /// from the problem's own guess.
 pub fn solve_by_grid_continuation(
