@@ -67,8 +67,8 @@ functions!(Hs111, |x, c, g| {
     c[0] = e[0] + e[1] * 2.0 + e[2] * 2.0 + e[5] + e[9] - 2.0;
     c[1] = e[3] + e[4] * 2.0 + e[5] + e[6] - 1.0;
     c[2] = e[2] + e[6] + e[7] + e[8] * 2.0 + e[9] - 1.0;
-    let total = e.iter().fold(x[0] * 0.0, |a, &v| a + v).ln();
-    let mut f = x[0] * 0.0;
+    let total = e.iter().fold(T::zero(), |a, &v| a + v).ln();
+    let mut f = T::zero();
     for j in 0..10 {
         f += e[j] * (x[j] + HS111_C[j] - total);
     }
@@ -152,8 +152,8 @@ functions!(Hs116, |x, c, g| {
 });
 
 functions!(Hs110, |x, c, g| {
-    let mut sum = x[0] * 0.0;
-    let mut product = x[0] * 0.0 + 1.0;
+    let mut sum = T::zero();
+    let mut product = T::one();
     for &xi in x {
         sum += (xi - 2.0).ln().powi(2) + (-xi + 10.0).ln().powi(2);
         product *= xi;
@@ -176,7 +176,7 @@ functions!(Hs118, |x, c, g| {
     for (k, demand) in [60.0, 50.0, 70.0, 85.0, 100.0].into_iter().enumerate() {
         g[row + k] = -(x[3 * k] + x[3 * k + 1] + x[3 * k + 2]) + demand;
     }
-    let mut f = x[0] * 0.0;
+    let mut f = T::zero();
     for k in 0..5 {
         let (a, b, d) = (x[3 * k], x[3 * k + 1], x[3 * k + 2]);
         f += a * 2.3 + a * a * 1e-4 + b * 1.7 + b * b * 1e-4 + d * 2.2 + d * d * 1.5e-4;
@@ -184,52 +184,26 @@ functions!(Hs118, |x, c, g| {
     f
 });
 
-/// HS119's pairs `(i, j)` with `a_ij = 1` (upper triangle, 1-based).
-const HS119_A: [(usize, usize); 40] = [
-    (1, 1),
-    (1, 4),
-    (1, 7),
-    (1, 8),
-    (1, 16),
-    (2, 2),
-    (2, 3),
-    (2, 7),
-    (2, 10),
-    (3, 3),
-    (3, 7),
-    (3, 9),
-    (3, 10),
-    (3, 14),
-    (4, 4),
-    (4, 7),
-    (4, 11),
-    (4, 15),
-    (5, 5),
-    (5, 6),
-    (5, 10),
-    (5, 12),
-    (5, 16),
-    (6, 6),
-    (6, 8),
-    (6, 15),
-    (7, 7),
-    (7, 11),
-    (7, 13),
-    (8, 8),
-    (8, 10),
-    (8, 15),
-    (9, 9),
-    (9, 12),
-    (9, 16),
-    (10, 10),
-    (10, 14),
-    (11, 11),
-    (11, 13),
-    (12, 12),
+/// HS119's matrix `a` (upper triangle): row `i` lists the `j` with
+/// `a_ij = 1` (1-based).
+const HS119_A: [&[usize]; 16] = [
+    &[1, 4, 7, 8, 16],
+    &[2, 3, 7, 10],
+    &[3, 7, 9, 10, 14],
+    &[4, 7, 11, 15],
+    &[5, 6, 10, 12, 16],
+    &[6, 8, 15],
+    &[7, 11, 13],
+    &[8, 10, 15],
+    &[9, 12, 16],
+    &[10, 14],
+    &[11, 13],
+    &[12, 14],
+    &[13, 14],
+    &[14],
+    &[15],
+    &[16],
 ];
-/// The rest of HS119's pairs.
-const HS119_A_REST: [(usize, usize); 6] =
-    [(12, 14), (13, 13), (13, 14), (14, 14), (15, 15), (16, 16)];
 
 /// HS119's equality rows `Σ_j b_ij x_j = c_i` as `(j, b_ij)` (1-based
 /// columns; the slack-like unit columns 9…16 included), and `c`.
@@ -302,16 +276,18 @@ const HS119_C: [f64; 8] = [2.5, 1.1, -3.1, -3.5, 1.3, 2.1, 2.3, -1.5];
 
 functions!(Hs119, |x, c, g| {
     for (i, row) in HS119_B.iter().enumerate() {
-        let mut s = x[0] * 0.0 - HS119_C[i];
+        let mut s = T::from(-HS119_C[i]);
         for &(j, b) in row.iter() {
             s += x[j - 1] * b;
         }
         c[i] = s;
     }
-    let mut f = x[0] * 0.0;
-    for &(i, j) in HS119_A.iter().chain(HS119_A_REST.iter()) {
-        let (a, b) = (x[i - 1], x[j - 1]);
-        f += (a * a + a + 1.0) * (b * b + b + 1.0);
+    let mut f = T::zero();
+    for (i, row) in HS119_A.iter().enumerate() {
+        for &j in row.iter() {
+            let (a, b) = (x[i], x[j - 1]);
+            f += (a * a + a + 1.0) * (b * b + b + 1.0);
+        }
     }
     f
 });
