@@ -13,16 +13,14 @@ use trajbench::online::train::{train, Dataset, TrainSettings};
 fn bench(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut data = Dataset::read(&root.join("reports/online/data.csv")).unwrap();
-    data.task.truncate(2000);
-    data.inputs.truncate(2000);
-    data.outputs.truncate(2000);
+    data.truncate(2000);
     let mut g = c.benchmark_group("online");
     g.sample_size(10);
     g.bench_function("train-2000-rows-20-epochs", |b| {
         b.iter(|| train(&data, &TrainSettings::default()).unwrap())
     });
     let model = train(&data, &TrainSettings::default()).unwrap();
-    let x = data.inputs[17].clone();
+    let x = data.features(model.settings.inputs, 17);
     let mut out = vec![0.0; model.n_actuators + 1];
     g.bench_function("query", |b| {
         b.iter(|| {

@@ -193,3 +193,90 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("give the dataset's own settings"));
 }
+
+/// A model plans with the inputs it was trained on: the default
+/// `remaining` (seven inputs) and `target` (six) both plan onto the target;
+/// a model file that names no inputs is one of the first models, with
+/// `target`'s six, and one whose network disagrees is refused by field. A
+/// dataset whose samples are out of order is refused at its line, since
+/// `k/N` is read from them.
+#[test]
+fn a_model_plans_with_the_inputs_it_was_trained_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data.csv");
+    let p = problem();
+    let p = p.to_str().unwrap();
+    trajbench_ok(&[
+        "dataset",
+        p,
+        "--tasks",
+        "10",
+        "--seed",
+        "5",
+        "--out",
+        data.to_str().unwrap(),
+    ]);
+    let plan = |model: &Path| {
+        common::trajbench(&[
+            "nefumop",
+            "plan",
+            model.to_str().unwrap(),
+            "--problem",
+            p,
+            "--from",
+            "-0.6,-1.0",
+            "--to",
+            "0.5,-1.5",
+        ])
+    };
+    let mut models = Vec::new();
+    for (inputs, n) in [("remaining", 7), ("target", 6)] {
+        let model = dir.path().join(format!("{inputs}.json"));
+        let mut args = vec!["nefumop", "train", data.to_str().unwrap()];
+        args.extend(["--out", model.to_str().unwrap(), "--epochs", "3"]);
+        if inputs != "remaining" {
+            args.extend(["--inputs", inputs]);
+        }
+        trajbench_ok(&args);
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+        assert_eq!(m["settings"]["inputs"], inputs);
+        assert_eq!(m["network"]["n_inputs"], n);
+        let o = plan(&model);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(
+            r["final_position_error"].as_f64().unwrap() < 1e-9,
+            "{inputs}"
+        );
+        models.push((inputs, m));
+    }
+    for (inputs, mut m) in models {
+        m["settings"].as_object_mut().unwrap().remove("inputs");
+        let legacy = dir.path().join(format!("legacy-{inputs}.json"));
+        std::fs::write(&legacy, m.to_string()).unwrap();
+        let o = plan(&legacy);
+        let err = String::from_utf8_lossy(&o.stderr);
+        if inputs == "target" {
+            assert!(o.status.success(), "{err}");
+        } else {
+            assert_eq!(o.status.code(), Some(1), "{err}");
+            assert!(
+                err.contains("settings.inputs") && err.contains("n_inputs"),
+                "{err}"
+            );
+        }
+    }
+    let text = std::fs::read_to_string(&data).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.swap(3, 4);
+    let shuffled = dir.path().join("shuffled.csv");
+    std::fs::write(&shuffled, lines.join("\n") + "\n").unwrap();
+    let o = common::train(&shuffled, &dir.path().join("never.json"), &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("shuffled.csv:4:") && err.contains("samples must be"),
+        "{err}"
+    );
+}

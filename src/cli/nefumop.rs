@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Args, Subcommand};
 use trajbench::ocp::Target;
 use trajbench::online::clustering::ClusteringSettings;
+use trajbench::online::features::Inputs;
 use trajbench::online::plan::plan_with;
 use trajbench::online::tasks::{document, with_task};
 use trajbench::online::train::{train, Dataset, Model, TrainSettings};
@@ -52,6 +53,12 @@ pub enum NefumopCommand {
         /// consequents are fitted on every training row at the end.
         #[arg(long, default_value_t = 20_000)]
         epoch_rows: usize,
+        /// What the network sees at a sample: `remaining` is the end
+        /// effector's position and velocity, the displacement left to the
+        /// target and the fraction of the grid flown; `target` the first
+        /// models' position, velocity and absolute target.
+        #[arg(long, value_enum, default_value = "remaining")]
+        inputs: Inputs,
     },
     /// Plan a motion with a trained model from `--from` to `--to` (end
     /// effector positions, m) under a problem's robot, grid and limits, and
@@ -147,6 +154,7 @@ pub(super) fn run(args: &NefumopArgs) -> ExitCode {
             max_rules,
             cluster_rows,
             epoch_rows,
+            inputs,
         } => {
             if *max_rules == 0 || *cluster_rows == 0 || *epoch_rows == 0 {
                 eprintln!("error: --max-rules, --cluster-rows and --epoch-rows must be at least 1");
@@ -156,6 +164,7 @@ pub(super) fn run(args: &NefumopArgs) -> ExitCode {
                 return code;
             }
             let settings = TrainSettings {
+                inputs: *inputs,
                 clustering: ClusteringSettings {
                     radius: *radius,
                     ..Default::default()

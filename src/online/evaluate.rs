@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use trajbench_solvers::observer::Silent;
 use trajbench_solvers::SolveOptions;
 
+use super::fit_study::{FitRow, OutputFit};
 use super::plan::plan;
 use super::tasks::SampledTask;
 use super::train::{perturbed, rms, split, Dataset, Model};
@@ -65,52 +66,6 @@ pub struct LearnedStart {
     pub objective_change: f64,
 }
 
-/// One variant of the fit study: the model's data trained with another
-/// clustering radius and rule cap (everything else the model's).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct FitRow {
-    pub radius: f64,
-    pub max_rules: usize,
-    pub rules: usize,
-    pub clusters_found: usize,
-    pub train_rms: f64,
-    pub test_rms: f64,
-}
-
-/// The radii and rule caps of the fit study.
-const FIT_RADII: [f64; 3] = [0.3, 0.5, 0.9];
-const FIT_RULES: [usize; 3] = [10, 30, 60];
-
-/// The fit study: `data` trained with every radius × rule cap.
-fn fit_study(model: &Model, data: &Dataset) -> Result<Vec<FitRow>, String> {
-    let mut rows = Vec::new();
-    for radius in FIT_RADII {
-        for max_rules in FIT_RULES {
-            let mut settings = model.settings.clone();
-            settings.clustering.radius = radius;
-            settings.max_rules = max_rules;
-            let m = super::train::train(data, &settings)?;
-            let last = m.history.last().ok_or("a training with no epoch")?;
-            // A cap above the rules clustering found repeats the row before.
-            if rows
-                .last()
-                .is_some_and(|r: &FitRow| r.radius == radius && r.rules == m.network.rules.len())
-            {
-                continue;
-            }
-            rows.push(FitRow {
-                radius,
-                max_rules,
-                rules: m.network.rules.len(),
-                clusters_found: m.clusters_found,
-                train_rms: last.train_rms,
-                test_rms: last.test_rms,
-            });
-        }
-    }
-    Ok(rows)
-}
-
 /// Everything the report shows.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Evaluation {
@@ -126,6 +81,10 @@ pub struct Evaluation {
     /// The fit study (absent in evaluations saved before it).
     #[serde(default)]
     pub fit_study: Vec<FitRow>,
+    /// The model's error per output beside the data's own roughness
+    /// (absent in evaluations saved before it).
+    #[serde(default)]
+    pub outputs: Vec<OutputFit>,
     pub machine: Machine,
     pub date: String,
     pub commit: String,
@@ -139,7 +98,7 @@ pub fn evaluate(
     tasks: &[SampledTask],
     solver: SolverName,
 ) -> Result<Evaluation, String> {
-    let (s, _, _) = split(data);
+    let (s, _, _) = split(data, model.settings.inputs);
     let net = &model.network;
     let mut held_out = Vec::new();
     for t in tasks {
@@ -197,7 +156,8 @@ pub fn evaluate(
         perturbed_rms: rms(net, &perturbed(&s.test_x, 0.05, 5), &s.test_y),
         training_seconds: model.training_seconds,
         held_out,
-        fit_study: fit_study(model, data)?,
+        fit_study: super::fit_study::study(model, data)?,
+        outputs: super::fit_study::outputs(model, data),
         machine: Machine::current(),
         date: crate::suite::utc_timestamp(started),
         commit: crate::suite::current_commit(),
@@ -231,7 +191,7 @@ fn learned_start(
     })
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+pub(super) fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
         return f64::NAN;
     }
@@ -283,7 +243,7 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
         e.training_seconds
     );
     let _ = writeln!(o, "![RMS error per epoch](rms.svg)\n");
-    fit_section(&mut o, e);
+    super::fit_study::section(&mut o, e, model);
     let _ = writeln!(
         o,
         "## Held-out tasks: planned online against solved offline\n"
@@ -364,70 +324,6 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
     o
 }
 
-/// The fit study against the targets: training RMS ≤ 1e-2, test RMS ≤ 2×
-/// the training RMS.
-fn fit_section(o: &mut String, e: &Evaluation) {
-    if e.fit_study.is_empty() {
-        return;
-    }
-    let _ = writeln!(o, "## The fit: rules and radius\n");
-    let _ = writeln!(o, "The same data trained with each clustering radius `r_a` and rule cap, everything else as the model's (targets: training RMS ≤ 1e-2, test RMS ≤ 2 × training RMS).\n");
-    let _ = writeln!(
-        o,
-        "| r_a | rules kept (found) | train RMS | test RMS | test / train |"
-    );
-    let _ = writeln!(o, "|---|---|---|---|---|");
-    for r in &e.fit_study {
-        let _ = writeln!(
-            o,
-            "| {} | {} ({}) | {:.3e} | {:.3e} | {:.2} |",
-            r.radius,
-            r.rules,
-            r.clusters_found,
-            r.train_rms,
-            r.test_rms,
-            r.test_rms / r.train_rms
-        );
-    }
-    let best_train = e
-        .fit_study
-        .iter()
-        .min_by(|a, b| a.train_rms.total_cmp(&b.train_rms));
-    let best_test = e
-        .fit_study
-        .iter()
-        .min_by(|a, b| a.test_rms.total_cmp(&b.test_rms));
-    if let (Some(a), Some(b)) = (best_train, best_test) {
-        let _ = write!(
-            o,
-            "\nThe lowest training error, {:.3e} (r_a = {}, {} rules), is {:.1} times the target of 1e-2, and its test error {:.2} times its training error; the lowest test error, {:.3e}, comes with {} rules.",
-            a.train_rms,
-            a.radius,
-            a.rules,
-            a.train_rms / 1e-2,
-            a.test_rms / a.train_rms,
-            b.test_rms,
-            b.rules,
-        );
-    }
-    // Said only where the runs show it: the most rules against the fewest.
-    let most = e.fit_study.iter().max_by_key(|r| r.rules);
-    let fewest = e.fit_study.iter().min_by_key(|r| r.rules);
-    if let (Some(m), Some(f)) = (most, fewest) {
-        if m.train_rms < f.train_rms && m.test_rms > f.test_rms {
-            let _ = write!(
-                o,
-                " With {} rules instead of {}, the training error falls from {:.3e} to {:.3e} and the test error rises from {:.3e} to {:.3e}: the network overfits the {} training rows before it fits them.",
-                m.rules, f.rules, f.train_rms, m.train_rms, f.test_rms, m.test_rms, e.train_rows
-            );
-        }
-    }
-    let _ = writeln!(
-        o,
-        " docs/online-fit.md keeps the measurements this report does not make (four times the tasks).\n"
-    );
-}
-
 /// A held-out task with its learned start, and the file's guess's inner
 /// iterations and wall time.
 type LearnedRow<'a> = (&'a HeldOut, &'a LearnedStart, usize, f64);
@@ -474,6 +370,43 @@ fn learned_section(o: &mut String, e: &Evaluation) {
         rows.iter().filter(|r| r.1.status == "converged").count(),
         rows.len()
     );
+    closeness(o, &rows);
+}
+
+/// The plan's objective gap, within which a learned start is called close.
+const CLOSE_GAP: f64 = 0.05;
+
+/// How the gain follows the plan's distance from its optimum: the median
+/// ratio of inner iterations over the tasks whose plan is within
+/// [`CLOSE_GAP`] of the offline objective, and over the others.
+fn closeness(o: &mut String, rows: &[LearnedRow<'_>]) {
+    let gap = |h: &HeldOut| Some((h.online_objective? / h.offline_objective? - 1.0).abs());
+    let ratio = |r: &LearnedRow<'_>| r.1.inner as f64 / r.2.max(1) as f64;
+    let (close, far): (Vec<&LearnedRow<'_>>, Vec<&LearnedRow<'_>>) = rows
+        .iter()
+        .filter(|r| gap(r.0).is_some())
+        .partition(|r| gap(r.0).is_some_and(|g| g <= CLOSE_GAP));
+    if close.is_empty() || far.is_empty() {
+        return;
+    }
+    let (a, b) = (
+        median(close.iter().map(|r| ratio(r)).collect()),
+        median(far.iter().map(|r| ratio(r)).collect()),
+    );
+    let _ = write!(
+        o,
+        "\nOn the {} tasks whose plan's objective is within {:.0} % of the offline optimum the median ratio is {a:.2}; on the other {} it is {b:.2}.",
+        close.len(),
+        100.0 * CLOSE_GAP,
+        far.len()
+    );
+    if a < b {
+        let _ = write!(
+            o,
+            " The gain follows how close the plan is to the optimum, so it is bounded by the fit and the repair above, not by the solve."
+        );
+    }
+    let _ = writeln!(o);
 }
 
 /// Training and test RMS against the epoch (log scale).

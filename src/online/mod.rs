@@ -6,6 +6,8 @@
 pub mod clustering;
 pub mod dataset;
 pub mod evaluate;
+pub mod features;
+pub mod fit_study;
 pub mod plan;
 pub mod repair;
 pub mod rng;

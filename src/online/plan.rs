@@ -12,7 +12,8 @@ use serde::Serialize;
 use trajbench_solvers::dense::{lu_in_place, lu_solve};
 use trajbench_solvers::{least_squares, Nlp};
 
-use super::train::{Model, N_INPUTS};
+use super::features::Sample;
+use super::train::Model;
 use crate::metrics::summarize;
 use crate::ocp::{Problem, Target};
 use crate::solve::SavedViolation;
@@ -118,7 +119,13 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
             .map(|(&a, &b)| Dual64::new(a, b))
             .collect();
         let p = robot.end_effector(&qq);
-        let x: [f64; N_INPUTS] = [p[0].re, p[1].re, p[0].eps, p[1].eps, target[0], target[1]];
+        let x = model.settings.inputs.of(&Sample {
+            p: [p[0].re, p[1].re],
+            pd: [p[0].eps, p[1].eps],
+            target,
+            k,
+            steps: layout.steps,
+        });
         model.query(&x, &mut out);
         let mut tau = out[..n].to_vec();
         if let Some(lim) = &problem.limits.effort {

@@ -7,17 +7,22 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::clustering::{subtractive, ClusteringSettings};
+use super::features::{Inputs, Sample};
 use super::rng::SplitMix64;
 use super::tsukamoto::{Network, Scaling};
 
-/// Columns of the inputs: `p, ṗ, p_T`.
-pub const N_INPUTS: usize = 6;
+/// A dataset's columns between the sample and the outputs: `p, ṗ, p_T`.
+pub const N_COLUMNS: usize = 6;
 
-/// A dataset read back: per row, task id, inputs and outputs `(τ, h)`.
+/// A dataset read back: per row, task id, sample index, the columns
+/// `(p, ṗ, p_T)` and the outputs `(τ, h)`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dataset {
     pub n_actuators: usize,
     pub task: Vec<usize>,
+    /// The row's sample index `k`, and its task's number of samples `N`.
+    pub sample: Vec<usize>,
+    pub steps: Vec<usize>,
     pub inputs: Vec<Vec<f64>>,
     pub outputs: Vec<Vec<f64>>,
 }
@@ -34,7 +39,7 @@ impl Dataset {
         let cols: Vec<&str> = head.split(',').collect();
         let n_actuators = cols.iter().filter(|c| c.starts_with("tau")).count();
         if n_actuators == 0
-            || cols.len() != 2 + N_INPUTS + n_actuators + 1
+            || cols.len() != 2 + N_COLUMNS + n_actuators + 1
             || cols.last() != Some(&"h")
         {
             return Err(format!(
@@ -45,9 +50,12 @@ impl Dataset {
         let mut d = Dataset {
             n_actuators,
             task: Vec::new(),
+            sample: Vec::new(),
+            steps: Vec::new(),
             inputs: Vec::new(),
             outputs: Vec::new(),
         };
+        let mut seen = std::collections::HashSet::new();
         for (i, l) in lines.enumerate() {
             let v: Result<Vec<f64>, _> = l.split(',').map(str::parse::<f64>).collect();
             let v = v.map_err(|e| format!("{}:{}: {e}", path.display(), i + 2))?;
@@ -59,14 +67,59 @@ impl Dataset {
                     cols.len()
                 ));
             }
-            d.task.push(v[0] as usize);
-            d.inputs.push(v[2..2 + N_INPUTS].to_vec());
-            d.outputs.push(v[2 + N_INPUTS..].to_vec());
+            let (task, sample) = (index(v[0]), index(v[1]));
+            let (Some(task), Some(sample)) = (task, sample) else {
+                return Err(format!(
+                    "{}:{}: the task and the sample must be non-negative integers",
+                    path.display(),
+                    i + 2
+                ));
+            };
+            // A task's samples are 0, 1, 2, … on consecutive rows.
+            let expected = match d.task.last() {
+                Some(&t) if t == task => d.sample.last().map_or(0, |s| s + 1),
+                _ => 0,
+            };
+            let new_task = expected == 0;
+            if sample != expected || (new_task && !seen.insert(task)) {
+                return Err(format!(
+                    "{}:{}: task {task} sample {sample}: a task's samples must be 0, 1, 2, … on \
+                     consecutive rows (rows sorted by task then sample, as `trajbench dataset` writes)",
+                    path.display(),
+                    i + 2
+                ));
+            }
+            d.task.push(task);
+            d.sample.push(sample);
+            d.inputs.push(v[2..2 + N_COLUMNS].to_vec());
+            d.outputs.push(v[2 + N_COLUMNS..].to_vec());
         }
         if d.task.is_empty() {
             return Err(format!("{}: no rows", path.display()));
         }
+        d.steps = steps_of(&d.task, &d.sample);
         Ok(d)
+    }
+
+    /// The network's inputs `set` at row `i`.
+    pub fn features(&self, set: Inputs, i: usize) -> Vec<f64> {
+        let c = &self.inputs[i];
+        set.of(&Sample {
+            p: [c[0], c[1]],
+            pd: [c[2], c[3]],
+            target: [c[4], c[5]],
+            k: self.sample[i],
+            steps: self.steps[i],
+        })
+    }
+
+    /// The first `n` rows (the tasks' numbers of samples as read).
+    pub fn truncate(&mut self, n: usize) {
+        self.task.truncate(n);
+        self.sample.truncate(n);
+        self.steps.truncate(n);
+        self.inputs.truncate(n);
+        self.outputs.truncate(n);
     }
 
     /// Whether task `id` is held out for testing: every tenth task.
@@ -75,9 +128,33 @@ impl Dataset {
     }
 }
 
+/// A dataset's task or sample column as an index: a non-negative integer
+/// that a `usize` holds.
+fn index(x: f64) -> Option<usize> {
+    (x >= 0.0 && x.fract() == 0.0 && x < 2f64.powi(53)).then_some(x as usize)
+}
+
+/// Per row, the number of samples of its task (rows grouped by task).
+fn steps_of(task: &[usize], sample: &[usize]) -> Vec<usize> {
+    let mut steps = vec![0; task.len()];
+    let mut start = 0;
+    for i in 0..=task.len() {
+        if i == task.len() || task[i] != task[start] {
+            let n = sample[i - 1] + 1;
+            steps[start..i].iter_mut().for_each(|s| *s = n);
+            start = i;
+        }
+    }
+    steps
+}
+
 /// Settings of training.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainSettings {
+    /// What the network sees at a sample ([`Inputs`]); a model file that
+    /// names none was trained on [`Inputs::Target`].
+    #[serde(default = "Inputs::legacy")]
+    pub inputs: Inputs,
     pub clustering: ClusteringSettings,
     /// Hybrid epochs (one LM step on the premises, then least squares).
     pub epochs: usize,
@@ -110,6 +187,7 @@ fn default_epoch_rows() -> usize {
 impl Default for TrainSettings {
     fn default() -> Self {
         Self {
+            inputs: Inputs::Remaining,
             clustering: ClusteringSettings::default(),
             epochs: 20,
             ridge: 1e-8,
@@ -173,10 +251,13 @@ impl Model {
     /// scalings' ranges usable. The message names the field.
     pub fn validate(&self) -> Result<(), String> {
         let net = &self.network;
-        if net.n_inputs != N_INPUTS {
+        let inputs = self.settings.inputs;
+        if net.n_inputs != inputs.count() {
             return Err(format!(
-                "network.n_inputs is {}, the planner's inputs are {N_INPUTS}",
-                net.n_inputs
+                "network.n_inputs is {}, settings.inputs = \"{}\" has {}",
+                net.n_inputs,
+                inputs.label(),
+                inputs.count()
             ));
         }
         if net.n_outputs != self.n_actuators + 1 {
@@ -260,8 +341,9 @@ pub struct Split {
     pub test_y: Vec<Vec<f64>>,
 }
 
-/// Splits and scales with the training rows' ranges.
-pub fn split(d: &Dataset) -> (Split, Scaling, Scaling) {
+/// Splits and scales with the training rows' ranges; the inputs are the
+/// set `inputs`.
+pub fn split(d: &Dataset, inputs: Inputs) -> (Split, Scaling, Scaling) {
     let train: Vec<usize> = (0..d.task.len())
         .filter(|&i| !Dataset::is_test_task(d.task[i]))
         .collect();
@@ -270,14 +352,19 @@ pub fn split(d: &Dataset) -> (Split, Scaling, Scaling) {
         .collect();
     let pick =
         |idx: &[usize], v: &[Vec<f64>]| idx.iter().map(|&i| v[i].clone()).collect::<Vec<_>>();
-    let (tx, ty) = (pick(&train, &d.inputs), pick(&train, &d.outputs));
+    let features = |idx: &[usize]| {
+        idx.iter()
+            .map(|&i| d.features(inputs, i))
+            .collect::<Vec<_>>()
+    };
+    let (tx, ty) = (features(&train), pick(&train, &d.outputs));
     let si = Scaling::fit(&tx);
     let so = Scaling::fit(&ty);
     let unit = |s: &Scaling, v: Vec<Vec<f64>>| v.iter().map(|r| s.to_unit(r)).collect::<Vec<_>>();
     let split = Split {
         train_x: unit(&si, tx),
         train_y: unit(&so, ty),
-        test_x: unit(&si, pick(&test, &d.inputs)),
+        test_x: unit(&si, features(&test)),
         test_y: unit(&so, pick(&test, &d.outputs)),
     };
     (split, si, so)
@@ -287,7 +374,7 @@ pub fn split(d: &Dataset) -> (Split, Scaling, Scaling) {
 pub fn train(d: &Dataset, settings: &TrainSettings) -> Result<Model, String> {
     settings.clustering.validate()?;
     let t0 = std::time::Instant::now();
-    let (s, si, so) = split(d);
+    let (s, si, so) = split(d, settings.inputs);
     if s.train_x.is_empty() {
         return Err("no training rows (every task is a test task)".into());
     }
@@ -333,7 +420,7 @@ pub fn train(d: &Dataset, settings: &TrainSettings) -> Result<Model, String> {
     // b = r_a (max − min)/√8 per input; the unit box has max − min = 1.
     let width = settings.clustering.radius / 8f64.sqrt();
     let n_out = d.n_actuators + 1;
-    let mut net = Network::new(a, vec![width; N_INPUTS], n_out);
+    let mut net = Network::new(a, vec![width; settings.inputs.count()], n_out);
     net.fit_consequents(ex, ey, settings.ridge)?;
     let mut history = vec![Epoch {
         epoch: 0,
