@@ -99,11 +99,17 @@ fn datasets_are_deterministic_across_threads_and_shards_merge_to_the_same_file()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("given twice"));
-    // The merged run's description is the whole run's.
-    assert_eq!(
-        std::fs::read_to_string(dir.path().join("merged.run.json")).unwrap(),
-        std::fs::read_to_string(dir.path().join("one.run.json")).unwrap()
-    );
+    // The merged run's description is the whole run's, but for the whole
+    // run's timing, which no merge has.
+    let run = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join(name)).unwrap()).unwrap()
+    };
+    let (merged, mut whole) = (run("merged.run.json"), run("one.run.json"));
+    assert!(merged.get("timing").is_none());
+    let timing = whole.as_object_mut().unwrap().remove("timing").unwrap();
+    assert!(timing["wall_s"].as_f64().unwrap() > 0.0, "{timing}");
+    assert!(timing["commit"].is_string() && timing["threads"].as_u64().unwrap() >= 1);
+    assert_eq!(merged, whole);
 
     // Shards that no single run could write are refused: another seed,
     // another --tasks (tasks 3–4 of 7 would be missing), one shard alone,

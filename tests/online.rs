@@ -178,6 +178,10 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
         "a held-out task row: {md}"
     );
     assert!(report.join("rms.svg").is_file());
+    // The fit study, each output against the data's roughness, and the
+    // dataset's time from its run file.
+    assert!(md.contains("| `target` |") && md.contains("| h |"), "{md}");
+    assert!(md.contains("- The dataset (target"), "{md}");
 
     // A wrong seed is caught: its held-out targets differ from the data's.
     let o = evaluate("4", &wrong, &[]);

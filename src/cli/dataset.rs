@@ -6,7 +6,8 @@ use std::process::ExitCode;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use trajbench::online::dataset::{
-    failures_path, merge, render, run_info_path, solve_tasks, RunInfo, Shard, Solving, TaskOutcome,
+    failures_path, merge, render, run_info_path, solve_tasks, RunInfo, RunTiming, Shard, Solving,
+    TaskOutcome,
 };
 use trajbench::online::tasks::sample;
 use trajbench::suite::SolverName;
@@ -182,7 +183,11 @@ fn generate(args: &GenerateArgs) -> ExitCode {
         .filter(|(_, o)| matches!(o, TaskOutcome::Failed { .. }))
         .count();
     let fpath = failures_path(&args.out);
-    let info = RunInfo::new(&base.name, &text, args.seed, args.tasks, &how, args.shard);
+    let mut info = RunInfo::new(&base.name, &text, args.seed, args.tasks, &how, args.shard);
+    info.timing = Some(RunTiming::now(
+        t0.elapsed().as_secs_f64(),
+        rayon::current_num_threads(),
+    ));
     let info = serde_json::to_string_pretty(&info).expect("serializable") + "\n";
     let ipath = run_info_path(&args.out);
     for (p, t) in [(&args.out, &data), (&fpath, &failures), (&ipath, &info)] {

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Args, Subcommand};
 use trajbench::ocp::Target;
 use trajbench::online::clustering::ClusteringSettings;
+use trajbench::online::dataset::RunInfo;
 use trajbench::online::features::Inputs;
 use trajbench::online::plan::plan_with;
 use trajbench::online::tasks::{document, with_task};
@@ -263,6 +264,18 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
         Ok(d) => d,
         Err(e) => return fail(e),
     };
+    let run = match RunInfo::beside(data) {
+        Ok(run) => run,
+        Err(e) => return fail(e),
+    };
+    if let Some(r) = run.as_ref().filter(|r| r.tasks != tasks || r.seed != seed) {
+        return fail(format!(
+            "{}: its run file says --tasks {} --seed {}, not --tasks {tasks} --seed {seed}; give the dataset's own settings",
+            data.display(),
+            r.tasks,
+            r.seed
+        ));
+    }
     let (base, text) = match load(problem, &set.overrides, false) {
         Ok(loaded) => loaded,
         Err(code) => return code,
@@ -299,10 +312,11 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
         }
         held.push(t);
     }
-    let eval = match trajbench::online::evaluate::evaluate(&model, &data_set, &held, *solver) {
+    let mut eval = match trajbench::online::evaluate::evaluate(&model, &data_set, &held, *solver) {
         Ok(e) => e,
         Err(e) => return fail(e),
     };
+    eval.dataset_timing = run.and_then(|r| r.timing);
     let sets: String = set.given().iter().map(|o| format!(" --set {o}")).collect();
     let command = format!(
         "trajbench nefumop evaluate <model> --data <data> --problem {} --tasks {tasks} --seed {seed}{sets}",

@@ -181,7 +181,7 @@ pub fn header(n: usize) -> String {
 /// text as read, `--set`s written in), seed, task count, backend and shard.
 /// Saved beside the dataset as `<stem>.run.json`, so that `merge` can
 /// check that its parts are the slices of one run.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunInfo {
     pub base: String,
@@ -197,6 +197,45 @@ pub struct RunInfo {
     /// not.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub grid_continuation: bool,
+    /// How long the run took, where and when: not part of the run's
+    /// identity (`merge` ignores it, and a merged file has none, since no
+    /// single run wrote it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<RunTiming>,
+}
+
+/// The wall time of a `dataset` run and what it ran on.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunTiming {
+    /// Wall time of solving every task (s).
+    pub wall_s: f64,
+    /// Worker threads.
+    pub threads: usize,
+    /// The machine's CPU and logical cores.
+    pub cpu: String,
+    pub cores: usize,
+    /// When the run ended (UTC) and the commit it was built from.
+    pub date: String,
+    pub commit: String,
+}
+
+impl RunTiming {
+    /// A run that took `wall_s` on `threads` threads, ending now.
+    pub fn now(wall_s: f64, threads: usize) -> Self {
+        let machine = crate::suite::Machine::current();
+        let ended = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        Self {
+            wall_s,
+            threads,
+            cpu: machine.cpu,
+            cores: machine.cores,
+            date: crate::suite::utc_timestamp(ended),
+            commit: crate::suite::current_commit(),
+        }
+    }
 }
 
 impl RunInfo {
@@ -223,7 +262,25 @@ impl RunInfo {
             solver: how.solver,
             shard: shard.map(|s| [s.index, s.count]),
             grid_continuation: how.grid_continuation,
+            timing: None,
         }
+    }
+}
+
+impl RunInfo {
+    /// The run file beside the dataset `data`, checked as strictly as a
+    /// problem file; `None` where there is none (a dataset written before
+    /// run files, or by hand).
+    pub fn beside(data: &Path) -> Result<Option<RunInfo>, String> {
+        let path = run_info_path(data);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let text = crate::fsio::read_capped(&path, crate::fsio::MAX_TEXT_FILE)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| format!("{}: not a dataset run file: {e}", path.display()))
     }
 }
 
@@ -372,6 +429,7 @@ fn one_run(parts: &[PathBuf]) -> Result<RunInfo, MergeError> {
     }
     let whole = |i: &RunInfo| RunInfo {
         shard: None,
+        timing: None,
         ..i.clone()
     };
     let first = whole(&infos[0]);

@@ -85,6 +85,10 @@ pub struct Evaluation {
     /// (absent in evaluations saved before it).
     #[serde(default)]
     pub outputs: Vec<OutputFit>,
+    /// How long the dataset took (its run file's timing; absent where the
+    /// run file has none).
+    #[serde(default)]
+    pub dataset_timing: Option<super::dataset::RunTiming>,
     pub machine: Machine,
     pub date: String,
     pub commit: String,
@@ -158,6 +162,7 @@ pub fn evaluate(
         held_out,
         fit_study: super::fit_study::study(model, data)?,
         outputs: super::fit_study::outputs(model, data),
+        dataset_timing: None,
         machine: Machine::current(),
         date: crate::suite::utc_timestamp(started),
         commit: crate::suite::current_commit(),
@@ -321,7 +326,31 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
         100.0 * gaps.iter().copied().fold(f64::NEG_INFINITY, f64::max)
     );
     learned_section(&mut o, e);
+    pipeline_section(&mut o, e);
     o
+}
+
+/// The pipeline's own times: the dataset's (from its run file) and the
+/// training's.
+fn pipeline_section(o: &mut String, e: &Evaluation) {
+    let _ = writeln!(o, "\n## The pipeline's times\n");
+    match &e.dataset_timing {
+        Some(t) => {
+            let _ = writeln!(
+                o,
+                "- The dataset (target for 100 tasks: ≤ 5 s on 2 cores): {:.2} s on {} threads, {} with {} logical cores, {}, commit `{}`; one run, from the dataset's run file.",
+                t.wall_s, t.threads, t.cpu, t.cores, t.date, t.commit
+            );
+        }
+        None => {
+            let _ = writeln!(o, "- The dataset: its run file records no time.");
+        }
+    }
+    let _ = writeln!(
+        o,
+        "- Training: {:.3} s for {} training rows (one run, above).",
+        e.training_seconds, e.train_rows
+    );
 }
 
 /// A held-out task with its learned start, and the file's guess's inner
