@@ -86,7 +86,8 @@ pub enum NefumopCommand {
         out: Option<PathBuf>,
         /// The network's own plan, without the terminal repair that ends it
         /// at rest on the target (the least change of its accelerations,
-        /// its steps stretched until every limit holds).
+        /// its steps scaled by one factor to the least objective within
+        /// every limit).
         #[arg(long)]
         no_repair: bool,
         #[command(flatten)]

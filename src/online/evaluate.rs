@@ -85,6 +85,9 @@ pub struct Evaluation {
     /// (absent in evaluations saved before it).
     #[serde(default)]
     pub outputs: Vec<OutputFit>,
+    /// The model's rule cap (0 in evaluations saved before it).
+    #[serde(default)]
+    pub rules_cap: usize,
     /// How long the dataset took (its run file's timing; absent where the
     /// run file has none).
     #[serde(default)]
@@ -161,7 +164,8 @@ pub fn evaluate(
         training_seconds: model.training_seconds,
         held_out,
         fit_study: super::fit_study::study(model, data)?,
-        outputs: super::fit_study::outputs(model, data),
+        outputs: super::fit_study::outputs(model, data)?,
+        rules_cap: model.settings.max_rules,
         dataset_timing: None,
         machine: Machine::current(),
         date: crate::suite::utc_timestamp(started),
@@ -253,7 +257,7 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
         o,
         "## Held-out tasks: planned online against solved offline\n"
     );
-    let _ = writeln!(o, "Each plan is the network's, its end then repaired onto the target at rest (the least change of its accelerations, its steps stretched where the limits ask; docs/formulation.md §5). *Objective* is the plan's over the offline solve's, less one.\n");
+    let _ = writeln!(o, "Each plan is the network's, its end then repaired onto the target at rest (the least change of its accelerations, its steps stretched or shortened by one factor, to the least objective within the limits; docs/formulation.md §5). *Objective* is the plan's over the offline solve's, less one.\n");
     let _ = writeln!(o, "| task | offline status | offline T (s) | offline energy | online T (s) | online energy | objective | online worst violation | final position error (m), repaired / network's | planning (µs) | repair |");
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
     for h in &e.held_out {
@@ -320,7 +324,7 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
         .collect();
     let _ = writeln!(
         o,
-        "- Objective (target: within 5 % of the offline optimum): median {:+.1} %, from {:+.1} % to {:+.1} %. The repair slows a plan down until its efforts fit, and time is weighed in the objective.",
+        "- Objective (target: within 5 % of the offline optimum): median {:+.1} %, from {:+.1} % to {:+.1} %. The repair scales every step of a plan by one factor until its limits hold, then to its least objective within them; what is left is the shape of the network's plan.",
         100.0 * median(gaps.clone()),
         100.0 * gaps.iter().copied().fold(f64::INFINITY, f64::min),
         100.0 * gaps.iter().copied().fold(f64::NEG_INFINITY, f64::max)

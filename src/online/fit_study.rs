@@ -34,6 +34,11 @@ pub struct OutputFit {
     pub train_rms: f64,
     pub test_rms: f64,
     pub roughness: f64,
+    /// The same output's training and test RMS fitted by a network of its
+    /// own (the model's settings), as the thesis's NeFIK and NeFOTC are
+    /// separate networks; absent in evaluations saved before it.
+    #[serde(default)]
+    pub separate: Option<[f64; 2]>,
 }
 
 /// The radii and rule caps of the study, with the model's inputs.
@@ -113,9 +118,23 @@ pub fn roughness(data: &Dataset, unit: &dyn Fn(&[f64]) -> Vec<f64>) -> Vec<f64> 
         .collect()
 }
 
-/// The model's error per output on its training and test rows, and the
-/// roughness of each output over the whole dataset.
-pub fn outputs(model: &Model, data: &Dataset) -> Vec<OutputFit> {
+/// The training and test RMS of output `j` fitted by a network of its own,
+/// with `model`'s settings.
+fn separate(model: &Model, data: &Dataset, j: usize) -> Result<[f64; 2], String> {
+    let one = Dataset {
+        n_actuators: 0,
+        outputs: data.outputs.iter().map(|y| vec![y[j]]).collect(),
+        ..data.clone()
+    };
+    let m = train(&one, &model.settings)?;
+    let last = m.history.last().ok_or("a training with no epoch")?;
+    Ok([last.train_rms, last.test_rms])
+}
+
+/// The model's error per output on its training and test rows, the
+/// roughness of each output over the whole dataset, and each output
+/// fitted by a network of its own.
+pub fn outputs(model: &Model, data: &Dataset) -> Result<Vec<OutputFit>, String> {
     let (s, _, _) = split(data, model.settings.inputs);
     let m = data.n_actuators + 1;
     let per_output = |xs: &[Vec<f64>], ys: &[Vec<f64>]| {
@@ -137,15 +156,18 @@ pub fn outputs(model: &Model, data: &Dataset) -> Vec<OutputFit> {
     );
     let rough = roughness(data, &|y| model.outputs.to_unit(y));
     (0..m)
-        .map(|j| OutputFit {
-            name: if j < data.n_actuators {
-                format!("τ{}", j + 1)
-            } else {
-                "h".into()
-            },
-            train_rms: train[j],
-            test_rms: test[j],
-            roughness: rough[j],
+        .map(|j| {
+            Ok(OutputFit {
+                name: if j < data.n_actuators {
+                    format!("τ{}", j + 1)
+                } else {
+                    "h".into()
+                },
+                train_rms: train[j],
+                test_rms: test[j],
+                roughness: rough[j],
+                separate: Some(separate(model, data, j)?),
+            })
         })
         .collect()
 }
@@ -228,16 +250,34 @@ fn outputs_section(o: &mut String, e: &Evaluation) {
         return;
     }
     let _ = writeln!(o, "The model's error on each output, beside the roughness of that output along the tasks' own samples (the second-difference estimate: ⅔ of the mean square of `y_k − (y_{{k−1}} + y_{{k+1}})/2`, square-rooted; about σ for noise of deviation σ, small for an output that varies smoothly from sample to sample). No smooth function of inputs that move little between neighbouring samples fits an output better than its roughness.\n");
+    let _ = writeln!(o, "The last two columns fit each output by a network of its own (the model's inputs, radius and rule cap), as the thesis's NeFIK and NeFOTC are separate networks.\n");
     let _ = writeln!(
         o,
-        "| output | train RMS | test RMS | roughness of the data |"
+        "| output | train RMS | test RMS | roughness of the data | own network: train RMS | test RMS |"
     );
-    let _ = writeln!(o, "|---|---|---|---|");
+    let _ = writeln!(o, "|---|---|---|---|---|---|");
+    let cell = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.3e}"));
     for f in &e.outputs {
         let _ = writeln!(
             o,
-            "| {} | {:.3e} | {:.3e} | {:.3e} |",
-            f.name, f.train_rms, f.test_rms, f.roughness
+            "| {} | {:.3e} | {:.3e} | {:.3e} | {} | {} |",
+            f.name,
+            f.train_rms,
+            f.test_rms,
+            f.roughness,
+            cell(f.separate.map(|s| s[0])),
+            cell(f.separate.map(|s| s[1]))
+        );
+    }
+    let combined = |i: usize| -> Option<f64> {
+        let sq: Option<f64> = e.outputs.iter().map(|f| Some(f.separate?[i].powi(2))).sum();
+        Some((sq? / e.outputs.len() as f64).sqrt())
+    };
+    if let (Some(a), Some(b)) = (combined(0), combined(1)) {
+        let _ = writeln!(
+            o,
+            "\nSeparate networks, {} rules at most each, together: training RMS {a:.3e}, test RMS {b:.3e} (one network for all outputs: {:.3e}, {:.3e}).",
+            e.rules_cap, e.train_rms, e.test_rms
         );
     }
     let m = e.outputs.len() as f64;

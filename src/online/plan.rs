@@ -30,9 +30,71 @@ fn nlp_violation(nlp: &SingleShooting, w: &[f64]) -> Option<f64> {
     Some(trajbench_solvers::kkt::primal_infeasibility(nlp, w, &c, &g))
 }
 
-/// The step-length stretches (by 1.15 each) the terminal repair tries
-/// before it gives up.
+/// The step-length stretches (by [`STRETCH`] each) the terminal repair
+/// tries before it gives up.
 const REPAIR_STRETCHES: usize = 40;
+
+/// The factor between the stretches the terminal repair tries.
+const STRETCH: f64 = 1.15;
+
+/// The stretches past the least one that meets every limit over which the
+/// repair minimizes the objective: up to this many times it.
+const STRETCH_SPAN: f64 = 2.0;
+
+/// A stretch tried by the repair: its repaired plan and whether it meets
+/// every limit, or why it could not be repaired; `None` past `T_max`.
+type Attempt = Option<Result<(Vec<f64>, bool), String>>;
+
+/// The stretch in `[least, STRETCH_SPAN · least]` whose repaired plan has
+/// the least objective among those that meet every limit (golden section
+/// to within 1 %, the objective taken as unimodal in the stretch), with
+/// that plan; `least` is a stretch that meets every limit and `plan` its
+/// repaired plan.
+fn least_objective(
+    least: f64,
+    plan: Vec<f64>,
+    attempt: &dyn Fn(f64) -> Attempt,
+    nlp: &SingleShooting,
+) -> (f64, Vec<f64>) {
+    let value = |s: f64| -> Option<(f64, Vec<f64>)> {
+        match attempt(s) {
+            Some(Ok((trial, true))) => Some((nlp.objective(&trial).ok()?, trial)),
+            _ => None,
+        }
+    };
+    let j0 = nlp.objective(&plan).unwrap_or(f64::INFINITY);
+    let mut best = (least, j0, plan);
+    let j = |s: f64, best: &mut (f64, f64, Vec<f64>)| -> f64 {
+        match value(s) {
+            Some((v, trial)) => {
+                if v < best.1 {
+                    *best = (s, v, trial);
+                }
+                v
+            }
+            None => f64::INFINITY,
+        }
+    };
+    // Golden section in log(stretch).
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut a, mut b) = (least.ln(), (STRETCH_SPAN * least).ln());
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut jc, mut jd) = (j(c.exp(), &mut best), j(d.exp(), &mut best));
+    while b - a > 0.01f64.ln_1p() {
+        if jc <= jd {
+            b = d;
+            (d, jd) = (c, jc);
+            c = b - g * (b - a);
+            jc = j(c.exp(), &mut best);
+        } else {
+            a = c;
+            (c, jc) = (d, jd);
+            d = a + g * (b - a);
+            jd = j(d.exp(), &mut best);
+        }
+    }
+    (best.0, best.2)
+}
 
 /// A planned trajectory and what it is worth.
 #[derive(Debug, Clone, Serialize)]
@@ -212,10 +274,12 @@ pub fn plan_with(model: &Model, problem: &Problem, repair: bool) -> Result<PlanR
 }
 
 /// Repairs the plan `w` of `nlp` onto `problem`'s target at rest
-/// ([`super::repair::repair_terminal`]), stretching its steps where the
-/// limits ask: the first stretch (by 1.15) whose repaired plan meets every
-/// limit, bisected down to within 1 % of the least such stretch; else the
-/// first that ends on the target. Says what it did.
+/// ([`super::repair::repair_terminal`]), every step scaled by one
+/// stretch: the least stretch whose repaired plan meets every limit
+/// (searched from 1 by factors of [`STRETCH`], slower where a limit is
+/// broken and faster where none is, then bisected to within 1 %), then the
+/// stretch of least objective from it ([`least_objective`]); else the
+/// first stretch that ends on the target. Says what it did.
 fn repaired(problem: &Problem, nlp: &SingleShooting, w: &mut Vec<f64>) -> String {
     let layout = nlp.layout();
     let n = problem.robot.dof();
@@ -271,48 +335,77 @@ fn repaired(problem: &Problem, nlp: &SingleShooting, w: &mut Vec<f64>) -> String
             }),
         )
     };
-    let mut outcome: Result<(Vec<f64>, f64, bool), String> = Err(String::new());
-    let mut below = None;
-    for stretch in (0..REPAIR_STRETCHES).map(|i| 1.15f64.powi(i as i32)) {
-        let Some(tried) = attempt(stretch) else { break };
-        match tried {
-            Ok((trial, within)) => {
-                if within || outcome.is_err() {
-                    outcome = Ok((trial, stretch, within));
-                }
-                if within {
+    let within = |s: f64| matches!(attempt(s), Some(Ok((_, true))));
+    // The fallback where no stretch meets every limit: the first tried
+    // that ends on the target, else why none does.
+    let mut fallback: Result<(Vec<f64>, f64), String> = Err(String::new());
+    let mut note = |s: f64, tried: &Option<Result<(Vec<f64>, bool), String>>| match tried {
+        Some(Ok((trial, _))) if fallback.is_err() => fallback = Ok((trial.clone(), s)),
+        Some(Err(e)) if fallback.is_err() => fallback = Err(e.clone()),
+        _ => {}
+    };
+    // A bracket [low, high] of the least stretch that meets every limit:
+    // from 1 outwards by factors of 1.15, slower until one meets them,
+    // or faster while they still hold.
+    let first = attempt(1.0);
+    note(1.0, &first);
+    let mut bracket: Option<(f64, f64)> = None;
+    if matches!(first, Some(Ok((_, true)))) {
+        let mut high = 1.0;
+        let mut low = None;
+        for i in 1..=REPAIR_STRETCHES {
+            let s = STRETCH.powi(-(i as i32));
+            if within(s) {
+                high = s;
+            } else {
+                low = Some(s);
+                break;
+            }
+        }
+        bracket = Some((low.unwrap_or(high), high));
+    } else {
+        let mut low = 1.0;
+        for i in 1..REPAIR_STRETCHES {
+            let s = STRETCH.powi(i as i32);
+            let tried = attempt(s);
+            match &tried {
+                None => break, // past T_max
+                Some(Ok((_, true))) => {
+                    bracket = Some((low, s));
                     break;
                 }
-                below = Some(stretch);
-            }
-            Err(e) => {
-                if outcome.is_err() {
-                    outcome = Err(e);
+                _ => {
+                    note(s, &tried);
+                    low = s;
                 }
-                below = Some(stretch);
             }
         }
     }
-    // The least stretch that meets every limit, to within 1 %: bisected
-    // between the last that did not and the first that did.
-    if let (Ok((_, mut high, true)), Some(mut low)) = (&outcome, below) {
-        let high_start = high;
-        while high / low > 1.01 {
-            let mid = (low * high).sqrt();
-            match attempt(mid) {
-                Some(Ok((trial, true))) => {
-                    outcome = Ok((trial, mid, true));
+    let outcome: Result<(Vec<f64>, f64, bool), String> = match bracket {
+        Some((mut low, mut high)) => {
+            // The least stretch within 1 %, bisected.
+            while high / low > 1.01 {
+                let mid = (low * high).sqrt();
+                if within(mid) {
                     high = mid;
+                } else {
+                    low = mid;
                 }
-                _ => low = mid,
+            }
+            match attempt(high) {
+                Some(Ok((plan, true))) => {
+                    let (s, trial) = least_objective(high, plan, &attempt, nlp);
+                    Ok((trial, s, true))
+                }
+                _ => fallback.map(|(trial, s)| (trial, s, false)),
             }
         }
-        debug_assert!(high <= high_start);
-    }
+        None => fallback.map(|(trial, s)| (trial, s, false)),
+    };
     match outcome {
         Ok((trial, stretch, within)) => {
             *w = trial;
-            let slower = if stretch > 1.0 {
+            let slower = if stretch != 1.0 {
                 format!(", every step {stretch:.3} times as long")
             } else {
                 String::new()
@@ -371,4 +464,54 @@ pub fn learned_guess(
         multipliers,
         notes,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The repair's choice of time scale: over the stretches that meet the
+    /// limits (here every stretch from `least` on), the plan of least
+    /// objective within 1 % of the stretch, found from the least one. The
+    /// file's guess flown faster costs more energy and slower more time, so
+    /// the least objective lies inside the span.
+    #[test]
+    fn the_repair_takes_the_stretch_of_least_objective() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/pkm-line.toml");
+        let p = crate::problem::load(&path).unwrap();
+        let nlp = SingleShooting::new(&p).unwrap();
+        let layout = nlp.layout();
+        let n = p.robot.dof();
+        let w0 = nlp.initial_point();
+        let stretched = |s: f64| {
+            let mut w = w0.clone();
+            for k in 0..layout.steps {
+                w[layout.h_col(k)] *= s;
+                for j in 0..n {
+                    w[layout.v_col(k, j)] /= s * s;
+                }
+            }
+            w
+        };
+        let objective = |s: f64| nlp.objective(&stretched(s)).unwrap();
+        let grid = |from: f64, span: f64| {
+            (0..=400)
+                .map(move |i| from * span.powf(i as f64 / 400.0))
+                .min_by(|a, b| objective(*a).total_cmp(&objective(*b)))
+                .unwrap()
+        };
+        let wide = grid(0.05, 100.0);
+        assert!(wide > 0.06 && wide < 4.9, "a minimum inside: {wide}");
+        let least = wide / 1.4;
+        let attempt = |s: f64| -> Attempt { Some(Ok((stretched(s), s >= least))) };
+        let (s, w) = least_objective(least, stretched(least), &attempt, &nlp);
+        assert!((least..=2.0 * least).contains(&s), "{s}");
+        assert_eq!(w, stretched(s));
+        let finest = grid(least, 2.0);
+        assert!(objective(s) < objective(least));
+        assert!(
+            (s / finest - 1.0).abs() < 0.02,
+            "golden section at {s}, the grid's least at {finest}"
+        );
+    }
 }
