@@ -329,6 +329,21 @@ pub fn markdown(e: &Evaluation, model: &Model, command: &str) -> String {
         100.0 * gaps.iter().copied().fold(f64::INFINITY, f64::min),
         100.0 * gaps.iter().copied().fold(f64::NEG_INFINITY, f64::max)
     );
+    let ratio = |f: fn(&HeldOut) -> (f64, f64)| {
+        median(
+            e.held_out
+                .iter()
+                .map(|h| f(h).0 / f(h).1)
+                .filter(|r| r.is_finite())
+                .collect(),
+        )
+    };
+    let _ = writeln!(
+        o,
+        "  Over the offline optima the plans take a median {:.3} times the time and {:.3} times the energy: the network's step lengths, its least fitted output above, set the plan's pace.",
+        ratio(|h| (h.online_time, h.offline_time)),
+        ratio(|h| (h.online_energy, h.offline_energy))
+    );
     learned_section(&mut o, e);
     pipeline_section(&mut o, e);
     o
@@ -349,6 +364,16 @@ fn pipeline_section(o: &mut String, e: &Evaluation) {
         None => {
             let _ = writeln!(o, "- The dataset: its run file records no time.");
         }
+    }
+    let walls: Vec<f64> = e.held_out.iter().filter_map(|h| h.offline_wall_s).collect();
+    if let Some(t) = e.dataset_timing.as_ref().filter(|_| !walls.is_empty()) {
+        let each = median(walls);
+        let _ = writeln!(
+            o,
+            "  The held-out tasks' offline solves above took a median {each:.3} s each, so 100 tasks on {} threads take about {:.1} s by that alone: the dataset is as fast as the offline solver.",
+            t.threads,
+            100.0 * each / t.threads.max(1) as f64
+        );
     }
     let _ = writeln!(
         o,
@@ -404,6 +429,10 @@ fn learned_section(o: &mut String, e: &Evaluation) {
         rows.len()
     );
     closeness(o, &rows);
+    let _ = writeln!(
+        o,
+        "docs/online-fit.md records the same solves started at higher first penalties."
+    );
 }
 
 /// The plan's objective gap, within which a learned start is called close.

@@ -1,7 +1,7 @@
 //! The fit study of `nefumop evaluate`: the model's data trained again with
 //! other inputs, clustering radii and rule caps, and the model's error per
-//! output beside the roughness of the data itself, which bounds what any
-//! smooth function of the inputs can reach.
+//! output beside the roughness of the data itself, below which a smooth
+//! function of the inputs does not generalize.
 
 use std::fmt::Write;
 
@@ -91,9 +91,10 @@ pub fn study(model: &Model, data: &Dataset) -> Result<Vec<FitRow>, String> {
 /// second-difference estimate `σ̂² = ⅔ · mean over interior samples of
 /// (y_k − (y_{k−1} + y_{k+1})/2)²`, in the unit coordinates `unit` gives.
 /// For outputs that vary smoothly from sample to sample it is small; for
-/// independent noise of deviation σ it is σ. A fit by a smooth function of
-/// inputs that change little between neighbouring samples cannot follow
-/// an output rougher than this, so its RMS error is about this or more.
+/// independent noise of deviation σ it is σ. A smooth function of inputs
+/// that change little between neighbouring samples follows an output this
+/// rough on its training rows only by bending to them; on unseen tasks its
+/// RMS error is about this or more.
 pub fn roughness(data: &Dataset, unit: &dyn Fn(&[f64]) -> Vec<f64>) -> Vec<f64> {
     let m = data.n_actuators + 1;
     let (mut sum, mut count) = (vec![0.0; m], 0usize);
@@ -249,7 +250,7 @@ fn outputs_section(o: &mut String, e: &Evaluation) {
     if e.outputs.is_empty() {
         return;
     }
-    let _ = writeln!(o, "The model's error on each output, beside the roughness of that output along the tasks' own samples (the second-difference estimate: ⅔ of the mean square of `y_k − (y_{{k−1}} + y_{{k+1}})/2`, square-rooted; about σ for noise of deviation σ, small for an output that varies smoothly from sample to sample). No smooth function of inputs that move little between neighbouring samples fits an output better than its roughness.\n");
+    let _ = writeln!(o, "The model's error on each output, beside the roughness of that output along the tasks' own samples (the second-difference estimate: ⅔ of the mean square of `y_k − (y_{{k−1}} + y_{{k+1}})/2`, square-rooted; about σ for noise of deviation σ, small for an output that varies smoothly from sample to sample). An output this rough changes between neighbouring samples, whose inputs differ little, by about its roughness: a smooth function of the inputs follows that on the training rows only by bending to them, and on tasks it has not seen its error stays at about the roughness or above.\n");
     let _ = writeln!(o, "The last two columns fit each output by a network of its own (the model's inputs, radius and rule cap), as the thesis's NeFIK and NeFOTC are separate networks.\n");
     let _ = writeln!(
         o,
