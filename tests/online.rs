@@ -182,6 +182,8 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     // dataset's time from its run file.
     assert!(md.contains("| `target` |") && md.contains("| h |"), "{md}");
     assert!(md.contains("- The dataset (target"), "{md}");
+    // The learned starts beside the same solve restarted at the optimum.
+    assert!(md.contains("From the offline optimum itself"), "{md}");
 
     // A wrong seed is caught: its held-out targets differ from the data's.
     let o = evaluate("4", &wrong, &[]);

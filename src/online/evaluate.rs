@@ -39,6 +39,11 @@ pub struct HeldOut {
     /// time, and its objective against the file's guess's.
     #[serde(default)]
     pub learned: Option<LearnedStart>,
+    /// The offline solve started in the same way from the offline optimum
+    /// itself (its point and the least-squares multipliers there): the
+    /// most any learned start could gain (absent in older evaluations).
+    #[serde(default)]
+    pub from_optimum: Option<LearnedStart>,
     /// The objectives of the offline solve and of the plan, and how the
     /// plan's terminal repair went (absent in older evaluations).
     #[serde(default)]
@@ -123,6 +128,10 @@ pub fn evaluate(
         .map_err(|e| format!("task {}: {e}", t.id))?;
         let learned = learned_start(model, &t.problem, solver, &options, offline.objective)
             .map_err(|e| format!("task {}: {e}", t.id))?;
+        let from_optimum = restart(&t.problem, solver, &options, offline.objective, |nlp| {
+            super::plan::start_on(&offline.trajectory, &t.problem.name, nlp)
+        })
+        .map_err(|e| format!("task {}: {e}", t.id))?;
         held_out.push(HeldOut {
             task: t.id,
             offline_status: offline.status.to_string(),
@@ -137,6 +146,7 @@ pub fn evaluate(
             offline_inner: Some(offline.iterations_inner),
             offline_wall_s: Some(offline.wall_time_s),
             learned: Some(learned),
+            from_optimum: Some(from_optimum),
             offline_objective: Some(offline.objective),
             online_objective: Some(online.objective),
             repair: Some(online.repair.clone()),
@@ -181,8 +191,24 @@ fn learned_start(
     options: &SolveOptions,
     file_objective: f64,
 ) -> Result<LearnedStart, String> {
+    restart(problem, solver, options, file_objective, |nlp| {
+        super::plan::learned_guess(model, nlp)
+    })
+}
+
+/// `problem` solved by `solver` from the start `start` gives its
+/// transcription.
+fn restart(
+    problem: &crate::ocp::Problem,
+    solver: SolverName,
+    options: &SolveOptions,
+    file_objective: f64,
+    start: impl FnOnce(
+        &dyn crate::transcription::Transcription,
+    ) -> Result<crate::warm::WarmStart, String>,
+) -> Result<LearnedStart, String> {
     let nlp = crate::transcription::transcribe(problem).map_err(|e| e.to_string())?;
-    let guess = super::plan::learned_guess(model, nlp.as_ref())?;
+    let guess = start(nlp.as_ref())?;
     let r = crate::solve::solve_from(
         nlp.as_ref(),
         &guess.w,
@@ -403,12 +429,20 @@ fn learned_section(o: &mut String, e: &Evaluation) {
 "
     );
     let _ = writeln!(o, "Each held-out task solved offline again, from the model's plan as the initial guess (`solve --guess-from model.json`) instead of the file's `[initial_guess]`, with the least-squares multipliers at the plan's point (from the file's guess they start at zero).\n");
-    let _ = writeln!(o, "| task | file's guess: inner, wall (s) | plan: status | inner | wall (s) | inner, plan / file | objective change |");
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(o, "The last column starts the same solve from the offline optimum itself, its point with the least-squares multipliers there, as a plan's start is made: the fewest inner iterations a learned start could bring, whatever the fit.\n");
+    let _ = writeln!(o, "| task | file's guess: inner, wall (s) | plan: status | inner | wall (s) | inner, plan / file | objective change | from the optimum: inner / file |");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
     for (h, l, inner, wall) in &rows {
+        let optimum = h.from_optimum.as_ref().map_or("—".into(), |f| {
+            format!(
+                "{:.2} (`{}`)",
+                f.inner as f64 / (*inner).max(1) as f64,
+                f.status
+            )
+        });
         let _ = writeln!(
             o,
-            "| {} | {inner}, {wall:.3} | `{}` | {} | {:.3} | {:.2} | {:+.2e} |",
+            "| {} | {inner}, {wall:.3} | `{}` | {} | {:.3} | {:.2} | {:+.2e} | {optimum} |",
             h.task,
             l.status,
             l.inner,
@@ -428,6 +462,22 @@ fn learned_section(o: &mut String, e: &Evaluation) {
         rows.iter().filter(|r| r.1.status == "converged").count(),
         rows.len()
     );
+    let floor: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| Some(r.0.from_optimum.as_ref()?.inner as f64 / r.2.max(1) as f64))
+        .collect();
+    if !floor.is_empty() {
+        let least = median(floor);
+        let why = if least < 0.05 {
+            "the solve restarts at the optimum at almost no cost, so the iterations from a plan are those that close the plan's distance from the optimum: the plans' quality bounds the gain, not the restart"
+        } else {
+            "that much of the solve is spent near the optimum whatever the start, so a learned start gains at most the rest"
+        };
+        let _ = write!(
+            o,
+            "From the offline optimum itself the median ratio is {least:.2}: {why}."
+        );
+    }
     closeness(o, &rows);
     let _ = writeln!(
         o,

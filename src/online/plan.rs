@@ -434,20 +434,34 @@ pub fn learned_guess(
 ) -> Result<crate::warm::WarmStart, String> {
     let problem = to.problem();
     let planned = plan(model, problem)?;
-    let mut tr = planned.trajectory.clone();
-    if problem.grid.time_grid == crate::ocp::TimeGrid::Uniform && !tr.h.is_empty() {
-        let mean = tr.h.iter().sum::<f64>() / tr.h.len() as f64;
-        tr.h.iter_mut().for_each(|h| *h = mean);
-    }
-    let (w, mut notes) = crate::warm::point_of(&tr, &planned.problem, to)?;
-    notes.insert(
+    let mut start = start_on(&planned.trajectory, &planned.problem, to)?;
+    start.notes.insert(
         0,
         format!(
             "the model's plan ends {:.3e} m from the target, its worst scaled violation {:.3e}",
             planned.final_position_error, planned.max_violation
         ),
     );
-    // The plan is repaired onto the constraints, and near an optimum: the
+    Ok(start)
+}
+
+/// The start for `to` that flies the trajectory `tr` (of the problem named
+/// `of`) — a plan, or any point near an optimum — with the least-squares
+/// multipliers at its point. On a uniform grid the step lengths are
+/// replaced by their mean.
+pub fn start_on(
+    tr: &Trajectory,
+    of: &str,
+    to: &dyn crate::transcription::Transcription,
+) -> Result<crate::warm::WarmStart, String> {
+    let problem = to.problem();
+    let mut tr = tr.clone();
+    if problem.grid.time_grid == crate::ocp::TimeGrid::Uniform && !tr.h.is_empty() {
+        let mean = tr.h.iter().sum::<f64>() / tr.h.len() as f64;
+        tr.h.iter_mut().for_each(|h| *h = mean);
+    }
+    let (w, mut notes) = crate::warm::point_of(&tr, of, to)?;
+    // The start is on the constraints, and near an optimum: the
     // multipliers that best make the Lagrangian stationary there start
     // the solve too (from zero, the augmented Lagrangian's first
     // subproblems pull such a start away and climb back).
