@@ -1,10 +1,12 @@
 //! Datasets of offline optima (docs/formulation.md §5): every sample `k < N` of
-//! every solved task is a row with inputs `(p_k, ṗ_k, p_T)` and outputs
+//! every solved task is a row with the columns `(p_k, ṗ_k, p_T)` and outputs
 //! `(τ_k⁻, h_k)`.
 //!
-//! The target `p_T` is an input beside the thesis's `(p_k, ṗ_k)` (docs/formulation.md §5): with
+//! The target `p_T` is a column beside the thesis's `(p_k, ṗ_k)`: with
 //! tasks that differ in their targets, `(p_k, ṗ_k) ↦ (τ_k, h_k)` is not a
-//! function, and the online planner is asked to plan *to a target*.
+//! function, and the online planner is asked to plan *to a target*. The
+//! network's inputs are computed from the columns and the sample's place
+//! on the grid ([`super::features`]).
 //!
 //! Files: `data.csv` with the header
 //! `task,sample,px,py,vx,vy,target_x,target_y,tau1,…,taun,h`, rows sorted by
