@@ -94,10 +94,14 @@ pub enum NefumopCommand {
         set: super::Sets,
     },
     /// Write the evaluation report: RMS errors on the training, test and
-    /// 5 %-perturbed test rows beside the thesis's tables, training and
-    /// query times, and every held-out task (every tenth) planned online
-    /// and solved offline. Give the same base, `--tasks`, `--seed` and
-    /// `--set`s as the `dataset` run.
+    /// 5 %-perturbed test rows beside the thesis's tables; the fit study
+    /// (the data trained again with each input set, radius and rule cap,
+    /// each output's error beside the data's roughness and beside a
+    /// network of its own); every held-out task (every tenth) planned
+    /// online and solved offline, then solved again from the plan and from
+    /// its own optimum; the dataset's time (from its run file) and the
+    /// training's. Give the same base, `--tasks`, `--seed` and `--set`s as
+    /// the `dataset` run.
     Evaluate(EvaluateArgs),
 }
 
