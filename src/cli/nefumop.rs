@@ -321,6 +321,7 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
         Ok(e) => e,
         Err(e) => return fail(e),
     };
+    eval.dataset_tasks = run.as_ref().map(|r| r.tasks);
     eval.dataset_timing = run.and_then(|r| r.timing);
     let sets: String = set.given().iter().map(|o| format!(" --set {o}")).collect();
     let command = format!(

@@ -97,6 +97,9 @@ pub struct Evaluation {
     /// run file has none).
     #[serde(default)]
     pub dataset_timing: Option<super::dataset::RunTiming>,
+    /// The dataset's task count (its run file's; absent without one).
+    #[serde(default)]
+    pub dataset_tasks: Option<usize>,
     pub machine: Machine,
     pub date: String,
     pub commit: String,
@@ -177,6 +180,7 @@ pub fn evaluate(
         outputs: super::fit_study::outputs(model, data)?,
         rules_cap: model.settings.max_rules,
         dataset_timing: None,
+        dataset_tasks: None,
         machine: Machine::current(),
         date: crate::suite::utc_timestamp(started),
         commit: crate::suite::current_commit(),
@@ -383,7 +387,8 @@ fn pipeline_section(o: &mut String, e: &Evaluation) {
         Some(t) => {
             let _ = writeln!(
                 o,
-                "- The dataset (target for 100 tasks: ≤ 5 s on 2 cores): {:.2} s on {} threads, {} with {} logical cores, {}, commit `{}`; one run, from the dataset's run file.",
+                "- The dataset{} (target for 100 tasks: ≤ 5 s on 2 cores): {:.2} s on {} threads, {} with {} logical cores, {}, commit `{}`; one run, from the dataset's run file.",
+                e.dataset_tasks.map_or(String::new(), |n| format!(" of {n} tasks")),
                 t.wall_s, t.threads, t.cpu, t.cores, t.date, t.commit
             );
         }
@@ -392,13 +397,17 @@ fn pipeline_section(o: &mut String, e: &Evaluation) {
         }
     }
     let walls: Vec<f64> = e.held_out.iter().filter_map(|h| h.offline_wall_s).collect();
-    if let Some(t) = e.dataset_timing.as_ref().filter(|_| !walls.is_empty()) {
+    let known = (
+        e.dataset_timing.as_ref(),
+        e.dataset_tasks.filter(|_| !walls.is_empty()),
+    );
+    if let (Some(t), Some(n)) = known {
         let each = median(walls);
         let _ = writeln!(
             o,
-            "  The held-out tasks' offline solves above took a median {each:.3} s each, so 100 tasks on {} threads take about {:.1} s by that alone: the dataset is as fast as the offline solver.",
+            "  The held-out tasks' offline solves above took a median {each:.3} s each, so {n} tasks on {} threads take about {:.1} s by that alone: the dataset is as fast as the offline solver.",
             t.threads,
-            100.0 * each / t.threads.max(1) as f64
+            n as f64 * each / t.threads.max(1) as f64
         );
     }
     let _ = writeln!(
