@@ -181,7 +181,7 @@ fn dataset_train_plan_and_evaluate_work_end_to_end() {
     // The fit study, each output against the data's roughness, and the
     // dataset's time from its run file.
     assert!(md.contains("| `target` |") && md.contains("| h |"), "{md}");
-    assert!(md.contains("- The dataset (target"), "{md}");
+    assert!(md.contains("- The dataset of 20 tasks (target"), "{md}");
     // The learned starts beside the same solve restarted at the optimum.
     assert!(md.contains("From the offline optimum itself"), "{md}");
 
