@@ -123,8 +123,12 @@ fn a_shifted_mirror_is_reported_as_such() {
 /// over the bound's dual: on the scaling study's arm at N = 10 in multiple
 /// shooting one acceleration once sat 3.5e-7 inside its bound, outside the
 /// landing band, for 1000 iterations (stationarity 1.9e-3, no bound
-/// multiplier). Placed on the bound the point is a KKT point: the SQP
-/// converges, and says that it did so by placing variables on bounds.
+/// multiplier). Placed on the bound the point is a KKT point, and the SQP
+/// converged in 15 iterations, the last by that placement; with the
+/// variables its steps place on bounds held in `AᵀA` it converges in 14
+/// without it. Either way it converges in tens of iterations, not 1000
+/// (the unit tests of `snap_onto_bounds` and the classic set's HS032 keep
+/// the placement itself).
 #[test]
 fn a_feasible_point_just_inside_a_bound_is_placed_on_it() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -134,6 +138,5 @@ fn a_feasible_point_just_inside_a_bound_is_placed_on_it() {
     let backend = Backend::Sqp(problem.solver.sqp.clone());
     let r = solve(&problem, &backend, &options, &mut Silent).unwrap();
     assert_eq!(r.status, Status::Converged, "{}", r.message);
-    let last = r.history.last().and_then(|h| h.note.as_deref());
-    assert_eq!(last, Some("variables just inside bounds placed on them"));
+    assert!(r.iterations_outer < 100, "{} iterations", r.iterations_outer);
 }

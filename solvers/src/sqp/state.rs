@@ -12,7 +12,7 @@ use super::{
     STALL_RATIO, STALL_TIGHTENING, STALL_ZONE,
 };
 use super::{Convexification, Globalization, HessianKind, SqpSettings};
-use crate::bounds::bound_multipliers;
+use crate::bounds::{bound_multipliers, on_bound};
 use crate::driver::{counted, residuals, Final, Iterate, Judged, Run, Stop};
 use crate::kkt::{self, KktResiduals};
 use crate::nlp::{JacobianStructure, LagrangianHessian, Nlp};
@@ -47,13 +47,42 @@ struct Model {
     in_gram: Vec<bool>,
     /// Whether the iterate is in the local phase ([`LOCAL_PHASE`]).
     local: bool,
+    /// Whether a QP step has been taken: from then on a variable on its
+    /// bound is where a QP put it ([`bound_in_gram`]).
+    stepped: bool,
+}
+
+/// Whether a variable at `w` with bounds `(lo, hi)` and bound multipliers
+/// `z` counts as held by its bound in `AᵀA`: a multiplier above `active`,
+/// or, once a QP step has been taken (`stepped`), the variable exactly on
+/// the bound — where the last QP put it. Clarabel gives a bound that its
+/// solution only just reaches a negligible multiplier; left out of `AᵀA`,
+/// the null space held a direction that the bound blocks and along which
+/// `H` curves down, no `ρ` made `H + ρAᵀA` positive definite, and the
+/// step was shifted: serial3r-energy-only (single shooting) took 340
+/// iterations on shifts and blends, 153 with it (docs/speed-history.md).
+/// At the start no QP has placed a variable: HS034 starts on `x₁ ≥ 0`
+/// with `∂f/∂x₁ = −1`, and held there its first step could not leave it.
+fn bound_in_gram(
+    w: f64,
+    (lo, hi): (f64, f64),
+    (z_lo, z_hi): (f64, f64),
+    stepped: bool,
+    active: f64,
+) -> bool {
+    z_lo > active || z_hi > active || (stepped && (on_bound(w, lo) || on_bound(w, hi)))
 }
 
 impl Model {
     /// The Gram matrix `AᵀA` of the equalities, the inequalities whose
-    /// multiplier is not negligible and the bounds likewise (Clarabel's
-    /// duals of inactive rows are tiny but positive).
-    fn gram_rows(&mut self, cur: &Current, m: &Multipliers) -> Result<(), Stop> {
+    /// multiplier is not negligible (Clarabel's duals of inactive rows are
+    /// tiny but positive) and the active bounds ([`bound_in_gram`]).
+    fn gram_rows(
+        &mut self,
+        cur: &Current,
+        m: &Multipliers,
+        (lo, hi): (&[f64], &[f64]),
+    ) -> Result<(), Stop> {
         let model = self;
         model.gram.fill_zero();
         model.in_gram.fill(false);
@@ -73,8 +102,10 @@ impl Model {
         model
             .gram
             .add_gram(&model.gram_plans.1, &cur.jg, |i| in_gram[i], 1.0);
+        let stepped = model.stepped;
         for j in 0..cur.w.len() {
-            if m.z_lo[j] > active || m.z_hi[j] > active {
+            let (w, z) = (cur.w[j], (m.z_lo[j], m.z_hi[j]));
+            if bound_in_gram(w, (lo[j], hi[j]), z, stepped, active) {
                 model.gram.add(j, j, 1.0).map_err(pattern)?;
             }
         }
@@ -233,6 +264,7 @@ impl<'a> Sqp<'a> {
                 gram_weight: 0.0,
                 in_gram: vec![false; ni],
                 local: false,
+                stepped: false,
             },
             cur: Current {
                 w,
@@ -323,7 +355,7 @@ impl<'a> Sqp<'a> {
         model.b.fill_zero();
         model.b.add_lower(p, &model.hv).map_err(pattern)?;
         model.local = primal_infeasibility <= LOCAL_PHASE;
-        model.gram_rows(&self.cur, m)?;
+        model.gram_rows(&self.cur, m, (self.lo, self.hi))?;
         let local = model.local;
         // Far from a solution, where no ρ makes `H + ρAᵀA` positive
         // definite, `B` is convexified without `AᵀA` (a shift on top of the
@@ -697,6 +729,7 @@ impl Iterate for Sqp<'_> {
             });
         };
         self.take_step(&step, alpha)?;
+        self.model.stepped = true;
         run.iterations.outer += 1;
         Ok(())
     }
@@ -712,5 +745,26 @@ impl Iterate for Sqp<'_> {
 
     fn timings(&self, timings: &mut PhaseTimings) {
         timings.add(Phase::QpSolve, self.qp_time);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bound_in_gram;
+
+    /// A bound counts as active by its multiplier, or, after a QP step, by
+    /// the variable on it; a variable off its bounds with a negligible
+    /// multiplier does not, nor one on its bound at the start.
+    #[test]
+    fn a_variable_a_step_placed_on_its_bound_is_in_the_gram_matrix_whatever_its_multiplier() {
+        let (active, none) = (1e-6, (0.0, 0.0));
+        assert!(bound_in_gram(0.0, (0.0, 1.0), none, true, active));
+        assert!(bound_in_gram(1.0, (0.0, 1.0), none, true, active));
+        assert!(!bound_in_gram(0.0, (0.0, 1.0), none, false, active));
+        assert!(bound_in_gram(0.5, (0.0, 1.0), (1e-3, 0.0), false, active));
+        assert!(!bound_in_gram(0.5, (0.0, 1.0), (1e-9, 0.0), true, active));
+        assert!(!bound_in_gram(1e-9, (0.0, 1.0), none, true, active));
+        let free = (f64::NEG_INFINITY, f64::INFINITY);
+        assert!(!bound_in_gram(0.5, free, none, true, active));
     }
 }
