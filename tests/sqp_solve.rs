@@ -138,5 +138,9 @@ fn a_feasible_point_just_inside_a_bound_is_placed_on_it() {
     let backend = Backend::Sqp(problem.solver.sqp.clone());
     let r = solve(&problem, &backend, &options, &mut Silent).unwrap();
     assert_eq!(r.status, Status::Converged, "{}", r.message);
-    assert!(r.iterations_outer < 100, "{} iterations", r.iterations_outer);
+    assert!(
+        r.iterations_outer < 100,
+        "{} iterations",
+        r.iterations_outer
+    );
 }
