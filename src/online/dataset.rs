@@ -226,15 +226,12 @@ impl RunTiming {
     /// A run that took `wall_s` on `threads` threads, ending now.
     pub fn now(wall_s: f64, threads: usize) -> Self {
         let machine = crate::suite::Machine::current();
-        let ended = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
         Self {
             wall_s,
             threads,
             cpu: machine.cpu,
             cores: machine.cores,
-            date: crate::suite::utc_timestamp(ended),
+            date: crate::suite::utc_now(),
             commit: crate::suite::current_commit(),
         }
     }

@@ -163,9 +163,7 @@ pub fn evaluate(
                 .map(|v| v.family.label().to_string()),
         });
     }
-    let started = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
+    let started = crate::suite::utc_now();
     Ok(Evaluation {
         rules: net.rules.len(),
         epochs: model.history.len().saturating_sub(1),
@@ -182,7 +180,7 @@ pub fn evaluate(
         dataset_timing: None,
         dataset_tasks: None,
         machine: Machine::current(),
-        date: crate::suite::utc_timestamp(started),
+        date: started,
         commit: crate::suite::current_commit(),
     })
 }

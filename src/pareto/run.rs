@@ -253,9 +253,7 @@ pub fn run_front(
             chain.next(k, scal, &mut sweep, &mut progress)?;
         }
     }
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
+    let now = crate::suite::utc_now();
     let manifest = FrontManifest {
         problem: problem.name.clone(),
         solver: settings.solver,
@@ -263,7 +261,7 @@ pub fn run_front(
         points: p,
         max_time_s: settings.max_time.map(|d| d.as_secs_f64()),
         machine: crate::suite::Machine::current(),
-        date: crate::suite::utc_timestamp(now),
+        date: now,
         commit: crate::suite::current_commit(),
         library: settings.solver.library_version(),
         sweep,

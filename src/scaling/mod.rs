@@ -191,13 +191,11 @@ pub fn run_study(
             }
         }
     }
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
+    let now = crate::suite::utc_now();
     let study = Study {
         kind: settings.kind,
         machine: Machine::current(),
-        date: crate::suite::utc_timestamp(now),
+        date: now,
         commit: crate::suite::current_commit(),
         max_time_s: settings.max_time,
         short_runs: Some((run::SHORT_RUN_S, run::SHORT_RUN_REPEATS)),

@@ -54,6 +54,15 @@ impl Machine {
     }
 }
 
+/// The current time as [`utc_timestamp`] writes it (the epoch if the
+/// clock is before it).
+pub fn utc_now() -> String {
+    let seconds = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    utc_timestamp(seconds)
+}
+
 /// `seconds` since the Unix epoch as `YYYY-MM-DD HH:MM:SS UTC` (the civil
 /// calendar of Hinnant's `civil_from_days`).
 pub fn utc_timestamp(seconds: u64) -> String {

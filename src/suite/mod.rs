@@ -17,7 +17,7 @@ mod run;
 mod store;
 mod verify;
 
-pub use machine::{utc_timestamp, Machine};
+pub use machine::{utc_now, utc_timestamp, Machine};
 pub use run::{
     converged, current_commit, outcome_status, perturb_start, run_bench, BenchError, BenchPlan,
     PlannedProblem, Progress, RunId, START_PERTURBATION,

@@ -8,7 +8,7 @@ use trajbench_solvers::observer::Silent;
 use trajbench_solvers::{SolveOptions, Status};
 
 use super::store::{problem_copy, run_path, Manifest, ProblemEntry, RunOutcome, MANIFEST};
-use super::{utc_timestamp, Machine, SolverName};
+use super::{utc_now, Machine, SolverName};
 use crate::ocp::Problem;
 use crate::problem::ProblemError;
 
@@ -227,9 +227,7 @@ pub fn run_bench(
     out: &Path,
     progress: &mut dyn Progress,
 ) -> Result<Manifest, BenchError> {
-    let started = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
+    let started = utc_now();
     let swap = crate::fsio::FolderSwap::begin(out, "bench", super::store::bench_files)
         .map_err(BenchError::NotABenchFolder)?;
     progress.building(swap.dir(), &swap.stale);
@@ -278,7 +276,7 @@ pub fn run_bench(
     let manifest = Manifest {
         trajbench_version: env!("CARGO_PKG_VERSION").to_string(),
         commit: current_commit(),
-        date: utc_timestamp(started),
+        date: started,
         machine: Machine::current(),
         repeat: plan.repeat,
         instances: plan.instances,
