@@ -10,9 +10,31 @@
 
 use crate::bounds::{bound_multipliers, free_variables};
 use crate::kkt::{self, KktResiduals};
-use crate::nlp::Nlp;
+use crate::nlp::{JacobianStructure, Nlp};
 use crate::result::Multipliers;
 use crate::symmetric::Symmetric;
+
+/// The constraint Jacobians' pattern and buffers for their values, as the
+/// working-set system reads them.
+pub struct Jacobians {
+    pub js: JacobianStructure,
+    pub jc: Vec<f64>,
+    pub jg: Vec<f64>,
+}
+
+impl Jacobians {
+    /// `nlp`'s pattern, with zeroed values.
+    pub fn of(nlp: &dyn Nlp) -> Self {
+        let js = nlp.jacobian_structure();
+        let (jc, jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
+        Self { js, jc, jg }
+    }
+
+    /// Whether `A Aᵀ` of these rows is best assembled sparse.
+    fn sparse(&self, n_vars: usize) -> bool {
+        crate::symmetric::is_sparse(self.js.eq.nnz() + self.js.ineq.nnz(), n_vars)
+    }
+}
 
 /// The least-squares system of [`trial`] for one working set and set of
 /// free variables, kept between calls while they stay the same.
@@ -34,9 +56,7 @@ pub fn trial(
     w: &[f64],
     active: &[bool],
     free: &[usize],
-    js: &crate::nlp::JacobianStructure,
-    jc: &mut [f64],
-    jg: &mut [f64],
+    jac: &mut Jacobians,
     r: &mut [f64],
     sparse: bool,
     cache: &mut Option<Lsq>,
@@ -46,7 +66,7 @@ pub fn trial(
     let (ne, ni) = (d.n_eq, d.n_ineq);
     let mut m = Multipliers::zeros(d.n_vars, ne, ni);
     nlp.gradient(w, r).ok()?;
-    let rows = Rows::factored(nlp, w, active, free, js, jc, jg, sparse, cache)?;
+    let rows = Rows::factored(nlp, w, active, free, jac, sparse, cache)?;
     // (A Aᵀ + εI) y = −A ∇f.
     let mut rhs = vec![0.0; ne + rows.ineq.len()];
     for (j, col) in rows.by_col.iter().enumerate() {
@@ -85,10 +105,9 @@ pub fn restore(
 ) -> Option<f64> {
     let d = nlp.dims();
     let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
-    let js = nlp.jacobian_structure();
-    let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
+    let mut jac = Jacobians::of(nlp);
     let (mut c, mut g) = (vec![0.0; d.n_eq], vec![0.0; d.n_ineq]);
-    let sparse = crate::symmetric::is_sparse(js.eq.nnz() + js.ineq.nnz(), d.n_vars);
+    let sparse = jac.sparse(d.n_vars);
     let mut cache = None;
     let mut active = Vec::new();
     for step in 0..=steps {
@@ -100,9 +119,7 @@ pub fn restore(
         if inf <= tol_primal || step == steps {
             return Some(inf);
         }
-        let rows = Rows::factored(
-            nlp, w, &active, free, &js, &mut jc, &mut jg, sparse, &mut cache,
-        )?;
+        let rows = Rows::factored(nlp, w, &active, free, &mut jac, sparse, &mut cache)?;
         let mut y: Vec<f64> = c
             .iter()
             .copied()
@@ -128,20 +145,18 @@ struct Rows {
 }
 
 impl Rows {
-    #[allow(clippy::too_many_arguments)]
     fn factored(
         nlp: &dyn Nlp,
         w: &[f64],
         active: &[bool],
         free: &[usize],
-        js: &crate::nlp::JacobianStructure,
-        jc: &mut [f64],
-        jg: &mut [f64],
+        jac: &mut Jacobians,
         sparse: bool,
         cache: &mut Option<Lsq>,
     ) -> Option<Rows> {
         let d = nlp.dims();
         let (ne, ni) = (d.n_eq, d.n_ineq);
+        let Jacobians { js, jc, jg } = jac;
         nlp.jacobian_values(w, jc, jg).ok()?;
         let mut is_free = vec![false; d.n_vars];
         for &j in free {
@@ -240,12 +255,9 @@ pub fn at(
     nlp.constraints(w, &mut c, &mut g).ok()?;
     let active: Vec<bool> = g.iter().map(|&v| v > -tol_primal).collect();
     let free = free_variables(w, r, lo, hi);
-    let js = nlp.jacobian_structure();
-    let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
-    let sparse = crate::symmetric::is_sparse(js.eq.nnz() + js.ineq.nnz(), d.n_vars);
-    trial(
-        nlp, w, &active, &free, &js, &mut jc, &mut jg, r, sparse, &mut None,
-    )
+    let mut jac = Jacobians::of(nlp);
+    let sparse = jac.sparse(d.n_vars);
+    trial(nlp, w, &active, &free, &mut jac, r, sparse, &mut None)
 }
 
 #[cfg(test)]

@@ -36,14 +36,14 @@
 
 use crate::error::EvalError;
 use crate::kkt::{self, KktResiduals, Tolerances};
-use crate::nlp::{JacobianStructure, LagrangianHessian, Nlp};
+use crate::nlp::{LagrangianHessian, Nlp};
 use crate::options::Deadline;
 use crate::result::Multipliers;
 use crate::sparse::SparsityPattern;
 
 use super::polish_kkt::{KktMatrix, SymbolicCache};
 use crate::bounds::free_variables;
-use crate::least_squares::{trial, Lsq};
+use crate::least_squares::{trial, Jacobians, Lsq};
 
 /// What a polish achieved.
 pub struct Polished {
@@ -132,11 +132,10 @@ pub fn polish(
 struct Polisher<'a> {
     nlp: &'a dyn Nlp,
     hess: &'a dyn LagrangianHessian,
-    js: JacobianStructure,
+    /// The constraint Jacobians' pattern and values.
+    jac: Jacobians,
     hs: SparsityPattern,
     sparse: bool,
-    jc: Vec<f64>,
-    jg: Vec<f64>,
     hv: Vec<f64>,
     c: Vec<f64>,
     g: Vec<f64>,
@@ -180,7 +179,6 @@ impl<'a> Polisher<'a> {
     ) -> Result<Self, EvalError> {
         let d = nlp.dims();
         let (nv, ne, ni) = (d.n_vars, d.n_eq, d.n_ineq);
-        let js = nlp.jacobian_structure();
         let hs = hess.hessian_structure();
         let (mut c, mut g) = (vec![0.0; ne], vec![0.0; ni]);
         let w = w0.to_vec();
@@ -200,10 +198,8 @@ impl<'a> Polisher<'a> {
             nlp,
             hess,
             sparse: crate::symmetric::is_sparse(hs.nnz(), nv),
-            jc: vec![0.0; js.eq.nnz()],
-            jg: vec![0.0; js.ineq.nnz()],
+            jac: Jacobians::of(nlp),
             hv: vec![0.0; hs.nnz()],
-            js,
             hs,
             c,
             g,
@@ -244,7 +240,8 @@ impl<'a> Polisher<'a> {
         let dim = nf + ne + rows.len();
         self.hess
             .hessian_values(w, 1.0, &self.lambda, &self.mu, &mut self.hv)?;
-        nlp.jacobian_values(w, &mut self.jc, &mut self.jg)?;
+        let Jacobians { jc, jg, .. } = &mut self.jac;
+        nlp.jacobian_values(w, jc, jg)?;
         let mut entries: Vec<(usize, usize, f64)> = Vec::new();
         let mut h_diag = vec![0.0; nf];
         let hs = &self.hs;
@@ -263,14 +260,14 @@ impl<'a> Polisher<'a> {
         for (k, &i) in rows.iter().enumerate() {
             row_of[i] = nf + ne + k;
         }
-        let js = &self.js;
-        for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(&self.jc) {
+        let Jacobians { js, jc, jg } = &self.jac;
+        for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(jc) {
             if col_of[j] != usize::MAX {
                 entries.push((nf + i, col_of[j], v));
                 entries.push((col_of[j], nf + i, v));
             }
         }
-        for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(&self.jg) {
+        for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(jg) {
             if row_of[i] != usize::MAX && col_of[j] != usize::MAX {
                 entries.push((row_of[i], col_of[j], v));
                 entries.push((col_of[j], row_of[i], v));
@@ -393,9 +390,7 @@ impl<'a> Polisher<'a> {
             w,
             &self.active,
             free,
-            &self.js,
-            &mut self.jc,
-            &mut self.jg,
+            &mut self.jac,
             &mut self.r,
             self.sparse,
             &mut self.lsq,
