@@ -335,43 +335,48 @@ fn repaired(problem: &Problem, nlp: &SingleShooting, w: &mut Vec<f64>) -> String
             }),
         )
     };
-    let within = |s: f64| matches!(attempt(s), Some(Ok((_, true))));
+    // The repaired plan at stretch `s` if it meets every limit.
+    let meets = |s: f64| match attempt(s) {
+        Some(Ok((plan, true))) => Some(plan),
+        _ => None,
+    };
     // The fallback where no stretch meets every limit: the first tried
     // that ends on the target, else why none does.
     let mut fallback: Result<(Vec<f64>, f64), String> = Err(String::new());
-    let mut note = |s: f64, tried: &Option<Result<(Vec<f64>, bool), String>>| match tried {
+    let mut note = |s: f64, tried: &Attempt| match tried {
         Some(Ok((trial, _))) if fallback.is_err() => fallback = Ok((trial.clone(), s)),
         Some(Err(e)) if fallback.is_err() => fallback = Err(e.clone()),
         _ => {}
     };
-    // A bracket [low, high] of the least stretch that meets every limit:
-    // from 1 outwards by factors of 1.15, slower until one meets them,
-    // or faster while they still hold.
+    // A bracket [low, high] of the least stretch that meets every limit,
+    // with the plan at `high`: from 1 outwards by factors of 1.15, slower
+    // until one meets them, or faster while they still hold.
     let first = attempt(1.0);
     note(1.0, &first);
-    let mut bracket: Option<(f64, f64)> = None;
-    if matches!(first, Some(Ok((_, true)))) {
-        let mut high = 1.0;
+    let mut bracket: Option<(f64, f64, Vec<f64>)> = None;
+    if let Some(Ok((plan, true))) = first {
+        let (mut high, mut plan) = (1.0, plan);
         let mut low = None;
         for i in 1..=REPAIR_STRETCHES {
             let s = STRETCH.powi(-(i as i32));
-            if within(s) {
-                high = s;
-            } else {
-                low = Some(s);
-                break;
+            match meets(s) {
+                Some(p) => (high, plan) = (s, p),
+                None => {
+                    low = Some(s);
+                    break;
+                }
             }
         }
-        bracket = Some((low.unwrap_or(high), high));
+        bracket = Some((low.unwrap_or(high), high, plan));
     } else {
         let mut low = 1.0;
         for i in 1..REPAIR_STRETCHES {
             let s = STRETCH.powi(i as i32);
             let tried = attempt(s);
-            match &tried {
+            match tried {
                 None => break, // past T_max
-                Some(Ok((_, true))) => {
-                    bracket = Some((low, s));
+                Some(Ok((plan, true))) => {
+                    bracket = Some((low, s, plan));
                     break;
                 }
                 _ => {
@@ -382,23 +387,17 @@ fn repaired(problem: &Problem, nlp: &SingleShooting, w: &mut Vec<f64>) -> String
         }
     }
     let outcome: Result<(Vec<f64>, f64, bool), String> = match bracket {
-        Some((mut low, mut high)) => {
+        Some((mut low, mut high, mut plan)) => {
             // The least stretch within 1 %, bisected.
             while high / low > 1.01 {
                 let mid = (low * high).sqrt();
-                if within(mid) {
-                    high = mid;
-                } else {
-                    low = mid;
+                match meets(mid) {
+                    Some(p) => (high, plan) = (mid, p),
+                    None => low = mid,
                 }
             }
-            match attempt(high) {
-                Some(Ok((plan, true))) => {
-                    let (s, trial) = least_objective(high, plan, &attempt, nlp);
-                    Ok((trial, s, true))
-                }
-                _ => fallback.map(|(trial, s)| (trial, s, false)),
-            }
+            let (s, trial) = least_objective(high, plan, &attempt, nlp);
+            Ok((trial, s, true))
         }
         None => fallback.map(|(trial, s)| (trial, s, false)),
     };
