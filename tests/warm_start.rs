@@ -267,13 +267,7 @@ fn grid_continuation_starts_the_variable_grid_from_the_uniform_one() {
     // The second solve continues at the penalty the first ended with.
     let mut uniform = p.clone();
     uniform.grid.time_grid = trajbench::ocp::TimeGrid::Uniform;
-    let first = trajbench::solve::solve(
-        &uniform,
-        &backend,
-        &common::options(&p),
-        &mut trajbench_solvers::observer::Silent,
-    )
-    .unwrap();
+    let first = common::solve_with(&uniform, trajbench::suite::SolverName::Ald);
     let trajbench_solvers::Backend::Ald(ran) = &r.settings else {
         panic!("{:?}", r.settings)
     };
