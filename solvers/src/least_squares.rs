@@ -8,7 +8,7 @@
 //! steps back onto the constraints ([`restore`]) that the SQP takes after
 //! placing variables on their bounds.
 
-use crate::bounds::{bound_multipliers, free_variables};
+use crate::bounds::{bound_multipliers, free_variables, on_bound};
 use crate::kkt::{self, KktResiduals};
 use crate::nlp::{JacobianStructure, Nlp};
 use crate::result::Multipliers;
@@ -78,8 +78,86 @@ pub fn trial(
         return None;
     }
     m.lambda.copy_from_slice(&rhs[..ne]);
+    let mut clipped = false;
     for (k, &i) in rows.ineq.iter().enumerate() {
+        clipped |= rhs[ne + k] < 0.0;
         m.mu[i] = rhs[ne + k].max(0.0);
+    }
+    nlp.lagrangian_gradient(w, 1.0, &m.lambda, &m.mu, r).ok()?;
+    bound_multipliers(w, r, lo, hi, &mut m);
+    let k = kkt::evaluate(nlp, w, &m).ok()?;
+    // Clipping a negative multiplier leaves the Lagrangian unstationary
+    // where the working set's gradients are dependent and a nonnegative
+    // choice exists: the sign-constrained problem finds it.
+    if clipped {
+        let ineq = rows.ineq.clone();
+        if let Some((kn, mn)) = nonnegative(nlp, w, &ineq, jac, r) {
+            if kn.overall_error() < k.overall_error() {
+                return Some((kn, mn));
+            }
+        }
+    }
+    Some((k, m))
+}
+
+/// The most unknowns [`nonnegative`] takes on (a dense problem of
+/// `n_vars` rows).
+pub const NONNEGATIVE_MAX_UNKNOWNS: usize = 100;
+
+/// The multipliers at `w` by least squares with their signs imposed
+/// ([`crate::nnls`]): `min ‖∇f + J_cᵀλ + J_Wᵀμ − z_lo + z_hi‖` over the
+/// equalities' `λ`, the working set `W`'s `μ ≥ 0` and the bound
+/// multipliers `z ≥ 0` of the variables on a bound. `None` where the
+/// problem is larger than [`NONNEGATIVE_MAX_UNKNOWNS`] or cannot be
+/// solved. `r` is overwritten.
+fn nonnegative(
+    nlp: &dyn Nlp,
+    w: &[f64],
+    working: &[usize],
+    jac: &mut Jacobians,
+    r: &mut [f64],
+) -> Option<(KktResiduals, Multipliers)> {
+    let d = nlp.dims();
+    let (n, ne) = (d.n_vars, d.n_eq);
+    let (lo, hi) = (nlp.lower_bounds(), nlp.upper_bounds());
+    let on_lo: Vec<usize> = (0..n).filter(|&j| on_bound(w[j], lo[j])).collect();
+    let on_hi: Vec<usize> = (0..n)
+        .filter(|&j| !on_bound(w[j], lo[j]) && on_bound(w[j], hi[j]))
+        .collect();
+    let cols = ne + working.len() + on_lo.len() + on_hi.len();
+    if cols > NONNEGATIVE_MAX_UNKNOWNS {
+        return None;
+    }
+    nlp.gradient(w, r).ok()?;
+    nlp.jacobian_values(w, &mut jac.jc, &mut jac.jg).ok()?;
+    let mut col_of_row = vec![usize::MAX; d.n_ineq];
+    for (k, &i) in working.iter().enumerate() {
+        col_of_row[i] = ne + k;
+    }
+    let mut e = vec![0.0; n * cols];
+    let js = &jac.js;
+    for ((&i, &j), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(&jac.jc) {
+        e[i * n + j] += v;
+    }
+    for ((&i, &j), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(&jac.jg) {
+        if col_of_row[i] != usize::MAX {
+            e[col_of_row[i] * n + j] += v;
+        }
+    }
+    let bounds0 = ne + working.len();
+    for (k, &j) in on_lo.iter().enumerate() {
+        e[(bounds0 + k) * n + j] = -1.0;
+    }
+    for (k, &j) in on_hi.iter().enumerate() {
+        e[(bounds0 + on_lo.len() + k) * n + j] = 1.0;
+    }
+    let f: Vec<f64> = r.iter().map(|v| -v).collect();
+    let constrained: Vec<bool> = (0..cols).map(|c| c >= ne).collect();
+    let u = crate::nnls::solve(&e, n, &constrained, &f)?;
+    let mut m = Multipliers::zeros(n, ne, d.n_ineq);
+    m.lambda.copy_from_slice(&u[..ne]);
+    for (k, &i) in working.iter().enumerate() {
+        m.mu[i] = u[ne + k];
     }
     nlp.lagrangian_gradient(w, 1.0, &m.lambda, &m.mu, r).ok()?;
     bound_multipliers(w, r, lo, hi, &mut m);
@@ -304,5 +382,56 @@ mod tests {
             .zip(&start)
             .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
         assert!(moved < 1e-3, "moved {moved}: {w:?}");
+    }
+
+    /// `min 2x₁ + 2x₂` s.t. `−x₁ ≤ 0`, `−x₁ − x₂ ≤ 0`, `−x₁ − 2x₂ ≤ 0`,
+    /// `x₁ − x₂ ≤ 0`: at its minimizer, the origin, all four rows are
+    /// active in two variables, and the multipliers form the segment
+    /// `(s, 2 − 2s, s, 0)`. The least-norm solution of the stationarity
+    /// equations, `(0.4, 0.6, 0.8, −0.2)`, has a negative entry; clipped,
+    /// it left stationarity 0.2 at this KKT point (as at HS116's optimum,
+    /// where 13 rows and bounds are active in 13 dependent directions and
+    /// the ALD's polish judged every step by the clipped multipliers).
+    #[test]
+    fn multipliers_at_a_degenerate_vertex_are_found_with_their_signs() {
+        use crate::testproblems::auto::{AutoNlp, Functions};
+        use num_dual::DualNum;
+        struct Vertex;
+        impl Functions for Vertex {
+            fn eval<T: DualNum<Primitive = f64> + Copy>(
+                &self,
+                x: &[T],
+                _c: &mut [T],
+                g: &mut [T],
+            ) -> T {
+                g[0] = -x[0];
+                g[1] = -x[0] - x[1];
+                g[2] = -x[0] - x[1] * 2.0;
+                g[3] = x[0] - x[1];
+                x[0] * 2.0 + x[1] * 2.0
+            }
+        }
+        let nlp = AutoNlp {
+            functions: Vertex,
+            dims: crate::nlp::NlpDims {
+                n_vars: 2,
+                n_eq: 0,
+                n_ineq: 4,
+            },
+            lo: vec![f64::NEG_INFINITY; 2],
+            hi: vec![f64::INFINITY; 2],
+            x0: vec![0.0; 2],
+        };
+        let mut r = vec![0.0; 2];
+        nlp.gradient(&[0.0, 0.0], &mut r).unwrap();
+        let (k, m) = at(&nlp, &[0.0, 0.0], &mut r, 1e-9).unwrap();
+        assert!(k.stationarity < 1e-12, "{k:?} {m:?}");
+        assert!(m.mu.iter().all(|&v| v >= 0.0), "{m:?}");
+        // On the segment of valid multipliers.
+        let s = m.mu[0];
+        let expected = [s, 2.0 - 2.0 * s, s, 0.0];
+        for (v, e) in m.mu.iter().zip(expected) {
+            assert!((v - e).abs() < 1e-10, "{m:?}");
+        }
     }
 }

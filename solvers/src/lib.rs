@@ -26,6 +26,7 @@ pub mod ipopt;
 pub mod kkt;
 pub mod least_squares;
 pub mod nlp;
+pub mod nnls;
 pub mod observer;
 pub mod options;
 pub mod penalty;

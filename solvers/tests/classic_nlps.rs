@@ -80,13 +80,21 @@ fn check(label: &str, backend: Backend, floor: usize, must: &[&str]) {
     }
 }
 
+/// HS116's optimum is a degenerate vertex: 11 rows and 2 bounds active in
+/// 13 variables, their gradients linearly dependent, so its multipliers
+/// form a set, not a point. The ALD's polish judged its Newton steps by
+/// least-squares multipliers with the negative ones clipped, which left
+/// stationarity at 0.1 at every point near the optimum: every step was
+/// refused, and the solve crawled on to its 50 000 inner iterations with
+/// the objective right to 1.8e-7. With the multipliers found under their
+/// sign constraints it polishes in four Newton steps.
 #[test]
 fn the_ald_solves_the_classic_set() {
     check(
         "ald",
         Backend::Ald(AldSettings::default()),
-        56,
-        &["hs009", "hs016", "hs019", "hs034"],
+        57,
+        &["hs009", "hs016", "hs019", "hs034", "hs116"],
     );
 }
 
@@ -96,7 +104,7 @@ fn the_projected_ald_solves_the_classic_set() {
         variant: Variant::Projected,
         ..AldSettings::default()
     };
-    check("aldp", Backend::Ald(s), 56, &["hs039", "hs040"]);
+    check("aldp", Backend::Ald(s), 57, &["hs039", "hs040", "hs116"]);
 }
 
 /// HS009's Lagrangian Hessian is exactly zero at its start: the SQP's
