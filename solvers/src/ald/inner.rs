@@ -56,6 +56,9 @@ pub struct Inner {
     pub free: Vec<bool>,
     /// The variables a Newton direction moves (a subset of `free`).
     moved: Vec<bool>,
+    /// The held variables' step onto their bounds, zero on `free` (the
+    /// Newton direction of the free ones takes it into account).
+    held: Vec<f64>,
     trial: Point,
     /// A second trial point (the extended steps).
     probe: Point,
@@ -80,6 +83,7 @@ impl Inner {
             y: vec![0.0; n],
             free: vec![true; n],
             moved: vec![true; n],
+            held: vec![0.0; n],
             trial: Point::new(n, n_eq, n_ineq),
             probe: Point::new(n, n_eq, n_ineq),
             newton: None,
@@ -161,9 +165,16 @@ impl Inner {
         };
         nw.assemble(nlp, p, merit)?;
         self.moved.copy_from_slice(&self.free);
+        for j in 0..p.w.len() {
+            self.held[j] = if self.free[j] {
+                0.0
+            } else {
+                held_step(p, j, lo, hi)
+            };
+        }
         for _ in 0..4 {
             self.d.fill(0.0);
-            if !nw.direction(&p.grad, &self.moved, &mut self.d) {
+            if !nw.direction(&p.grad, &self.held, &self.moved, &mut self.d) {
                 return Ok(false);
             }
             let mut held = false;
@@ -382,11 +393,7 @@ impl Inner {
         // (reached at α = 1): a descent step, since the gradient points out.
         for j in 0..n {
             if !self.free[j] {
-                self.d[j] = if p.grad[j] > 0.0 {
-                    lo[j] - p.w[j]
-                } else {
-                    hi[j] - p.w[j]
-                };
+                self.d[j] = held_step(p, j, lo, hi);
             }
         }
         let slope: f64 = self.d.iter().zip(&p.grad).map(|(d, g)| d * g).sum();
@@ -397,10 +404,8 @@ impl Inner {
             for j in 0..n {
                 self.d[j] = if self.free[j] {
                     -gamma0 * self.q[j]
-                } else if p.grad[j] > 0.0 {
-                    lo[j] - p.w[j]
                 } else {
-                    hi[j] - p.w[j]
+                    held_step(p, j, lo, hi)
                 };
             }
             let slope: f64 = self.d.iter().zip(&p.grad).map(|(d, g)| d * g).sum();
@@ -591,6 +596,16 @@ struct Context<'c> {
     restore_tol: f64,
     lo: &'c [f64],
     hi: &'c [f64],
+}
+
+/// The step of variable `j`, held by the gradient against a bound, onto
+/// that bound.
+fn held_step(p: &Point, j: usize, lo: &[f64], hi: &[f64]) -> f64 {
+    if p.grad[j] > 0.0 {
+        lo[j] - p.w[j]
+    } else {
+        hi[j] - p.w[j]
+    }
 }
 
 /// `out = P(w + α d)`: the point at `α` on the projected path.

@@ -41,6 +41,8 @@ pub struct Newton {
     ineq_plan: GramPlan,
     active: Vec<bool>,
     rhs: Vec<f64>,
+    /// `H s` of the held variables' step `s` ([`Newton::direction`]).
+    h_held: Vec<f64>,
     /// Whether the last direction needed a shift (`∇²Φ` was not positive
     /// definite on the free variables).
     pub shifted: bool,
@@ -96,6 +98,7 @@ impl Newton {
             ineq_plan,
             active: vec![false; nlp.dims().n_ineq],
             rhs: vec![0.0; n],
+            h_held: vec![0.0; n],
             shifted: false,
             scale,
         })
@@ -137,18 +140,32 @@ impl Newton {
         Ok(())
     }
 
-    /// `d_F = −(H_FF + δI)⁻¹ g_F` on the free variables (`d` untouched
-    /// elsewhere); `false` if no shift of the sequence makes `H_FF` positive
-    /// definite (a non-finite Hessian).
-    pub fn direction(&mut self, grad: &[f64], free: &[bool], d: &mut [f64]) -> bool {
+    /// `d_F = −(H_FF + δI)⁻¹ (g + H s)_F` on the free variables (`d`
+    /// untouched elsewhere), `s` the step the other variables take (zero
+    /// on `F`): the minimizer of the quadratic model over `d_F` with the
+    /// rest of the step fixed. `false` if no shift of the sequence makes
+    /// `H_FF` positive definite (a non-finite Hessian).
+    ///
+    /// Without the coupling term `H_FA s_A`, the variables that the
+    /// gradient holds against a bound step onto it, and the free variables
+    /// take no account of that move. On the uniform grid in multiple
+    /// shooting, the one step length is coupled to every defect. Its move
+    /// onto the bound then broke every defect that the free states did not
+    /// follow, and the line search cut the whole step.
+    pub fn direction(&mut self, grad: &[f64], held: &[f64], free: &[bool], d: &mut [f64]) -> bool {
         if !free.iter().any(|&f| f) {
             return true;
         }
         if !self.factor_free(free) {
             return false;
         }
-        for (r, (&g, &f)) in self.rhs.iter_mut().zip(grad.iter().zip(free)) {
-            *r = if f { -g } else { 0.0 };
+        self.h.mul(held, &mut self.h_held);
+        for (r, ((&g, &f), &hs)) in self
+            .rhs
+            .iter_mut()
+            .zip(grad.iter().zip(free).zip(&self.h_held))
+        {
+            *r = if f { -(g + hs) } else { 0.0 };
         }
         if !self.l.solve(&mut self.rhs) {
             return false;
