@@ -305,6 +305,49 @@ mod tests {
         }
     }
 
+    /// With variable 3 held and stepping by `s`, the free variables' step
+    /// minimizes the quadratic model `gᵀd + ½dᵀHd` over `d_F` with
+    /// `d₃ = s` fixed: `H_FF d_F = −(g_F + H_F3 s)`, checked against the
+    /// model's gradient on `F`, which must vanish; with `s = 0` it is the
+    /// plain Newton step on `F`.
+    #[test]
+    fn the_free_step_takes_the_held_variables_move_into_account() {
+        let nlp = Hs071::new();
+        let mut merit = Merit::new(1, 1, 7.0, true);
+        let mut p = Point::new(4, 1, 1);
+        p.w = vec![1.2, 4.5, 3.9, 1.4];
+        merit.value(&nlp, &mut p).unwrap();
+        let mut nw = Newton::new(&nlp, ShiftScale::Largest).unwrap();
+        nw.assemble(&nlp, &p, &mut merit).unwrap();
+        let h = [
+            [4.0, 1.0, 0.5, 2.0],
+            [1.0, 3.0, 0.0, -1.0],
+            [0.5, 0.0, 2.0, 0.5],
+            [2.0, -1.0, 0.5, 5.0],
+        ];
+        nw.h.fill_zero();
+        for (i, row) in h.iter().enumerate() {
+            for (j, &v) in row.iter().enumerate().take(i + 1) {
+                nw.h.add(i, j, v).unwrap();
+            }
+        }
+        let grad = [1.0, -2.0, 0.5, 3.0];
+        let free = [true, true, true, false];
+        for s in [0.0, -0.7] {
+            let held = [0.0, 0.0, 0.0, s];
+            let mut d = [0.0, 0.0, 0.0, s];
+            assert!(nw.direction(&grad, &held, &free, &mut d));
+            assert_eq!(d[3], s, "the held entry is left as it was");
+            for (i, row) in h.iter().enumerate().take(3) {
+                let model_grad: f64 = grad[i] + (0..4).map(|j| row[j] * d[j]).sum::<f64>();
+                assert!(
+                    model_grad.abs() < 1e-12,
+                    "s = {s}: ∂m/∂d_{i} = {model_grad}"
+                );
+            }
+        }
+    }
+
     /// The generalized Hessian of Φ against central differences of ∇Φ, at a
     /// point where no max(0, ·) term changes within the step.
     #[test]
