@@ -63,6 +63,26 @@ fn the_filter_sqp_converges_on_the_via_point_manipulator_in_multiple_shooting() 
     );
 }
 
+/// The scaling study's serial3r-line-uniform at N = 100 (step bounds
+/// scaled by 30/N), in multiple shooting. The SQP counted every variable
+/// a QP had placed on its bound as held in `H + ρAᵀA`, even one that the
+/// Lagrangian's gradient pulled off it: it reached the optimum in 16
+/// iterations and then sat there, an acceleration on its bound with a pull
+/// of 3.5e-6 and stationarity 3.5e-6, until its 1 000 iterations (60 s).
+#[test]
+fn the_sqp_releases_a_placed_bound_that_the_gradient_pulls_off() {
+    let path = common::bundled_path("serial3r-line-uniform");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let case = trajbench::scaling::cases::with_steps(&text, "serial3r-line-uniform", 100).unwrap();
+    let mut problem = trajbench::problem::parse(&case.text, "n100.toml", "n100").unwrap();
+    problem.grid.transcription = TranscriptionKind::MultipleShooting;
+    let options = common::options(&problem);
+    let backend = Backend::Sqp(problem.solver.sqp.clone());
+    let r = solve(&problem, &backend, &options, &mut Silent).unwrap();
+    assert_eq!(r.status, Status::Converged, "{}", r.message);
+    assert!(r.iterations_outer < 50, "{} iterations", r.iterations_outer);
+}
+
 /// The notes of the history of the SQP with the problem's settings, which
 /// must converge.
 fn converged_sqp_notes(problem: &Problem) -> Vec<String> {

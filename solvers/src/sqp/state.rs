@@ -52,6 +52,11 @@ struct Model {
     stepped: bool,
 }
 
+/// The share of the iterate's stationarity residual above which a placed
+/// variable's pull off its bound releases it from `AᵀA`
+/// ([`bound_in_gram`]).
+const RELEASE_SHARE: f64 = 0.5;
+
 /// Whether a variable at `w` with bounds `(lo, hi)` and bound multipliers
 /// `z` counts as held by its bound in `AᵀA`: a multiplier above `active`,
 /// or, once a QP step has been taken (`stepped`), the variable exactly on
@@ -63,14 +68,24 @@ struct Model {
 /// iterations on shifts and blends, 153 with it (docs/speed-history.md).
 /// At the start no QP has placed a variable: HS034 starts on `x₁ ≥ 0`
 /// with `∂f/∂x₁ = −1`, and held there its first step could not leave it.
+///
+/// A variable on its bound that the Lagrangian's gradient `r` (without
+/// the bound multipliers) pulls off it by more than `release` (the larger
+/// of the stationarity tolerance and [`RELEASE_SHARE`] of the iterate's
+/// stationarity residual) is not held:
+/// held, its step off the bound was damped by `ρ`, and on
+/// serial3r-line-uniform at N = 100 (multiple shooting) the SQP sat at the
+/// optimum with an acceleration on its bound, `r = +3.5e-6` pulling it
+/// off, and stationarity 3.5e-6 for 980 iterations.
 fn bound_in_gram(
     w: f64,
     (lo, hi): (f64, f64),
     (z_lo, z_hi): (f64, f64),
-    stepped: bool,
+    (stepped, r, release): (bool, f64, f64),
     active: f64,
 ) -> bool {
-    z_lo > active || z_hi > active || (stepped && (on_bound(w, lo) || on_bound(w, hi)))
+    let placed = (on_bound(w, lo) && r > -release) || (on_bound(w, hi) && r < release);
+    z_lo > active || z_hi > active || (stepped && placed)
 }
 
 impl Model {
@@ -82,6 +97,7 @@ impl Model {
         cur: &Current,
         m: &Multipliers,
         (lo, hi): (&[f64], &[f64]),
+        (r, release): (&[f64], f64),
     ) -> Result<(), Stop> {
         let model = self;
         model.gram.fill_zero();
@@ -105,7 +121,7 @@ impl Model {
         let stepped = model.stepped;
         for j in 0..cur.w.len() {
             let (w, z) = (cur.w[j], (m.z_lo[j], m.z_hi[j]));
-            if bound_in_gram(w, (lo[j], hi[j]), z, stepped, active) {
+            if bound_in_gram(w, (lo[j], hi[j]), z, (stepped, r[j], release), active) {
                 model.gram.add(j, j, 1.0).map_err(pattern)?;
             }
         }
@@ -185,6 +201,8 @@ pub(super) struct Sqp<'a> {
     trial: Eval,
     /// The Lagrangian's gradient without the bound multipliers.
     r: Vec<f64>,
+    /// The same at the iterate, for the Gram matrix's bounds.
+    r_gram: Vec<f64>,
     /// The ℓ1 merit's penalty `ν`.
     nu: f64,
     qps: QpWorkspace,
@@ -279,6 +297,7 @@ impl<'a> Sqp<'a> {
             wt: vec![0.0; n],
             trial: eval(),
             r: vec![0.0; n],
+            r_gram: vec![0.0; n],
             nu: settings.initial_merit_penalty,
             qps: QpWorkspace::until(deadline),
             qp_time: std::time::Duration::ZERO,
@@ -346,7 +365,7 @@ impl<'a> Sqp<'a> {
     /// manipulator at N = 1000 (multiple shooting) took 11 iterations
     /// instead of 5, and the 12 bundled problems 1 245 in multiple shooting
     /// instead of 1 016.
-    fn model_hessian(&mut self, primal_infeasibility: f64) -> Result<(), Stop> {
+    fn model_hessian(&mut self, primal_infeasibility: f64, release: f64) -> Result<(), Stop> {
         let Some((h, p)) = &self.exact else {
             return Ok(());
         };
@@ -355,7 +374,9 @@ impl<'a> Sqp<'a> {
         model.b.fill_zero();
         model.b.add_lower(p, &model.hv).map_err(pattern)?;
         model.local = primal_infeasibility <= LOCAL_PHASE;
-        model.gram_rows(&self.cur, m, (self.lo, self.hi))?;
+        self.nlp
+            .lagrangian_gradient(&self.cur.w, 1.0, &m.lambda, &m.mu, &mut self.r_gram)?;
+        model.gram_rows(&self.cur, m, (self.lo, self.hi), (&self.r_gram, release))?;
         let local = model.local;
         // Far from a solution, where no ρ makes `H + ρAᵀA` positive
         // definite, `B` is convexified without `AᵀA` (a shift on top of the
@@ -682,7 +703,13 @@ impl Iterate for Sqp<'_> {
 
     fn advance(&mut self, run: &mut Run) -> Result<(), Stop> {
         let k = self.kkt.clone().unwrap_or_default();
-        self.model_hessian(k.primal_infeasibility)?;
+        // A bound whose pull is a large part of what stationarity still
+        // lacks is released (`bound_in_gram`).
+        let release = run
+            .tolerances
+            .stationarity
+            .max(RELEASE_SHARE * k.stationarity_unscaled);
+        self.model_hessian(k.primal_infeasibility, release)?;
         let qp_tolerance = self.qp_tolerance(&k);
         let (cur, js) = (&self.cur, &self.js);
         let lin = linearization(
@@ -758,13 +785,55 @@ mod tests {
     #[test]
     fn a_variable_a_step_placed_on_its_bound_is_in_the_gram_matrix_whatever_its_multiplier() {
         let (active, none) = (1e-6, (0.0, 0.0));
-        assert!(bound_in_gram(0.0, (0.0, 1.0), none, true, active));
-        assert!(bound_in_gram(1.0, (0.0, 1.0), none, true, active));
-        assert!(!bound_in_gram(0.0, (0.0, 1.0), none, false, active));
-        assert!(bound_in_gram(0.5, (0.0, 1.0), (1e-3, 0.0), false, active));
-        assert!(!bound_in_gram(0.5, (0.0, 1.0), (1e-9, 0.0), true, active));
-        assert!(!bound_in_gram(1e-9, (0.0, 1.0), none, true, active));
+        let placed = (true, 0.0, 1e-6);
+        assert!(bound_in_gram(0.0, (0.0, 1.0), none, placed, active));
+        assert!(bound_in_gram(1.0, (0.0, 1.0), none, placed, active));
+        assert!(!bound_in_gram(
+            0.0,
+            (0.0, 1.0),
+            none,
+            (false, 0.0, 1e-6),
+            active
+        ));
+        assert!(bound_in_gram(
+            0.5,
+            (0.0, 1.0),
+            (1e-3, 0.0),
+            (false, 0.0, 1e-6),
+            active
+        ));
+        assert!(!bound_in_gram(0.5, (0.0, 1.0), (1e-9, 0.0), placed, active));
+        assert!(!bound_in_gram(1e-9, (0.0, 1.0), none, placed, active));
+        // Placed, but the gradient pulls it off by more than the release.
+        assert!(!bound_in_gram(
+            1.0,
+            (0.0, 1.0),
+            none,
+            (true, 3.5e-6, 1e-6),
+            active
+        ));
+        assert!(!bound_in_gram(
+            0.0,
+            (0.0, 1.0),
+            none,
+            (true, -3.5e-6, 1e-6),
+            active
+        ));
+        assert!(bound_in_gram(
+            1.0,
+            (0.0, 1.0),
+            none,
+            (true, 5e-7, 1e-6),
+            active
+        ));
+        assert!(bound_in_gram(
+            1.0,
+            (0.0, 1.0),
+            none,
+            (true, -1.0, 1e-6),
+            active
+        ));
         let free = (f64::NEG_INFINITY, f64::INFINITY);
-        assert!(!bound_in_gram(0.5, free, none, true, active));
+        assert!(!bound_in_gram(0.5, free, none, placed, active));
     }
 }
