@@ -402,90 +402,102 @@ fn sqp_reaches_a_kkt_point_of_the_variable_grid_manipulator_n10() {
     assert!((fa - fs).abs() <= 1e-6 * fa.abs(), "ALD {fa} vs SQP {fs}");
 }
 
-/// serial3r-energy-only solved by the ALD with `settings`, in process.
-fn energy_only_ald(settings: trajbench_solvers::ald::AldSettings) -> trajbench::solve::SolveReport {
-    let p = common::bundled_problem("serial3r-energy-only");
-    let backend = trajbench_solvers::Backend::Ald(settings);
-    let mut silent = trajbench_solvers::observer::Silent;
-    trajbench::solve::solve(&p, &backend, &common::options(&p), &mut silent).unwrap()
+/// HS116 (the classic set) solved by the ALD with `settings`: the result
+/// and its history.
+fn hs116_ald(
+    settings: trajbench_solvers::ald::AldSettings,
+) -> (
+    trajbench_solvers::SolveResult,
+    Vec<trajbench_solvers::IterationRecord>,
+) {
+    let p = trajbench_solvers::testproblems::classic::all()
+        .into_iter()
+        .find(|p| p.name == "hs116")
+        .unwrap();
+    let nlp = p.nlp.as_ref();
+    let mut history = trajbench_solvers::observer::History::default();
+    let r = trajbench_solvers::Backend::Ald(settings)
+        .solve(nlp, &nlp.initial_point(), &Default::default(), &mut history)
+        .unwrap();
+    (r, history.records)
 }
 
 /// The outer iteration after which a failed polish restarted the loop
 /// from its point (its record's note says so), if any.
-fn restart_outer_iteration(r: &trajbench::solve::SolveReport) -> Option<usize> {
-    r.history.iter().position(|h| {
+fn restart_outer_iteration(history: &[trajbench_solvers::IterationRecord]) -> Option<usize> {
+    history.iter().position(|h| {
         h.note
             .as_deref()
             .is_some_and(|n| n.contains("starts from its point"))
     })
 }
 
-/// On serial3r-energy-only a polish fails but ends far closer to a KKT
-/// point than the outer iterate: the next subproblem starts from the
-/// polished point (`polish_restart`, the default), and the solve converges
-/// in fewer inner iterations than without the restart (1 199 against
-/// 1 263). Which problem's path meets such a polish depends on rounding:
-/// serial3r-line-uniform's did until its friction's `tanh` was computed
-/// differently.
+/// On HS116 a polish fails but ends far closer to a KKT point than the
+/// outer iterate (KKT error 1.0e-2 against 60): the next subproblem starts
+/// from the polished point (`polish_restart`, the default), and the solve
+/// converges; without the restart it runs to its 50 000 inner iterations.
+/// Which problem's path meets such a polish depends on rounding:
+/// serial3r-energy-only's did until the polish judged its steps by
+/// multipliers with their signs imposed, serial3r-line-uniform's until its
+/// friction's `tanh` was computed differently.
 #[test]
 fn a_failed_polish_far_closer_to_a_kkt_point_restarts_the_outer_loop() {
     use trajbench_solvers::ald::AldSettings;
     use trajbench_solvers::Status;
 
     let run = |polish_restart: bool| {
-        energy_only_ald(AldSettings {
+        hs116_ald(AldSettings {
             polish_restart,
             ..Default::default()
         })
     };
-    let (with, without) = (run(true), run(false));
-    for r in [&with, &without] {
-        assert_eq!(r.status, Status::Converged, "{}", r.message);
-    }
-    assert!(restart_outer_iteration(&with).is_some());
-    assert!(restart_outer_iteration(&without).is_none());
+    let ((with, with_h), (without, without_h)) = (run(true), run(false));
+    assert_eq!(with.status, Status::Converged, "{}", with.message);
+    assert!(restart_outer_iteration(&with_h).is_some());
+    assert!(restart_outer_iteration(&without_h).is_none());
     assert!(
-        with.iterations_inner < without.iterations_inner,
+        without.status != Status::Converged || with.iterations.inner < without.iterations.inner,
         "{} against {}",
-        with.iterations_inner,
-        without.iterations_inner
+        with.iterations.inner,
+        without.iterations.inner
     );
 }
 
 /// A limit reached just after a polish that failed but ended far nearer a
 /// KKT point than the outer iterate returns the polished point, not the
-/// iterate: serial3r-energy-only's solve, limited to end at the outer
-/// iteration where its polish restarts the loop (the test above).
+/// iterate: HS116's solve, limited to end at the outer iteration where its
+/// polish restarts the loop (the test above).
 #[test]
 fn a_limit_reached_after_a_better_polish_returns_the_polished_point() {
     use trajbench_solvers::ald::AldSettings;
     use trajbench_solvers::Status;
 
     let run = |max_outer_iterations: usize| {
-        energy_only_ald(AldSettings {
+        hs116_ald(AldSettings {
             max_outer_iterations,
             ..Default::default()
         })
     };
-    let full = run(AldSettings::default().max_outer_iterations);
+    let (_, full) = run(AldSettings::default().max_outer_iterations);
     let k = restart_outer_iteration(&full).expect("the full solve restarts from a polished point");
-    let limited = run(k + 1);
-    assert_eq!(
-        limited.backend_status,
-        Status::MaxIterations,
-        "{}",
-        limited.message
-    );
+    let (limited, history) = run(k + 1);
+    assert_eq!(limited.status, Status::MaxIterations, "{}", limited.message);
     assert!(
         limited.message.contains("last polish's point"),
         "{}",
         limited.message
     );
-    let iterate = &limited.history[k];
+    let iterate = &history[k];
     let iterate_error = iterate.primal_infeasibility.max(iterate.stationarity);
+    let p = trajbench_solvers::testproblems::classic::all()
+        .into_iter()
+        .find(|p| p.name == "hs116")
+        .unwrap();
+    let kkt =
+        trajbench_solvers::kkt::evaluate(p.nlp.as_ref(), &limited.w, &limited.multipliers).unwrap();
     assert!(
-        limited.kkt.overall_error() < 0.1 * iterate_error,
+        kkt.overall_error() < 0.1 * iterate_error,
         "KKT error {:.3e} at the returned point, {iterate_error:.3e} at the outer iterate",
-        limited.kkt.overall_error()
+        kkt.overall_error()
     );
 }
