@@ -100,8 +100,8 @@ pub fn trial(
     Some((k, m))
 }
 
-/// The most unknowns [`nonnegative`] takes on (a dense problem of
-/// `n_vars` rows).
+/// The most unknowns the sign-constrained estimate of [`trial`] takes on
+/// (a dense problem of `n_vars` rows).
 pub const NONNEGATIVE_MAX_UNKNOWNS: usize = 100;
 
 /// The multipliers at `w` by least squares with their signs imposed
