@@ -90,8 +90,7 @@ pub fn trial(
     // where the working set's gradients are dependent and a nonnegative
     // choice exists: the sign-constrained problem finds it.
     if clipped {
-        let ineq = rows.ineq.clone();
-        if let Some((kn, mn)) = nonnegative(nlp, w, &ineq, jac, r) {
+        if let Some((kn, mn)) = nonnegative(nlp, w, &rows.ineq, jac, r) {
             if kn.overall_error() < k.overall_error() {
                 return Some((kn, mn));
             }
@@ -107,14 +106,15 @@ pub const NONNEGATIVE_MAX_UNKNOWNS: usize = 100;
 /// The multipliers at `w` by least squares with their signs imposed
 /// ([`crate::nnls`]): `min ‖∇f + J_cᵀλ + J_Wᵀμ − z_lo + z_hi‖` over the
 /// equalities' `λ`, the working set `W`'s `μ ≥ 0` and the bound
-/// multipliers `z ≥ 0` of the variables on a bound. `None` where the
-/// problem is larger than [`NONNEGATIVE_MAX_UNKNOWNS`] or cannot be
-/// solved. `r` is overwritten.
+/// multipliers `z ≥ 0` of the variables on a bound. `jac` holds the
+/// Jacobians' values at `w` ([`Rows::factored`] evaluated them). `None`
+/// where the problem is larger than [`NONNEGATIVE_MAX_UNKNOWNS`] or cannot
+/// be solved. `r` is overwritten.
 fn nonnegative(
     nlp: &dyn Nlp,
     w: &[f64],
     working: &[usize],
-    jac: &mut Jacobians,
+    jac: &Jacobians,
     r: &mut [f64],
 ) -> Option<(KktResiduals, Multipliers)> {
     let d = nlp.dims();
@@ -129,7 +129,6 @@ fn nonnegative(
         return None;
     }
     nlp.gradient(w, r).ok()?;
-    nlp.jacobian_values(w, &mut jac.jc, &mut jac.jg).ok()?;
     let mut col_of_row = vec![usize::MAX; d.n_ineq];
     for (k, &i) in working.iter().enumerate() {
         col_of_row[i] = ne + k;

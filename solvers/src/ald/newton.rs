@@ -267,13 +267,19 @@ mod tests {
     /// `λ + δ·max(|λ|, 1e-3) > 0` by each variable's own (0, 1e-2 for
     /// λ = −1e-6, 1e2 for λ = −0.5), from every starting point; the
     /// factor solves the shifted system.
-    #[test]
-    fn the_shift_search_finds_the_least_shift_from_any_start() {
+    /// HS071 at `w = (1.2, 4.5, 3.9, 1.4)` with `ρ = 7`, `Φ` evaluated.
+    fn hs071_point() -> (Hs071, Merit, Point) {
         let nlp = Hs071::new();
-        let mut merit = Merit::new(1, 1, 7.0, true);
+        let merit = Merit::new(1, 1, 7.0, true);
         let mut p = Point::new(4, 1, 1);
         p.w = vec![1.2, 4.5, 3.9, 1.4];
         merit.value(&nlp, &mut p).unwrap();
+        (nlp, merit, p)
+    }
+
+    #[test]
+    fn the_shift_search_finds_the_least_shift_from_any_start() {
+        let (nlp, mut merit, p) = hs071_point();
         let free = [true; 4];
         for (rule, lambda, least) in [
             (ShiftScale::Largest, 0.5, 0),
@@ -312,11 +318,7 @@ mod tests {
     /// plain Newton step on `F`.
     #[test]
     fn the_free_step_takes_the_held_variables_move_into_account() {
-        let nlp = Hs071::new();
-        let mut merit = Merit::new(1, 1, 7.0, true);
-        let mut p = Point::new(4, 1, 1);
-        p.w = vec![1.2, 4.5, 3.9, 1.4];
-        merit.value(&nlp, &mut p).unwrap();
+        let (nlp, mut merit, p) = hs071_point();
         let mut nw = Newton::new(&nlp, ShiftScale::Largest).unwrap();
         nw.assemble(&nlp, &p, &mut merit).unwrap();
         let h = [
