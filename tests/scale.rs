@@ -115,6 +115,7 @@ fn a_small_grid_study_answers_from_its_runs_and_rebuilds() {
             "problems/pkm-line.toml",
         ])
         .args(["--steps", "10", "--solvers", "ald,sqp", "--max-time", "30"])
+        .args(["--transcriptions", "multiple-shooting"])
         .arg("--out")
         .arg(&out)
         .output()

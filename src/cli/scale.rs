@@ -16,10 +16,13 @@ pub struct ScaleArgs {
     /// Which study. `scaling`: every backend in both transcriptions as N
     /// grows and as a planar arm's links grow, with fitted exponents.
     /// `grids`: each base on both time grids (variable and uniform) at
-    /// each N, in multiple shooting, with the objective each combination
-    /// reached against its wall time and the fastest within 1e-3 and 1e-4
-    /// of the finest grid's best objective. The defaults of the options
-    /// below follow the study.
+    /// each N, in both transcriptions, with the objective each combination
+    /// reached against its wall time, the fastest within 1e-3 and 1e-4 of
+    /// the finest grid's best objective, and the fitted growth of
+    /// iterations and wall time with N (whether one of trajbench's
+    /// backends solves the variable grid's largest N of every problem
+    /// within 10 s, its iterations growing no faster than N). The defaults
+    /// of the options below follow the study.
     #[arg(long, value_enum, default_value = "scaling")]
     pub study: StudyKind,
     /// Base problems of the N sweep (their step bounds scale with N).
@@ -41,8 +44,7 @@ pub struct ScaleArgs {
     /// and ipopt where its library is installed (grids).
     #[arg(long, value_delimiter = ',')]
     pub solvers: Option<Vec<SolverName>>,
-    /// Transcriptions. Default: single-shooting,multiple-shooting
-    /// (scaling); multiple-shooting (grids).
+    /// Transcriptions. Default: single-shooting,multiple-shooting.
     #[arg(long, value_delimiter = ',')]
     pub transcriptions: Option<Vec<TranscriptionKind>>,
     /// Wall-time limit of one solve, in seconds.
@@ -150,7 +152,10 @@ fn settings(args: &ScaleArgs) -> Result<StudySettings, String> {
             vec![10, 30, 100, 300],
             vec![],
             solvers,
-            vec![TranscriptionKind::MultipleShooting],
+            vec![
+                TranscriptionKind::SingleShooting,
+                TranscriptionKind::MultipleShooting,
+            ],
         )
     } else {
         (

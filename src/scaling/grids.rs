@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::cases::grid_label;
+use super::report::exponent;
 use super::{ScaleRun, Study};
 use crate::ocp::TimeGrid;
 use crate::report::plot::{render, Axis, Panel, Series, Style};
@@ -168,6 +169,196 @@ fn secs(x: f64) -> String {
     crate::report::format::secs(x)
 }
 
+/// The wall time within which the question of [`variable_grid_answer`]
+/// asks the variable grid's largest N to be solved.
+pub const LARGEST_N_TIME_S: f64 = 10.0;
+
+/// The iterations and wall time of one backend × transcription on one
+/// grid, over its converged runs: the N it converged at and the fitted
+/// exponents `p` of `iterations ∝ N^p` and `wall time ∝ N^p`.
+struct Growth {
+    converged_at: Vec<usize>,
+    iterations: Option<f64>,
+    wall_time: Option<f64>,
+}
+
+fn growth_of(runs: &[&ScaleRun]) -> Growth {
+    let conv: Vec<&&ScaleRun> = runs.iter().filter(|r| r.converged()).collect();
+    let fit = |y: &dyn Fn(&ScaleRun) -> Option<f64>| {
+        let pts: Vec<(f64, f64)> = conv
+            .iter()
+            .filter_map(|r| y(r).map(|v| (r.steps as f64, v)))
+            .collect();
+        super::fit_exponent(&pts)
+    };
+    let mut converged_at: Vec<usize> = conv.iter().map(|r| r.steps).collect();
+    converged_at.sort_unstable();
+    Growth {
+        iterations: fit(&|r| r.iterations_inner.map(|i| i as f64)),
+        wall_time: fit(&|r| r.wall_time_s),
+        converged_at,
+    }
+}
+
+/// The runs of one grid × backend × transcription, in the order run.
+fn series<'a>(
+    runs: &[&'a ScaleRun],
+    grid: TimeGrid,
+    solver: crate::suite::SolverName,
+    t: crate::ocp::TranscriptionKind,
+) -> Vec<&'a ScaleRun> {
+    runs.iter()
+        .copied()
+        .filter(|r| r.time_grid == Some(grid) && r.solver == solver && r.transcription == t)
+        .collect()
+}
+
+/// The combinations of backend and transcription among `runs`, in the
+/// order run.
+fn combinations(
+    runs: &[&ScaleRun],
+) -> Vec<(crate::suite::SolverName, crate::ocp::TranscriptionKind)> {
+    let mut out = Vec::new();
+    for r in runs {
+        if !out.contains(&(r.solver, r.transcription)) {
+            out.push((r.solver, r.transcription));
+        }
+    }
+    out
+}
+
+/// How each backend's iterations and wall time grow with N on each grid:
+/// the fitted exponents over its converged runs, IPOPT's among them, and
+/// how its largest N ended.
+fn growth_table(out: &mut String, runs: &[&ScaleRun]) {
+    let n_max = runs.iter().map(|r| r.steps).max().unwrap_or(0);
+    let _ = writeln!(out, "| grid | backend | transcription | converged at N | iterations ∝ N^p | wall time ∝ N^p | N = {n_max}: status, wall time (s), iterations |");
+    let _ = writeln!(out, "|---|---|---|---|---:|---:|---|");
+    for grid in [TimeGrid::Variable, TimeGrid::Uniform] {
+        for (s, t) in combinations(runs) {
+            let these = series(runs, grid, s, t);
+            if these.is_empty() {
+                continue;
+            }
+            let g = growth_of(&these);
+            let last = these
+                .iter()
+                .find(|r| r.steps == n_max)
+                .map_or("not run".into(), |r| {
+                    format!(
+                        "{}, {}, {}",
+                        r.status,
+                        r.wall_time_s.map_or("—".into(), secs),
+                        r.iterations_inner.map_or("—".into(), |n| n.to_string())
+                    )
+                });
+            let at: Vec<String> = g.converged_at.iter().map(|n| n.to_string()).collect();
+            let _ = writeln!(
+                out,
+                "| {} | {s} | {} | {} | {} | {} | {last} |",
+                grid_label(grid),
+                t.label(),
+                if at.is_empty() {
+                    "none".into()
+                } else {
+                    at.join(", ")
+                },
+                exponent(g.iterations),
+                exponent(g.wall_time),
+            );
+        }
+    }
+    let _ = writeln!(out);
+}
+
+/// The study's question of the variable grid at its largest N, over every
+/// problem: which of trajbench's own backends (in which transcription)
+/// converges there on every problem within [`LARGEST_N_TIME_S`], with
+/// iterations that grow no faster than N (fitted exponent ≤ 1); and, for
+/// each problem, the fastest converged run there and IPOPT's exponents.
+fn variable_grid_answer(out: &mut String, study: &Study, problems: &[String]) {
+    use crate::suite::SolverName;
+    let of = |p: &str| -> Vec<&ScaleRun> {
+        study
+            .runs
+            .iter()
+            .filter(|r| problem_of(r).as_deref() == Some(p))
+            .collect()
+    };
+    let n_max = study.runs.iter().map(|r| r.steps).max().unwrap_or(0);
+    let all: Vec<&ScaleRun> = study.runs.iter().collect();
+    let mut passing = Vec::new();
+    for (s, t) in combinations(&all) {
+        if s == SolverName::Ipopt {
+            continue;
+        }
+        let holds = problems.iter().all(|p| {
+            let these = series(&of(p), TimeGrid::Variable, s, t);
+            let in_time = these.iter().any(|r| {
+                r.steps == n_max
+                    && r.converged()
+                    && r.wall_time_s.is_some_and(|w| w <= LARGEST_N_TIME_S)
+            });
+            in_time && growth_of(&these).iterations.is_some_and(|p| p <= 1.0)
+        });
+        if holds {
+            passing.push(format!("`{s}` ({})", t.label()));
+        }
+    }
+    let _ = writeln!(
+        out,
+        "**The variable grid at N = {n_max}.** Backends of trajbench that converge there on every problem within {LARGEST_N_TIME_S} s, with inner iterations growing no faster than N over their converged runs (fitted exponent ≤ 1): {}.\n",
+        if passing.is_empty() { "none".to_string() } else { passing.join(", ") }
+    );
+    for p in problems {
+        let runs = of(p);
+        let at_max: Vec<&ScaleRun> = runs
+            .iter()
+            .copied()
+            .filter(|r| {
+                r.time_grid == Some(TimeGrid::Variable) && r.steps == n_max && r.converged()
+            })
+            .collect();
+        let fastest = at_max
+            .iter()
+            .filter(|r| r.wall_time_s.is_some())
+            .min_by(|a, b| a.wall_time_s.partial_cmp(&b.wall_time_s).unwrap());
+        let ipopt: Vec<String> = combinations(&runs)
+            .into_iter()
+            .filter(|(s, _)| *s == SolverName::Ipopt)
+            .map(|(s, t)| {
+                let g = growth_of(&series(&runs, TimeGrid::Variable, s, t));
+                format!(
+                    "{}: iterations ∝ N^{}, wall time ∝ N^{}",
+                    t.label(),
+                    exponent(g.iterations),
+                    exponent(g.wall_time)
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "- {p}: {}{}",
+            match fastest {
+                Some(r) => format!(
+                    "fastest converged at N = {n_max} on the variable grid: `{}` ({}), {} s, {} inner iterations",
+                    r.solver,
+                    r.transcription.label(),
+                    r.wall_time_s.map_or("—".into(), secs),
+                    r.iterations_inner.map_or("—".into(), |n| n.to_string())
+                ),
+                None => format!("no run converged at N = {n_max} on the variable grid"),
+            },
+            if ipopt.is_empty() {
+                String::new()
+            } else {
+                format!("; IPOPT on the variable grid, over its converged runs: {}", ipopt.join("; "))
+            }
+        );
+    }
+    let _ = writeln!(out);
+}
+
 fn run_table(out: &mut String, runs: &[&ScaleRun], best: f64) {
     let _ = writeln!(out, "| grid | N | backend | transcription | status | objective | relative gap | wall time (s) | inner iterations |");
     let _ = writeln!(out, "|---|---:|---|---|---|---:|---:|---:|---:|");
@@ -210,7 +401,7 @@ pub(super) fn write_report(dir: &Path, study: &Study) -> Result<(), String> {
     let _ = writeln!(out, "# Time grids: what the variable grid buys\n");
     let _ = writeln!(
         out,
-        "Generated by `trajbench scale --study grids` (commit {}, {}) on {}. Each problem is solved on both time grids at each N, the step-length bounds scaled by 30/N so that the same total times stay reachable, by every backend; every solve ran alone in its own process with a wall-time limit of {} s{}; {}. A backend that reached the limit at some N on a grid is not run at larger N on it (`skipped`). Rebuild this report from `runs.json` with `trajbench scale --rebuild <dir>`.\n",
+        "Generated by `trajbench scale --study grids` (commit {}, {}) on {}. Each problem is solved on both time grids at each N, the step-length bounds scaled by 30/N so that the same total times stay reachable, by every backend in each transcription; every solve ran alone in its own process with a wall-time limit of {} s{}; {}. A backend that reached the limit at some N on a grid is not run at larger N on it (`skipped`). Rebuild this report from `runs.json` with `trajbench scale --rebuild <dir>`.\n",
         study.commit,
         study.date,
         m.describe(),
@@ -225,7 +416,9 @@ pub(super) fn write_report(dir: &Path, study: &Study) -> Result<(), String> {
     );
     let _ = writeln!(out, "The thesis makes every sampling period `h_k` a variable within `[h_min, h_max]` (its §4.5.1.1, eq. 42), as its trade-off between a short motion and steps short enough to keep the system controllable between control times; the uniform grid has one step length `h` for the whole motion (docs/formulation.md §2.1). Both grids describe the same motion for the same N, so the question is which reaches a given objective in less time.\n");
     let _ = writeln!(out, "*Accuracy* is the relative distance `|J − J*| / |J*|` of a converged run's objective `J` from `J*`, the best objective among the converged runs at the largest N (on either grid, by any backend).\n");
-    for p in problems(study) {
+    let names = problems(study);
+    variable_grid_answer(&mut out, study, &names);
+    for p in names {
         let runs: Vec<&ScaleRun> = study
             .runs
             .iter()
@@ -243,7 +436,125 @@ pub(super) fn write_report(dir: &Path, study: &Study) -> Result<(), String> {
         write(&fig, &figure(&p, &runs, best)?)?;
         let _ = writeln!(out, "![{p}: accuracy against wall time]({fig})\n");
         let _ = writeln!(out, "Converged runs only; each line joins one backend's N on one grid (uniform solid, variable dashed); the run at `J*` is drawn at {GAP_FLOOR:.0e}.\n");
+        let _ = writeln!(out, "How the iterations and the wall time grow with N: exponents `p` fitted by least squares to `ln y` against `ln N` over each combination's converged runs (— with fewer than two).\n");
+        growth_table(&mut out, &runs);
         run_table(&mut out, &runs, best);
     }
     write("report.md", &out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ocp::TranscriptionKind;
+    use crate::scaling::Sweep;
+    use crate::suite::{Machine, SolverName};
+
+    fn run(
+        problem: &str,
+        grid: TimeGrid,
+        steps: usize,
+        solver: SolverName,
+        status: &str,
+        wall: f64,
+        iterations: usize,
+    ) -> ScaleRun {
+        ScaleRun {
+            case: format!("{problem}-{}-N{steps}", grid_label(grid)),
+            sweep: Sweep::Steps,
+            robot: "serial".into(),
+            dof: 3,
+            steps,
+            time_grid: Some(grid),
+            transcription: TranscriptionKind::MultipleShooting,
+            solver,
+            n_vars: 10 * steps,
+            status: status.into(),
+            wall_time_s: Some(wall),
+            iterations_outer: Some(1),
+            iterations_inner: Some(iterations),
+            qp_iterations: None,
+            time_per_iteration_s: Some(wall / iterations as f64),
+            peak_memory_mib: None,
+            objective: Some(1.0),
+            message: String::new(),
+            repeats: 1,
+            passes: 1,
+            timings: Default::default(),
+        }
+    }
+
+    fn study(runs: Vec<ScaleRun>) -> Study {
+        Study {
+            kind: super::super::StudyKind::Grids,
+            machine: Machine {
+                cpu: "test".into(),
+                cores: 1,
+                memory_gib: None,
+                os: "test".into(),
+            },
+            date: String::new(),
+            commit: String::new(),
+            max_time_s: 30.0,
+            short_runs: None,
+            passes: 1,
+            runs,
+        }
+    }
+
+    /// The answer names the backend that converges at the largest N of
+    /// every problem within the limit with iterations ∝ N^0.5, and not
+    /// the one whose iterations grow as N² nor the one too slow on one
+    /// problem; the growth table gives the exponents fitted to the runs.
+    #[test]
+    fn the_variable_grid_answer_follows_the_runs() {
+        use SolverName::{Ald, Ipopt, Sqp};
+        let v = TimeGrid::Variable;
+        let mut runs = Vec::new();
+        for p in ["a", "b"] {
+            for n in [10, 100] {
+                let k = n as f64 / 10.0;
+                runs.push(run(
+                    p,
+                    v,
+                    n,
+                    Ald,
+                    "converged",
+                    0.1 * k,
+                    (10.0 * k.sqrt()) as usize,
+                ));
+                runs.push(run(
+                    p,
+                    v,
+                    n,
+                    Ipopt,
+                    "converged",
+                    0.1 * k,
+                    (10.0 * k * k) as usize,
+                ));
+                // The SQP is too slow at N = 100 on problem b only.
+                let wall = if p == "b" && n == 100 { 20.0 } else { 1.0 };
+                runs.push(run(p, v, n, Sqp, "converged", wall, 5));
+            }
+        }
+        let s = study(runs);
+        let mut out = String::new();
+        variable_grid_answer(&mut out, &s, &["a".into(), "b".into()]);
+        assert!(
+            out.contains("(fitted exponent ≤ 1): `ald` (multiple-shooting)."),
+            "{out}"
+        );
+        assert!(out.contains("iterations ∝ N^2.00"), "{out}");
+        assert!(
+            out.contains("`ald` (multiple-shooting), 1.00 s, 31 inner"),
+            "{out}"
+        );
+        let of_a: Vec<&ScaleRun> = s.runs.iter().filter(|r| r.case.starts_with("a-")).collect();
+        let mut table = String::new();
+        growth_table(&mut table, &of_a);
+        assert!(
+            table.contains("| variable | ald | multiple-shooting | 10, 100 | 0.49 | 1.00 | converged, 1.00, 31 |"),
+            "{table}"
+        );
+    }
 }

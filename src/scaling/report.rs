@@ -56,7 +56,7 @@ fn secs(x: f64) -> String {
     }
 }
 
-fn exponent(v: Option<f64>) -> String {
+pub(super) fn exponent(v: Option<f64>) -> String {
     opt(v, |p| format!("{p:.2}"))
 }
 
