@@ -285,8 +285,16 @@ fn variable_grid_answer(out: &mut String, study: &Study, problems: &[String]) {
             .filter(|r| problem_of(r).as_deref() == Some(p))
             .collect()
     };
-    let n_max = study.runs.iter().map(|r| r.steps).max().unwrap_or(0);
-    let all: Vec<&ScaleRun> = study.runs.iter().collect();
+    let variable = || {
+        study
+            .runs
+            .iter()
+            .filter(|r| r.time_grid == Some(TimeGrid::Variable))
+    };
+    let Some(n_max) = variable().map(|r| r.steps).max() else {
+        return; // no run on the variable grid: no question to answer
+    };
+    let all: Vec<&ScaleRun> = variable().collect();
     let mut passing = Vec::new();
     for (s, t) in combinations(&all) {
         if s == SolverName::Ipopt {
