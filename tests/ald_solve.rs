@@ -12,6 +12,8 @@ use std::process::Command;
 use serde_json::Value;
 use trajbench::ocp::{Problem, Target};
 use trajbench::robot::Robot;
+use trajbench::suite::SolverName;
+use trajbench_solvers::Status;
 
 /// Solves `problem` with the SQP into its own temporary file.
 fn sqp_to_file(problem: &Path) -> Value {
@@ -499,5 +501,36 @@ fn a_limit_reached_after_a_better_polish_returns_the_polished_point() {
         kkt.overall_error() < 0.1 * iterate_error,
         "KKT error {:.3e} at the returned point, {iterate_error:.3e} at the outer iterate",
         kkt.overall_error()
+    );
+}
+
+/// With the inequalities predicted from the step
+/// (`newton_inequalities = "predicted"`), the multiple-shooting ALD on
+/// pkm-line-uniform reaches the same optimum as with the point's active
+/// set, a KKT point by the common evaluator, in fewer inner iterations
+/// (the rows the step activates are in its model).
+#[test]
+fn predicted_inequalities_reach_the_same_optimum_in_fewer_iterations() {
+    use trajbench::ocp::TranscriptionKind;
+    use trajbench_solvers::ald::NewtonInequalities;
+    let mut p = common::bundled_problem("pkm-line-uniform");
+    p.grid.transcription = TranscriptionKind::MultipleShooting;
+    let at_point = common::solve_with(&p, SolverName::Ald);
+    p.solver.ald.newton_inequalities = NewtonInequalities::Predicted;
+    let predicted = common::solve_with(&p, SolverName::Ald);
+    for r in [&at_point, &predicted] {
+        assert_eq!(r.status, Status::Converged, "{}", r.message);
+    }
+    assert!(
+        common::rel(at_point.objective, predicted.objective) <= 1e-7,
+        "{} against {}",
+        at_point.objective,
+        predicted.objective
+    );
+    assert!(
+        predicted.iterations_inner < at_point.iterations_inner,
+        "{} against {}",
+        predicted.iterations_inner,
+        at_point.iterations_inner
     );
 }

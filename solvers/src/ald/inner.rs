@@ -27,6 +27,10 @@ use crate::nlp::Nlp;
 use crate::observer::{InnerRecord, Observer};
 use crate::options::Deadline;
 
+/// Solves of one Newton direction at most while predicted rows join its
+/// model ([`NewtonInequalities::Predicted`](super::NewtonInequalities::Predicted)).
+const PREDICTED_SOLVES: usize = 8;
+
 /// Why an inner solve stopped.
 #[derive(Debug, Clone, PartialEq)]
 pub enum InnerStop {
@@ -68,6 +72,15 @@ pub struct Inner {
     newton_time: Duration,
     /// L-BFGS's Hessian preconditioner, when it is used.
     precond: Option<Preconditioner>,
+    /// Whether Newton directions predict the inequalities the step
+    /// activates ([`NewtonInequalities::Predicted`](super::NewtonInequalities::Predicted)).
+    predict: bool,
+    /// Whether the last Newton direction's model differs from the point's
+    /// (a prediction added rows).
+    predicted: bool,
+    /// Whether the direction being computed is the fallback from a
+    /// predicted one (the point's model, no new assembly).
+    fallback: bool,
 }
 
 impl Inner {
@@ -89,12 +102,21 @@ impl Inner {
             newton: None,
             newton_time: Duration::ZERO,
             precond: None,
+            predict: false,
+            predicted: false,
+            fallback: false,
         }
     }
 
     /// Uses Newton directions (where `nlp` provides a Hessian).
     pub fn enable_newton(&mut self, nlp: &dyn Nlp) {
         self.newton = Newton::new(nlp, ShiftScale::Largest);
+    }
+
+    /// Newton directions predict the inequalities their step activates
+    /// ([`NewtonInequalities::Predicted`](super::NewtonInequalities::Predicted)).
+    pub fn predict_inequalities(&mut self, on: bool) {
+        self.predict = on;
     }
 
     /// Preconditions L-BFGS by the augmented Lagrangian's Hessian, assembled
@@ -163,7 +185,14 @@ impl Inner {
         let Some(nw) = self.newton.as_mut() else {
             return Ok(false);
         };
-        nw.assemble(nlp, p, merit)?;
+        // The fallback solves the point's model again, already assembled.
+        if self.fallback {
+            nw.revert_active();
+        } else {
+            nw.assemble(nlp, p, merit)?;
+        }
+        let predict = self.predict && !self.fallback;
+        self.predicted = false;
         self.moved.copy_from_slice(&self.free);
         for j in 0..p.w.len() {
             self.held[j] = if self.free[j] {
@@ -172,12 +201,14 @@ impl Inner {
                 held_step(p, j, lo, hi)
             };
         }
-        for _ in 0..4 {
+        for _ in 0..if predict { PREDICTED_SOLVES } else { 4 } {
             self.d.fill(0.0);
             if !nw.direction(&p.grad, &self.held, &self.moved, &mut self.d) {
                 return Ok(false);
             }
-            let mut held = false;
+            let joined = predict && nw.predict_active(p, &merit.mu, &self.d);
+            self.predicted |= joined;
+            let mut held = joined;
             for j in 0..p.w.len() {
                 if !self.moved[j] {
                     continue;
@@ -296,9 +327,23 @@ impl Inner {
                     Some(newton_ok) => newton_ok,
                     None => return stopped(InnerStop::LineSearchFailed),
                 };
-            let Some((alpha, trials)) =
-                self.line_search(&cx, merit, p, newton_ok, tangent.as_deref_mut())
-            else {
+            let mut searched = self.line_search(&cx, merit, p, newton_ok, tangent.as_deref_mut());
+            // A predicted model whose step the search cuts gives way to
+            // the point's model: where the prediction is wrong (the arm's
+            // collapsed grids), its steps were cut to 2⁻⁸ for thousands of
+            // iterations.
+            if newton_ok && self.predicted && searched.is_none_or(|(a, _)| a < 1.0) {
+                self.fallback = true;
+                let again =
+                    self.direction(&cx, merit, p, pg, it, newton_on, tangent.as_deref_mut());
+                self.fallback = false;
+                let newton_ok = match again? {
+                    Some(newton_ok) => newton_ok,
+                    None => return stopped(InnerStop::LineSearchFailed),
+                };
+                searched = self.line_search(&cx, merit, p, newton_ok, tangent.as_deref_mut());
+            }
+            let Some((alpha, trials)) = searched else {
                 if !steepest_retry && !self.lbfgs.is_empty() {
                     steepest_retry = true;
                     self.lbfgs.reset();

@@ -41,7 +41,9 @@ mod precond;
 pub mod settings;
 mod tangent;
 
-pub use settings::{AldSettings, InnerDirection, Preset, Schedule, ScheduleChanges, Variant};
+pub use settings::{
+    AldSettings, InnerDirection, NewtonInequalities, Preset, Schedule, ScheduleChanges, Variant,
+};
 
 use crate::bounds::bound_multipliers;
 use crate::driver::{drive, Run};

@@ -36,6 +36,19 @@ pub struct Newton {
     spare: Symmetric,
     /// The index in [`SHIFTS`] of the last factorization's shift.
     last_shift: usize,
+    /// The inequalities' Jacobian pattern ([`Newton::predict_active`]).
+    ineq_pattern: SparsityPattern,
+    /// The inequalities the model holds active: `active` after
+    /// [`Newton::assemble`], those the step makes active after
+    /// [`Newton::predict_active`].
+    model_active: Vec<bool>,
+    /// `g + J_g d` of the last direction, then the rows that change (a
+    /// buffer).
+    linearized: Vec<f64>,
+    /// The model gradient's change from `active` to `model_active`.
+    g_adj: Vec<f64>,
+    /// The penalty of the last assembly.
+    rho: f64,
     /// Where the rows' Gram products land in `h`.
     eq_plan: GramPlan,
     ineq_plan: GramPlan,
@@ -96,6 +109,11 @@ impl Newton {
             h,
             eq_plan,
             ineq_plan,
+            ineq_pattern: js.ineq.clone(),
+            model_active: vec![false; nlp.dims().n_ineq],
+            linearized: vec![0.0; nlp.dims().n_ineq],
+            g_adj: vec![0.0; n],
+            rho: 0.0,
             active: vec![false; nlp.dims().n_ineq],
             rhs: vec![0.0; n],
             h_held: vec![0.0; n],
@@ -137,13 +155,86 @@ impl Newton {
         let active = &self.active;
         self.h
             .add_gram(&self.ineq_plan, &self.jg, |i| active[i], rho);
+        self.model_active.copy_from_slice(&self.active);
+        self.g_adj.fill(0.0);
+        self.rho = rho;
         Ok(())
     }
 
-    /// `d_F = −(H_FF + δI)⁻¹ (g + H s)_F` on the free variables (`d`
+    /// After a direction `d` from `p` (with `mu` the merit's inequality
+    /// multipliers): the inequalities that the step makes active,
+    /// `μ + ρ(g + J_g d) > 0`, join the model's active set, with their
+    /// Gram terms `ρ∇g∇gᵀ` and gradients `(μ + ρg)∇g` (the penalty's
+    /// piecewise-quadratic model on its other branch, as a semismooth
+    /// Newton step takes it); a row never leaves within one point's
+    /// solves. `true` if any joined: the next [`Newton::direction`] solves
+    /// that model.
+    ///
+    /// Why: at the generalized Hessian's active set the model leaves out
+    /// the rows the step activates, and along the step `Φ` then gains
+    /// curvature the model does not have (pkm-line-uniform at N = 300 in
+    /// multiple shooting: 431 inner iterations against 124 with the
+    /// prediction; docs/speed-history.md).
+    pub fn predict_active(&mut self, p: &Point, mu: &[f64], d: &[f64]) -> bool {
+        let rho = self.rho;
+        self.linearized.copy_from_slice(&p.g);
+        self.ineq_pattern.mul_add(&self.jg, d, &mut self.linearized);
+        let mut joined = false;
+        for (l, (&m, &was)) in self
+            .linearized
+            .iter_mut()
+            .zip(mu.iter().zip(&self.model_active))
+        {
+            let joins = !was && m + rho * *l > 0.0;
+            *l = if joins { 1.0 } else { 0.0 };
+            joined |= joins;
+        }
+        if !joined {
+            return false;
+        }
+        let joins = &self.linearized;
+        self.h
+            .add_gram(&self.ineq_plan, &self.jg, |i| joins[i] != 0.0, rho);
+        for (i, a) in self.model_active.iter_mut().enumerate() {
+            *a |= self.linearized[i] != 0.0;
+        }
+        // The gradient terms of the rows held active off the point's set.
+        for (l, (((&a, &at_p), &m), &g)) in self
+            .linearized
+            .iter_mut()
+            .zip(self.model_active.iter().zip(&self.active).zip(mu).zip(&p.g))
+        {
+            *l = if a && !at_p { m + rho * g } else { 0.0 };
+        }
+        self.g_adj.fill(0.0);
+        self.ineq_pattern
+            .tmul_add(&self.jg, &self.linearized, &mut self.g_adj);
+        true
+    }
+
+    /// Undoes [`Newton::predict_active`]: the model back to the point's
+    /// active set. `true` if it had changed.
+    pub fn revert_active(&mut self) -> bool {
+        if self.model_active == self.active {
+            return false;
+        }
+        let (model, at_p) = (&self.model_active, &self.active);
+        self.h.add_gram(
+            &self.ineq_plan,
+            &self.jg,
+            |i| model[i] && !at_p[i],
+            -self.rho,
+        );
+        self.model_active.copy_from_slice(&self.active);
+        self.g_adj.fill(0.0);
+        true
+    }
+
+    /// `d_F = −(H_FF + δI)⁻¹ (g + g_P + H s)_F` on the free variables (`d`
     /// untouched elsewhere), `s` the step the other variables take (zero
-    /// on `F`): the minimizer of the quadratic model over `d_F` with the
-    /// rest of the step fixed. `false` if no shift of the sequence makes
+    /// on `F`), `g_P` the gradients of the rows [`Newton::predict_active`]
+    /// added (zero after an assembly): the minimizer of the quadratic model
+    /// over `d_F` with the rest of the step fixed. `false` if no shift of the sequence makes
     /// `H_FF` positive definite (a non-finite Hessian).
     ///
     /// Without the coupling term `H_FA s_A`, the variables that the
@@ -160,12 +251,12 @@ impl Newton {
             return false;
         }
         self.h.mul(held, &mut self.h_held);
-        for (r, ((&g, &f), &hs)) in self
+        for (r, (((&g, &f), &hs), &ga)) in self
             .rhs
             .iter_mut()
-            .zip(grad.iter().zip(free).zip(&self.h_held))
+            .zip(grad.iter().zip(free).zip(&self.h_held).zip(&self.g_adj))
         {
-            *r = if f { -(g + hs) } else { 0.0 };
+            *r = if f { -(g + hs + ga) } else { 0.0 };
         }
         if !self.l.solve(&mut self.rhs) {
             return false;
@@ -308,6 +399,94 @@ mod tests {
                 let expected = 1.0 / (lambda + SHIFTS[least] * d);
                 assert!((x[3] - expected).abs() <= 1e-12 * expected.abs(), "{x:?}");
             }
+        }
+    }
+
+    /// `min ½‖x − a‖²` with `c = Σx − 1` and `g = −x₂ ≤ 0`, at
+    /// `x = (0.2, 0.5, 0.3)`, `ρ = 10`, `μ = 0`: `g` is inactive there, and
+    /// the point's model steps past `x₂ = 0`. The row then joins, and the
+    /// next direction is the exact minimizer of the model with it,
+    /// `(I + ρ11ᵀ + ρe₂e₂ᵀ) d = −(x − a + ρc1 + ρx₂e₂)`; no row joins after
+    /// it, and reverting gives the point's step back.
+    #[test]
+    fn a_row_the_step_activates_joins_the_model() {
+        use crate::nlp::NlpDims;
+        use crate::testproblems::auto::{AutoNlp, Functions};
+        use num_dual::DualNum;
+        struct Qp;
+        impl Functions for Qp {
+            fn eval<T: DualNum<Primitive = f64> + Copy>(
+                &self,
+                x: &[T],
+                c: &mut [T],
+                g: &mut [T],
+            ) -> T {
+                let a = [0.5, 0.0, 1.0];
+                c[0] = x[0] + x[1] + x[2] - T::one();
+                g[0] = -x[1];
+                x.iter()
+                    .zip(a)
+                    .fold(T::zero(), |s, (&x, a)| s + (x - a) * (x - a) * 0.5)
+            }
+        }
+        let nlp = AutoNlp {
+            functions: Qp,
+            dims: NlpDims {
+                n_vars: 3,
+                n_eq: 1,
+                n_ineq: 1,
+            },
+            lo: vec![f64::NEG_INFINITY; 3],
+            hi: vec![f64::INFINITY; 3],
+            x0: vec![0.0; 3],
+        };
+        let rho = 10.0;
+        let mut merit = Merit::new(1, 1, rho, true);
+        let mut p = Point::new(3, 1, 1);
+        p.w = vec![0.2, 0.5, 0.3];
+        merit.value(&nlp, &mut p).unwrap();
+        merit.gradient(&nlp, &mut p).unwrap();
+        let mut nw = Newton::new(&nlp, ShiftScale::Largest).unwrap();
+        nw.assemble(&nlp, &p, &mut merit).unwrap();
+        let (free, held) = ([true; 3], [0.0; 3]);
+        let mut d = [0.0; 3];
+        assert!(nw.direction(&p.grad, &held, &free, &mut d));
+        assert!(p.w[1] + d[1] < 0.0, "{d:?}");
+        assert!(nw.predict_active(&p, &merit.mu, &d));
+        let mut joined = [0.0; 3];
+        assert!(nw.direction(&p.grad, &held, &free, &mut joined));
+        // The model with the row, solved by Gaussian elimination.
+        let a = [0.5, 0.0, 1.0];
+        let c = p.w.iter().sum::<f64>() - 1.0;
+        let mut m = [[0.0; 4]; 3];
+        for r in 0..3 {
+            for k in 0..3 {
+                m[r][k] =
+                    f64::from(u8::from(r == k)) + rho + if r == 1 && k == 1 { rho } else { 0.0 };
+            }
+            m[r][3] = -(p.w[r] - a[r] + rho * c + if r == 1 { rho * p.w[1] } else { 0.0 });
+        }
+        for k in 0..3 {
+            for r in k + 1..3 {
+                let f = m[r][k] / m[k][k];
+                for q in k..4 {
+                    m[r][q] -= f * m[k][q];
+                }
+            }
+        }
+        let mut want = [0.0; 3];
+        for r in (0..3).rev() {
+            want[r] = (m[r][3] - (r + 1..3).map(|q| m[r][q] * want[q]).sum::<f64>()) / m[r][r];
+        }
+        for (x, y) in joined.iter().zip(&want) {
+            assert!((x - y).abs() <= 1e-12, "{joined:?} against {want:?}");
+        }
+        assert!(!nw.predict_active(&p, &merit.mu, &joined));
+        assert!(nw.revert_active());
+        let mut back = [0.0; 3];
+        assert!(nw.direction(&p.grad, &held, &free, &mut back));
+        for (x, y) in back.iter().zip(&d) {
+            assert!((x - y).abs() <= 1e-12, "{back:?} against {d:?}");
         }
     }
 

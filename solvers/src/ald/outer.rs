@@ -14,7 +14,7 @@ use super::polish::{self, Polished};
 use super::tangent::Tangent;
 use super::{
     estimate, jacobi_scales, stagnation, stop_point, AldSettings, Estimate, InnerDirection,
-    Schedule, Variant, RESTART_GAIN, START_RESTORATION_STEPS,
+    NewtonInequalities, Schedule, Variant, RESTART_GAIN, START_RESTORATION_STEPS,
 };
 use crate::driver::{counted, residuals, Final, Iterate, Judged, Run, Stop};
 use crate::error::EvalError;
@@ -107,7 +107,12 @@ impl<'a> Ald<'a> {
             .collect();
         let mut inner = Inner::new(d.n_vars, d.n_eq, d.n_ineq, settings.lbfgs_memory, &scale);
         match settings.inner_direction(nlp) {
-            InnerDirection::Newton => inner.enable_newton(nlp),
+            InnerDirection::Newton => {
+                inner.enable_newton(nlp);
+                inner.predict_inequalities(
+                    settings.newton_inequalities == NewtonInequalities::Predicted,
+                );
+            }
             InnerDirection::Preconditioned => {
                 inner.enable_preconditioner(nlp, settings.preconditioner_refresh)
             }

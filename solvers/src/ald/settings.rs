@@ -58,6 +58,27 @@ pub enum InnerDirection {
     Newton,
 }
 
+/// Which inequalities a Newton direction's model of the augmented
+/// Lagrangian holds active.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NewtonInequalities {
+    /// Those active at the point, `μ + ρg > 0`: the generalized Hessian.
+    /// The default.
+    #[default]
+    AtPoint,
+    /// Also those the step makes active, `μ + ρ(g + J_g d) > 0`: they join
+    /// the model and the step is solved again until none joins (at most 8
+    /// solves; the penalty's other branch, as a semismooth Newton step
+    /// takes it). Where the line search cuts that step, the point's model
+    /// gives the step instead. Not the default: over the twelve bundled
+    /// problems in multiple shooting it takes 11 158 inner iterations
+    /// against 13 212 and 15.4 s against 21.4 s, but more on three of them
+    /// and 1.5 times the time on serial3r-line-uniform at N = 300
+    /// (docs/speed-history.md).
+    Predicted,
+}
+
 impl InnerDirection {
     /// The direction `Auto` stands for on `nlp` (the others stand for
     /// themselves).
@@ -296,6 +317,8 @@ pub struct AldSettings {
     pub schedule: Option<Box<ScheduleChanges>>,
     /// The inner solver's direction.
     pub inner: InnerDirection,
+    /// The inequalities a Newton direction's model holds active.
+    pub newton_inequalities: NewtonInequalities,
     /// L-BFGS memory `m`.
     pub lbfgs_memory: usize,
     /// Iterations between two assemblies of the preconditioner
@@ -350,6 +373,7 @@ impl Default for AldSettings {
             preset: Preset::Robust,
             schedule: None,
             inner: InnerDirection::Auto,
+            newton_inequalities: NewtonInequalities::AtPoint,
             lbfgs_memory: 10,
             preconditioner_refresh: 30,
             max_outer_iterations: 60,
