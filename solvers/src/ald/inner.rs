@@ -425,7 +425,13 @@ impl Inner {
         let newton_ok = newton_on && {
             let t = Instant::now();
             let ok = self.newton_direction(cx.nlp, p, merit, pg, lo, hi)?;
-            self.newton_time = t.elapsed();
+            // A fallback adds its solve to the iteration's second-order
+            // time, which the deadline judges the next iteration by.
+            if self.fallback {
+                self.newton_time += t.elapsed();
+            } else {
+                self.newton_time = t.elapsed();
+            }
             ok
         };
         if !newton_ok {
