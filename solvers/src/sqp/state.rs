@@ -199,10 +199,12 @@ pub(super) struct Sqp<'a> {
     /// The trial point of the line search and its evaluations.
     wt: Vec<f64>,
     trial: Eval,
-    /// The Lagrangian's gradient without the bound multipliers.
+    /// The Lagrangian's gradient without the bound multipliers, at the
+    /// iterate (`judge` evaluates it; the bound multipliers and the Gram
+    /// matrix's bounds read it).
     r: Vec<f64>,
-    /// The same at the iterate, for the Gram matrix's bounds.
-    r_gram: Vec<f64>,
+    /// The same at the snapped point ([`Sqp::snapped`]).
+    r_snap: Vec<f64>,
     /// The ℓ1 merit's penalty `ν`.
     nu: f64,
     qps: QpWorkspace,
@@ -297,7 +299,7 @@ impl<'a> Sqp<'a> {
             wt: vec![0.0; n],
             trial: eval(),
             r: vec![0.0; n],
-            r_gram: vec![0.0; n],
+            r_snap: vec![0.0; n],
             nu: settings.initial_merit_penalty,
             qps: QpWorkspace::until(deadline),
             qp_time: std::time::Duration::ZERO,
@@ -337,18 +339,19 @@ impl<'a> Sqp<'a> {
             RESTORATION_STEPS,
         )?;
         if nlp
-            .lagrangian_gradient(&self.wt, 1.0, &m.lambda, &m.mu, &mut self.r)
+            .lagrangian_gradient(&self.wt, 1.0, &m.lambda, &m.mu, &mut self.r_snap)
             .is_err()
         {
             return None;
         }
         self.m_snap.clone_from(m);
-        bound_multipliers(&self.wt, &self.r, lo, hi, &mut self.m_snap);
+        bound_multipliers(&self.wt, &self.r_snap, lo, hi, &mut self.m_snap);
         let ks = kkt::evaluate(nlp, &self.wt, &self.m_snap)
             .ok()
             .filter(|ks| run.converged(ks))?;
         self.cur.w.copy_from_slice(&self.wt);
         std::mem::swap(&mut self.m, &mut self.m_snap);
+        std::mem::swap(&mut self.r, &mut self.r_snap);
         self.last_note = Some("variables just inside bounds placed on them".to_string());
         Some(ks)
     }
@@ -374,9 +377,7 @@ impl<'a> Sqp<'a> {
         model.b.fill_zero();
         model.b.add_lower(p, &model.hv).map_err(pattern)?;
         model.local = primal_infeasibility <= LOCAL_PHASE;
-        self.nlp
-            .lagrangian_gradient(&self.cur.w, 1.0, &m.lambda, &m.mu, &mut self.r_gram)?;
-        model.gram_rows(&self.cur, m, (self.lo, self.hi), (&self.r_gram, release))?;
+        model.gram_rows(&self.cur, m, (self.lo, self.hi), (&self.r, release))?;
         let local = model.local;
         // Far from a solution, where no ρ makes `H + ρAᵀA` positive
         // definite, `B` is convexified without `AᵀA` (a shift on top of the
