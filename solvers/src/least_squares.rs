@@ -410,17 +410,12 @@ mod tests {
                 x[0] * 2.0 + x[1] * 2.0
             }
         }
-        let nlp = AutoNlp {
-            functions: Vertex,
-            dims: crate::nlp::NlpDims {
-                n_vars: 2,
-                n_eq: 0,
-                n_ineq: 4,
-            },
-            lo: vec![f64::NEG_INFINITY; 2],
-            hi: vec![f64::INFINITY; 2],
-            x0: vec![0.0; 2],
+        let dims = crate::nlp::NlpDims {
+            n_vars: 2,
+            n_eq: 0,
+            n_ineq: 4,
         };
+        let nlp = AutoNlp::unbounded(Vertex, dims);
         let mut r = vec![0.0; 2];
         nlp.gradient(&[0.0, 0.0], &mut r).unwrap();
         let (k, m) = at(&nlp, &[0.0, 0.0], &mut r, 1e-9).unwrap();

@@ -42,9 +42,11 @@ pub struct Newton {
     /// [`Newton::assemble`], those the step makes active after
     /// [`Newton::predict_active`].
     model_active: Vec<bool>,
-    /// `g + J_g d` of the last direction, then the rows that change (a
-    /// buffer).
+    /// `g + J_g d` of the last direction, then the gradient weights of
+    /// the rows held active off the point's set (a buffer).
     linearized: Vec<f64>,
+    /// The rows a prediction adds (a buffer).
+    joining: Vec<bool>,
     /// The model gradient's change from `active` to `model_active`.
     g_adj: Vec<f64>,
     /// The penalty of the last assembly.
@@ -112,6 +114,7 @@ impl Newton {
             ineq_pattern: js.ineq.clone(),
             model_active: vec![false; nlp.dims().n_ineq],
             linearized: vec![0.0; nlp.dims().n_ineq],
+            joining: vec![false; nlp.dims().n_ineq],
             g_adj: vec![0.0; n],
             rho: 0.0,
             active: vec![false; nlp.dims().n_ineq],
@@ -179,24 +182,21 @@ impl Newton {
         let rho = self.rho;
         self.linearized.copy_from_slice(&p.g);
         self.ineq_pattern.mul_add(&self.jg, d, &mut self.linearized);
-        let mut joined = false;
-        for (l, (&m, &was)) in self
-            .linearized
-            .iter_mut()
-            .zip(mu.iter().zip(&self.model_active))
-        {
-            let joins = !was && m + rho * *l > 0.0;
-            *l = if joins { 1.0 } else { 0.0 };
-            joined |= joins;
+        for (j, (&l, (&m, &was))) in self.joining.iter_mut().zip(
+            self.linearized
+                .iter()
+                .zip(mu.iter().zip(&self.model_active)),
+        ) {
+            *j = !was && m + rho * l > 0.0;
         }
-        if !joined {
+        if !self.joining.iter().any(|&j| j) {
             return false;
         }
-        let joins = &self.linearized;
+        let joining = &self.joining;
         self.h
-            .add_gram(&self.ineq_plan, &self.jg, |i| joins[i] != 0.0, rho);
-        for (i, a) in self.model_active.iter_mut().enumerate() {
-            *a |= self.linearized[i] != 0.0;
+            .add_gram(&self.ineq_plan, &self.jg, |i| joining[i], rho);
+        for (a, &j) in self.model_active.iter_mut().zip(&self.joining) {
+            *a |= j;
         }
         // The gradient terms of the rows held active off the point's set.
         for (l, (((&a, &at_p), &m), &g)) in self
@@ -429,17 +429,12 @@ mod tests {
                     .fold(T::zero(), |s, (&x, a)| s + (x - a) * (x - a) * 0.5)
             }
         }
-        let nlp = AutoNlp {
-            functions: Qp,
-            dims: NlpDims {
-                n_vars: 3,
-                n_eq: 1,
-                n_ineq: 1,
-            },
-            lo: vec![f64::NEG_INFINITY; 3],
-            hi: vec![f64::INFINITY; 3],
-            x0: vec![0.0; 3],
+        let dims = NlpDims {
+            n_vars: 3,
+            n_eq: 1,
+            n_ineq: 1,
         };
+        let nlp = AutoNlp::unbounded(Qp, dims);
         let rho = 10.0;
         let mut merit = Merit::new(1, 1, rho, true);
         let mut p = Point::new(3, 1, 1);
@@ -455,29 +450,21 @@ mod tests {
         assert!(nw.predict_active(&p, &merit.mu, &d));
         let mut joined = [0.0; 3];
         assert!(nw.direction(&p.grad, &held, &free, &mut joined));
-        // The model with the row, solved by Gaussian elimination.
+        // The model with the row, solved by Cholesky.
         let a = [0.5, 0.0, 1.0];
         let c = p.w.iter().sum::<f64>() - 1.0;
-        let mut m = [[0.0; 4]; 3];
+        let mut m = [0.0; 9];
+        let mut want = [0.0; 3];
         for r in 0..3 {
             for k in 0..3 {
-                m[r][k] =
-                    f64::from(u8::from(r == k)) + rho + if r == 1 && k == 1 { rho } else { 0.0 };
+                m[r * 3 + k] = f64::from(u8::from(r == k)) + rho;
             }
-            m[r][3] = -(p.w[r] - a[r] + rho * c + if r == 1 { rho * p.w[1] } else { 0.0 });
+            want[r] = -(p.w[r] - a[r] + rho * c);
         }
-        for k in 0..3 {
-            for r in k + 1..3 {
-                let f = m[r][k] / m[k][k];
-                for q in k..4 {
-                    m[r][q] -= f * m[k][q];
-                }
-            }
-        }
-        let mut want = [0.0; 3];
-        for r in (0..3).rev() {
-            want[r] = (m[r][3] - (r + 1..3).map(|q| m[r][q] * want[q]).sum::<f64>()) / m[r][r];
-        }
+        m[4] += rho;
+        want[1] -= rho * p.w[1];
+        assert!(crate::dense::cholesky_in_place(&mut m, 3));
+        crate::dense::cholesky_solve(&m, 3, &mut want);
         for (x, y) in joined.iter().zip(&want) {
             assert!((x - y).abs() <= 1e-12, "{joined:?} against {want:?}");
         }

@@ -28,6 +28,19 @@ pub struct AutoNlp<P> {
 }
 
 impl<P: Functions> AutoNlp<P> {
+    /// The problem of `functions` of sizes `dims` without bounds, started
+    /// at the origin.
+    pub fn unbounded(functions: P, dims: NlpDims) -> Self {
+        let n = dims.n_vars;
+        Self {
+            functions,
+            dims,
+            lo: vec![f64::NEG_INFINITY; n],
+            hi: vec![f64::INFINITY; n],
+            x0: vec![0.0; n],
+        }
+    }
+
     /// Evaluates at `x` lifted to `T` by `lift(j, x_j)`.
     fn lifted<T: DualNum<Primitive = f64> + Copy>(
         &self,
