@@ -64,11 +64,18 @@ fn gap(r: &ScaleRun, best: f64) -> Option<f64> {
 
 /// The fastest converged run within `accuracy` of `best`, among `runs`.
 fn fastest<'a>(runs: &[&'a ScaleRun], best: f64, accuracy: f64) -> Option<&'a ScaleRun> {
-    runs.iter()
-        .copied()
-        .filter(|r| gap(r, best).is_some_and(|g| g <= accuracy))
-        .filter(|r| r.wall_time_s.is_some())
-        .min_by(|a, b| a.wall_time_s.partial_cmp(&b.wall_time_s).unwrap())
+    quickest(
+        runs.iter()
+            .copied()
+            .filter(|r| gap(r, best).is_some_and(|g| g <= accuracy)),
+    )
+}
+
+/// The run of least wall time among `runs` (those with one).
+fn quickest<'a>(runs: impl Iterator<Item = &'a ScaleRun>) -> Option<&'a ScaleRun> {
+    runs.filter_map(|r| Some((r, r.wall_time_s?)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(r, _)| r)
 }
 
 fn combination(r: &ScaleRun) -> String {
@@ -320,17 +327,9 @@ fn variable_grid_answer(out: &mut String, study: &Study, problems: &[String]) {
     );
     for p in problems {
         let runs = of(p);
-        let at_max: Vec<&ScaleRun> = runs
-            .iter()
-            .copied()
-            .filter(|r| {
-                r.time_grid == Some(TimeGrid::Variable) && r.steps == n_max && r.converged()
-            })
-            .collect();
-        let fastest = at_max
-            .iter()
-            .filter(|r| r.wall_time_s.is_some())
-            .min_by(|a, b| a.wall_time_s.partial_cmp(&b.wall_time_s).unwrap());
+        let fastest = quickest(runs.iter().copied().filter(|r| {
+            r.time_grid == Some(TimeGrid::Variable) && r.steps == n_max && r.converged()
+        }));
         let ipopt: Vec<String> = combinations(&runs)
             .into_iter()
             .filter(|(s, _)| *s == SolverName::Ipopt)
