@@ -412,10 +412,7 @@ fn hs116_ald(
     trajbench_solvers::SolveResult,
     Vec<trajbench_solvers::IterationRecord>,
 ) {
-    let p = trajbench_solvers::testproblems::classic::all()
-        .into_iter()
-        .find(|p| p.name == "hs116")
-        .unwrap();
+    let p = trajbench_solvers::testproblems::classic::named("hs116").unwrap();
     let nlp = p.nlp.as_ref();
     let mut history = trajbench_solvers::observer::History::default();
     let r = trajbench_solvers::Backend::Ald(settings)
@@ -445,7 +442,6 @@ fn restart_outer_iteration(history: &[trajbench_solvers::IterationRecord]) -> Op
 #[test]
 fn a_failed_polish_far_closer_to_a_kkt_point_restarts_the_outer_loop() {
     use trajbench_solvers::ald::AldSettings;
-    use trajbench_solvers::Status;
 
     let run = |polish_restart: bool| {
         hs116_ald(AldSettings {
@@ -472,7 +468,6 @@ fn a_failed_polish_far_closer_to_a_kkt_point_restarts_the_outer_loop() {
 #[test]
 fn a_limit_reached_after_a_better_polish_returns_the_polished_point() {
     use trajbench_solvers::ald::AldSettings;
-    use trajbench_solvers::Status;
 
     let run = |max_outer_iterations: usize| {
         hs116_ald(AldSettings {
@@ -491,10 +486,7 @@ fn a_limit_reached_after_a_better_polish_returns_the_polished_point() {
     );
     let iterate = &history[k];
     let iterate_error = iterate.primal_infeasibility.max(iterate.stationarity);
-    let p = trajbench_solvers::testproblems::classic::all()
-        .into_iter()
-        .find(|p| p.name == "hs116")
-        .unwrap();
+    let p = trajbench_solvers::testproblems::classic::named("hs116").unwrap();
     let kkt =
         trajbench_solvers::kkt::evaluate(p.nlp.as_ref(), &limited.w, &limited.multipliers).unwrap();
     assert!(

@@ -94,10 +94,7 @@ mod tests {
     /// Jacobian entry.
     #[test]
     fn a_small_rows_violation_is_judged_against_its_own_gradient() {
-        let p = crate::testproblems::classic::all()
-            .into_iter()
-            .find(|p| p.name == "hs106")
-            .unwrap();
+        let p = crate::testproblems::classic::named("hs106").unwrap();
         let w = [
             4417.095873791176,
             4531.127239008308,

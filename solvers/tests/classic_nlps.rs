@@ -103,10 +103,7 @@ fn the_ald_solves_the_classic_set() {
 /// Newton steps take the held variables' move into account).
 #[test]
 fn the_ald_does_not_stall_at_hs116s_degenerate_vertex() {
-    let p = classic::all()
-        .into_iter()
-        .find(|p| p.name == "hs116")
-        .unwrap();
+    let p = classic::named("hs116").unwrap();
     for variant in [Variant::Plain, Variant::Projected] {
         let s = AldSettings {
             variant,

@@ -352,6 +352,11 @@ functions!(Hs080, |x, c, g| {
     (x[0] * x[1] * x[2] * x[3] * x[4]).exp()
 });
 
+/// The problem of the set named `name` (`"hs116"`), if there is one.
+pub fn named(name: &str) -> Option<Classic> {
+    all().into_iter().find(|p| p.name == name)
+}
+
 /// Every problem of the set, in the collection's order.
 pub fn all() -> Vec<Classic> {
     let mut set: Vec<Classic> = [first(), second(), third(), fourth(), larger::larger()]
