@@ -177,6 +177,19 @@ impl GramPlan {
     }
 }
 
+/// Where the entries of a lower-triangle pattern (a Hessian in the NLP's
+/// form) land in one matrix storage: found once, then used at every
+/// assembly of the ALD's Newton matrix and the SQP's `B`
+/// ([`Symmetric::add_planned`]), as [`GramPlan`] does for the rows'
+/// products, where [`Symmetric::add_lower`] searches a sparse pattern for
+/// every entry.
+#[derive(Debug, Clone, Default)]
+pub struct LowerPlan {
+    /// Where entry `e` lands: in a sparse storage its one position; in a
+    /// dense one `r·n + c` and, off the diagonal, its mirror `c·n + r`.
+    positions: Vec<(usize, Option<usize>)>,
+}
+
 #[derive(Clone)]
 enum Factor {
     None,
@@ -378,6 +391,39 @@ impl Symmetric {
             self.add(r, c, v)?;
         }
         Ok(())
+    }
+
+    /// The plan of the lower-triangle `pattern` in this storage; an error
+    /// if an entry falls outside a sparse pattern.
+    pub fn plan_lower(&self, pattern: &SparsityPattern) -> Result<LowerPlan, String> {
+        let entries = pattern.rows.iter().zip(&pattern.cols);
+        match self.storage {
+            Storage::Dense => Ok(LowerPlan {
+                positions: entries
+                    .map(|(&r, &c)| (r * self.n + c, (r != c).then_some(c * self.n + r)))
+                    .collect(),
+            }),
+            Storage::Sparse { .. } => Ok(LowerPlan {
+                positions: entries
+                    .map(|(&r, &c)| {
+                        self.position(r, c).map(|p| (p, None)).ok_or_else(|| {
+                            format!("entry ({r}, {c}) is outside the sparse pattern")
+                        })
+                    })
+                    .collect::<Result<_, _>>()?,
+            }),
+        }
+    }
+
+    /// [`Symmetric::add_lower`] by a plan of this storage
+    /// ([`Symmetric::plan_lower`]).
+    pub fn add_planned(&mut self, plan: &LowerPlan, values: &[f64]) {
+        for (&(p, mirror), &v) in plan.positions.iter().zip(values) {
+            self.values[p] += v;
+            if let Some(m) = mirror {
+                self.values[m] += v;
+            }
+        }
     }
 
     /// Adds `weight · aᵀa` for every row `a` of the plan's pattern (with
@@ -841,6 +887,37 @@ mod tests {
     /// A plan's products are `weight · Σ aᵀa` over the kept rows, on
     /// both storages; a sparse pattern without room for a product refuses
     /// the plan.
+    /// A lower-triangle pattern with a repeated entry, added by its plan,
+    /// gives the values `add_lower` gives, bit for bit, in a dense and a
+    /// sparse storage; an entry outside a sparse pattern is refused when
+    /// planned.
+    #[test]
+    fn a_planned_lower_triangle_adds_as_add_lower() {
+        let n = 4;
+        let mut p = SparsityPattern::new(n, n);
+        for (r, c) in [(0, 0), (2, 1), (3, 0), (2, 1), (3, 3)] {
+            p.push(r, c);
+        }
+        let values = [1.5, -0.25, 3.0, 0.125, 2.0];
+        for mut m in [
+            Symmetric::dense(n),
+            Symmetric::sparse(n, [(2, 1), (3, 0)]).unwrap(),
+        ] {
+            let mut expected = m.clone();
+            expected.add_lower(&p, &values).unwrap();
+            let plan = m.plan_lower(&p).unwrap();
+            m.add_planned(&plan, &values);
+            let bits = |s: &Symmetric| s.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&m), bits(&expected));
+            assert_eq!(m.position(1, 2).map(|i| m.values[i]), Some(-0.125));
+        }
+        let mut outside = SparsityPattern::new(n, n);
+        outside.push(3, 1);
+        let sparse = Symmetric::sparse(n, [(2, 1)]).unwrap();
+        let e = sparse.plan_lower(&outside).unwrap_err();
+        assert!(e.contains("(3, 1)"), "{e}");
+    }
+
     #[test]
     fn gram_plans_add_the_products_of_the_kept_rows() {
         let n = 4;

@@ -20,11 +20,10 @@ use super::merit::{Merit, Point};
 use crate::error::EvalError;
 use crate::nlp::Nlp;
 use crate::sparse::SparsityPattern;
-use crate::symmetric::{GramPlan, Symmetric};
+use crate::symmetric::{GramPlan, LowerPlan, Symmetric};
 
 /// Workspace of the Newton direction, allocated once per solve.
 pub struct Newton {
-    hs: SparsityPattern,
     hv: Vec<f64>,
     jc: Vec<f64>,
     jg: Vec<f64>,
@@ -51,7 +50,8 @@ pub struct Newton {
     g_adj: Vec<f64>,
     /// The penalty of the last assembly.
     rho: f64,
-    /// Where the rows' Gram products land in `h`.
+    /// Where the Hessian's entries and the rows' Gram products land in `h`.
+    hessian_plan: LowerPlan,
     eq_plan: GramPlan,
     ineq_plan: GramPlan,
     active: Vec<bool>,
@@ -98,17 +98,18 @@ impl Newton {
         let js = nlp.jacobian_structure();
         let n = nlp.dims().n_vars;
         let h = Symmetric::for_problem(n, &hs, &js).ok()?;
+        let hessian_plan = h.plan_lower(&hs).ok()?;
         let eq_plan = GramPlan::new(&h, &js.eq).ok()?;
         let ineq_plan = GramPlan::new(&h, &js.ineq).ok()?;
         Some(Self {
             hv: vec![0.0; hs.nnz()],
             jc: vec![0.0; js.eq.nnz()],
             jg: vec![0.0; js.ineq.nnz()],
-            hs,
             l: h.clone(),
             spare: h.clone(),
             last_shift: 0,
             h,
+            hessian_plan,
             eq_plan,
             ineq_plan,
             ineq_pattern: js.ineq.clone(),
@@ -141,9 +142,8 @@ impl Newton {
         for (a, &m) in self.active.iter_mut().zip(yi) {
             *a = m > 0.0;
         }
-        let pattern = |e: String| EvalError::Model(format!("inconsistent sparsity patterns: {e}"));
         self.h.fill_zero();
-        self.h.add_lower(&self.hs, &self.hv).map_err(pattern)?;
+        self.h.add_planned(&self.hessian_plan, &self.hv);
         nlp.jacobian_values(&p.w, &mut self.jc, &mut self.jg)?;
         // `ρ J_cᵀJ_c` is the equalities' penalty curvature in the plain
         // variant. The projected one has no such penalty, but its

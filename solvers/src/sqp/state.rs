@@ -18,8 +18,7 @@ use crate::kkt::{self, KktResiduals};
 use crate::nlp::{JacobianStructure, LagrangianHessian, Nlp};
 use crate::options::Deadline;
 use crate::result::{IterationRecord, Iterations, Multipliers, Phase, PhaseTimings, Status};
-use crate::sparse::SparsityPattern;
-use crate::symmetric::{GramPlan, Symmetric};
+use crate::symmetric::{GramPlan, LowerPlan, Symmetric};
 
 /// The current iterate: the point, its evaluations and derivatives.
 struct Current {
@@ -37,6 +36,8 @@ struct Model {
     scratch: Symmetric,
     gram: Symmetric,
     gram_plans: (GramPlan, GramPlan),
+    /// Where the exact Hessian's entries land in `b` (empty without one).
+    hessian_plan: LowerPlan,
     /// The exact Hessian's values, and for the blends the exact and the
     /// element-wise convexified ones.
     hv: Vec<f64>,
@@ -138,7 +139,6 @@ impl Model {
     fn blend(
         &mut self,
         h: &dyn LagrangianHessian,
-        p: &SparsityPattern,
         cur: &Current,
         m: &Multipliers,
         settings: &SqpSettings,
@@ -169,7 +169,7 @@ impl Model {
                 *v = x + t * (c - x);
             }
             model.b.fill_zero();
-            model.b.add_lower(p, &model.hv).map_err(pattern)?;
+            model.b.add_planned(&model.hessian_plan, &model.hv);
             blended = Some(t);
             convexified = convexify(&mut model.b, &model.gram, &mut model.scratch, true);
             if matches!(
@@ -190,8 +190,8 @@ pub(super) struct Sqp<'a> {
     lo: &'a [f64],
     hi: &'a [f64],
     js: JacobianStructure,
-    /// The exact Lagrangian Hessian and its pattern (none for BFGS).
-    exact: Option<(&'a dyn LagrangianHessian, SparsityPattern)>,
+    /// The exact Lagrangian Hessian (none for BFGS).
+    exact: Option<&'a dyn LagrangianHessian>,
     model: Model,
     cur: Current,
     m: Multipliers,
@@ -238,14 +238,18 @@ impl<'a> Sqp<'a> {
             HessianKind::Exact => nlp.hessian(),
             HessianKind::Bfgs => None,
         };
-        let exact = exact.map(|h| (h, h.hessian_structure()));
-        let hv = vec![0.0; exact.as_ref().map_or(0, |(_, p)| p.nnz())];
+        let structure = exact.map(|h| h.hessian_structure());
+        let hv = vec![0.0; structure.as_ref().map_or(0, |p| p.nnz())];
         // B: sparse when the exact Hessian is (multiple shooting), else
         // dense; the Gram matrix and the convexification's trial share its
         // storage.
-        let mut b = match &exact {
-            Some((_, p)) => Symmetric::for_problem(n, p, &js)?,
+        let mut b = match &structure {
+            Some(p) => Symmetric::for_problem(n, p, &js)?,
             None => Symmetric::dense(n),
+        };
+        let hessian_plan = match &structure {
+            Some(p) => b.plan_lower(p)?,
+            None => LowerPlan::default(),
         };
         let gram = b.clone();
         let gram_plans = (
@@ -278,6 +282,7 @@ impl<'a> Sqp<'a> {
                 b,
                 gram,
                 gram_plans,
+                hessian_plan,
                 hv_exact: hv.clone(),
                 hv_convex: hv.clone(),
                 hv,
@@ -369,13 +374,13 @@ impl<'a> Sqp<'a> {
     /// instead of 5, and the 12 bundled problems 1 245 in multiple shooting
     /// instead of 1 016.
     fn model_hessian(&mut self, primal_infeasibility: f64, release: f64) -> Result<(), Stop> {
-        let Some((h, p)) = &self.exact else {
+        let Some(h) = self.exact else {
             return Ok(());
         };
-        let (h, m, model) = (*h, &self.m, &mut self.model);
+        let (h, m, model) = (h, &self.m, &mut self.model);
         h.hessian_values(&self.cur.w, 1.0, &m.lambda, &m.mu, &mut model.hv)?;
         model.b.fill_zero();
-        model.b.add_lower(p, &model.hv).map_err(pattern)?;
+        model.b.add_planned(&model.hessian_plan, &model.hv);
         model.local = primal_infeasibility <= LOCAL_PHASE;
         model.gram_rows(&self.cur, m, (self.lo, self.hi), (&self.r, release))?;
         let local = model.local;
@@ -391,7 +396,7 @@ impl<'a> Sqp<'a> {
             }
             c => c,
         };
-        let (convexified, blended) = model.blend(h, p, &self.cur, m, self.settings, convexified)?;
+        let (convexified, blended) = model.blend(h, &self.cur, m, self.settings, convexified)?;
         let modification = convexified.map(|c| match (c.modification, blended) {
             (Modification::None | Modification::Augmented { .. }, Some(blend)) => {
                 Modification::ElementWise { blend }
