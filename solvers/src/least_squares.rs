@@ -9,6 +9,7 @@
 //! placing variables on their bounds.
 
 use crate::bounds::{bound_multipliers, free_variables, on_bound};
+use crate::dense::{cholesky_in_place, cholesky_solve, dot};
 use crate::kkt::{self, KktResiduals};
 use crate::nlp::{JacobianStructure, Nlp};
 use crate::result::Multipliers;
@@ -37,13 +38,111 @@ impl Jacobians {
 }
 
 /// The least-squares system of [`trial`] for one working set and set of
-/// free variables, kept between calls while they stay the same.
+/// free variables, kept between calls while they stay the same:
+/// `A Aᵀ + εI = S + U Uᵀ`, where `U` holds the working set's dense columns
+/// (none in a dense storage) and `S` the products of the others.
 pub struct Lsq {
     active: Vec<bool>,
     free: Vec<usize>,
+    /// `S`, with the shift `εI`.
     aat: Symmetric,
     /// Where each product of the assembly lands in `aat.values` (sparse).
     positions: Vec<usize>,
+    /// The shift `ε`.
+    eps: f64,
+    dense: DenseColumns,
+}
+
+/// The columns of a sparse working set with more than
+/// [`DENSE_COLUMN_ENTRIES`] entries (at most [`MAX_DENSE_COLUMNS`], the
+/// fullest), split off `A Aᵀ` and solved by the Sherman–Morrison–Woodbury
+/// formula `(S + UUᵀ)⁻¹ = S⁻¹ − S⁻¹U (I + UᵀS⁻¹U)⁻¹ UᵀS⁻¹`, with
+/// iterative refinement against `A Aᵀ + εI` itself (a row whose only free
+/// entries are in `U` leaves `S` no more than its shift `ε`).
+///
+/// Why: the one step length of a uniform grid enters every defect row, so
+/// its column makes `A Aᵀ` dense. On pkm-line-uniform at N = 300 in
+/// multiple shooting, assembling and factoring that dense matrix, with
+/// the binary searches of its pattern's positions, took 27 % of the ALD's
+/// solve (its polish judges every trial point so; perf).
+#[derive(Default)]
+struct DenseColumns {
+    /// The columns' variables.
+    cols: Vec<usize>,
+    /// `U`: column `cols[i]`'s entries over the working set's rows, `na`
+    /// per column.
+    u: Vec<f64>,
+    /// `W = S⁻¹U`, `na` per column.
+    w: Vec<f64>,
+    /// `I + UᵀW`, factored (`k × k`).
+    cap: Vec<f64>,
+}
+
+/// See [`DenseColumns`]: a column with more entries than this is split
+/// off. The rows of one step of multiple shooting share at most a few
+/// dozen variables; the uniform grid's step length is in all of them.
+pub const DENSE_COLUMN_ENTRIES: usize = 64;
+
+/// See [`DenseColumns`].
+pub const MAX_DENSE_COLUMNS: usize = 8;
+
+/// The refinement steps of a solve with split dense columns.
+const REFINEMENT_STEPS: usize = 3;
+
+impl Lsq {
+    /// `b ← (A Aᵀ + εI)⁻¹ b`, `A` the working set's rows by column
+    /// (`by_col`); `false` if a solve fails.
+    fn solve(&mut self, by_col: &[Vec<(usize, f64)>], b: &mut [f64]) -> bool {
+        if self.dense.cols.is_empty() {
+            return self.aat.solve(b);
+        }
+        let rhs = b.to_vec();
+        if !self.woodbury(b) {
+            return false;
+        }
+        let scale = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut r = vec![0.0; b.len()];
+        for _ in 0..REFINEMENT_STEPS {
+            // r = rhs − (A Aᵀ + εI) b.
+            for ((ri, &hi), &bi) in r.iter_mut().zip(&rhs).zip(b.iter()) {
+                *ri = hi - self.eps * bi;
+            }
+            for col in by_col {
+                let s: f64 = col.iter().map(|&(p, v)| v * b[p]).sum();
+                for &(p, v) in col {
+                    r[p] -= v * s;
+                }
+            }
+            let res = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if !(res > 1e-15 * scale) {
+                break;
+            }
+            if !self.woodbury(&mut r) {
+                return false;
+            }
+            for (bi, ri) in b.iter_mut().zip(&r) {
+                *bi += ri;
+            }
+        }
+        b.iter().all(|v| v.is_finite())
+    }
+
+    /// `b ← (S + UUᵀ)⁻¹ b` by the Woodbury formula.
+    fn woodbury(&mut self, b: &mut [f64]) -> bool {
+        if !self.aat.solve(b) {
+            return false;
+        }
+        let DenseColumns { cols, u, w, cap } = &self.dense;
+        let (k, na) = (cols.len(), b.len());
+        let mut t: Vec<f64> = (0..k).map(|i| dot(&u[i * na..(i + 1) * na], b)).collect();
+        cholesky_solve(cap, k, &mut t);
+        for (i, &ti) in t.iter().enumerate() {
+            for (bp, &wp) in b.iter_mut().zip(&w[i * na..(i + 1) * na]) {
+                *bp -= ti * wp;
+            }
+        }
+        true
+    }
 }
 
 /// The KKT residuals at a trial point with least-squares multipliers of
@@ -74,7 +173,7 @@ pub fn trial(
             rhs[p] -= vp * r[j];
         }
     }
-    if !cache.as_mut()?.aat.solve(&mut rhs) {
+    if !cache.as_mut()?.solve(&rows.by_col, &mut rhs) {
         return None;
     }
     m.lambda.copy_from_slice(&rhs[..ne]);
@@ -202,7 +301,7 @@ pub fn restore(
             .copied()
             .chain(rows.ineq.iter().map(|&i| g[i]))
             .collect();
-        if !cache.as_mut()?.aat.solve(&mut y) {
+        if !cache.as_mut()?.solve(&rows.by_col, &mut y) {
             return None;
         }
         for (j, col) in rows.by_col.iter().enumerate() {
@@ -263,54 +362,144 @@ impl Rows {
             .as_ref()
             .is_some_and(|c| c.active == active && c.free == free);
         if fresh {
-            let pairs = by_col.iter().flat_map(|col| {
+            *cache = Some(Lsq::assembled(&by_col, na, sparse, true, active, free)?);
+        }
+        let lsq = cache.as_mut()?;
+        if lsq.factor(&by_col) {
+            return Some(Rows { ineq, by_col });
+        }
+        // `S` alone is singular to working precision where a row's only
+        // free entries are in the dense columns: the whole matrix then.
+        if lsq.dense.cols.is_empty() {
+            return None;
+        }
+        *lsq = Lsq::assembled(&by_col, na, sparse, false, active, free)?;
+        lsq.factor(&by_col).then_some(Rows { ineq, by_col })
+    }
+}
+
+impl Lsq {
+    /// The pattern of `A Aᵀ` (or of `S`, the dense columns split off when
+    /// `split`), its storage and the products' positions, for the rows
+    /// `by_col` of `na` rows: those of the working set `active` over the
+    /// `free` variables.
+    fn assembled(
+        by_col: &[Vec<(usize, f64)>],
+        na: usize,
+        sparse: bool,
+        split: bool,
+        active: &[bool],
+        free: &[usize],
+    ) -> Option<Lsq> {
+        let mut dense: Vec<usize> = if sparse && split {
+            (0..by_col.len())
+                .filter(|&j| by_col[j].len() > DENSE_COLUMN_ENTRIES)
+                .collect()
+        } else {
+            Vec::new()
+        };
+        dense.sort_by_key(|&j| std::cmp::Reverse(by_col[j].len()));
+        dense.truncate(MAX_DENSE_COLUMNS);
+        dense.sort_unstable();
+        let is_dense = |j: usize| dense.binary_search(&j).is_ok();
+        let sparse_cols = || {
+            by_col
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| !is_dense(j))
+                .map(|(_, col)| col)
+        };
+        let aat = if sparse {
+            let pairs = sparse_cols().flat_map(|col| {
                 col.iter()
                     .flat_map(move |&(p, _)| col.iter().map(move |&(q, _)| (p, q)))
             });
-            let aat = if sparse {
-                Symmetric::sparse(na, pairs.filter(|(p, q)| p > q)).ok()?
-            } else {
-                Symmetric::dense(na)
-            };
-            let mut positions = Vec::new();
-            if sparse {
-                for col in &by_col {
-                    for &(p, _) in col {
-                        for &(q, _) in col {
-                            if p >= q {
-                                positions.push(aat.position(p, q)?);
-                            }
+            Symmetric::sparse(na, pairs.filter(|(p, q)| p > q)).ok()?
+        } else {
+            Symmetric::dense(na)
+        };
+        let mut positions = Vec::new();
+        if sparse {
+            for col in sparse_cols() {
+                for &(p, _) in col {
+                    for &(q, _) in col {
+                        if p >= q {
+                            positions.push(aat.position(p, q)?);
                         }
                     }
                 }
             }
-            *cache = Some(Lsq {
-                active: active.to_vec(),
-                free: free.to_vec(),
-                aat,
-                positions,
-            });
         }
-        let Lsq { aat, positions, .. } = cache.as_mut()?;
+        let k = dense.len();
+        Some(Lsq {
+            active: active.to_vec(),
+            free: free.to_vec(),
+            aat,
+            positions,
+            eps: 0.0,
+            dense: DenseColumns {
+                cols: dense,
+                u: vec![0.0; k * na],
+                w: vec![0.0; k * na],
+                cap: vec![0.0; k * k],
+            },
+        })
+    }
+
+    /// Assembles `S + εI` and `U` from the rows' values, `ε` 1e-12 of the
+    /// largest diagonal entry of `A Aᵀ`, and factors `S + εI` and the
+    /// capacitance `I + UᵀS⁻¹U`; `false` if either is not positive
+    /// definite.
+    fn factor(&mut self, by_col: &[Vec<(usize, f64)>]) -> bool {
+        let na = self.aat.n();
+        let aat = &mut self.aat;
+        let DenseColumns { cols, u, w, cap } = &mut self.dense;
         aat.fill_zero();
+        u.fill(0.0);
         let mut k = 0;
-        for col in &by_col {
+        for (j, col) in by_col.iter().enumerate() {
+            if let Ok(i) = cols.binary_search(&j) {
+                for &(p, v) in col {
+                    u[i * na + p] += v;
+                }
+                continue;
+            }
             for &(p, vp) in col {
                 for &(q, vq) in col {
                     if p >= q {
-                        if sparse {
-                            aat.values[positions[k]] += vp * vq;
+                        if aat.is_sparse() {
+                            aat.values[self.positions[k]] += vp * vq;
                             k += 1;
-                        } else {
-                            aat.add(p, q, vp * vq).ok()?;
+                        } else if aat.add(p, q, vp * vq).is_err() {
+                            return false;
                         }
                     }
                 }
             }
         }
-        let scale = aat.max_diagonal(|_| true, 1e-300);
-        aat.shift(1e-12 * scale);
-        aat.factor().then_some(Rows { ineq, by_col })
+        let nd = cols.len();
+        let scale = (0..na)
+            .map(|p| aat.diagonal(p) + (0..nd).map(|i| u[i * na + p].powi(2)).sum::<f64>())
+            .fold(1e-300, f64::max);
+        self.eps = 1e-12 * scale;
+        aat.shift(self.eps);
+        if !aat.factor() {
+            return false;
+        }
+        w.copy_from_slice(u);
+        for i in 0..nd {
+            if !aat.solve(&mut w[i * na..(i + 1) * na]) {
+                return false;
+            }
+        }
+        for a in 0..nd {
+            for b in 0..=a {
+                let v = dot(&u[a * na..(a + 1) * na], &w[b * na..(b + 1) * na]);
+                cap[a * nd + b] = v + f64::from(u8::from(a == b));
+                cap[b * nd + a] = cap[a * nd + b];
+            }
+        }
+        cholesky_in_place(cap, nd)
     }
 }
 
@@ -344,6 +533,58 @@ mod tests {
 
     fn problem(name: &str) -> classic::Classic {
         classic::all().into_iter().find(|p| p.name == name).unwrap()
+    }
+
+    /// A working set of 100 rows over 160 columns: 150 sparse ones of one
+    /// to three entries (banded, as a multiple-shooting step's rows, each
+    /// of rows 0–98 dominated by its own columns) and a full one, the only free entry of row 99 (as the uniform grid's step
+    /// length is of the `T_max` row). Split off by the Woodbury formula,
+    /// the dense column gives the solve of `A Aᵀ + εI` the whole matrix
+    /// gives, to 1e-10 relative, though `S` alone is singular but for
+    /// `ε` in row 99.
+    #[test]
+    fn a_split_dense_column_solves_as_the_whole_matrix() {
+        let na = 100;
+        let mut by_col: Vec<Vec<(usize, f64)>> = (0..150)
+            .map(|j| {
+                let r = j % 99;
+                let mut col = vec![(r, 2.0 + (j as f64 * 0.37).sin())];
+                if r + 1 < 99 {
+                    col.push((r + 1, 0.5 * (j as f64 * 0.11).cos()));
+                }
+                if j % 3 == 0 && r + 2 < 99 {
+                    col.push((r + 2, 0.25));
+                }
+                col
+            })
+            .collect();
+        by_col.push((0..na).map(|p| (p, 1.0 + 0.01 * p as f64)).collect());
+        by_col.extend((0..9).map(|_| Vec::new()));
+        let (active, free) = (vec![true; na], (0..by_col.len()).collect::<Vec<_>>());
+        let mut split = Lsq::assembled(&by_col, na, true, true, &active, &free).unwrap();
+        let mut whole = Lsq::assembled(&by_col, na, true, false, &active, &free).unwrap();
+        assert_eq!(split.dense.cols, vec![150]);
+        assert!(whole.dense.cols.is_empty());
+        assert!(split.factor(&by_col) && whole.factor(&by_col));
+        assert_eq!(split.eps.to_bits(), whole.eps.to_bits());
+        let b: Vec<f64> = (0..na).map(|p| (p as f64 * 0.7).cos()).collect();
+        let (mut x, mut y) = (b.clone(), b.clone());
+        assert!(split.solve(&by_col, &mut x) && whole.solve(&by_col, &mut y));
+        let size = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let diff = x
+            .iter()
+            .zip(&y)
+            .fold(0.0f64, |a, (p, q)| a.max((p - q).abs()));
+        assert!(diff <= 1e-10 * size, "{diff} of {size}");
+        // Woodbury's formula alone, without the refinement, misses that
+        // accuracy (S's row 99 is its shift alone).
+        let mut z = b.clone();
+        assert!(split.woodbury(&mut z));
+        let raw = z
+            .iter()
+            .zip(&y)
+            .fold(0.0f64, |a, (p, q)| a.max((p - q).abs()));
+        assert!(raw > 1e-10 * size, "{raw} of {size}");
     }
 
     /// HS032 (`x₁ + x₂ + x₃ = 1`, `x ≥ 0`): with `x₁` placed on its bound
