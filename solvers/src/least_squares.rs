@@ -81,10 +81,10 @@ struct DenseColumns {
 /// See [`DenseColumns`]: a column with more entries than this is split
 /// off. The rows of one step of multiple shooting share at most a few
 /// dozen variables; the uniform grid's step length is in all of them.
-pub const DENSE_COLUMN_ENTRIES: usize = 64;
+const DENSE_COLUMN_ENTRIES: usize = 64;
 
 /// See [`DenseColumns`].
-pub const MAX_DENSE_COLUMNS: usize = 8;
+const MAX_DENSE_COLUMNS: usize = 8;
 
 /// The refinement steps of a solve with split dense columns.
 const REFINEMENT_STEPS: usize = 3;
