@@ -65,7 +65,6 @@ pub struct Lsq {
 /// multiple shooting, assembling and factoring that dense matrix, with
 /// the binary searches of its pattern's positions, took 27 % of the ALD's
 /// solve (its polish judges every trial point so; perf).
-#[derive(Default)]
 struct DenseColumns {
     /// The columns' variables.
     cols: Vec<usize>,
@@ -537,8 +536,9 @@ mod tests {
 
     /// A working set of 100 rows over 160 columns: 150 sparse ones of one
     /// to three entries (banded, as a multiple-shooting step's rows, each
-    /// of rows 0–98 dominated by its own columns) and a full one, the only free entry of row 99 (as the uniform grid's step
-    /// length is of the `T_max` row). Split off by the Woodbury formula,
+    /// of rows 0–98 dominated by its own columns) and a full one, the only
+    /// free entry of row 99 (as the uniform grid's step length is of the
+    /// `T_max` row). Split off by the Woodbury formula,
     /// the dense column gives the solve of `A Aᵀ + εI` the whole matrix
     /// gives, to 1e-10 relative, though `S` alone is singular but for
     /// `ε` in row 99.
