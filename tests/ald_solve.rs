@@ -526,3 +526,33 @@ fn predicted_inequalities_reach_the_same_optimum_in_fewer_iterations() {
         at_point.iterations_inner
     );
 }
+
+/// With the Lagrangian's curvature reused after cut Newton steps
+/// (`newton_curvature_reuse = 3`), the multiple-shooting ALD on
+/// pkm-line-uniform reaches the same optimum, a KKT point by the common
+/// evaluator, with fewer Hessian evaluations (75 against 126 when
+/// written).
+#[test]
+fn reused_curvature_reaches_the_same_optimum_with_fewer_hessians() {
+    use trajbench::ocp::TranscriptionKind;
+    let mut p = common::bundled_problem("pkm-line-uniform");
+    p.grid.transcription = TranscriptionKind::MultipleShooting;
+    let fresh = common::solve_with(&p, SolverName::Ald);
+    p.solver.ald.newton_curvature_reuse = 3;
+    let reused = common::solve_with(&p, SolverName::Ald);
+    for r in [&fresh, &reused] {
+        assert_eq!(r.status, Status::Converged, "{}", r.message);
+    }
+    assert!(
+        common::rel(fresh.objective, reused.objective) <= 1e-7,
+        "{} against {}",
+        fresh.objective,
+        reused.objective
+    );
+    assert!(
+        reused.evaluations.hessian < fresh.evaluations.hessian,
+        "{} against {}",
+        reused.evaluations.hessian,
+        fresh.evaluations.hessian
+    );
+}

@@ -113,6 +113,14 @@ impl Inner {
         self.newton = Newton::new(nlp, ShiftScale::Largest);
     }
 
+    /// Newton steps may reuse the Lagrangian's curvature after cut steps
+    /// ([`Newton::reuse_curvature`]), up to `limit` in a row.
+    pub fn reuse_curvature(&mut self, limit: usize) {
+        if let Some(nw) = self.newton.as_mut() {
+            nw.reuse_curvature(limit);
+        }
+    }
+
     /// Newton directions predict the inequalities their step activates
     /// ([`NewtonInequalities::Predicted`](super::NewtonInequalities::Predicted)).
     pub fn predict_inequalities(&mut self, on: bool) {
@@ -296,6 +304,9 @@ impl Inner {
             hi: nlp.upper_bounds(),
         };
         self.lbfgs.reset();
+        if let Some(nw) = self.newton.as_mut() {
+            nw.forget_step();
+        }
         if let Some(pc) = self.precond.as_mut() {
             pc.reset();
         }
@@ -356,6 +367,9 @@ impl Inner {
                 });
             };
             steepest_retry = false;
+            if let Some(nw) = self.newton.as_mut() {
+                nw.note_step(newton_ok.then_some(alpha));
+            }
             self.take_pair(nlp, merit, p, tangent.as_deref_mut())?;
             observer.observe_inner(&InnerRecord {
                 outer,

@@ -50,6 +50,14 @@ pub struct Newton {
     g_adj: Vec<f64>,
     /// The penalty of the last assembly.
     rho: f64,
+    /// How many assemblies in a row may keep `hv` ([`Newton::reuse_curvature`]),
+    /// how many in a row have, the penalty `hv` was evaluated at, and the
+    /// step the line search took along the last Newton direction (`None`:
+    /// none since the subproblem began, or the last step was not Newton's).
+    reuse_limit: usize,
+    reused: usize,
+    hv_rho: f64,
+    last_step: Option<f64>,
     /// Where the Hessian's entries and the rows' Gram products land in `h`.
     hessian_plan: LowerPlan,
     eq_plan: GramPlan,
@@ -118,6 +126,10 @@ impl Newton {
             joining: vec![false; nlp.dims().n_ineq],
             g_adj: vec![0.0; n],
             rho: 0.0,
+            reuse_limit: 0,
+            reused: 0,
+            hv_rho: f64::NAN,
+            last_step: None,
             active: vec![false; nlp.dims().n_ineq],
             rhs: vec![0.0; n],
             h_held: vec![0.0; n],
@@ -138,7 +150,16 @@ impl Newton {
         let hess = nlp
             .hessian()
             .ok_or(EvalError::NotProvided(crate::Quantity::Hessian))?;
-        hess.hessian_values(&p.w, 1.0, ye, yi, &mut self.hv)?;
+        let reuse = self.reused < self.reuse_limit
+            && self.hv_rho == rho
+            && self.last_step.is_some_and(|a| a < CURVATURE_REUSE_STEP);
+        if reuse {
+            self.reused += 1;
+        } else {
+            hess.hessian_values(&p.w, 1.0, ye, yi, &mut self.hv)?;
+            self.hv_rho = rho;
+            self.reused = 0;
+        }
         for (a, &m) in self.active.iter_mut().zip(yi) {
             *a = m > 0.0;
         }
@@ -162,6 +183,31 @@ impl Newton {
         self.g_adj.fill(0.0);
         self.rho = rho;
         Ok(())
+    }
+
+    /// Lets up to `limit` assemblies in a row keep the Lagrangian's
+    /// curvature `∇²L` of the last evaluation, where the last Newton step
+    /// was cut below [`CURVATURE_REUSE_STEP`] at the same penalty
+    /// ([`AldSettings::newton_curvature_reuse`](super::AldSettings::newton_curvature_reuse)):
+    /// the point moved little, and the second-order sensitivities through
+    /// the model are most of a multiple-shooting step's cost (58–68 % of
+    /// the ALD's solves on the scaling study's uniform grids). The
+    /// penalty's Gram terms and the active set are assembled at the point.
+    pub fn reuse_curvature(&mut self, limit: usize) {
+        self.reuse_limit = limit;
+    }
+
+    /// The step the line search took along the last direction, `None`
+    /// where it was not a Newton direction; a new subproblem
+    /// ([`Newton::forget_step`]) has none.
+    pub fn note_step(&mut self, alpha: Option<f64>) {
+        self.last_step = alpha;
+    }
+
+    /// A new subproblem: its first assembly evaluates `∇²L`.
+    pub fn forget_step(&mut self) {
+        self.last_step = None;
+        self.reused = 0;
     }
 
     /// After a direction `d` from `p` (with `mu` the merit's inequality
@@ -320,6 +366,11 @@ impl Newton {
         self.h.diagonal(j)
     }
 }
+
+/// The step below which a cut Newton step lets the next assembly keep the
+/// Lagrangian's curvature ([`Newton::reuse_curvature`]): a quarter of the
+/// direction, the point having moved little.
+pub const CURVATURE_REUSE_STEP: f64 = 0.25;
 
 /// The shifts `δ` tried, in order (with [`ShiftScale::Own`], `δ > 1`
 /// makes a negative diagonal entry positive).

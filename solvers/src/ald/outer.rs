@@ -112,6 +112,7 @@ impl<'a> Ald<'a> {
                 inner.predict_inequalities(
                     settings.newton_inequalities == NewtonInequalities::Predicted,
                 );
+                inner.reuse_curvature(settings.newton_curvature_reuse);
             }
             InnerDirection::Preconditioned => {
                 inner.enable_preconditioner(nlp, settings.preconditioner_refresh)

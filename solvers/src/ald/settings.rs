@@ -319,6 +319,24 @@ pub struct AldSettings {
     pub inner: InnerDirection,
     /// The inequalities a Newton direction's model holds active.
     pub newton_inequalities: NewtonInequalities,
+    /// The most Newton steps in a row that reuse the Lagrangian's
+    /// curvature `∇²L` of an earlier step (0: none, the default). A step
+    /// reuses it only where the step before was a Newton step the line
+    /// search cut below a quarter of the direction (the point moved
+    /// little; `newton::CURVATURE_REUSE_STEP`), within one
+    /// subproblem at one penalty; the penalty's terms `ρJᵀJ`, the active
+    /// set and the gradient are always the point's. Not the default: over
+    /// the twelve bundled problems in multiple shooting, 3 evaluated 9 821
+    /// Hessians against 13 375, but took 13 635 inner iterations against
+    /// 13 212 (serial3r-energy-only 2 210 against 1 558, at the same
+    /// number of Hessians), two optima moved (serial3r-line 1.320973
+    /// against 1.320813), and the wall time was 11.5 s against 15.5 s in
+    /// one pair of runs and 16.3 s against 16.4 s in another. On the
+    /// scaling study's uniform grids it gains most (one run each:
+    /// serial3r-line-uniform N = 300 18.4 s against 24–30 s,
+    /// pkm-line-uniform N = 1000 4.5 s against 7.8 s); without the limit of
+    /// three in a row, the latter took 44 s (docs/speed-history.md).
+    pub newton_curvature_reuse: usize,
     /// L-BFGS memory `m`.
     pub lbfgs_memory: usize,
     /// Iterations between two assemblies of the preconditioner
@@ -374,6 +392,7 @@ impl Default for AldSettings {
             schedule: None,
             inner: InnerDirection::Auto,
             newton_inequalities: NewtonInequalities::AtPoint,
+            newton_curvature_reuse: 0,
             lbfgs_memory: 10,
             preconditioner_refresh: 30,
             max_outer_iterations: 60,
