@@ -496,6 +496,30 @@ fn a_limit_reached_after_a_better_polish_returns_the_polished_point() {
     );
 }
 
+/// The multiple-shooting ALD on pkm-line-uniform with its default
+/// settings and with `change` applied to them: both converged (a KKT point
+/// by the common evaluator) at the same optimum, to 1e-7.
+fn default_and_changed_multiple_shooting(
+    change: impl FnOnce(&mut trajbench_solvers::ald::AldSettings),
+) -> (trajbench::solve::SolveReport, trajbench::solve::SolveReport) {
+    use trajbench::ocp::TranscriptionKind;
+    let mut p = common::bundled_problem("pkm-line-uniform");
+    p.grid.transcription = TranscriptionKind::MultipleShooting;
+    let default = common::solve_with(&p, SolverName::Ald);
+    change(&mut p.solver.ald);
+    let changed = common::solve_with(&p, SolverName::Ald);
+    for r in [&default, &changed] {
+        assert_eq!(r.status, Status::Converged, "{}", r.message);
+    }
+    assert!(
+        common::rel(default.objective, changed.objective) <= 1e-7,
+        "{} against {}",
+        default.objective,
+        changed.objective
+    );
+    (default, changed)
+}
+
 /// With the inequalities predicted from the step
 /// (`newton_inequalities = "predicted"`), the multiple-shooting ALD on
 /// pkm-line-uniform reaches the same optimum as with the point's active
@@ -503,22 +527,10 @@ fn a_limit_reached_after_a_better_polish_returns_the_polished_point() {
 /// (the rows the step activates are in its model).
 #[test]
 fn predicted_inequalities_reach_the_same_optimum_in_fewer_iterations() {
-    use trajbench::ocp::TranscriptionKind;
     use trajbench_solvers::ald::NewtonInequalities;
-    let mut p = common::bundled_problem("pkm-line-uniform");
-    p.grid.transcription = TranscriptionKind::MultipleShooting;
-    let at_point = common::solve_with(&p, SolverName::Ald);
-    p.solver.ald.newton_inequalities = NewtonInequalities::Predicted;
-    let predicted = common::solve_with(&p, SolverName::Ald);
-    for r in [&at_point, &predicted] {
-        assert_eq!(r.status, Status::Converged, "{}", r.message);
-    }
-    assert!(
-        common::rel(at_point.objective, predicted.objective) <= 1e-7,
-        "{} against {}",
-        at_point.objective,
-        predicted.objective
-    );
+    let (at_point, predicted) = default_and_changed_multiple_shooting(|s| {
+        s.newton_inequalities = NewtonInequalities::Predicted;
+    });
     assert!(
         predicted.iterations_inner < at_point.iterations_inner,
         "{} against {}",
@@ -534,21 +546,7 @@ fn predicted_inequalities_reach_the_same_optimum_in_fewer_iterations() {
 /// written).
 #[test]
 fn reused_curvature_reaches_the_same_optimum_with_fewer_hessians() {
-    use trajbench::ocp::TranscriptionKind;
-    let mut p = common::bundled_problem("pkm-line-uniform");
-    p.grid.transcription = TranscriptionKind::MultipleShooting;
-    let fresh = common::solve_with(&p, SolverName::Ald);
-    p.solver.ald.newton_curvature_reuse = 3;
-    let reused = common::solve_with(&p, SolverName::Ald);
-    for r in [&fresh, &reused] {
-        assert_eq!(r.status, Status::Converged, "{}", r.message);
-    }
-    assert!(
-        common::rel(fresh.objective, reused.objective) <= 1e-7,
-        "{} against {}",
-        fresh.objective,
-        reused.objective
-    );
+    let (fresh, reused) = default_and_changed_multiple_shooting(|s| s.newton_curvature_reuse = 3);
     assert!(
         reused.evaluations.hessian < fresh.evaluations.hessian,
         "{} against {}",
