@@ -75,6 +75,10 @@ struct DenseColumns {
     w: Vec<f64>,
     /// `I + UᵀW`, factored (`k × k`).
     cap: Vec<f64>,
+    /// Buffers of a solve: its right-hand side, residual and `k` products.
+    rhs: Vec<f64>,
+    r: Vec<f64>,
+    t: Vec<f64>,
 }
 
 /// See [`DenseColumns`]: a column with more entries than this is split
@@ -95,15 +99,32 @@ impl Lsq {
         if self.dense.cols.is_empty() {
             return self.aat.solve(b);
         }
-        let rhs = b.to_vec();
+        let mut rhs = std::mem::take(&mut self.dense.rhs);
+        let mut r = std::mem::take(&mut self.dense.r);
+        rhs.clear();
+        rhs.extend_from_slice(b);
+        r.resize(b.len(), 0.0);
+        let ok = self.refined(by_col, &rhs, &mut r, b);
+        (self.dense.rhs, self.dense.r) = (rhs, r);
+        ok
+    }
+
+    /// `b ← (A Aᵀ + εI)⁻¹ rhs` (`b` holding `rhs`): Woodbury's solve,
+    /// refined against the whole matrix with the residual buffer `r`.
+    fn refined(
+        &mut self,
+        by_col: &[Vec<(usize, f64)>],
+        rhs: &[f64],
+        r: &mut [f64],
+        b: &mut [f64],
+    ) -> bool {
         if !self.woodbury(b) {
             return false;
         }
         let scale = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let mut r = vec![0.0; b.len()];
         for _ in 0..REFINEMENT_STEPS {
             // r = rhs − (A Aᵀ + εI) b.
-            for ((ri, &hi), &bi) in r.iter_mut().zip(&rhs).zip(b.iter()) {
+            for ((ri, &hi), &bi) in r.iter_mut().zip(rhs).zip(b.iter()) {
                 *ri = hi - self.eps * bi;
             }
             for col in by_col {
@@ -116,10 +137,10 @@ impl Lsq {
             if !(res > 1e-15 * scale) {
                 break;
             }
-            if !self.woodbury(&mut r) {
+            if !self.woodbury(r) {
                 return false;
             }
-            for (bi, ri) in b.iter_mut().zip(&r) {
+            for (bi, ri) in b.iter_mut().zip(r.iter()) {
                 *bi += ri;
             }
         }
@@ -131,10 +152,13 @@ impl Lsq {
         if !self.aat.solve(b) {
             return false;
         }
-        let DenseColumns { cols, u, w, cap } = &self.dense;
+        let DenseColumns {
+            cols, u, w, cap, t, ..
+        } = &mut self.dense;
         let (k, na) = (cols.len(), b.len());
-        let mut t: Vec<f64> = (0..k).map(|i| dot(&u[i * na..(i + 1) * na], b)).collect();
-        cholesky_solve(cap, k, &mut t);
+        t.clear();
+        t.extend((0..k).map(|i| dot(&u[i * na..(i + 1) * na], b)));
+        cholesky_solve(cap, k, t);
         for (i, &ti) in t.iter().enumerate() {
             for (bp, &wp) in b.iter_mut().zip(&w[i * na..(i + 1) * na]) {
                 *bp -= ti * wp;
@@ -441,6 +465,9 @@ impl Lsq {
                 u: vec![0.0; k * na],
                 w: vec![0.0; k * na],
                 cap: vec![0.0; k * k],
+                rhs: Vec::new(),
+                r: Vec::new(),
+                t: Vec::with_capacity(k),
             },
         })
     }
@@ -452,7 +479,9 @@ impl Lsq {
     fn factor(&mut self, by_col: &[Vec<(usize, f64)>]) -> bool {
         let na = self.aat.n();
         let aat = &mut self.aat;
-        let DenseColumns { cols, u, w, cap } = &mut self.dense;
+        let DenseColumns {
+            cols, u, w, cap, ..
+        } = &mut self.dense;
         aat.fill_zero();
         u.fill(0.0);
         let mut k = 0;
@@ -530,10 +559,6 @@ mod tests {
     use super::*;
     use crate::testproblems::classic;
 
-    fn problem(name: &str) -> classic::Classic {
-        classic::all().into_iter().find(|p| p.name == name).unwrap()
-    }
-
     /// A working set of 100 rows over 160 columns: 150 sparse ones of one
     /// to three entries (banded, as a multiple-shooting step's rows, each
     /// of rows 0–98 dominated by its own columns) and a full one, the only
@@ -592,7 +617,7 @@ mod tests {
     /// variable restores the equality in one step of least norm.
     #[test]
     fn a_linear_row_is_restored_in_one_step_by_the_free_variables() {
-        let p = problem("hs032");
+        let p = classic::named("hs032").unwrap();
         let mut w = vec![0.0, 0.0, 1.0 - 1e-6];
         let inf = restore(p.nlp.as_ref(), &mut w, &[2], 1e-12, 1).unwrap();
         assert!(inf <= 1e-15, "{inf}");

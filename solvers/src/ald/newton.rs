@@ -51,12 +51,13 @@ pub struct Newton {
     /// The penalty of the last assembly.
     rho: f64,
     /// How many assemblies in a row may keep `hv` ([`Newton::reuse_curvature`]),
-    /// how many in a row have, the penalty `hv` was evaluated at, and the
-    /// step the line search took along the last Newton direction (`None`:
-    /// none since the subproblem began, or the last step was not Newton's).
+    /// how many in a row have, and the step the line search took along the
+    /// last Newton direction (`None`: none since the subproblem began, or
+    /// the last step was not Newton's). A subproblem has one penalty and
+    /// one set of multipliers, and begins with [`Newton::forget_step`], so
+    /// a kept `hv` is always of the current ones.
     reuse_limit: usize,
     reused: usize,
-    hv_rho: f64,
     last_step: Option<f64>,
     /// Where the Hessian's entries and the rows' Gram products land in `h`.
     hessian_plan: LowerPlan,
@@ -128,7 +129,6 @@ impl Newton {
             rho: 0.0,
             reuse_limit: 0,
             reused: 0,
-            hv_rho: f64::NAN,
             last_step: None,
             active: vec![false; nlp.dims().n_ineq],
             rhs: vec![0.0; n],
@@ -151,13 +151,11 @@ impl Newton {
             .hessian()
             .ok_or(EvalError::NotProvided(crate::Quantity::Hessian))?;
         let reuse = self.reused < self.reuse_limit
-            && self.hv_rho == rho
             && self.last_step.is_some_and(|a| a < CURVATURE_REUSE_STEP);
         if reuse {
             self.reused += 1;
         } else {
             hess.hessian_values(&p.w, 1.0, ye, yi, &mut self.hv)?;
-            self.hv_rho = rho;
             self.reused = 0;
         }
         for (a, &m) in self.active.iter_mut().zip(yi) {
