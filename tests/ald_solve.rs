@@ -496,14 +496,15 @@ fn a_limit_reached_after_a_better_polish_returns_the_polished_point() {
     );
 }
 
-/// The multiple-shooting ALD on pkm-line-uniform with its default
-/// settings and with `change` applied to them: both converged (a KKT point
-/// by the common evaluator) at the same optimum, to 1e-7.
+/// The multiple-shooting ALD on the bundled problem `name` with its
+/// default settings and with `change` applied to them: both converged (a
+/// KKT point by the common evaluator) at the same optimum, to 1e-7.
 fn default_and_changed_multiple_shooting(
+    name: &str,
     change: impl FnOnce(&mut trajbench_solvers::ald::AldSettings),
 ) -> (trajbench::solve::SolveReport, trajbench::solve::SolveReport) {
     use trajbench::ocp::TranscriptionKind;
-    let mut p = common::bundled_problem("pkm-line-uniform");
+    let mut p = common::bundled_problem(name);
     p.grid.transcription = TranscriptionKind::MultipleShooting;
     let default = common::solve_with(&p, SolverName::Ald);
     change(&mut p.solver.ald);
@@ -528,7 +529,7 @@ fn default_and_changed_multiple_shooting(
 #[test]
 fn predicted_inequalities_reach_the_same_optimum_in_fewer_iterations() {
     use trajbench_solvers::ald::NewtonInequalities;
-    let (at_point, predicted) = default_and_changed_multiple_shooting(|s| {
+    let (at_point, predicted) = default_and_changed_multiple_shooting("pkm-line-uniform", |s| {
         s.newton_inequalities = NewtonInequalities::Predicted;
     });
     assert!(
@@ -546,11 +547,30 @@ fn predicted_inequalities_reach_the_same_optimum_in_fewer_iterations() {
 /// written).
 #[test]
 fn reused_curvature_reaches_the_same_optimum_with_fewer_hessians() {
-    let (fresh, reused) = default_and_changed_multiple_shooting(|s| s.newton_curvature_reuse = 3);
+    let (fresh, reused) =
+        default_and_changed_multiple_shooting("pkm-line-uniform", |s| s.newton_curvature_reuse = 3);
     assert!(
         reused.evaluations.hessian < fresh.evaluations.hessian,
         "{} against {}",
         reused.evaluations.hessian,
         fresh.evaluations.hessian
+    );
+}
+
+/// With cut full Newton steps tried once more with their second-order
+/// correction (`newton_second_order_correction = true`), the
+/// multiple-shooting ALD on pkm-via reaches the same optimum, a KKT point by
+/// the common evaluator, in fewer inner iterations (1 222 against 1 598
+/// when written: the via rows' curvature no longer cuts those steps).
+#[test]
+fn corrected_newton_steps_reach_the_same_optimum_in_fewer_iterations() {
+    let (plain, corrected) = default_and_changed_multiple_shooting("pkm-via", |s| {
+        s.newton_second_order_correction = true;
+    });
+    assert!(
+        corrected.iterations_inner < plain.iterations_inner,
+        "{} against {}",
+        corrected.iterations_inner,
+        plain.iterations_inner
     );
 }

@@ -64,8 +64,13 @@ pub struct Inner {
     /// Newton direction of the free ones takes it into account).
     held: Vec<f64>,
     trial: Point,
-    /// A second trial point (the extended steps).
+    /// A second trial point (the extended and the corrected steps).
     probe: Point,
+    /// The second-order correction of a Newton step (a buffer).
+    correction: Vec<f64>,
+    /// Whether a cut full Newton step is tried once more with its
+    /// second-order correction ([`Newton::second_order_correction`]).
+    correct: bool,
     /// The Newton direction's workspace, when it is used.
     newton: Option<Newton>,
     /// What the last Newton direction took (assembly and factorization).
@@ -99,6 +104,8 @@ impl Inner {
             held: vec![0.0; n],
             trial: Point::new(n, n_eq, n_ineq),
             probe: Point::new(n, n_eq, n_ineq),
+            correction: vec![0.0; n],
+            correct: false,
             newton: None,
             newton_time: Duration::ZERO,
             precond: None,
@@ -119,6 +126,13 @@ impl Inner {
         if let Some(nw) = self.newton.as_mut() {
             nw.reuse_curvature(limit);
         }
+    }
+
+    /// A full Newton step that fails Armijo's test is tried once more with
+    /// its second-order correction
+    /// ([`AldSettings::newton_second_order_correction`](super::AldSettings::newton_second_order_correction)).
+    pub fn correct_steps(&mut self, on: bool) {
+        self.correct = on;
     }
 
     /// Newton directions predict the inequalities their step activates
@@ -540,6 +554,7 @@ impl Inner {
         let (nlp, settings) = (cx.nlp, cx.settings);
         let mut alpha = 1.0;
         let mut accepted = false;
+        let mut corrected = false;
         let mut trials = 0;
         for _ in 0..settings.max_backtracks {
             trials += 1;
@@ -563,6 +578,11 @@ impl Inner {
                 accepted = true;
                 break;
             }
+            if alpha == 1.0 && newton_ok && evaluated && self.corrected(cx, merit, p) {
+                accepted = true;
+                corrected = true;
+                break;
+            }
             // Newton directions keep halving: interpolated, their
             // steps were cut shorter and multiple shooting took 1.1–1.9
             // times more iterations (pkm-line-uniform 119 → 172,
@@ -579,6 +599,9 @@ impl Inner {
         // A full step along a direction from a shifted matrix (negative
         // curvature shifted away) may stop short of where Φ keeps
         // falling: extend it, doubling, while it does.
+        if corrected {
+            return Some((alpha, trials + 1));
+        }
         if alpha == 1.0 && newton_ok && self.newton.as_ref().is_some_and(|nw| nw.shifted) {
             let mut a = 1.0;
             for _ in 0..6 {
@@ -596,6 +619,43 @@ impl Inner {
             }
         }
         Some((alpha, trials))
+    }
+
+    /// The full Newton step `self.trial = P(w + d)` failed Armijo's test:
+    /// `P(w + d + x)`, `x` its second-order correction, is tried, held to
+    /// the full step's first-order change, `Φ ≤ Φ(p) + c ∇Φ(p)ᵀ(w_t − w_p)`
+    /// (as IPOPT holds its correction to the uncorrected step's model).
+    /// `true` if it passes: it is then `self.trial`. Only where the
+    /// correction is on and `p` has the Newton factorization of `d`.
+    fn corrected(&mut self, cx: &Context, merit: &Merit, p: &Point) -> bool {
+        if !self.correct {
+            return false;
+        }
+        let Some(nw) = self.newton.as_mut() else {
+            return false;
+        };
+        let linear = first_order_change(p, &self.trial);
+        if linear >= 0.0
+            || !nw.second_order_correction(
+                p,
+                &self.trial,
+                &self.d,
+                &self.moved,
+                &mut self.correction,
+            )
+        {
+            return false;
+        }
+        for j in 0..p.w.len() {
+            self.probe.w[j] = (p.w[j] + self.d[j] + self.correction[j]).clamp(cx.lo[j], cx.hi[j]);
+        }
+        if merit.value(cx.nlp, &mut self.probe).is_err()
+            || self.probe.phi > p.phi + cx.settings.armijo * linear
+        {
+            return false;
+        }
+        std::mem::swap(&mut self.trial, &mut self.probe);
+        true
     }
 
     /// The projected variant's trial point restored onto `c = 0`; `false`

@@ -37,6 +37,12 @@ pub struct Newton {
     last_shift: usize,
     /// The inequalities' Jacobian pattern ([`Newton::predict_active`]).
     ineq_pattern: SparsityPattern,
+    /// The equalities' Jacobian pattern ([`Newton::second_order_correction`]).
+    eq_pattern: SparsityPattern,
+    /// The equalities' and the model's inequalities' curvature along the
+    /// last step, `c(t) − c(p) − J d` (buffers of the correction).
+    curvature_eq: Vec<f64>,
+    curvature_ineq: Vec<f64>,
     /// The inequalities the model holds active: `active` after
     /// [`Newton::assemble`], those the step makes active after
     /// [`Newton::predict_active`].
@@ -122,6 +128,9 @@ impl Newton {
             eq_plan,
             ineq_plan,
             ineq_pattern: js.ineq.clone(),
+            eq_pattern: js.eq.clone(),
+            curvature_eq: vec![0.0; nlp.dims().n_eq],
+            curvature_ineq: vec![0.0; nlp.dims().n_ineq],
             model_active: vec![false; nlp.dims().n_ineq],
             linearized: vec![0.0; nlp.dims().n_ineq],
             joining: vec![false; nlp.dims().n_ineq],
@@ -359,6 +368,69 @@ impl Newton {
         self.l.solve(v)
     }
 
+    /// The second-order correction of the Newton step `d` from `p`, whose
+    /// trial point `t` (its constraints evaluated) the line search would
+    /// cut: with `r = (c(t) − c(p) − J_c d, g(t) − g(p) − J_g d)`, the
+    /// constraints' change along the step beyond their linearization (rows
+    /// of the model's active set only),
+    ///
+    /// ```text
+    /// x_F = −(H_FF + δD)⁻¹ ρ (J_cᵀ r_c + J_gᵀ r_g)_F ,
+    /// ```
+    ///
+    /// by the last factorization (`free` the direction's free set, `x`
+    /// zero elsewhere): the step that makes the model's linearization
+    /// account for `r`, as Fletcher's correction does in an SQP. At a large
+    /// penalty the matrix is dominated by `ρJᵀJ` and `x ≈ −J⁺r`, a
+    /// Gauss–Newton move back onto the constraints' curved surface, whose
+    /// violation the penalty `(ρ/2)‖c‖²` otherwise charges at the trial
+    /// point (the Maratos effect). `false` if there is no factorization or
+    /// the correction is not finite.
+    pub fn second_order_correction(
+        &mut self,
+        p: &Point,
+        t: &Point,
+        d: &[f64],
+        free: &[bool],
+        x: &mut [f64],
+    ) -> bool {
+        for (r, (&cp, &ct)) in self.curvature_eq.iter_mut().zip(p.c.iter().zip(&t.c)) {
+            *r = ct - cp;
+        }
+        for (r, (&gp, &gt)) in self.curvature_ineq.iter_mut().zip(p.g.iter().zip(&t.g)) {
+            *r = gt - gp;
+        }
+        // r = change − J d: the products are subtracted by adding J(−d).
+        for v in self.rhs.iter_mut().zip(d) {
+            *v.0 = -v.1;
+        }
+        self.eq_pattern
+            .mul_add(&self.jc, &self.rhs, &mut self.curvature_eq);
+        self.ineq_pattern
+            .mul_add(&self.jg, &self.rhs, &mut self.curvature_ineq);
+        for (r, &a) in self.curvature_ineq.iter_mut().zip(&self.model_active) {
+            if !a {
+                *r = 0.0;
+            }
+        }
+        self.rhs.fill(0.0);
+        self.eq_pattern
+            .tmul_add(&self.jc, &self.curvature_eq, &mut self.rhs);
+        self.ineq_pattern
+            .tmul_add(&self.jg, &self.curvature_ineq, &mut self.rhs);
+        let rho = self.rho;
+        for (v, &f) in self.rhs.iter_mut().zip(free) {
+            *v = if f { -rho * *v } else { 0.0 };
+        }
+        if !self.l.solve(&mut self.rhs) {
+            return false;
+        }
+        for (j, (xj, &f)) in x.iter_mut().zip(free).enumerate() {
+            *xj = if f { self.rhs[j] } else { 0.0 };
+        }
+        x.iter().all(|v| v.is_finite())
+    }
+
     /// The diagonal entry `j` of the assembled `∇²Φ`.
     pub fn diagonal(&self, j: usize) -> f64 {
         self.h.diagonal(j)
@@ -531,6 +603,61 @@ mod tests {
     /// `d₃ = s` fixed: `H_FF d_F = −(g_F + H_F3 s)`, checked against the
     /// model's gradient on `F`, which must vanish; with `s = 0` it is the
     /// plain Newton step on `F`.
+    /// The second-order correction takes the constraints' curvature along
+    /// a step out of the trial point. At a large penalty, where `ρJᵀJ`
+    /// dominates the matrix, `c` and the active `g` at `p + d + x` differ
+    /// from their linearizations `c + J d` by `O(|d|³)` (the correction
+    /// uses the Jacobian at `p`), while at `p + d` they differ by
+    /// `r = O(|d|²)` (HS071's equality is a sphere and its inequality a
+    /// product). So the ratio of the two falls as the step: at a quarter of
+    /// the step it is about a quarter.
+    #[test]
+    fn the_second_order_correction_returns_the_rows_to_their_linearization() {
+        let nlp = Hs071::new();
+        // Multipliers that make the first-order estimates `λ + ρc = 0.3`,
+        // `μ + ρg = 0.8` (the inequality active), as near a solution: the
+        // Lagrangian's curvature is then O(1) beside `ρJᵀJ`.
+        let rho = 1e5;
+        let mut merit = Merit::new(1, 1, rho, true);
+        let mut p = Point::new(4, 1, 1);
+        p.w = vec![1.2, 4.5, 3.9, 1.4];
+        merit.value(&nlp, &mut p).unwrap();
+        merit.lambda[0] = 0.3 - rho * p.c[0];
+        merit.mu[0] = 0.8 - rho * p.g[0];
+        merit.value(&nlp, &mut p).unwrap();
+        let mut nw = Newton::new(&nlp, ShiftScale::Largest).unwrap();
+        nw.assemble(&nlp, &p, &mut merit).unwrap();
+        assert!(nw.model_active[0], "the inequality is in the model");
+        let free = [true; 4];
+        assert!(nw.factor_free(&free));
+        let mut ratios = Vec::new();
+        for scale in [0.25, 0.0625] {
+            let d: Vec<f64> = [0.2, -0.4, 0.3, 0.1].iter().map(|v| v * scale).collect();
+            let mut t = Point::new(4, 1, 1);
+            t.w = (0..4).map(|j| p.w[j] + d[j]).collect();
+            merit.value(&nlp, &mut t).unwrap();
+            let (mut c_lin, mut g_lin) = (p.c.clone(), p.g.clone());
+            nw.eq_pattern.mul_add(&nw.jc, &d, &mut c_lin);
+            nw.ineq_pattern.mul_add(&nw.jg, &d, &mut g_lin);
+            let mut x = [0.0; 4];
+            assert!(nw.second_order_correction(&p, &t, &d, &free, &mut x));
+            let w: Vec<f64> = (0..4).map(|j| p.w[j] + d[j] + x[j]).collect();
+            let (mut c, mut g) = ([0.0], [0.0]);
+            nlp.constraints(&w, &mut c, &mut g).unwrap();
+            let (rc, rg) = (t.c[0] - c_lin[0], t.g[0] - g_lin[0]);
+            assert!(rc.abs() > 1e-3 && rg.abs() > 1e-4, "r = ({rc}, {rg})");
+            let ratio = ((c[0] - c_lin[0]) / rc)
+                .abs()
+                .max(((g[0] - g_lin[0]) / rg).abs());
+            ratios.push(ratio);
+        }
+        assert!(ratios[0] < 0.3, "corrected/uncorrected: {ratios:?}");
+        assert!(
+            ratios[1] < 0.35 * ratios[0],
+            "corrected/uncorrected: {ratios:?}"
+        );
+    }
+
     #[test]
     fn the_free_step_takes_the_held_variables_move_into_account() {
         let (nlp, mut merit, p) = hs071_point();

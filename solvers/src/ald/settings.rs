@@ -337,6 +337,20 @@ pub struct AldSettings {
     /// pkm-line-uniform N = 1000 4.5 s against 7.8 s); without the limit of
     /// three in a row, the latter took 44 s (docs/speed-history.md).
     pub newton_curvature_reuse: usize,
+    /// Whether a full Newton step that fails Armijo's test is tried once
+    /// more with its second-order correction before the search cuts it:
+    /// the step `x ≈ −J⁺r` that takes the constraints' curvature `r` along
+    /// the step into account, solved with the step's own factorization
+    /// (`Newton::second_order_correction`), the corrected point held to
+    /// the full step's first-order decrease. Not the default: over the
+    /// twelve bundled problems in multiple shooting it took 12 091 inner
+    /// iterations against 13 212, but more on serial3r-energy-only (1 987
+    /// against 1 558) and serial3r-line-uniform (186 against 174), and
+    /// pkm-line-uniform at N = 1000 took 5 443 against 501. With
+    /// `newton_inequalities = "predicted"` the twelve took 9 459 against
+    /// 11 158 for the prediction alone, and pkm-line-uniform at N = 1000
+    /// 136 against 170 (docs/speed-history.md).
+    pub newton_second_order_correction: bool,
     /// L-BFGS memory `m`.
     pub lbfgs_memory: usize,
     /// Iterations between two assemblies of the preconditioner
@@ -393,6 +407,7 @@ impl Default for AldSettings {
             inner: InnerDirection::Auto,
             newton_inequalities: NewtonInequalities::AtPoint,
             newton_curvature_reuse: 0,
+            newton_second_order_correction: false,
             lbfgs_memory: 10,
             preconditioner_refresh: 30,
             max_outer_iterations: 60,
