@@ -574,3 +574,22 @@ fn corrected_newton_steps_reach_the_same_optimum_in_fewer_iterations() {
         plain.iterations_inner
     );
 }
+
+/// With the penalty raised on the violated rows only
+/// (`penalty_rows = "violated"`), the multiple-shooting ALD on
+/// pkm-line-uniform reaches the same optimum, a KKT point by the common
+/// evaluator, in fewer inner iterations (64 against 119 when written: the
+/// effort limits keep a small penalty while the defects' grows).
+#[test]
+fn raising_the_violated_rows_only_reaches_the_same_optimum_in_fewer_iterations() {
+    use trajbench_solvers::ald::PenaltyRows;
+    let (all, violated) = default_and_changed_multiple_shooting("pkm-line-uniform", |s| {
+        s.penalty_rows = PenaltyRows::Violated;
+    });
+    assert!(
+        violated.iterations_inner < all.iterations_inner,
+        "{} against {}",
+        violated.iterations_inner,
+        all.iterations_inner
+    );
+}

@@ -435,8 +435,21 @@ impl Symmetric {
         keep: impl Fn(usize) -> bool,
         weight: f64,
     ) {
+        self.add_weighted_gram(plan, values, |r| if keep(r) { weight } else { 0.0 });
+    }
+
+    /// `A += Σ_r w_r a_r a_rᵀ` over the rows of the plan, each with its own
+    /// weight `w_r = weight(r)` (a row of weight 0 is skipped): the rows'
+    /// own penalties ([`Symmetric::add_gram`] is the case of one weight).
+    pub fn add_weighted_gram(
+        &mut self,
+        plan: &GramPlan,
+        values: &[f64],
+        weight: impl Fn(usize) -> f64,
+    ) {
         for r in 0..plan.row_start.len() - 1 {
-            if !keep(r) {
+            let weight = weight(r);
+            if weight == 0.0 {
                 continue;
             }
             let row = &plan.entries[plan.row_start[r]..plan.row_start[r + 1]];

@@ -5,6 +5,10 @@
 //! ∇Φ(w) = ∇f + J_cᵀ(λ + ρc) + J_gᵀ max(0, μ + ρg)
 //! ```
 //!
+//! Each row has its own penalty `ρ_i = ρ s_i` (every `s_i = 1` unless
+//! the penalty is raised on the violated rows only:
+//! [`PenaltyRows`](super::PenaltyRows)); `ρ` above stands for each row's.
+//!
 //! In the projected variant the equalities it projects
 //! ([`Merit::projected`]) have their penalty left out: `Φ` keeps only
 //! `λᵀc`, `λ` the least-squares multipliers that the inner loop tracks
@@ -22,7 +26,12 @@ use crate::nlp::Nlp;
 
 /// Multipliers, penalty and scratch of the augmented Lagrangian.
 pub struct Merit {
+    /// The penalty: the largest of the rows' own.
     pub rho: f64,
+    /// Each equality's and each inequality's penalty relative to `rho`
+    /// (in `(0, 1]`): `ρ_i = rho · s_i`.
+    pub scale_eq: Vec<f64>,
+    pub scale_ineq: Vec<f64>,
     pub lambda: Vec<f64>,
     pub mu: Vec<f64>,
     /// The equalities kept by projection (the projected variant), which
@@ -60,6 +69,8 @@ impl Merit {
     pub fn new(n_eq: usize, n_ineq: usize, rho: f64, equalities: bool) -> Self {
         Self {
             rho,
+            scale_eq: vec![1.0; n_eq],
+            scale_ineq: vec![1.0; n_ineq],
             lambda: vec![0.0; n_eq],
             mu: vec![0.0; n_ineq],
             projected: vec![!equalities; n_eq],
@@ -68,17 +79,33 @@ impl Merit {
         }
     }
 
+    /// Equality `i`'s penalty `ρ s_i`.
+    pub fn rho_eq(&self, i: usize) -> f64 {
+        self.rho * self.scale_eq[i]
+    }
+
+    /// Inequality `i`'s penalty `ρ s_i`.
+    pub fn rho_ineq(&self, i: usize) -> f64 {
+        self.rho * self.scale_ineq[i]
+    }
+
     /// Evaluates `f`, `c`, `g` and `Φ` at `p.w`.
     pub fn value(&self, nlp: &dyn Nlp, p: &mut Point) -> Result<(), EvalError> {
         p.f = nlp.objective(&p.w)?;
         nlp.constraints(&p.w, &mut p.c, &mut p.g)?;
-        let rho = self.rho;
         let mut phi = p.f;
-        for ((l, c), &projected) in self.lambda.iter().zip(&p.c).zip(&self.projected) {
-            let penalty = if projected { 0.0 } else { 0.5 * rho };
+        for (i, ((l, c), &projected)) in self
+            .lambda
+            .iter()
+            .zip(&p.c)
+            .zip(&self.projected)
+            .enumerate()
+        {
+            let penalty = if projected { 0.0 } else { 0.5 * self.rho_eq(i) };
             phi += l * c + penalty * c * c;
         }
-        for (m, g) in self.mu.iter().zip(&p.g) {
+        for (i, (m, g)) in self.mu.iter().zip(&p.g).enumerate() {
+            let rho = self.rho_ineq(i);
             let t = (m + rho * g).max(0.0);
             phi += (t * t - m * m) / (2.0 * rho);
         }
@@ -102,16 +129,15 @@ impl Merit {
     /// variant), `max(0, μ + ρg)` at `c, g`, kept in the scratch and
     /// returned.
     pub fn first_order_multipliers(&mut self, c: &[f64], g: &[f64]) -> (&[f64], &[f64]) {
-        let rho = self.rho;
         for i in 0..c.len() {
             self.y_eq[i] = if self.projected[i] {
                 self.lambda[i]
             } else {
-                self.lambda[i] + rho * c[i]
+                self.lambda[i] + self.rho_eq(i) * c[i]
             };
         }
         for i in 0..g.len() {
-            self.y_ineq[i] = (self.mu[i] + rho * g[i]).max(0.0);
+            self.y_ineq[i] = (self.mu[i] + self.rho_ineq(i) * g[i]).max(0.0);
         }
         (&self.y_eq, &self.y_ineq)
     }
@@ -128,12 +154,32 @@ impl Merit {
     /// feasible, complementary point).
     pub fn violation(&self, c: &[f64], g: &[f64]) -> f64 {
         let ce = c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let gi = self
-            .mu
-            .iter()
-            .zip(g)
-            .fold(0.0f64, |a, (m, g)| a.max(g.max(-m / self.rho).abs()));
-        ce.max(gi)
+        (0..g.len()).fold(ce, |a, i| a.max(self.ineq_violation(i, g[i])))
+    }
+
+    /// Inequality `i`'s term of [`Merit::violation`] at `g_i`:
+    /// `|max(g_i, −μ_i/ρ_i)|`.
+    pub fn ineq_violation(&self, i: usize, g: f64) -> f64 {
+        g.max(-self.mu[i] / self.rho_ineq(i)).abs()
+    }
+
+    /// The penalty multiplied by `factor` on the rows whose violation at
+    /// `(c, g)` exceeds `eta` (all rows if `all`), the others keeping
+    /// their own penalty: their scale falls by `factor`.
+    pub fn raise(&mut self, factor: f64, c: &[f64], g: &[f64], eta: f64, all: bool) {
+        if !all {
+            for (s, &v) in self.scale_eq.iter_mut().zip(c) {
+                if v.abs() <= eta {
+                    *s /= factor;
+                }
+            }
+            for i in 0..g.len() {
+                if self.ineq_violation(i, g[i]) <= eta {
+                    self.scale_ineq[i] /= factor;
+                }
+            }
+        }
+        self.rho *= factor;
     }
 
     /// ‖(λ, μ)‖_∞.
@@ -158,4 +204,71 @@ pub fn hs071_test_point(nlp: &crate::testproblems::Hs071, equalities: bool) -> (
     merit.value(nlp, &mut p).unwrap();
     merit.gradient(nlp, &mut p).unwrap();
     (merit, p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testproblems::Hs071;
+
+    /// With each row at its own penalty, `∇Φ` agrees with central
+    /// differences of `Φ` (the equality at `0.2ρ`, the inequality, active,
+    /// at `0.5ρ`).
+    #[test]
+    fn the_gradient_with_the_rows_own_penalties_agrees_with_differences() {
+        let nlp = Hs071::new();
+        let mut merit = Merit::new(1, 1, 7.0, true);
+        merit.lambda[0] = 0.3;
+        merit.mu[0] = 40.0;
+        (merit.scale_eq[0], merit.scale_ineq[0]) = (0.2, 0.5);
+        let mut p = Point::new(4, 1, 1);
+        p.w = vec![1.2, 4.5, 3.9, 1.4];
+        merit.value(&nlp, &mut p).unwrap();
+        assert!(merit.mu[0] + merit.rho_ineq(0) * p.g[0] > 0.0, "active");
+        merit.gradient(&nlp, &mut p).unwrap();
+        let h = 1e-6;
+        for j in 0..4 {
+            let phi = |x: f64| {
+                let mut q = Point::new(4, 1, 1);
+                q.w = p.w.clone();
+                q.w[j] += x;
+                merit.value(&nlp, &mut q).unwrap();
+                q.phi
+            };
+            let fd = (phi(h) - phi(-h)) / (2.0 * h);
+            assert!(
+                (fd - p.grad[j]).abs() <= 1e-6 * (1.0 + fd.abs()),
+                "∂Φ/∂w_{j}: {} vs {fd}",
+                p.grad[j]
+            );
+        }
+    }
+
+    /// A raise on the violated rows only multiplies the penalty of the rows
+    /// whose violation exceeds `η` and leaves the others' where it was; a
+    /// raise on all rows multiplies every one.
+    #[test]
+    fn a_raise_on_the_violated_rows_keeps_the_others_penalty() {
+        let (c, g) = ([1e-2, 1e-6], [-1.0, 2e-2]);
+        let mut merit = Merit::new(2, 2, 30.0, true);
+        merit.mu = vec![0.0, 0.0];
+        merit.raise(10.0, &c, &g, 1e-4, false);
+        assert_eq!(merit.rho, 300.0);
+        let rho_eq: Vec<f64> = (0..2).map(|i| merit.rho_eq(i)).collect();
+        let rho_ineq: Vec<f64> = (0..2).map(|i| merit.rho_ineq(i)).collect();
+        for (got, want) in rho_eq
+            .iter()
+            .chain(&rho_ineq)
+            .zip([300.0, 30.0, 30.0, 300.0])
+        {
+            assert!(
+                (got - want).abs() <= 1e-12 * want,
+                "{rho_eq:?} {rho_ineq:?}"
+            );
+        }
+        merit.raise(10.0, &c, &g, 1e-4, true);
+        for (i, want) in [3000.0, 300.0].into_iter().enumerate() {
+            assert!((merit.rho_eq(i) - want).abs() <= 1e-9 * want);
+        }
+    }
 }

@@ -42,7 +42,8 @@ pub mod settings;
 mod tangent;
 
 pub use settings::{
-    AldSettings, InnerDirection, NewtonInequalities, Preset, Schedule, ScheduleChanges, Variant,
+    AldSettings, InnerDirection, NewtonInequalities, PenaltyRows, Preset, Schedule,
+    ScheduleChanges, Variant,
 };
 
 use crate::bounds::bound_multipliers;
@@ -84,15 +85,14 @@ fn jacobi_scales(nlp: &dyn Nlp, merit: &mut Merit, p: &Point) -> Option<Vec<f64>
     let js = nlp.jacobian_structure();
     let (mut jc, mut jg) = (vec![0.0; js.eq.nnz()], vec![0.0; js.ineq.nnz()]);
     nlp.jacobian_values(&p.w, &mut jc, &mut jg).ok()?;
-    let rho = merit.rho;
     for ((&r, &c), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(&jc) {
         if !merit.projected[r] {
-            diag[c] += rho * v * v;
+            diag[c] += merit.rho_eq(r) * v * v;
         }
     }
     for ((&r, &c), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(&jg) {
         if mu[r] > 0.0 {
-            diag[c] += rho * v * v;
+            diag[c] += merit.rho_ineq(r) * v * v;
         }
     }
     let mut scale = vec![0.0; d.n_vars];

@@ -54,8 +54,9 @@ pub struct Newton {
     joining: Vec<bool>,
     /// The model gradient's change from `active` to `model_active`.
     g_adj: Vec<f64>,
-    /// The penalty of the last assembly.
-    rho: f64,
+    /// The rows' penalties at the last assembly.
+    rho_eq: Vec<f64>,
+    rho_ineq: Vec<f64>,
     /// How many assemblies in a row may keep `hv` ([`Newton::reuse_curvature`]),
     /// how many in a row have, and the step the line search took along the
     /// last Newton direction (`None`: none since the subproblem began, or
@@ -135,7 +136,8 @@ impl Newton {
             linearized: vec![0.0; nlp.dims().n_ineq],
             joining: vec![false; nlp.dims().n_ineq],
             g_adj: vec![0.0; n],
-            rho: 0.0,
+            rho_eq: vec![0.0; nlp.dims().n_eq],
+            rho_ineq: vec![0.0; nlp.dims().n_ineq],
             reuse_limit: 0,
             reused: 0,
             last_step: None,
@@ -154,7 +156,12 @@ impl Newton {
         p: &Point,
         merit: &mut Merit,
     ) -> Result<(), EvalError> {
-        let rho = merit.rho;
+        for (i, r) in self.rho_eq.iter_mut().enumerate() {
+            *r = merit.rho_eq(i);
+        }
+        for (i, r) in self.rho_ineq.iter_mut().enumerate() {
+            *r = merit.rho_ineq(i);
+        }
         let (ye, yi) = merit.first_order_multipliers(&p.c, &p.g);
         let hess = nlp
             .hessian()
@@ -182,13 +189,19 @@ impl Newton {
         // (Finsler's lemma), so no shift is needed that would distort the
         // tangent curvature. Without it serial3r-line-uniform took 5 484
         // inner iterations instead of 535 (before the restoration's fixes).
-        self.h.add_gram(&self.eq_plan, &self.jc, |_| true, rho);
-        let active = &self.active;
+        let rho_eq = &self.rho_eq;
         self.h
-            .add_gram(&self.ineq_plan, &self.jg, |i| active[i], rho);
+            .add_weighted_gram(&self.eq_plan, &self.jc, |i| rho_eq[i]);
+        let (active, rho_ineq) = (&self.active, &self.rho_ineq);
+        self.h.add_weighted_gram(&self.ineq_plan, &self.jg, |i| {
+            if active[i] {
+                rho_ineq[i]
+            } else {
+                0.0
+            }
+        });
         self.model_active.copy_from_slice(&self.active);
         self.g_adj.fill(0.0);
-        self.rho = rho;
         Ok(())
     }
 
@@ -232,32 +245,46 @@ impl Newton {
     /// multiple shooting: 431 inner iterations against 124 with the
     /// prediction; docs/speed-history.md).
     pub fn predict_active(&mut self, p: &Point, mu: &[f64], d: &[f64]) -> bool {
-        let rho = self.rho;
         self.linearized.copy_from_slice(&p.g);
         self.ineq_pattern.mul_add(&self.jg, d, &mut self.linearized);
-        for (j, (&l, (&m, &was))) in self.joining.iter_mut().zip(
-            self.linearized
-                .iter()
-                .zip(mu.iter().zip(&self.model_active)),
-        ) {
-            *j = !was && m + rho * l > 0.0;
+        for (i, (j, (&l, (&m, &was)))) in self
+            .joining
+            .iter_mut()
+            .zip(
+                self.linearized
+                    .iter()
+                    .zip(mu.iter().zip(&self.model_active)),
+            )
+            .enumerate()
+        {
+            *j = !was && m + self.rho_ineq[i] * l > 0.0;
         }
         if !self.joining.iter().any(|&j| j) {
             return false;
         }
-        let joining = &self.joining;
-        self.h
-            .add_gram(&self.ineq_plan, &self.jg, |i| joining[i], rho);
+        let (joining, rho_ineq) = (&self.joining, &self.rho_ineq);
+        self.h.add_weighted_gram(&self.ineq_plan, &self.jg, |i| {
+            if joining[i] {
+                rho_ineq[i]
+            } else {
+                0.0
+            }
+        });
         for (a, &j) in self.model_active.iter_mut().zip(&self.joining) {
             *a |= j;
         }
         // The gradient terms of the rows held active off the point's set.
-        for (l, (((&a, &at_p), &m), &g)) in self
+        for (i, (l, (((&a, &at_p), &m), &g))) in self
             .linearized
             .iter_mut()
             .zip(self.model_active.iter().zip(&self.active).zip(mu).zip(&p.g))
+            .enumerate()
         {
-            *l = if a && !at_p { m + rho * g } else { 0.0 };
+            *l = if a && !at_p {
+                m + self.rho_ineq[i] * g
+            } else {
+                0.0
+            };
         }
         self.g_adj.fill(0.0);
         self.ineq_pattern
@@ -271,13 +298,14 @@ impl Newton {
         if self.model_active == self.active {
             return false;
         }
-        let (model, at_p) = (&self.model_active, &self.active);
-        self.h.add_gram(
-            &self.ineq_plan,
-            &self.jg,
-            |i| model[i] && !at_p[i],
-            -self.rho,
-        );
+        let (model, at_p, rho_ineq) = (&self.model_active, &self.active, &self.rho_ineq);
+        self.h.add_weighted_gram(&self.ineq_plan, &self.jg, |i| {
+            if model[i] && !at_p[i] {
+                -rho_ineq[i]
+            } else {
+                0.0
+            }
+        });
         self.model_active.copy_from_slice(&self.active);
         self.g_adj.fill(0.0);
         true
@@ -408,19 +436,24 @@ impl Newton {
             .mul_add(&self.jc, &self.rhs, &mut self.curvature_eq);
         self.ineq_pattern
             .mul_add(&self.jg, &self.rhs, &mut self.curvature_ineq);
-        for (r, &a) in self.curvature_ineq.iter_mut().zip(&self.model_active) {
-            if !a {
-                *r = 0.0;
-            }
+        // Each row's curvature weighted by its penalty.
+        for (r, &rho) in self.curvature_eq.iter_mut().zip(&self.rho_eq) {
+            *r *= rho;
+        }
+        for (r, (&a, &rho)) in self
+            .curvature_ineq
+            .iter_mut()
+            .zip(self.model_active.iter().zip(&self.rho_ineq))
+        {
+            *r = if a { *r * rho } else { 0.0 };
         }
         self.rhs.fill(0.0);
         self.eq_pattern
             .tmul_add(&self.jc, &self.curvature_eq, &mut self.rhs);
         self.ineq_pattern
             .tmul_add(&self.jg, &self.curvature_ineq, &mut self.rhs);
-        let rho = self.rho;
         for (v, &f) in self.rhs.iter_mut().zip(free) {
-            *v = if f { -rho * *v } else { 0.0 };
+            *v = if f { -*v } else { 0.0 };
         }
         if !self.l.solve(&mut self.rhs) {
             return false;
@@ -697,10 +730,17 @@ mod tests {
     #[test]
     fn the_augmented_lagrangian_hessian_agrees_with_differences_of_its_gradient() {
         let nlp = Hs071::new();
-        for (mu, label) in [(0.8, "active"), (0.0, "inactive")] {
+        // The last case gives each row its own penalty (`PenaltyRows::Violated`),
+        // with the inequality active (`μ + ρ_i g = 40 − 3.5·4.48 > 0`).
+        for (mu, scales, label) in [
+            (0.8, (1.0, 1.0), "active"),
+            (0.0, (1.0, 1.0), "inactive"),
+            (40.0, (0.2, 0.5), "own penalties"),
+        ] {
             let mut merit = Merit::new(1, 1, 7.0, true);
             merit.lambda[0] = 0.3;
             merit.mu[0] = mu;
+            (merit.scale_eq[0], merit.scale_ineq[0]) = scales;
             let mut p = Point::new(4, 1, 1);
             p.w = vec![1.2, 4.5, 3.9, 1.4];
             merit.value(&nlp, &mut p).unwrap();

@@ -14,7 +14,7 @@ use super::polish::{self, Polished};
 use super::tangent::Tangent;
 use super::{
     estimate, jacobi_scales, stagnation, stop_point, AldSettings, Estimate, InnerDirection,
-    NewtonInequalities, Schedule, Variant, RESTART_GAIN, START_RESTORATION_STEPS,
+    NewtonInequalities, PenaltyRows, Schedule, Variant, RESTART_GAIN, START_RESTORATION_STEPS,
 };
 use crate::driver::{counted, residuals, Final, Iterate, Judged, Run, Stop};
 use crate::error::EvalError;
@@ -267,8 +267,11 @@ impl<'a> Ald<'a> {
             let (status, msg) = stagnation(inf, tol_primal, stationary, &why);
             return Err(Stop::plain(status, msg));
         }
-        let rho = (rho * sched.penalty_factor).min(settings.max_penalty);
-        self.merit.rho = rho;
+        let factor = (rho * sched.penalty_factor).min(settings.max_penalty) / rho;
+        let all = settings.penalty_rows == PenaltyRows::All;
+        self.merit
+            .raise(factor, &self.p.c, &self.p.g, self.eta, all);
+        let rho = self.merit.rho;
         self.omega = (sched.omega_s * rho.powf(-sched.alpha_omega)).max(self.omega_star);
         self.eta = (sched.eta_s * rho.powf(-sched.alpha_eta)).max(self.eta_star);
         Ok(())

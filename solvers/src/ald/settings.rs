@@ -79,6 +79,29 @@ pub enum NewtonInequalities {
     Predicted,
 }
 
+/// Which rows a raise of the penalty raises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PenaltyRows {
+    /// Every row: one penalty `ρ` (the thesis's). The default.
+    #[default]
+    All,
+    /// The rows whose own violation exceeds the outer loop's tolerance `η`
+    /// (`|c_i|`, `|max(g_i, −μ_i/ρ_i)|`); the others keep their penalty
+    /// `ρ_i` (Powell's individual penalties). `ρ`, which sets the
+    /// schedule's tolerances, is the largest. Where the defects need a
+    /// large penalty and the effort limits do not, the limits' terms then
+    /// keep the curvature `ρ_i ∇g∇gᵀ` of a small penalty. Not the
+    /// default: over the twelve bundled problems in multiple shooting it
+    /// took 17 095 inner iterations against 13 212 (fewer on eight; on
+    /// serial3r-line 3 170 against 1 401). On the scaling study's
+    /// serial3r-line-uniform at N = 300 it took 373 against 1 472 (5.6 s
+    /// against 22 s), at N = 100 316 against 880, but pkm-line-uniform at
+    /// N = 1000 reached a 60 s limit: the penalty of the few rows left
+    /// violated grew to 3e7 (docs/speed-history.md).
+    Violated,
+}
+
 impl InnerDirection {
     /// The direction `Auto` stands for on `nlp` (the others stand for
     /// themselves).
@@ -351,6 +374,8 @@ pub struct AldSettings {
     /// 11 158 for the prediction alone, and pkm-line-uniform at N = 1000
     /// 136 against 170 (docs/speed-history.md).
     pub newton_second_order_correction: bool,
+    /// Which rows a raise of the penalty raises ([`PenaltyRows`]).
+    pub penalty_rows: PenaltyRows,
     /// L-BFGS memory `m`.
     pub lbfgs_memory: usize,
     /// Iterations between two assemblies of the preconditioner
@@ -408,6 +433,7 @@ impl Default for AldSettings {
             newton_inequalities: NewtonInequalities::AtPoint,
             newton_curvature_reuse: 0,
             newton_second_order_correction: false,
+            penalty_rows: PenaltyRows::All,
             lbfgs_memory: 10,
             preconditioner_refresh: 30,
             max_outer_iterations: 60,
