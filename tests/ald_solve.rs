@@ -575,10 +575,10 @@ fn corrected_newton_steps_reach_the_same_optimum_in_fewer_iterations() {
     );
 }
 
-/// With the penalty raised on the violated rows only
+/// With the satisfied inequalities keeping their own penalty at a raise
 /// (`penalty_rows = "violated"`), the multiple-shooting ALD on
 /// pkm-line-uniform reaches the same optimum, a KKT point by the common
-/// evaluator, in fewer inner iterations (64 against 119 when written: the
+/// evaluator, in fewer inner iterations (75 against 119 when written: the
 /// effort limits keep a small penalty while the defects' grows).
 #[test]
 fn raising_the_violated_rows_only_reaches_the_same_optimum_in_fewer_iterations() {

@@ -5,9 +5,9 @@
 //! ∇Φ(w) = ∇f + J_cᵀ(λ + ρc) + J_gᵀ max(0, μ + ρg)
 //! ```
 //!
-//! Each row has its own penalty `ρ_i = ρ s_i` (every `s_i = 1` unless
-//! the penalty is raised on the violated rows only:
-//! [`PenaltyRows`](super::PenaltyRows)); `ρ` above stands for each row's.
+//! Each inequality has its own penalty `ρ_i = ρ s_i` (every `s_i = 1`
+//! unless the inequalities keep their own: [`PenaltyRows`](super::PenaltyRows));
+//! in the inequalities' terms `ρ` above stands for each row's.
 //!
 //! In the projected variant the equalities it projects
 //! ([`Merit::projected`]) have their penalty left out: `Φ` keeps only
@@ -26,11 +26,10 @@ use crate::nlp::Nlp;
 
 /// Multipliers, penalty and scratch of the augmented Lagrangian.
 pub struct Merit {
-    /// The penalty: the largest of the rows' own.
+    /// The penalty: the equalities', and the largest of the inequalities'.
     pub rho: f64,
-    /// Each equality's and each inequality's penalty relative to `rho`
-    /// (in `(0, 1]`): `ρ_i = rho · s_i`.
-    pub scale_eq: Vec<f64>,
+    /// Each inequality's penalty relative to `rho` (in `(0, 1]`):
+    /// `ρ_i = rho · s_i`.
     pub scale_ineq: Vec<f64>,
     pub lambda: Vec<f64>,
     pub mu: Vec<f64>,
@@ -69,7 +68,6 @@ impl Merit {
     pub fn new(n_eq: usize, n_ineq: usize, rho: f64, equalities: bool) -> Self {
         Self {
             rho,
-            scale_eq: vec![1.0; n_eq],
             scale_ineq: vec![1.0; n_ineq],
             lambda: vec![0.0; n_eq],
             mu: vec![0.0; n_ineq],
@@ -77,11 +75,6 @@ impl Merit {
             y_eq: vec![0.0; n_eq],
             y_ineq: vec![0.0; n_ineq],
         }
-    }
-
-    /// Equality `i`'s penalty `ρ s_i`.
-    pub fn rho_eq(&self, i: usize) -> f64 {
-        self.rho * self.scale_eq[i]
     }
 
     /// Inequality `i`'s penalty `ρ s_i`.
@@ -94,14 +87,8 @@ impl Merit {
         p.f = nlp.objective(&p.w)?;
         nlp.constraints(&p.w, &mut p.c, &mut p.g)?;
         let mut phi = p.f;
-        for (i, ((l, c), &projected)) in self
-            .lambda
-            .iter()
-            .zip(&p.c)
-            .zip(&self.projected)
-            .enumerate()
-        {
-            let penalty = if projected { 0.0 } else { 0.5 * self.rho_eq(i) };
+        for ((l, c), &projected) in self.lambda.iter().zip(&p.c).zip(&self.projected) {
+            let penalty = if projected { 0.0 } else { 0.5 * self.rho };
             phi += l * c + penalty * c * c;
         }
         for (i, (m, g)) in self.mu.iter().zip(&p.g).enumerate() {
@@ -133,7 +120,7 @@ impl Merit {
             self.y_eq[i] = if self.projected[i] {
                 self.lambda[i]
             } else {
-                self.lambda[i] + self.rho_eq(i) * c[i]
+                self.lambda[i] + self.rho * c[i]
             };
         }
         for i in 0..g.len() {
@@ -163,20 +150,19 @@ impl Merit {
         g.max(-self.mu[i] / self.rho_ineq(i)).abs()
     }
 
-    /// The penalty multiplied by `factor` on the rows whose violation at
-    /// `(c, g)` exceeds `eta` (all rows if `all`), the others keeping
-    /// their own penalty: their scale falls by `factor`.
-    pub fn raise(&mut self, factor: f64, c: &[f64], g: &[f64], eta: f64, all: bool) {
-        if !all {
-            for (s, &v) in self.scale_eq.iter_mut().zip(c) {
-                if v.abs() <= eta {
-                    *s /= factor;
-                }
-            }
+    /// The penalty multiplied by `factor`. With `own` (the inequalities'
+    /// own penalties, [`PenaltyRows::Violated`](super::PenaltyRows::Violated)),
+    /// an inequality whose violation at `g` is within `eta` keeps its
+    /// penalty (its scale falls by `factor`), and a violated one takes the
+    /// new penalty (scale 1); the equalities always take it.
+    pub fn raise(&mut self, factor: f64, g: &[f64], eta: f64, own: bool) {
+        if own {
             for i in 0..g.len() {
-                if self.ineq_violation(i, g[i]) <= eta {
-                    self.scale_ineq[i] /= factor;
-                }
+                self.scale_ineq[i] = if self.ineq_violation(i, g[i]) <= eta {
+                    self.scale_ineq[i] / factor
+                } else {
+                    1.0
+                };
             }
         }
         self.rho *= factor;
@@ -211,16 +197,15 @@ mod tests {
     use super::*;
     use crate::testproblems::Hs071;
 
-    /// With each row at its own penalty, `∇Φ` agrees with central
-    /// differences of `Φ` (the equality at `0.2ρ`, the inequality, active,
-    /// at `0.5ρ`).
+    /// With the inequality at its own penalty, `∇Φ` agrees with central
+    /// differences of `Φ` (the inequality active at `0.5ρ`).
     #[test]
     fn the_gradient_with_the_rows_own_penalties_agrees_with_differences() {
         let nlp = Hs071::new();
         let mut merit = Merit::new(1, 1, 7.0, true);
         merit.lambda[0] = 0.3;
         merit.mu[0] = 40.0;
-        (merit.scale_eq[0], merit.scale_ineq[0]) = (0.2, 0.5);
+        merit.scale_ineq[0] = 0.5;
         let mut p = Point::new(4, 1, 1);
         p.w = vec![1.2, 4.5, 3.9, 1.4];
         merit.value(&nlp, &mut p).unwrap();
@@ -244,31 +229,25 @@ mod tests {
         }
     }
 
-    /// A raise on the violated rows only multiplies the penalty of the rows
-    /// whose violation exceeds `η` and leaves the others' where it was; a
-    /// raise on all rows multiplies every one.
+    /// With the inequalities' own penalties, a raise leaves the penalty of
+    /// an inequality within `η` where it was and gives a violated one the
+    /// new penalty, even one that had kept a smaller one; the equalities
+    /// take it. Without, every row takes it.
     #[test]
-    fn a_raise_on_the_violated_rows_keeps_the_others_penalty() {
-        let (c, g) = ([1e-2, 1e-6], [-1.0, 2e-2]);
-        let mut merit = Merit::new(2, 2, 30.0, true);
-        merit.mu = vec![0.0, 0.0];
-        merit.raise(10.0, &c, &g, 1e-4, false);
+    fn a_raise_keeps_the_penalty_of_the_satisfied_inequalities() {
+        let mut merit = Merit::new(1, 3, 30.0, true);
+        merit.scale_ineq = vec![1.0, 1.0, 0.1];
+        let g = [-1.0, 2e-2, 3e-2];
+        merit.raise(10.0, &g, 1e-4, true);
         assert_eq!(merit.rho, 300.0);
-        let rho_eq: Vec<f64> = (0..2).map(|i| merit.rho_eq(i)).collect();
-        let rho_ineq: Vec<f64> = (0..2).map(|i| merit.rho_ineq(i)).collect();
-        for (got, want) in rho_eq
-            .iter()
-            .chain(&rho_ineq)
-            .zip([300.0, 30.0, 30.0, 300.0])
-        {
-            assert!(
-                (got - want).abs() <= 1e-12 * want,
-                "{rho_eq:?} {rho_ineq:?}"
-            );
+        let got: Vec<f64> = (0..3).map(|i| merit.rho_ineq(i)).collect();
+        for (got, want) in got.iter().zip([30.0, 300.0, 300.0]) {
+            assert!((got - want).abs() <= 1e-12 * want, "{got:?}");
         }
-        merit.raise(10.0, &c, &g, 1e-4, true);
-        for (i, want) in [3000.0, 300.0].into_iter().enumerate() {
-            assert!((merit.rho_eq(i) - want).abs() <= 1e-9 * want);
+        merit.raise(10.0, &g, 1e-4, false);
+        let got: Vec<f64> = (0..3).map(|i| merit.rho_ineq(i)).collect();
+        for (got, want) in got.iter().zip([300.0, 3000.0, 3000.0]) {
+            assert!((got - want).abs() <= 1e-9 * want, "{got:?}");
         }
     }
 }

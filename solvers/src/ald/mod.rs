@@ -87,7 +87,7 @@ fn jacobi_scales(nlp: &dyn Nlp, merit: &mut Merit, p: &Point) -> Option<Vec<f64>
     nlp.jacobian_values(&p.w, &mut jc, &mut jg).ok()?;
     for ((&r, &c), &v) in js.eq.rows.iter().zip(&js.eq.cols).zip(&jc) {
         if !merit.projected[r] {
-            diag[c] += merit.rho_eq(r) * v * v;
+            diag[c] += merit.rho * v * v;
         }
     }
     for ((&r, &c), &v) in js.ineq.rows.iter().zip(&js.ineq.cols).zip(&jg) {

@@ -54,8 +54,9 @@ pub struct Newton {
     joining: Vec<bool>,
     /// The model gradient's change from `active` to `model_active`.
     g_adj: Vec<f64>,
-    /// The rows' penalties at the last assembly.
-    rho_eq: Vec<f64>,
+    /// The equalities' penalty and the inequalities' own at the last
+    /// assembly.
+    rho: f64,
     rho_ineq: Vec<f64>,
     /// How many assemblies in a row may keep `hv` ([`Newton::reuse_curvature`]),
     /// how many in a row have, and the step the line search took along the
@@ -136,7 +137,7 @@ impl Newton {
             linearized: vec![0.0; nlp.dims().n_ineq],
             joining: vec![false; nlp.dims().n_ineq],
             g_adj: vec![0.0; n],
-            rho_eq: vec![0.0; nlp.dims().n_eq],
+            rho: 0.0,
             rho_ineq: vec![0.0; nlp.dims().n_ineq],
             reuse_limit: 0,
             reused: 0,
@@ -156,9 +157,7 @@ impl Newton {
         p: &Point,
         merit: &mut Merit,
     ) -> Result<(), EvalError> {
-        for (i, r) in self.rho_eq.iter_mut().enumerate() {
-            *r = merit.rho_eq(i);
-        }
+        self.rho = merit.rho;
         for (i, r) in self.rho_ineq.iter_mut().enumerate() {
             *r = merit.rho_ineq(i);
         }
@@ -189,9 +188,7 @@ impl Newton {
         // (Finsler's lemma), so no shift is needed that would distort the
         // tangent curvature. Without it serial3r-line-uniform took 5 484
         // inner iterations instead of 535 (before the restoration's fixes).
-        let rho_eq = &self.rho_eq;
-        self.h
-            .add_weighted_gram(&self.eq_plan, &self.jc, |i| rho_eq[i]);
+        self.h.add_gram(&self.eq_plan, &self.jc, |_| true, self.rho);
         let (active, rho_ineq) = (&self.active, &self.rho_ineq);
         self.h.add_weighted_gram(&self.ineq_plan, &self.jg, |i| {
             if active[i] {
@@ -437,8 +434,8 @@ impl Newton {
         self.ineq_pattern
             .mul_add(&self.jg, &self.rhs, &mut self.curvature_ineq);
         // Each row's curvature weighted by its penalty.
-        for (r, &rho) in self.curvature_eq.iter_mut().zip(&self.rho_eq) {
-            *r *= rho;
+        for r in self.curvature_eq.iter_mut() {
+            *r *= self.rho;
         }
         for (r, (&a, &rho)) in self
             .curvature_ineq
@@ -730,17 +727,17 @@ mod tests {
     #[test]
     fn the_augmented_lagrangian_hessian_agrees_with_differences_of_its_gradient() {
         let nlp = Hs071::new();
-        // The last case gives each row its own penalty (`PenaltyRows::Violated`),
-        // with the inequality active (`μ + ρ_i g = 40 − 3.5·4.48 > 0`).
-        for (mu, scales, label) in [
-            (0.8, (1.0, 1.0), "active"),
-            (0.0, (1.0, 1.0), "inactive"),
-            (40.0, (0.2, 0.5), "own penalties"),
+        // The last case gives the inequality its own penalty
+        // (`PenaltyRows::Violated`), active (`μ + ρ_i g = 40 − 3.5·4.48 > 0`).
+        for (mu, scale, label) in [
+            (0.8, 1.0, "active"),
+            (0.0, 1.0, "inactive"),
+            (40.0, 0.5, "own penalty"),
         ] {
             let mut merit = Merit::new(1, 1, 7.0, true);
             merit.lambda[0] = 0.3;
             merit.mu[0] = mu;
-            (merit.scale_eq[0], merit.scale_ineq[0]) = scales;
+            merit.scale_ineq[0] = scale;
             let mut p = Point::new(4, 1, 1);
             p.w = vec![1.2, 4.5, 3.9, 1.4];
             merit.value(&nlp, &mut p).unwrap();

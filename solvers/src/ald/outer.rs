@@ -268,9 +268,8 @@ impl<'a> Ald<'a> {
             return Err(Stop::plain(status, msg));
         }
         let factor = (rho * sched.penalty_factor).min(settings.max_penalty) / rho;
-        let all = settings.penalty_rows == PenaltyRows::All;
-        self.merit
-            .raise(factor, &self.p.c, &self.p.g, self.eta, all);
+        let own = settings.penalty_rows == PenaltyRows::Violated;
+        self.merit.raise(factor, &self.p.g, self.eta, own);
         let rho = self.merit.rho;
         self.omega = (sched.omega_s * rho.powf(-sched.alpha_omega)).max(self.omega_star);
         self.eta = (sched.eta_s * rho.powf(-sched.alpha_eta)).max(self.eta_star);

@@ -86,19 +86,20 @@ pub enum PenaltyRows {
     /// Every row: one penalty `ρ` (the thesis's). The default.
     #[default]
     All,
-    /// The rows whose own violation exceeds the outer loop's tolerance `η`
-    /// (`|c_i|`, `|max(g_i, −μ_i/ρ_i)|`); the others keep their penalty
-    /// `ρ_i` (Powell's individual penalties). `ρ`, which sets the
-    /// schedule's tolerances, is the largest. Where the defects need a
-    /// large penalty and the effort limits do not, the limits' terms then
-    /// keep the curvature `ρ_i ∇g∇gᵀ` of a small penalty. Not the
-    /// default: over the twelve bundled problems in multiple shooting it
-    /// took 17 095 inner iterations against 13 212 (fewer on eight; on
-    /// serial3r-line 3 170 against 1 401). On the scaling study's
-    /// serial3r-line-uniform at N = 300 it took 373 against 1 472 (5.6 s
-    /// against 22 s), at N = 100 316 against 880, but pkm-line-uniform at
-    /// N = 1000 reached a 60 s limit: the penalty of the few rows left
-    /// violated grew to 3e7 (docs/speed-history.md).
+    /// The equalities and the violated inequalities: an inequality whose
+    /// own violation `|max(g_i, −μ_i/ρ_i)|` is within the outer loop's
+    /// tolerance `η` keeps its penalty `ρ_i`, and a violated one takes the
+    /// raised `ρ` (Powell's individual penalties, for the inequalities).
+    /// Where the defects need a large penalty and the effort limits do
+    /// not, the limits' terms keep the curvature `ρ_i ∇g∇gᵀ` of a small
+    /// one. Not the default: over the twelve bundled problems in multiple
+    /// shooting it took 13 832 inner iterations against 13 212 (fewer on
+    /// five). On the scaling study's uniform grids it takes far fewer
+    /// (serial3r-line-uniform at N = 100: 216 against 880, at N = 300: 386
+    /// against 1 472; pkm-line-uniform at N = 1000: 105 against 501).
+    /// Keeping the equalities' own penalties too, or keeping a violated
+    /// row's, left pkm-line-uniform at N = 1000 at a 60 s limit
+    /// (docs/speed-history.md).
     Violated,
 }
 
