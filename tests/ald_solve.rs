@@ -521,6 +521,21 @@ fn default_and_changed_multiple_shooting(
     (default, changed)
 }
 
+/// [`default_and_changed_multiple_shooting`], and the change took fewer
+/// inner iterations.
+fn changed_takes_fewer_inner_iterations(
+    name: &str,
+    change: impl FnOnce(&mut trajbench_solvers::ald::AldSettings),
+) {
+    let (default, changed) = default_and_changed_multiple_shooting(name, change);
+    assert!(
+        changed.iterations_inner < default.iterations_inner,
+        "{name}: {} against {}",
+        changed.iterations_inner,
+        default.iterations_inner
+    );
+}
+
 /// With the inequalities predicted from the step
 /// (`newton_inequalities = "predicted"`), the multiple-shooting ALD on
 /// pkm-line-uniform reaches the same optimum as with the point's active
@@ -529,15 +544,9 @@ fn default_and_changed_multiple_shooting(
 #[test]
 fn predicted_inequalities_reach_the_same_optimum_in_fewer_iterations() {
     use trajbench_solvers::ald::NewtonInequalities;
-    let (at_point, predicted) = default_and_changed_multiple_shooting("pkm-line-uniform", |s| {
+    changed_takes_fewer_inner_iterations("pkm-line-uniform", |s| {
         s.newton_inequalities = NewtonInequalities::Predicted;
     });
-    assert!(
-        predicted.iterations_inner < at_point.iterations_inner,
-        "{} against {}",
-        predicted.iterations_inner,
-        at_point.iterations_inner
-    );
 }
 
 /// With the Lagrangian's curvature reused after cut Newton steps
@@ -564,15 +573,9 @@ fn reused_curvature_reaches_the_same_optimum_with_fewer_hessians() {
 /// when written: the via rows' curvature no longer cuts those steps).
 #[test]
 fn corrected_newton_steps_reach_the_same_optimum_in_fewer_iterations() {
-    let (plain, corrected) = default_and_changed_multiple_shooting("pkm-via", |s| {
+    changed_takes_fewer_inner_iterations("pkm-via", |s| {
         s.newton_second_order_correction = true;
     });
-    assert!(
-        corrected.iterations_inner < plain.iterations_inner,
-        "{} against {}",
-        corrected.iterations_inner,
-        plain.iterations_inner
-    );
 }
 
 /// With the satisfied inequalities keeping their own penalty at a raise
@@ -583,13 +586,7 @@ fn corrected_newton_steps_reach_the_same_optimum_in_fewer_iterations() {
 #[test]
 fn raising_the_violated_rows_only_reaches_the_same_optimum_in_fewer_iterations() {
     use trajbench_solvers::ald::PenaltyRows;
-    let (all, violated) = default_and_changed_multiple_shooting("pkm-line-uniform", |s| {
+    changed_takes_fewer_inner_iterations("pkm-line-uniform", |s| {
         s.penalty_rows = PenaltyRows::Violated;
     });
-    assert!(
-        violated.iterations_inner < all.iterations_inner,
-        "{} against {}",
-        violated.iterations_inner,
-        all.iterations_inner
-    );
 }

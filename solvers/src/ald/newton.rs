@@ -189,14 +189,15 @@ impl Newton {
         // tangent curvature. Without it serial3r-line-uniform took 5 484
         // inner iterations instead of 535 (before the restoration's fixes).
         self.h.add_gram(&self.eq_plan, &self.jc, |_| true, self.rho);
-        let (active, rho_ineq) = (&self.active, &self.rho_ineq);
-        self.h.add_weighted_gram(&self.ineq_plan, &self.jg, |i| {
-            if active[i] {
-                rho_ineq[i]
-            } else {
-                0.0
-            }
-        });
+        let active = &self.active;
+        add_ineq_gram(
+            &mut self.h,
+            &self.ineq_plan,
+            &self.jg,
+            &self.rho_ineq,
+            1.0,
+            |i| active[i],
+        );
         self.model_active.copy_from_slice(&self.active);
         self.g_adj.fill(0.0);
         Ok(())
@@ -259,14 +260,15 @@ impl Newton {
         if !self.joining.iter().any(|&j| j) {
             return false;
         }
-        let (joining, rho_ineq) = (&self.joining, &self.rho_ineq);
-        self.h.add_weighted_gram(&self.ineq_plan, &self.jg, |i| {
-            if joining[i] {
-                rho_ineq[i]
-            } else {
-                0.0
-            }
-        });
+        let joining = &self.joining;
+        add_ineq_gram(
+            &mut self.h,
+            &self.ineq_plan,
+            &self.jg,
+            &self.rho_ineq,
+            1.0,
+            |i| joining[i],
+        );
         for (a, &j) in self.model_active.iter_mut().zip(&self.joining) {
             *a |= j;
         }
@@ -295,14 +297,15 @@ impl Newton {
         if self.model_active == self.active {
             return false;
         }
-        let (model, at_p, rho_ineq) = (&self.model_active, &self.active, &self.rho_ineq);
-        self.h.add_weighted_gram(&self.ineq_plan, &self.jg, |i| {
-            if model[i] && !at_p[i] {
-                -rho_ineq[i]
-            } else {
-                0.0
-            }
-        });
+        let (model, at_p) = (&self.model_active, &self.active);
+        add_ineq_gram(
+            &mut self.h,
+            &self.ineq_plan,
+            &self.jg,
+            &self.rho_ineq,
+            -1.0,
+            |i| model[i] && !at_p[i],
+        );
         self.model_active.copy_from_slice(&self.active);
         self.g_adj.fill(0.0);
         true
@@ -465,6 +468,19 @@ impl Newton {
     pub fn diagonal(&self, j: usize) -> f64 {
         self.h.diagonal(j)
     }
+}
+
+/// `H += sign · Σ_{i ∈ rows} ρ_i ∇g_i ∇g_iᵀ`: the inequalities' penalty
+/// curvature, each row at its own penalty `ρ_i`.
+fn add_ineq_gram(
+    h: &mut Symmetric,
+    plan: &GramPlan,
+    jg: &[f64],
+    rho: &[f64],
+    sign: f64,
+    rows: impl Fn(usize) -> bool,
+) {
+    h.add_weighted_gram(plan, jg, |i| if rows(i) { sign * rho[i] } else { 0.0 });
 }
 
 /// The step below which a cut Newton step lets the next assembly keep the

@@ -367,13 +367,12 @@ pub struct AldSettings {
     /// the step into account, solved with the step's own factorization
     /// (`Newton::second_order_correction`), the corrected point held to
     /// the full step's first-order decrease. Not the default: over the
-    /// twelve bundled problems in multiple shooting it took 12 091 inner
-    /// iterations against 13 212, but more on serial3r-energy-only (1 987
-    /// against 1 558) and serial3r-line-uniform (186 against 174), and
-    /// pkm-line-uniform at N = 1000 took 5 443 against 501. With
-    /// `newton_inequalities = "predicted"` the twelve took 9 459 against
-    /// 11 158 for the prediction alone, and pkm-line-uniform at N = 1000
-    /// 136 against 170 (docs/speed-history.md).
+    /// twelve bundled problems in multiple shooting it took 10 797 inner
+    /// iterations against 13 212, but more on serial3r-energy-only (1 970
+    /// against 1 558) and serial3r-line-uniform (186 against 174). With
+    /// `newton_inequalities = "predicted"` the twelve took 9 453 (more on
+    /// pkm-line-n20: 758 against 674), and pkm-line-uniform at N = 1000
+    /// 136 against 501 (docs/speed-history.md).
     pub newton_second_order_correction: bool,
     /// Which rows a raise of the penalty raises ([`PenaltyRows`]).
     pub penalty_rows: PenaltyRows,
