@@ -98,8 +98,9 @@ pub enum PenaltyRows {
     /// (serial3r-line-uniform at N = 100: 216 against 880, at N = 300: 386
     /// against 1 472; pkm-line-uniform at N = 1000: 105 against 501).
     /// Keeping the equalities' own penalties too, or keeping a violated
-    /// row's, left pkm-line-uniform at N = 1000 at a 60 s limit
-    /// (docs/speed-history.md).
+    /// row's, left pkm-line-uniform at N = 1000 at a 60 s limit. In single
+    /// shooting the twelve took 14 911 against 15 031 (fewer on two, more
+    /// on three; docs/speed-history.md).
     Violated,
 }
 
