@@ -596,12 +596,13 @@ impl Inner {
         if !accepted {
             return None;
         }
-        // A full step along a direction from a shifted matrix (negative
-        // curvature shifted away) may stop short of where Φ keeps
-        // falling: extend it, doubling, while it does.
+        // A corrected step is not extended: it is no longer along `d`.
         if corrected {
             return Some((alpha, trials + 1));
         }
+        // A full step along a direction from a shifted matrix (negative
+        // curvature shifted away) may stop short of where Φ keeps
+        // falling: extend it, doubling, while it does.
         if alpha == 1.0 && newton_ok && self.newton.as_ref().is_some_and(|nw| nw.shifted) {
             let mut a = 1.0;
             for _ in 0..6 {

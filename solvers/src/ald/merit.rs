@@ -150,13 +150,14 @@ impl Merit {
         g.max(-self.mu[i] / self.rho_ineq(i)).abs()
     }
 
-    /// The penalty multiplied by `factor`. With `own` (the inequalities'
-    /// own penalties, [`PenaltyRows::Violated`](super::PenaltyRows::Violated)),
+    /// The penalty raised to `rho`. With `own` (the inequalities' own
+    /// penalties, [`PenaltyRows::Violated`](super::PenaltyRows::Violated)),
     /// an inequality whose violation at `g` is within `eta` keeps its
-    /// penalty (its scale falls by `factor`), and a violated one takes the
-    /// new penalty (scale 1); the equalities always take it.
-    pub fn raise(&mut self, factor: f64, g: &[f64], eta: f64, own: bool) {
+    /// penalty (its scale falls by the raise's factor), and a violated one
+    /// takes the new penalty (scale 1); the equalities always take it.
+    pub fn raise(&mut self, rho: f64, g: &[f64], eta: f64, own: bool) {
         if own {
+            let factor = rho / self.rho;
             for i in 0..g.len() {
                 self.scale_ineq[i] = if self.ineq_violation(i, g[i]) <= eta {
                     self.scale_ineq[i] / factor
@@ -165,7 +166,7 @@ impl Merit {
                 };
             }
         }
-        self.rho *= factor;
+        self.rho = rho;
     }
 
     /// ‖(λ, μ)‖_∞.
@@ -238,13 +239,13 @@ mod tests {
         let mut merit = Merit::new(1, 3, 30.0, true);
         merit.scale_ineq = vec![1.0, 1.0, 0.1];
         let g = [-1.0, 2e-2, 3e-2];
-        merit.raise(10.0, &g, 1e-4, true);
+        merit.raise(300.0, &g, 1e-4, true);
         assert_eq!(merit.rho, 300.0);
         let got: Vec<f64> = (0..3).map(|i| merit.rho_ineq(i)).collect();
         for (got, want) in got.iter().zip([30.0, 300.0, 300.0]) {
             assert!((got - want).abs() <= 1e-12 * want, "{got:?}");
         }
-        merit.raise(10.0, &g, 1e-4, false);
+        merit.raise(3000.0, &g, 1e-4, false);
         let got: Vec<f64> = (0..3).map(|i| merit.rho_ineq(i)).collect();
         for (got, want) in got.iter().zip([300.0, 3000.0, 3000.0]) {
             assert!((got - want).abs() <= 1e-9 * want, "{got:?}");

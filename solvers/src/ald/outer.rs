@@ -267,10 +267,9 @@ impl<'a> Ald<'a> {
             let (status, msg) = stagnation(inf, tol_primal, stationary, &why);
             return Err(Stop::plain(status, msg));
         }
-        let factor = (rho * sched.penalty_factor).min(settings.max_penalty) / rho;
+        let rho = (rho * sched.penalty_factor).min(settings.max_penalty);
         let own = settings.penalty_rows == PenaltyRows::Violated;
-        self.merit.raise(factor, &self.p.g, self.eta, own);
-        let rho = self.merit.rho;
+        self.merit.raise(rho, &self.p.g, self.eta, own);
         self.omega = (sched.omega_s * rho.powf(-sched.alpha_omega)).max(self.omega_star);
         self.eta = (sched.eta_s * rho.powf(-sched.alpha_eta)).max(self.eta_star);
         Ok(())
