@@ -403,12 +403,13 @@ impl Newton {
     /// of the model's active set only),
     ///
     /// ```text
-    /// x_F = −(H_FF + δD)⁻¹ ρ (J_cᵀ r_c + J_gᵀ r_g)_F ,
+    /// x_F = −(H_FF + δD)⁻¹ (ρ J_cᵀ r_c + J_gᵀ diag(ρ_i) r_g)_F ,
     /// ```
     ///
-    /// by the last factorization (`free` the direction's free set, `x`
-    /// zero elsewhere): the step that makes the model's linearization
-    /// account for `r`, as Fletcher's correction does in an SQP. At a large
+    /// `ρ_i` each inequality's penalty, by the last factorization (`free`
+    /// the direction's free set, `x` zero elsewhere): the step that makes
+    /// the model's linearization account for `r`, as Fletcher's correction
+    /// does in an SQP. At a large
     /// penalty the matrix is dominated by `ρJᵀJ` and `x ≈ −J⁺r`, a
     /// Gauss–Newton move back onto the constraints' curved surface, whose
     /// violation the penalty `(ρ/2)‖c‖²` otherwise charges at the trial
