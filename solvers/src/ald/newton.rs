@@ -189,15 +189,7 @@ impl Newton {
         // tangent curvature. Without it serial3r-line-uniform took 5 484
         // inner iterations instead of 535 (before the restoration's fixes).
         self.h.add_gram(&self.eq_plan, &self.jc, |_| true, self.rho);
-        let active = &self.active;
-        add_ineq_gram(
-            &mut self.h,
-            &self.ineq_plan,
-            &self.jg,
-            &self.rho_ineq,
-            1.0,
-            |i| active[i],
-        );
+        self.add_ineq_gram(IneqRows::AtPoint);
         self.model_active.copy_from_slice(&self.active);
         self.g_adj.fill(0.0);
         Ok(())
@@ -260,15 +252,7 @@ impl Newton {
         if !self.joining.iter().any(|&j| j) {
             return false;
         }
-        let joining = &self.joining;
-        add_ineq_gram(
-            &mut self.h,
-            &self.ineq_plan,
-            &self.jg,
-            &self.rho_ineq,
-            1.0,
-            |i| joining[i],
-        );
+        self.add_ineq_gram(IneqRows::Joining);
         for (a, &j) in self.model_active.iter_mut().zip(&self.joining) {
             *a |= j;
         }
@@ -297,15 +281,7 @@ impl Newton {
         if self.model_active == self.active {
             return false;
         }
-        let (model, at_p) = (&self.model_active, &self.active);
-        add_ineq_gram(
-            &mut self.h,
-            &self.ineq_plan,
-            &self.jg,
-            &self.rho_ineq,
-            -1.0,
-            |i| model[i] && !at_p[i],
-        );
+        self.add_ineq_gram(IneqRows::PredictedOff);
         self.model_active.copy_from_slice(&self.active);
         self.g_adj.fill(0.0);
         true
@@ -387,6 +363,34 @@ impl Newton {
             }
             None => false,
         }
+    }
+
+    /// `∇²Φ ± Σ_{i ∈ rows} ρ_i ∇g_i ∇g_iᵀ`: the inequalities' penalty
+    /// curvature, each row at its own penalty of the last assembly (added,
+    /// or subtracted for [`IneqRows::PredictedOff`]).
+    fn add_ineq_gram(&mut self, rows: IneqRows) {
+        let Self {
+            h,
+            ineq_plan,
+            jg,
+            rho_ineq,
+            active,
+            joining,
+            model_active,
+            ..
+        } = self;
+        h.add_weighted_gram(ineq_plan, jg, |i| {
+            let (take, sign) = match rows {
+                IneqRows::AtPoint => (active[i], 1.0),
+                IneqRows::Joining => (joining[i], 1.0),
+                IneqRows::PredictedOff => (model_active[i] && !active[i], -1.0),
+            };
+            if take {
+                sign * rho_ineq[i]
+            } else {
+                0.0
+            }
+        });
     }
 
     /// `v_F ← (H_FF + δI)⁻¹ v_F` with the last [`Newton::factor_free`], `F`
@@ -471,17 +475,16 @@ impl Newton {
     }
 }
 
-/// `H += sign · Σ_{i ∈ rows} ρ_i ∇g_i ∇g_iᵀ`: the inequalities' penalty
-/// curvature, each row at its own penalty `ρ_i`.
-fn add_ineq_gram(
-    h: &mut Symmetric,
-    plan: &GramPlan,
-    jg: &[f64],
-    rho: &[f64],
-    sign: f64,
-    rows: impl Fn(usize) -> bool,
-) {
-    h.add_weighted_gram(plan, jg, |i| if rows(i) { sign * rho[i] } else { 0.0 });
+/// The inequalities whose penalty curvature [`Newton::add_ineq_gram`]
+/// adds to `∇²Φ` (or takes off it).
+#[derive(Debug, Clone, Copy)]
+enum IneqRows {
+    /// Those active at the point (the assembly's).
+    AtPoint,
+    /// Those a prediction adds.
+    Joining,
+    /// Those the model holds active off the point's set, taken off again.
+    PredictedOff,
 }
 
 /// The step below which a cut Newton step lets the next assembly keep the
