@@ -68,9 +68,6 @@ pub struct Inner {
     probe: Point,
     /// The second-order correction of a Newton step (a buffer).
     correction: Vec<f64>,
-    /// Whether a cut full Newton step is tried once more with its
-    /// second-order correction ([`Newton::second_order_correction`]).
-    correct: bool,
     /// The Newton direction's workspace, when it is used.
     newton: Option<Newton>,
     /// What the last Newton direction took (assembly and factorization).
@@ -105,7 +102,6 @@ impl Inner {
             trial: Point::new(n, n_eq, n_ineq),
             probe: Point::new(n, n_eq, n_ineq),
             correction: vec![0.0; n],
-            correct: false,
             newton: None,
             newton_time: Duration::ZERO,
             precond: None,
@@ -126,13 +122,6 @@ impl Inner {
         if let Some(nw) = self.newton.as_mut() {
             nw.reuse_curvature(limit);
         }
-    }
-
-    /// A full Newton step that fails Armijo's test is tried once more with
-    /// its second-order correction
-    /// ([`AldSettings::newton_second_order_correction`](super::AldSettings::newton_second_order_correction)).
-    pub fn correct_steps(&mut self, on: bool) {
-        self.correct = on;
     }
 
     /// Newton directions predict the inequalities their step activates
@@ -627,9 +616,11 @@ impl Inner {
     /// the full step's first-order change, `Φ ≤ Φ(p) + c ∇Φ(p)ᵀ(w_t − w_p)`
     /// (as IPOPT holds its correction to the uncorrected step's model).
     /// `true` if it passes: it is then `self.trial`. Only where the
-    /// correction is on and `p` has the Newton factorization of `d`.
+    /// correction is on
+    /// ([`AldSettings::newton_second_order_correction`](super::AldSettings::newton_second_order_correction))
+    /// and `p` has the Newton factorization of `d`.
     fn corrected(&mut self, cx: &Context, merit: &Merit, p: &Point) -> bool {
-        if !self.correct {
+        if !cx.settings.newton_second_order_correction {
             return false;
         }
         let Some(nw) = self.newton.as_mut() else {

@@ -113,7 +113,6 @@ impl<'a> Ald<'a> {
                     settings.newton_inequalities == NewtonInequalities::Predicted,
                 );
                 inner.reuse_curvature(settings.newton_curvature_reuse);
-                inner.correct_steps(settings.newton_second_order_correction);
             }
             InnerDirection::Preconditioned => {
                 inner.enable_preconditioner(nlp, settings.preconditioner_refresh)
