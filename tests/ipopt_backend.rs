@@ -1,6 +1,6 @@
 //! The IPOPT backend on the bundled problems, through the library and the
-//! CLI. Each test but the missing-library one needs IPOPT's shared library
-//! (see `common::have_ipopt`).
+//! CLI. Each test but the missing-library one and the refusals of
+//! `ipopt-ms` needs IPOPT's shared library (see `common::have_ipopt`).
 
 mod common;
 
@@ -188,4 +188,132 @@ fn the_cli_solves_with_ipopt_and_records_its_version() {
     ]);
     assert_eq!(bad.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("solver.ipopt.tol"));
+}
+
+/// `bench --solvers ald,ipopt,ipopt-ms` runs IPOPT in the file's
+/// transcription and in multiple shooting beside the ALD; the report reads
+/// every ratio against the faster of the two, and a run filed under the
+/// other IPOPT entry is refused when the report is rebuilt.
+#[test]
+fn a_bench_reads_its_ratios_against_ipopt_in_its_faster_transcription() {
+    if !have_ipopt() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bench");
+    let problem = bundled_path("pkm-line-n10");
+    trajbench_ok(&[
+        "bench",
+        problem.to_str().unwrap(),
+        "--solvers",
+        "ald,ipopt,ipopt-ms",
+        "--repeat",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let runs = out.join("runs").join("pkm-line-n10");
+    let record = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(runs.join(name)).unwrap()).unwrap()
+    };
+    let (ss, ms) = (record("ipopt-1.json"), record("ipopt-ms-1.json"));
+    assert_eq!(ss["transcription"], "single-shooting");
+    assert_eq!(ms["transcription"], "multiple-shooting");
+    assert_eq!(record("ald-1.json")["transcription"], "single-shooting");
+    for r in [&ss, &ms] {
+        assert_eq!(r["status"], "converged", "{}", r["message"]);
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("the faster of `ipopt` and `ipopt-ms`"),
+        "{report}"
+    );
+    assert!(
+        report.contains("(ipopt-ms in multiple-shooting)"),
+        "{report}"
+    );
+    // The faster IPOPT entry's ratio is 1 and the other's at least 1.
+    let (t_ss, t_ms) = (
+        ss["wall_time_s"].as_f64().unwrap(),
+        ms["wall_time_s"].as_f64().unwrap(),
+    );
+    let row = report
+        .lines()
+        .find(|l| l.starts_with("| [pkm-line-n10]"))
+        .unwrap();
+    let (faster, slower) = if t_ss <= t_ms {
+        ("ipopt", "ipopt-ms")
+    } else {
+        ("ipopt-ms", "ipopt")
+    };
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    let col = |name: &str| {
+        let head = report
+            .lines()
+            .find(|l| l.starts_with("| problem |"))
+            .unwrap();
+        let names: Vec<&str> = head.split('|').map(str::trim).collect();
+        cells[names.iter().position(|n| *n == name).unwrap()]
+    };
+    assert!(col(faster).contains("(1.00× ipopt)"), "{row}");
+    assert!(
+        !col(slower).contains("(1.00× ipopt)") || t_ss == t_ms,
+        "{row}"
+    );
+    trajbench_ok(&["report", out.to_str().unwrap()]);
+    // IPOPT's single-shooting record filed as ipopt-ms's: refused.
+    std::fs::copy(runs.join("ipopt-1.json"), runs.join("ipopt-ms-1.json")).unwrap();
+    let bad = trajbench(&["report", out.to_str().unwrap()]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("ipopt-ms-1.json"), "{err}");
+    // (its point has the single-shooting NLP's size)
+    assert!(err.contains("its point has 30 entries"), "{err}");
+}
+
+/// `ipopt-ms` solves in multiple shooting: `solve` refuses a
+/// `--transcription` that contradicts it, and the commands that solve in
+/// the file's transcription or set it themselves refuse it, before
+/// anything is loaded or solved (so on any machine, with or without
+/// IPOPT's library).
+#[test]
+fn ipopt_in_multiple_shooting_is_refused_where_it_cannot_hold() {
+    let problem = bundled_path("pkm-line-n10");
+    let p = problem.to_str().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x");
+    let o = out.to_str().unwrap();
+    for (args, says) in [
+        (
+            vec![
+                "solve",
+                p,
+                "--solver",
+                "ipopt-ms",
+                "--transcription",
+                "single-shooting",
+            ],
+            "--transcription single-shooting contradicts it",
+        ),
+        (
+            vec!["pareto", p, "--solver", "ipopt-ms", "--out", o],
+            "`pareto` takes",
+        ),
+        (
+            vec![
+                "dataset", p, "--solver", "ipopt-ms", "--tasks", "2", "--out", o,
+            ],
+            "`dataset` takes",
+        ),
+        (
+            vec!["scale", "--solvers", "ald,ipopt-ms", "--out", o],
+            "`scale` takes",
+        ),
+    ] {
+        let r = trajbench(&args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains(says), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} wrote its output");
+    }
 }

@@ -135,6 +135,9 @@ fn generate(args: &GenerateArgs) -> ExitCode {
         eprintln!("error: --tasks must be at least 1");
         return ExitCode::from(2);
     }
+    if let Err(code) = super::refuse_own_transcription(&[args.solver], "dataset") {
+        return code;
+    }
     if let Err(code) = super::require_backends(&[args.solver]) {
         return code;
     }

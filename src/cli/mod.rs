@@ -159,6 +159,23 @@ pub(crate) fn require_backends(solvers: &[trajbench::suite::SolverName]) -> Resu
     Ok(())
 }
 
+/// Refuses, for a command that sets the transcription itself or solves
+/// in the file's (every command but `bench` and `solve`), a backend entry
+/// that solves in its own (`ipopt-ms`), with exit code 2.
+pub(crate) fn refuse_own_transcription(
+    solvers: &[trajbench::suite::SolverName],
+    command: &str,
+) -> Result<(), ExitCode> {
+    if let Some(s) = solvers.iter().find(|s| s.transcription().is_some()) {
+        eprintln!(
+            "error: {s} solves in its own transcription, which only `bench` and `solve` take; \
+             `{command}` takes --solver ipopt (with the problem's `[grid] transcription`)"
+        );
+        return Err(ExitCode::from(2));
+    }
+    Ok(())
+}
+
 /// Writes `text` to standard output. A write that fails (a full disk
 /// behind `> file`) is said on stderr with exit 1, never a panic; a closed
 /// pipe ends the process quietly (SIGPIPE, see `main`).

@@ -254,6 +254,9 @@ fn evaluate_cmd(args: &EvaluateArgs) -> ExitCode {
         set,
     } = args;
     let (tasks, seed) = (*tasks, *seed);
+    if let Err(code) = super::refuse_own_transcription(&[*solver], "nefumop evaluate") {
+        return code;
+    }
     if let Err(code) = super::require_backends(&[*solver]) {
         return code;
     }

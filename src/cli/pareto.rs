@@ -75,6 +75,9 @@ pub(super) fn run(args: &ParetoArgs) -> ExitCode {
         eprintln!("{e}");
         return ExitCode::from(EXIT_INVALID_PROBLEM);
     }
+    if let Err(code) = super::refuse_own_transcription(&[args.solver], "pareto") {
+        return code;
+    }
     if let Err(code) = super::require_backends(&[args.solver]) {
         return code;
     }

@@ -94,6 +94,9 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
         eprintln!("error: steps must be at least 1 and arms need at least 2 links");
         return ExitCode::from(2);
     }
+    if let Err(code) = super::refuse_own_transcription(&settings.solvers, "scale") {
+        return code;
+    }
     if let Err(code) = super::require_backends(&settings.solvers) {
         return code;
     }

@@ -165,6 +165,18 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     }
+    if let (Some(own), Some(asked)) = (args.solver.transcription(), args.transcription) {
+        if own != asked {
+            eprintln!(
+                "error: --solver {} solves in {}; --transcription {} contradicts it (--solver ipopt \
+                 takes --transcription)",
+                args.solver,
+                own.label(),
+                asked.label()
+            );
+            return ExitCode::from(2);
+        }
+    }
     if let Err(code) = super::require_backends(&[args.solver]) {
         return code;
     }
@@ -180,7 +192,7 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
         Ok((p, _)) => p,
         Err(code) => return code,
     };
-    if let Some(t) = args.transcription {
+    if let Some(t) = args.transcription.or(args.solver.transcription()) {
         problem.grid.transcription = t;
     }
     let max_time = match super::max_time(args.max_time) {

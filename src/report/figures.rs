@@ -19,6 +19,7 @@ pub fn solver_color(s: SolverName) -> plotters::style::RGBColor {
         SolverName::Penalty => COLORS[2],
         SolverName::Aldp => COLORS[3],
         SolverName::Ipopt => COLORS[4],
+        SolverName::IpoptMs => COLORS[5],
     }
 }
 

@@ -59,14 +59,17 @@ fn setting(out: &mut String, m: &Manifest) {
     if !m.libraries.is_empty() {
         let _ = writeln!(out, "| libraries | {} |", m.libraries.join("; "));
     }
-    let aldp = if m.solvers.contains(&SolverName::Aldp) {
-        "; aldp: `[solver.ald]` with `variant = \"projected\"`"
-    } else {
-        ""
-    };
+    let mut notes = String::new();
+    if m.solvers.contains(&SolverName::Aldp) {
+        notes.push_str("; aldp: `[solver.ald]` with `variant = \"projected\"`");
+    }
+    if m.solvers.contains(&SolverName::IpoptMs) {
+        notes
+            .push_str("; ipopt-ms: `[solver.ipopt]`, the problem transcribed by multiple shooting");
+    }
     let _ = writeln!(
         out,
-        "| backends | {} (each with the settings of the problem file's `[solver.*]` table{aldp}) |\n",
+        "| backends | {} (each with the settings of the problem file's `[solver.*]` table{notes}) |\n",
         m.solvers
             .iter()
             .map(|s| s.as_str())
@@ -96,15 +99,28 @@ fn wall_cell(b: &BackendSummary<'_>) -> String {
     spread_cell(b.wall_time_s, secs)
 }
 
-/// A backend's median wall time over IPOPT's on the same problem, when
-/// IPOPT ran and converged there (the reference the ratios are read
-/// against).
+/// IPOPT's median wall time on the problem: the faster of `ipopt` and
+/// `ipopt-ms` (IPOPT in its faster transcription) among those that ran and
+/// converged there, the reference the ratios are read against.
+fn ipopt_reference(p: &ProblemSummary<'_>) -> Option<f64> {
+    [SolverName::Ipopt, SolverName::IpoptMs]
+        .into_iter()
+        .filter_map(|s| p.backend(s))
+        .filter(|b| b.converged_runs > 0)
+        .filter_map(|b| b.wall_time_s.map(|w| w.median))
+        .min_by(f64::total_cmp)
+}
+
+/// A backend's median wall time over IPOPT's reference on the same
+/// problem ([`ipopt_reference`]).
 fn ipopt_ratio(p: &ProblemSummary<'_>, b: &BackendSummary<'_>) -> Option<f64> {
-    let ipopt = p.backend(SolverName::Ipopt)?;
-    if ipopt.converged_runs == 0 {
-        return None;
-    }
-    Some(b.wall_time_s?.median / ipopt.wall_time_s?.median)
+    Some(b.wall_time_s?.median / ipopt_reference(p)?)
+}
+
+/// Whether the bench ran IPOPT in both transcriptions (`ipopt` and
+/// `ipopt-ms`): then each of them gets its ratio to the faster too.
+fn both_ipopts(solvers: &[SolverName]) -> bool {
+    solvers.contains(&SolverName::Ipopt) && solvers.contains(&SolverName::IpoptMs)
 }
 
 /// A ratio to IPOPT's time, as `0.42×`.
@@ -122,13 +138,21 @@ fn ratio_cell(r: Option<f64>) -> String {
 
 fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[SolverName]) {
     let _ = writeln!(out, "## Summary\n");
-    let with_ipopt = solvers.contains(&SolverName::Ipopt);
+    let with_ipopt = solvers.iter().any(|s| s.is_ipopt());
+    let both = both_ipopts(solvers);
     if with_ipopt {
+        let which = if both {
+            " (the faster of `ipopt` and `ipopt-ms`, IPOPT in the file's transcription and in \
+             multiple shooting: IPOPT in its faster transcription)"
+        } else {
+            ""
+        };
         let _ = writeln!(
             out,
             "Each cell: the status, the median wall time and, in brackets, that time over IPOPT's \
-             median on the same problem in this bench (— where IPOPT did not converge). The last row \
-             is the geometric mean of each backend's ratios over the problems it converged on.\n"
+             median on the same problem in this bench{which} (— where IPOPT did not converge). The \
+             last row is the geometric mean of each backend's ratios over the problems it converged \
+             on.\n"
         );
     }
     let _ = write!(out, "| problem |");
@@ -144,7 +168,7 @@ fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[
         let _ = write!(out, "| [{}](#{}) |", p.key, p.key);
         for &s in solvers {
             match p.backend(s) {
-                Some(b) if with_ipopt && s != SolverName::Ipopt => {
+                Some(b) if with_ipopt && (both || !s.is_ipopt()) => {
                     let ratio = ratio_cell(ipopt_ratio(p, b));
                     let _ = write!(
                         out,
@@ -280,19 +304,34 @@ fn problem_section(out: &mut String, p: &ProblemSummary<'_>) {
     if !p.problem.description.trim().is_empty() {
         let _ = writeln!(out, "{}\n", p.problem.description.trim());
     }
-    // The transcription the runs solved (the file's, unless overridden).
+    // The transcription the runs solved (the file's, unless overridden),
+    // and the backend entries that solve in their own.
     let transcription = p
         .backends
         .iter()
+        .filter(|b| b.solver.transcription().is_none())
         .find_map(|b| b.first)
         .map_or(p.problem.grid.transcription, |r| r.transcription);
+    let own: Vec<String> = p
+        .backends
+        .iter()
+        .filter_map(|b| {
+            let t = b.solver.transcription()?;
+            (t != transcription).then(|| format!("{} in {}", b.solver, t.label()))
+        })
+        .collect();
+    let own = if own.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", own.join(", "))
+    };
     let _ = writeln!(
         out,
-        "Transcription: {}; N = {} steps.\n",
+        "Transcription: {}{own}; N = {} steps.\n",
         transcription.label(),
         p.problem.grid.steps
     );
-    let with_ipopt = p.backend(SolverName::Ipopt).is_some();
+    let with_ipopt = p.backends.iter().any(|b| b.solver.is_ipopt());
     let (ratio_head, ratio_rule) = if with_ipopt {
         (" vs ipopt |", "---|")
     } else {

@@ -27,10 +27,12 @@ pub use store::{
 };
 pub use verify::check_record;
 
+use std::borrow::Cow;
+
 use serde::{Deserialize, Serialize};
 use trajbench_solvers::Backend;
 
-use crate::ocp::Problem;
+use crate::ocp::{Problem, TranscriptionKind};
 
 /// The backends of the suite.
 #[derive(
@@ -62,6 +64,14 @@ pub enum SolverName {
     /// library loaded at run time. Not among the default backends: a
     /// machine may not have the library.
     Ipopt,
+    /// IPOPT on the problem transcribed by multiple shooting, whatever the
+    /// file's `[grid] transcription`: the reference in the transcription
+    /// where its Hessian is sparse (the faster one on every bundled
+    /// problem), so that one bench can set a backend in the file's
+    /// transcription beside IPOPT in both. Only `bench` and `solve` take it.
+    #[serde(rename = "ipopt-ms")]
+    #[value(name = "ipopt-ms")]
+    IpoptMs,
 }
 
 impl SolverName {
@@ -75,6 +85,7 @@ impl SolverName {
             SolverName::Sqp => "sqp",
             SolverName::Penalty => "penalty",
             SolverName::Ipopt => "ipopt",
+            SolverName::IpoptMs => "ipopt-ms",
         }
     }
 
@@ -83,7 +94,7 @@ impl SolverName {
     /// is solved.
     pub fn available(self) -> Result<(), String> {
         match self {
-            SolverName::Ipopt => trajbench_solvers::ipopt::available()
+            SolverName::Ipopt | SolverName::IpoptMs => trajbench_solvers::ipopt::available()
                 .map_err(|e| format!("the ipopt backend cannot run: {e}")),
             _ => Ok(()),
         }
@@ -93,7 +104,7 @@ impl SolverName {
     /// trajbench's own code (IPOPT's; `None` for the others).
     pub fn library_version(self) -> Option<String> {
         match self {
-            SolverName::Ipopt => trajbench_solvers::ipopt::version()
+            SolverName::Ipopt | SolverName::IpoptMs => trajbench_solvers::ipopt::version()
                 .ok()
                 .map(|v| format!("IPOPT {v}")),
             _ => None,
@@ -111,7 +122,35 @@ impl SolverName {
             }),
             SolverName::Sqp => Backend::Sqp(problem.solver.sqp.clone()),
             SolverName::Penalty => Backend::Penalty(problem.solver.penalty.clone()),
-            SolverName::Ipopt => Backend::Ipopt(problem.solver.ipopt.clone()),
+            SolverName::Ipopt | SolverName::IpoptMs => Backend::Ipopt(problem.solver.ipopt.clone()),
+        }
+    }
+
+    /// Whether this is IPOPT, in either transcription: the reference a
+    /// report's ratios are read against.
+    pub fn is_ipopt(self) -> bool {
+        matches!(self, SolverName::Ipopt | SolverName::IpoptMs)
+    }
+
+    /// The transcription this backend entry always solves in (`ipopt-ms`'s
+    /// multiple shooting); `None`: the problem file's.
+    pub fn transcription(self) -> Option<TranscriptionKind> {
+        match self {
+            SolverName::IpoptMs => Some(TranscriptionKind::MultipleShooting),
+            _ => None,
+        }
+    }
+
+    /// The problem this backend entry solves: `problem` itself, or the
+    /// same problem in the entry's own transcription.
+    pub fn problem<'p>(self, problem: &'p Problem) -> Cow<'p, Problem> {
+        match self.transcription() {
+            Some(t) if t != problem.grid.transcription => {
+                let mut p = problem.clone();
+                p.grid.transcription = t;
+                Cow::Owned(p)
+            }
+            _ => Cow::Borrowed(problem),
         }
     }
 }

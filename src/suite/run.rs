@@ -241,14 +241,15 @@ pub fn run_bench(
             max_time: plan.max_time,
         };
         for &solver in &plan.solvers {
-            let backend = solver.backend(&p.problem);
+            let problem = solver.problem(&p.problem);
+            let backend = solver.backend(&problem);
             for instance in 1..=plan.instances {
                 for repeat in 1..=plan.repeat {
                     let id = RunId { instance, repeat };
                     progress.run_started(&p.key, solver, id);
                     // Each run transcribes the problem afresh, as `trajbench
                     // solve` does: no run starts with another's caches.
-                    let nlp = crate::transcription::transcribe(&p.problem);
+                    let nlp = crate::transcription::transcribe(&problem);
                     let solved = nlp.map_err(|e| e.to_string()).and_then(|nlp| {
                         let mut w0 = nlp.initial_point();
                         perturb_start(&mut w0, instance);

@@ -190,16 +190,19 @@ pub fn load_bench(dir: &Path) -> Result<BenchData, LoadError> {
         }
         let copy = problem_copy(dir, &entry.key);
         let problem = crate::problem::load(&copy)?;
-        let nlp = crate::transcription::transcribe(&problem).map_err(|e| LoadError::Record {
-            path: copy.display().to_string(),
-            reason: e.to_string(),
-        })?;
         let (mut runs, mut nearby) = (BTreeMap::new(), BTreeMap::new());
         for &solver in &manifest.solvers {
+            // The copy as this backend entry solved it (`ipopt-ms` in
+            // multiple shooting).
+            let solved = solver.problem(&problem);
+            let nlp = crate::transcription::transcribe(&solved).map_err(|e| LoadError::Record {
+                path: copy.display().to_string(),
+                reason: e.to_string(),
+            })?;
             let read = |path: PathBuf| -> Result<RunOutcome, LoadError> {
                 let outcome: RunOutcome = read_json(&path, "run")?;
                 if let RunOutcome::Solved(r) = &outcome {
-                    super::verify::check_record(r, &problem, nlp.as_ref(), solver).map_err(
+                    super::verify::check_record(r, &solved, nlp.as_ref(), solver).map_err(
                         |reason| LoadError::Record {
                             path: path.display().to_string(),
                             reason,

@@ -1,6 +1,7 @@
 //! A saved run checked against what it claims to be, before a report
 //! prints it: a record of the problem copy it is filed under, by the
-//! backend its name says, in the copy's transcription, whose stored
+//! backend its name says, in the transcription that backend entry solves in
+//! (the copy's, or `ipopt-ms`'s multiple shooting), whose stored
 //! residuals and status are those the common KKT evaluator computes again
 //! at its saved point and multipliers.
 
@@ -45,7 +46,7 @@ pub fn check_record(
     }
     if record.transcription != nlp.kind() {
         return Err(format!(
-            "a record of the {} transcription, the problem copy's is {}",
+            "a record of the {} transcription; {solver} solves the problem copy in {}",
             record.transcription.label(),
             nlp.kind().label()
         ));
