@@ -149,23 +149,56 @@ pub fn files_under(dir: &Path) -> Result<Vec<PathBuf>, String> {
     Ok(out)
 }
 
+/// Lists the files of an earlier output in a folder (relative paths), or
+/// says why the folder holds none (a bench's manifest, read).
+type Owned = Box<dyn Fn(&Path) -> Result<Vec<PathBuf>, String>>;
+
 /// An output folder built beside its target and swapped in when complete.
 ///
 /// [`FolderSwap::begin`] checks the target: absent, empty, or holding only
 /// files that `owned` (which reads the folder's own index, a bench's
 /// manifest) names as this tool's; anything else is refused before any
 /// work. The new folder is built in a hidden sibling; [`FolderSwap::finish`]
-/// moves the old folder aside, the new one into place, and then removes
-/// the old folder's files (only those `owned` named) and its emptied
-/// folders. An interruption before `finish` leaves the old folder as it
-/// was.
+/// checks the target again (it may have changed while the work ran:
+/// another run of the tool replaced it, or a file of someone else's came
+/// in), moves the old folder aside, the new one into place, and then
+/// removes the old folder's files (only those `owned` named) and its
+/// emptied folders. An interruption before `finish` leaves the old folder
+/// as it was.
 pub struct FolderSwap {
     target: PathBuf,
     staging: PathBuf,
-    /// The old folder's files, relative to it, to remove after the swap.
-    old: Option<Vec<PathBuf>>,
+    what: String,
+    owned: Owned,
     /// Folders beside the target that interrupted runs left (`.NAME.partial-PID`).
     pub stale: Vec<PathBuf>,
+}
+
+/// The files of the output in `target` that may be replaced: `None` where
+/// `target` is absent or empty; `Err` where it holds anything `owned`
+/// does not name.
+fn replaceable(target: &Path, what: &str, owned: &Owned) -> Result<Option<Vec<PathBuf>>, String> {
+    if !target.exists() {
+        return Ok(None);
+    }
+    let present = files_under(target)?;
+    if present.is_empty() && std::fs::read_dir(target).map_or(true, |mut d| d.next().is_none()) {
+        return Ok(None);
+    }
+    let known = owned(target).map_err(|why| {
+        format!(
+            "{} is not empty and holds no {what} this tool can read ({why}): choose another folder",
+            target.display()
+        )
+    })?;
+    if let Some(f) = present.iter().find(|f| !known.contains(f)) {
+        return Err(format!(
+            "{} holds {}, which no {what} wrote: choose another folder, or move that file away",
+            target.display(),
+            f.display()
+        ));
+    }
+    Ok(Some(present))
 }
 
 impl FolderSwap {
@@ -175,33 +208,10 @@ impl FolderSwap {
     pub fn begin(
         target: &Path,
         what: &str,
-        owned: impl Fn(&Path) -> Result<Vec<PathBuf>, String>,
+        owned: impl Fn(&Path) -> Result<Vec<PathBuf>, String> + 'static,
     ) -> Result<FolderSwap, String> {
-        let old = if target.exists() {
-            let present = files_under(target)?;
-            if present.is_empty()
-                && std::fs::read_dir(target).map_or(true, |mut d| d.next().is_none())
-            {
-                None
-            } else {
-                let known = owned(target).map_err(|why| {
-                    format!(
-                        "{} is not empty and holds no {what} this tool can read ({why}): choose another folder",
-                        target.display()
-                    )
-                })?;
-                if let Some(f) = present.iter().find(|f| !known.contains(f)) {
-                    return Err(format!(
-                        "{} holds {}, which no {what} wrote: choose another folder, or move that file away",
-                        target.display(),
-                        f.display()
-                    ));
-                }
-                Some(present)
-            }
-        } else {
-            None
-        };
+        let owned: Owned = Box::new(owned);
+        replaceable(target, what, &owned)?;
         let name = target
             .file_name()
             .map_or("out".into(), |n| n.to_string_lossy().into_owned());
@@ -227,7 +237,8 @@ impl FolderSwap {
         Ok(FolderSwap {
             target: target.to_path_buf(),
             staging,
-            old,
+            what: what.to_string(),
+            owned,
             stale,
         })
     }
@@ -243,7 +254,16 @@ impl FolderSwap {
             let p = p.display().to_string();
             move |err: std::io::Error| format!("{p}: {err}")
         };
-        match self.old {
+        // The target as it is now, not as `begin` found it. Where it can
+        // no longer be replaced, the new output stays where it was built.
+        let old = replaceable(&self.target, &self.what, &self.owned).map_err(|why| {
+            format!(
+                "{why}; the new {} is left in {}",
+                self.what,
+                self.staging.display()
+            )
+        })?;
+        match old {
             None => {
                 if self.target.exists() {
                     std::fs::remove_dir(&self.target).map_err(e(&self.target))?;
@@ -271,7 +291,13 @@ impl FolderSwap {
 fn remove_owned(dir: &Path, files: &[PathBuf]) -> Result<(), String> {
     for f in files {
         let p = dir.join(f);
-        std::fs::remove_file(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        match std::fs::remove_file(&p) {
+            // Gone already is what was wanted.
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(format!("{}: {e}", p.display()))
+            }
+            _ => {}
+        }
     }
     let mut dirs: Vec<PathBuf> = files
         .iter()
@@ -365,5 +391,64 @@ mod tests {
             .err()
             .unwrap();
         assert!(e.contains("no index"), "{e}");
+    }
+
+    /// The target is checked again when the new folder is swapped in: a
+    /// second run of the tool that replaced it meanwhile leaves a folder
+    /// whose files differ from those `begin` saw (removed as they are
+    /// now), and a file of someone else's that came in keeps the target
+    /// as it is and the new output where it was built.
+    #[test]
+    fn the_swap_checks_the_target_again_when_it_finishes() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out");
+        std::fs::create_dir_all(target.join("runs")).unwrap();
+        std::fs::write(target.join("index"), "a").unwrap();
+        std::fs::write(target.join("runs/a"), "").unwrap();
+        // What the folder's index names: "index" and every file under runs/.
+        let owned = |d: &Path| {
+            let mut f = vec![PathBuf::from("index")];
+            f.extend(
+                files_under(&d.join("runs"))?
+                    .into_iter()
+                    .map(|r| Path::new("runs").join(r)),
+            );
+            Ok(f)
+        };
+        let swap = FolderSwap::begin(&target, "output", owned).unwrap();
+        std::fs::write(swap.dir().join("index"), "new").unwrap();
+        std::fs::create_dir_all(swap.dir().join("runs")).unwrap();
+        std::fs::write(swap.dir().join("runs/c"), "").unwrap();
+        // Meanwhile another run replaced the folder: runs/a gone, runs/b in.
+        std::fs::remove_file(target.join("runs/a")).unwrap();
+        std::fs::write(target.join("runs/b"), "").unwrap();
+        swap.finish().unwrap();
+        assert_eq!(
+            std::fs::read_to_string(target.join("index")).unwrap(),
+            "new"
+        );
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+
+        let swap = FolderSwap::begin(&target, "output", owned).unwrap();
+        std::fs::write(swap.dir().join("index"), "newer").unwrap();
+        std::fs::write(target.join("notes.txt"), "mine").unwrap();
+        let staging = swap.dir().to_path_buf();
+        let e = swap.finish().unwrap_err();
+        assert!(
+            e.contains("notes.txt") && e.contains(&staging.display().to_string()),
+            "{e}"
+        );
+        assert_eq!(
+            std::fs::read_to_string(target.join("index")).unwrap(),
+            "new"
+        );
+        assert_eq!(
+            std::fs::read_to_string(target.join("notes.txt")).unwrap(),
+            "mine"
+        );
+        assert_eq!(
+            std::fs::read_to_string(staging.join("index")).unwrap(),
+            "newer"
+        );
     }
 }

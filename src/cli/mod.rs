@@ -207,7 +207,7 @@ pub(crate) fn write_output(path: &std::path::Path, bytes: &[u8]) -> Result<(), E
 pub(crate) fn begin_swap(
     out: &std::path::Path,
     what: &str,
-    owned: impl Fn(&std::path::Path) -> Result<Vec<std::path::PathBuf>, String>,
+    owned: impl Fn(&std::path::Path) -> Result<Vec<std::path::PathBuf>, String> + 'static,
 ) -> Result<trajbench::fsio::FolderSwap, ExitCode> {
     let swap = trajbench::fsio::FolderSwap::begin(out, what, owned).map_err(|e| {
         eprintln!("error: {e}");
