@@ -232,6 +232,12 @@ fn a_bench_reads_its_ratios_against_ipopt_in_its_faster_transcription() {
         report.contains("(ipopt-ms in multiple-shooting)"),
         "{report}"
     );
+    // and beside it the ratios to IPOPT in the file's transcription
+    let same = report
+        .lines()
+        .find(|l| l.starts_with("| pkm-line-n10 |"))
+        .expect("the table against ipopt in the file's transcription");
+    let ms_over_ss = same.split('|').map(str::trim).nth(3).unwrap();
     // The faster IPOPT entry's ratio is 1 and the other's at least 1.
     let (t_ss, t_ms) = (
         ss["wall_time_s"].as_f64().unwrap(),
@@ -260,6 +266,9 @@ fn a_bench_reads_its_ratios_against_ipopt_in_its_faster_transcription() {
         !col(slower).contains("(1.00× ipopt)") || t_ss == t_ms,
         "{row}"
     );
+    if (0.1..10.0).contains(&(t_ms / t_ss)) {
+        assert_eq!(ms_over_ss, format!("{:.2}×", t_ms / t_ss), "{same}");
+    }
     trajbench_ok(&["report", out.to_str().unwrap()]);
     // IPOPT's single-shooting record filed as ipopt-ms's: refused.
     std::fs::copy(runs.join("ipopt-1.json"), runs.join("ipopt-ms-1.json")).unwrap();

@@ -207,6 +207,52 @@ fn summary_table(out: &mut String, summaries: &[ProblemSummary<'_>], solvers: &[
     let _ = writeln!(out);
 }
 
+/// With IPOPT in both transcriptions, each backend's median wall time
+/// over `ipopt`'s, IPOPT in the file's transcription, the backends'
+/// own (the summary reads them against the faster of the two).
+fn same_transcription_table(
+    out: &mut String,
+    summaries: &[ProblemSummary<'_>],
+    solvers: &[SolverName],
+) {
+    if !both_ipopts(solvers) {
+        return;
+    }
+    let others: Vec<SolverName> = solvers
+        .iter()
+        .copied()
+        .filter(|&s| s != SolverName::Ipopt)
+        .collect();
+    let _ = writeln!(
+        out,
+        "Against IPOPT in the files' transcription (`ipopt`), the one every backend but `ipopt-ms` \
+         solved in: each backend's median wall time over `ipopt`'s median on the same problem (— \
+         where `ipopt` did not converge).\n"
+    );
+    let _ = write!(out, "| problem |");
+    for s in &others {
+        let _ = write!(out, " {s} / ipopt |");
+    }
+    let _ = write!(out, "\n|---|");
+    for _ in &others {
+        let _ = write!(out, "---|");
+    }
+    let _ = writeln!(out);
+    for p in summaries {
+        let ipopt = p
+            .backend(SolverName::Ipopt)
+            .filter(|b| b.converged_runs > 0)
+            .and_then(|b| b.wall_time_s);
+        let _ = write!(out, "| {} |", p.key);
+        for &s in &others {
+            let r = ipopt.and_then(|i| Some(p.backend(s)?.wall_time_s?.median / i.median));
+            let _ = write!(out, " {} |", ratio_cell(r));
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(out);
+}
+
 /// `median (min–max)`, or the one value.
 fn spread_cell(s: Option<Spread>, fmt: impl Fn(f64) -> String) -> String {
     s.map_or("—".into(), |s| {
@@ -428,6 +474,7 @@ pub fn report(m: &Manifest, summaries: &[ProblemSummary<'_>], profile: &Profile)
     );
     setting(&mut out, m);
     summary_table(&mut out, summaries, &m.solvers);
+    same_transcription_table(&mut out, summaries, &m.solvers);
     instances_section(&mut out, summaries);
     profile_section(&mut out, profile, &m.solvers);
     super::thesis::section(&mut out, summaries);
