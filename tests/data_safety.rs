@@ -93,7 +93,19 @@ fn an_interrupted_bench_leaves_the_old_bench_as_it_was() {
     let before = snapshot(&out);
     // The SQP takes seconds on serial3r-line: interrupted well before its end.
     let slow = bundled_path("serial3r-line");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_trajbench"))
+    let mut command = Command::new(env!("CARGO_BIN_EXE_trajbench"));
+    // A shell that started the tests in the background left SIGINT
+    // ignored, and a child inherits that: the child takes the default
+    // action again, as a terminal's Ctrl-C meets it.
+    // SAFETY: `signal` is async-signal-safe, the one call between fork and exec.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        command.pre_exec(|| {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+    let mut child = command
         .args([
             "bench",
             slow.to_str().unwrap(),
