@@ -1,5 +1,6 @@
 //! The bench folder on disk: what is saved and how it is read back.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -8,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::{Machine, SolverName};
 use crate::ocp::Problem;
 use crate::solve::SolveReport;
+use crate::transcription::Transcription;
 
 /// The file that describes a bench folder.
 pub const MANIFEST: &str = "manifest.json";
@@ -191,18 +193,33 @@ pub fn load_bench(dir: &Path) -> Result<BenchData, LoadError> {
         let copy = problem_copy(dir, &entry.key);
         let problem = crate::problem::load(&copy)?;
         let (mut runs, mut nearby) = (BTreeMap::new(), BTreeMap::new());
+        // The copy as each backend entry solved it (`ipopt-ms` in multiple
+        // shooting), transcribed once per transcription.
+        let mut transcribed: Vec<(Cow<Problem>, Box<dyn Transcription>)> = Vec::new();
         for &solver in &manifest.solvers {
-            // The copy as this backend entry solved it (`ipopt-ms` in
-            // multiple shooting).
-            let solved = solver.problem(&problem);
-            let nlp = crate::transcription::transcribe(&solved).map_err(|e| LoadError::Record {
-                path: copy.display().to_string(),
-                reason: e.to_string(),
-            })?;
+            let kind = solver.transcription().unwrap_or(problem.grid.transcription);
+            let at = match transcribed
+                .iter()
+                .position(|(p, _)| p.grid.transcription == kind)
+            {
+                Some(at) => at,
+                None => {
+                    let solved = solver.problem(&problem);
+                    let nlp = crate::transcription::transcribe(&solved).map_err(|e| {
+                        LoadError::Record {
+                            path: copy.display().to_string(),
+                            reason: e.to_string(),
+                        }
+                    })?;
+                    transcribed.push((solved, nlp));
+                    transcribed.len() - 1
+                }
+            };
+            let (solved, nlp) = &transcribed[at];
             let read = |path: PathBuf| -> Result<RunOutcome, LoadError> {
                 let outcome: RunOutcome = read_json(&path, "run")?;
                 if let RunOutcome::Solved(r) = &outcome {
-                    super::verify::check_record(r, &solved, nlp.as_ref(), solver).map_err(
+                    super::verify::check_record(r, solved, nlp.as_ref(), solver).map_err(
                         |reason| LoadError::Record {
                             path: path.display().to_string(),
                             reason,
@@ -224,6 +241,7 @@ pub fn load_bench(dir: &Path) -> Result<BenchData, LoadError> {
                     .collect::<Result<Vec<_>, _>>()?,
             );
         }
+        drop(transcribed);
         problems.push(ProblemRuns {
             entry: entry.clone(),
             problem,
