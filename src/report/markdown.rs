@@ -99,22 +99,30 @@ fn wall_cell(b: &BackendSummary<'_>) -> String {
     spread_cell(b.wall_time_s, secs)
 }
 
-/// IPOPT's median wall time on the problem: the faster of `ipopt` and
-/// `ipopt-ms` (IPOPT in its faster transcription) among those that ran and
-/// converged there, the reference the ratios are read against.
-fn ipopt_reference(p: &ProblemSummary<'_>) -> Option<f64> {
-    [SolverName::Ipopt, SolverName::IpoptMs]
-        .into_iter()
-        .filter_map(|s| p.backend(s))
+/// The least median wall time on the problem among the IPOPT `entries`
+/// that ran and converged there: a reference the ratios are read against.
+fn ipopt_median(p: &ProblemSummary<'_>, entries: &[SolverName]) -> Option<f64> {
+    entries
+        .iter()
+        .filter_map(|&s| p.backend(s))
         .filter(|b| b.converged_runs > 0)
         .filter_map(|b| b.wall_time_s.map(|w| w.median))
         .min_by(f64::total_cmp)
 }
 
-/// A backend's median wall time over IPOPT's reference on the same
-/// problem ([`ipopt_reference`]).
+/// The reference of the summary: the faster of `ipopt` and `ipopt-ms`,
+/// IPOPT in its faster transcription.
+const FASTER_IPOPT: [SolverName; 2] = [SolverName::Ipopt, SolverName::IpoptMs];
+
+/// A backend's median wall time over the median of the faster of the
+/// IPOPT `entries` on the same problem ([`ipopt_median`]).
+fn ratio_to(p: &ProblemSummary<'_>, b: &BackendSummary<'_>, entries: &[SolverName]) -> Option<f64> {
+    Some(b.wall_time_s?.median / ipopt_median(p, entries)?)
+}
+
+/// A backend's median wall time over IPOPT's in its faster transcription.
 fn ipopt_ratio(p: &ProblemSummary<'_>, b: &BackendSummary<'_>) -> Option<f64> {
-    Some(b.wall_time_s?.median / ipopt_reference(p)?)
+    ratio_to(p, b, &FASTER_IPOPT)
 }
 
 /// Whether the bench ran IPOPT in both transcriptions (`ipopt` and
@@ -239,13 +247,11 @@ fn same_transcription_table(
     }
     let _ = writeln!(out);
     for p in summaries {
-        let ipopt = p
-            .backend(SolverName::Ipopt)
-            .filter(|b| b.converged_runs > 0)
-            .and_then(|b| b.wall_time_s);
         let _ = write!(out, "| {} |", p.key);
         for &s in &others {
-            let r = ipopt.and_then(|i| Some(p.backend(s)?.wall_time_s?.median / i.median));
+            let r = p
+                .backend(s)
+                .and_then(|b| ratio_to(p, b, &[SolverName::Ipopt]));
             let _ = write!(out, " {} |", ratio_cell(r));
         }
         let _ = writeln!(out);
