@@ -4,7 +4,9 @@
 
 mod common;
 
-use common::{bundled_path, bundled_problem, have_ipopt, rel, solve_with, trajbench, trajbench_ok};
+use common::{
+    bench_args, bundled_path, bundled_problem, have_ipopt, rel, solve_with, trajbench, trajbench_ok,
+};
 use trajbench::ocp::TranscriptionKind;
 use trajbench::solve::solve;
 use trajbench::suite::SolverName;
@@ -202,16 +204,7 @@ fn a_bench_reads_its_ratios_against_ipopt_in_its_faster_transcription() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bench");
     let problem = bundled_path("pkm-line-n10");
-    trajbench_ok(&[
-        "bench",
-        problem.to_str().unwrap(),
-        "--solvers",
-        "ald,ipopt,ipopt-ms",
-        "--repeat",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    trajbench_ok(&bench_args(&[&problem], "ald,ipopt,ipopt-ms", &out));
     let runs = out.join("runs").join("pkm-line-n10");
     let record = |name: &str| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(runs.join(name)).unwrap()).unwrap()
