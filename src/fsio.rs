@@ -356,13 +356,20 @@ mod tests {
         assert!(read_capped(Path::new("/dev/zero"), 1 << 20).is_err());
     }
 
-    #[test]
-    fn a_folder_is_replaced_only_if_every_file_is_owned() {
-        let dir = tempfile::tempdir().unwrap();
-        let target = dir.path().join("out");
+    /// An earlier output in `dir/out`: its index and one run file,
+    /// `runs/a`.
+    fn earlier_output(dir: &Path) -> PathBuf {
+        let target = dir.join("out");
         std::fs::create_dir_all(target.join("runs")).unwrap();
         std::fs::write(target.join("index"), "").unwrap();
         std::fs::write(target.join("runs/a"), "").unwrap();
+        target
+    }
+
+    #[test]
+    fn a_folder_is_replaced_only_if_every_file_is_owned() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = earlier_output(dir.path());
         let owned = |_: &Path| Ok(vec![PathBuf::from("index"), PathBuf::from("runs/a")]);
         let swap = FolderSwap::begin(&target, "output", owned).unwrap();
         std::fs::write(swap.dir().join("index"), "new").unwrap();
@@ -401,10 +408,7 @@ mod tests {
     #[test]
     fn the_swap_checks_the_target_again_when_it_finishes() {
         let dir = tempfile::tempdir().unwrap();
-        let target = dir.path().join("out");
-        std::fs::create_dir_all(target.join("runs")).unwrap();
-        std::fs::write(target.join("index"), "a").unwrap();
-        std::fs::write(target.join("runs/a"), "").unwrap();
+        let target = earlier_output(dir.path());
         // What the folder's index names: "index" and every file under runs/.
         let owned = |d: &Path| {
             let mut f = vec![PathBuf::from("index")];

@@ -241,6 +241,7 @@ pub fn load_bench(dir: &Path) -> Result<BenchData, LoadError> {
                     .collect::<Result<Vec<_>, _>>()?,
             );
         }
+        // The transcriptions borrow `problem`, which the entry takes next.
         drop(transcribed);
         problems.push(ProblemRuns {
             entry: entry.clone(),
