@@ -12,6 +12,7 @@
 
 mod parallel;
 mod serial;
+mod serial_adjoint;
 
 pub use parallel::ParallelManipulator;
 pub use serial::{Angles, SerialArm};

@@ -10,6 +10,7 @@ pub mod rows;
 mod shared;
 mod single_shooting;
 pub mod step;
+mod step_adjoint;
 
 pub use layout::Layout;
 pub use multiple_shooting::{MsLayout, MultipleShooting};

@@ -125,7 +125,7 @@ impl StepModel<'_> {
 
     /// [`StepModel::stage_cost`] with `det(JJᵀ)` from `manipulability`
     /// (called only if the singularity weight is positive).
-    fn stage_cost_with<T: Real>(
+    pub(crate) fn stage_cost_with<T: Real>(
         &self,
         q: &[T],
         qd: &[T],

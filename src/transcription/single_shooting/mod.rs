@@ -21,6 +21,7 @@ mod hessian;
 use super::layout::Layout;
 use super::rows::{self, Rows, Source};
 use super::step::{self, JacobianScratch, Outputs, StepModel};
+use super::step_adjoint::AdjointScratch;
 use super::{
     control_bounds, control_columns, shared, BoundRole, SharedMultipliers, Transcription,
     TranscriptionError,
@@ -53,6 +54,8 @@ pub(super) struct Workspace {
     pub(super) dy: Vec<f64>,
     pub(super) z: Vec<f64>,
     pub(super) jd: JacobianScratch,
+    /// The step adjoint's buffers.
+    pub(super) adjoint: AdjointScratch,
     /// Sensitivities `S_k = ∂x_k/∂w`, `2n × n_vars`.
     pub(super) s: Vec<f64>,
     pub(super) s_next: Vec<f64>,
@@ -170,6 +173,7 @@ impl SingleShooting {
             dy: vec![0.0; steps * m * ni],
             z: vec![0.0; ni],
             jd: JacobianScratch::new(ni, m),
+            adjoint: AdjointScratch::new(n),
             s: vec![0.0; 2 * n * nv],
             s_next: vec![0.0; 2 * n * nv],
             adj: vec![0.0; 2 * n],
@@ -331,7 +335,16 @@ impl SingleShooting {
         check_len(Quantity::Multipliers, self.rows.eq.len(), lambda.len())?;
         check_len(Quantity::Multipliers, self.rows.ineq.len(), mu.len())?;
         check_len(Quantity::Gradient, self.layout.n_vars(), out.len())?;
-        let mut guard = self.derivatives(w)?;
+        // Each step's gradient `J_kᵀ ω_k`: by the step's adjoint code where
+        // the robot has it (a few evaluations of the step), else from the
+        // forward-mode Jacobians (cached with the point).
+        let model = self.model();
+        let adjoint = model.has_adjoint();
+        let mut guard = if adjoint {
+            self.values(w)?
+        } else {
+            self.derivatives(w)?
+        };
         let ws = &mut *guard;
         let l = self.layout;
         let (n, nx) = (l.n, 2 * l.n);
@@ -343,8 +356,13 @@ impl SingleShooting {
                 a[k * nx..(k + 1) * nx].copy_from_slice(&ws.adj);
             }
             self.step_weights(k, sigma, lambda, mu, &ws.adj, &mut ws.omega);
-            let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
-            shared::local_gradient(&ws.omega, dyk, &mut ws.gz);
+            if adjoint {
+                self.fill_z(&mut ws.z, &ws.x, w, k);
+                model.weighted_gradient(&ws.z, &ws.omega, &mut ws.adjoint, &mut ws.gz);
+            } else {
+                let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
+                shared::local_gradient(&ws.omega, dyk, &mut ws.gz);
+            }
             for j in 0..n {
                 out[l.v_col(k, j)] += ws.gz[nx + j];
             }

@@ -1,0 +1,283 @@
+//! The gradient of a weighted sum of one step's outputs, `∇_z (ωᵀ y(z))`,
+//! by reverse mode (adjoint code) for the serial arm: what single
+//! shooting's adjoint sweep needs of each step for the Lagrangian's
+//! gradient. The forward-mode Jacobian ([`StepModel::jacobian`]) costs
+//! about 7 real evaluations of the step for the arm's 10 inputs, the
+//! adjoint about 3 (docs/speed-history.md). The manipulator has no adjoint
+//! code: [`StepModel::weighted_gradient`] returns `false` for it.
+
+use super::step::{double_integrator, Outputs, StepModel};
+use crate::robot::{Robot, SerialArm};
+
+/// The buffers of [`StepModel::weighted_gradient`] for a robot of `n`
+/// joints, allocated once per transcription.
+#[derive(Debug, Clone)]
+pub(crate) struct AdjointScratch {
+    x1: Vec<f64>,
+    tau0: Vec<f64>,
+    tau1: Vec<f64>,
+    q1_bar: Vec<f64>,
+    qd1_bar: Vec<f64>,
+    tau0_bar: Vec<f64>,
+    tau1_bar: Vec<f64>,
+    angles0_bar: Vec<(f64, f64)>,
+    angles1_bar: Vec<(f64, f64)>,
+}
+
+impl AdjointScratch {
+    pub fn new(n: usize) -> Self {
+        Self {
+            x1: vec![0.0; 2 * n],
+            tau0: vec![0.0; n],
+            tau1: vec![0.0; n],
+            q1_bar: vec![0.0; n],
+            qd1_bar: vec![0.0; n],
+            tau0_bar: vec![0.0; n],
+            tau1_bar: vec![0.0; n],
+            angles0_bar: vec![(0.0, 0.0); n],
+            angles1_bar: vec![(0.0, 0.0); n],
+        }
+    }
+}
+
+impl StepModel<'_> {
+    /// Whether [`StepModel::weighted_gradient`] has adjoint code for the
+    /// robot.
+    pub(crate) fn has_adjoint(&self) -> bool {
+        matches!(self.robot, Robot::Serial(_))
+    }
+
+    /// `gz = ∇_z (ωᵀ y(z))` (length [`Outputs::n_inputs`]) for the serial
+    /// arm, `true`; `false` (and `gz` untouched) for a robot without
+    /// adjoint code.
+    pub(crate) fn weighted_gradient(
+        &self,
+        z: &[f64],
+        omega: &[f64],
+        scratch: &mut AdjointScratch,
+        gz: &mut [f64],
+    ) -> bool {
+        match self.robot {
+            Robot::Serial(arm) => {
+                self.serial_gradient(arm, z, omega, scratch, gz);
+                true
+            }
+            Robot::Parallel(_) => false,
+        }
+    }
+
+    /// The stage cost's adjoint: `l̄` into `q̄`, `q̇̄`, `τ̄`, and the
+    /// singularity term's `d̄` of `det(JJᵀ) = det` (returned).
+    #[allow(clippy::too_many_arguments)]
+    fn stage_cost_adjoint(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        det: f64,
+        l_bar: f64,
+        q_bar: &mut [f64],
+        qd_bar: &mut [f64],
+        tau_bar: &mut [f64],
+    ) -> f64 {
+        let c = self.cost;
+        for j in 0..q.len() {
+            tau_bar[j] += l_bar * c.effort_weights[j] * tau[j];
+            qd_bar[j] += l_bar * c.rate_weights[j] * qd[j];
+        }
+        if let Some((w, centre)) = &c.centring {
+            for j in 0..q.len() {
+                q_bar[j] += l_bar * w[j] * (q[j] - centre[j]);
+            }
+        }
+        if c.singularity_weight > 0.0 {
+            -l_bar * c.singularity_weight / (det * det)
+        } else {
+            0.0
+        }
+    }
+
+    fn serial_gradient(
+        &self,
+        arm: &SerialArm,
+        z: &[f64],
+        omega: &[f64],
+        sc: &mut AdjointScratch,
+        gz: &mut [f64],
+    ) {
+        let n = arm.dof();
+        let o = Outputs { n };
+        let (q0, rest) = z.split_at(n);
+        let (qd0, rest) = rest.split_at(n);
+        let (v, h) = rest.split_at(n);
+        let h = h[0];
+        // The forward values the adjoint reads.
+        double_integrator(z, &mut sc.x1);
+        let (q1, qd1) = sc.x1.split_at(n);
+        let (a0, a1) = (arm.angles(q0), arm.angles(q1));
+        let (a0, a1) = (a0.get(), a1.get());
+        let (tau0, tau1) = (&mut sc.tau0, &mut sc.tau1);
+        arm.motor_torque_at(a0, qd0, v, tau0);
+        arm.motor_torque_at(a1, qd1, v, tau1);
+        let singular = self.cost.singularity_weight > 0.0;
+        let det = |a: &[(f64, f64)]| if singular { arm.det_jjt_at(a) } else { 1.0 };
+        let (det0, det1) = (det(a0), det(a1));
+        let trapezoid = self.quadrature == crate::ocp::Quadrature::Trapezoid;
+        let l0 = self.stage_cost_with(q0, qd0, tau0, || det0);
+        // The step cost `h l0` or `h (l0 + l1)/2`.
+        let w_cost = omega[Outputs::COST];
+        let (l0_bar, l1_bar, mut h_bar) = if trapezoid {
+            let l1 = self.stage_cost_with(q1, qd1, tau1, || det1);
+            (0.5 * h * w_cost, 0.5 * h * w_cost, 0.5 * w_cost * (l0 + l1))
+        } else {
+            (h * w_cost, 0.0, w_cost * l0)
+        };
+        // Adjoints of the step's two ends.
+        let (gq0, rest) = gz.split_at_mut(n);
+        let (gqd0, rest) = rest.split_at_mut(n);
+        let (gv, _) = rest.split_at_mut(n);
+        gq0.fill(0.0);
+        gqd0.fill(0.0);
+        gv.fill(0.0);
+        let (q1_bar, qd1_bar) = (&mut sc.q1_bar, &mut sc.qd1_bar);
+        let (tau0_bar, tau1_bar) = (&mut sc.tau0_bar, &mut sc.tau1_bar);
+        for j in 0..n {
+            q1_bar[j] = omega[o.q_next(j)];
+            qd1_bar[j] = omega[o.qd_next(j)] + omega[o.rate_next(j)];
+            tau0_bar[j] = omega[o.tau_minus(j)];
+            tau1_bar[j] = omega[o.tau_plus(j)];
+        }
+        let (bar0, bar1) = (&mut sc.angles0_bar, &mut sc.angles1_bar);
+        bar0.fill((0.0, 0.0));
+        bar1.fill((0.0, 0.0));
+        let d0_bar = self.stage_cost_adjoint(q0, qd0, tau0, det0, l0_bar, gq0, gqd0, tau0_bar);
+        let d1_bar = if trapezoid {
+            self.stage_cost_adjoint(q1, qd1, tau1, det1, l1_bar, q1_bar, qd1_bar, tau1_bar)
+        } else {
+            0.0
+        };
+        if singular {
+            arm.det_jjt_adjoint(a0, d0_bar, bar0);
+            arm.det_jjt_adjoint(a1, d1_bar, bar1);
+        }
+        arm.end_effector_adjoint([omega[o.ee_next(0)], omega[o.ee_next(1)]], bar1);
+        arm.motor_torque_adjoint(a0, qd0, v, tau0_bar, bar0, gqd0, gv);
+        arm.motor_torque_adjoint(a1, qd1, v, tau1_bar, bar1, qd1_bar, gv);
+        arm.angles_adjoint(a0, bar0, gq0);
+        arm.angles_adjoint(a1, bar1, q1_bar);
+        // q_{k+1} = q_k + h q̇_k + ½ h² v_k, q̇_{k+1} = q̇_k + h v_k.
+        for j in 0..n {
+            gq0[j] += q1_bar[j];
+            gqd0[j] += h * q1_bar[j] + qd1_bar[j];
+            gv[j] += 0.5 * h * h * q1_bar[j] + h * qd1_bar[j];
+            h_bar += q1_bar[j] * (qd0[j] + h * v[j]) + qd1_bar[j] * v[j];
+        }
+        gz[3 * n] = h_bar;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::transcription::step::JacobianScratch;
+
+    /// Every bundled serial-arm problem: the adjoint gradient of a weighted
+    /// sum of the outputs against the forward-mode Jacobian's (the dual
+    /// numbers) and against central differences, at inputs spread around
+    /// the problem's scale, with every output weighted.
+    #[test]
+    fn the_serial_arms_adjoint_gradient_matches_the_duals_and_differences() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems");
+        let mut checked = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|e| e != "toml") {
+                continue;
+            }
+            let loaded = crate::problem::load(&path).unwrap();
+            if !matches!(loaded.robot, Robot::Serial(_)) {
+                continue;
+            }
+            // The file as it is, and with the terms no bundled file has:
+            // rotors behind other gear ratios, and joint centring.
+            let mut extended = loaded.clone();
+            if let Robot::Serial(arm) = &mut extended.robot {
+                let n = arm.dof();
+                arm.gear_ratio = (0..n).map(|j| 3.0 + j as f64).collect();
+                arm.rotor_inertia = (0..n).map(|j| 1e-3 * (1.0 + j as f64)).collect();
+                arm.rotor_damping = (0..n).map(|j| 2e-3 * (1.0 + j as f64)).collect();
+                extended.cost.centring = Some((
+                    (0..n).map(|j| 0.5 + 0.1 * j as f64).collect(),
+                    (0..n).map(|j| 0.2 * j as f64 - 0.1).collect(),
+                ));
+            }
+            for (p, quadrature) in [
+                (&loaded, crate::ocp::Quadrature::Left),
+                (&loaded, crate::ocp::Quadrature::Trapezoid),
+                (&extended, crate::ocp::Quadrature::Trapezoid),
+            ] {
+                let model = StepModel {
+                    robot: &p.robot,
+                    cost: &p.cost,
+                    quadrature,
+                };
+                let n = p.robot.dof();
+                let o = Outputs { n };
+                let ni = o.n_inputs();
+                for seed in 0..4 {
+                    let s = seed as f64;
+                    let z: Vec<f64> = (0..ni)
+                        .map(|i| match i {
+                            i if i < n => 0.3 + 0.4 * ((i as f64 + s) * 1.7).sin(),
+                            // The last seed's velocities are within the
+                            // Coulomb smoothing's width, where tanh bends.
+                            i if i < 2 * n => {
+                                let speed = if seed == 3 { 0.004 } else { 1.5 };
+                                speed * ((i as f64 * 0.9 + s) * 2.3).cos()
+                            }
+                            i if i < 3 * n => 4.0 * ((i as f64 + 2.0 * s) * 0.7).sin(),
+                            _ => 0.03 + 0.01 * s,
+                        })
+                        .collect();
+                    let omega: Vec<f64> = (0..o.len())
+                        .map(|i| ((i as f64 + 0.5 + s) * 1.3).sin())
+                        .collect();
+                    let mut gz = vec![0.0; ni];
+                    let mut adjoint = AdjointScratch::new(n);
+                    assert!(model.weighted_gradient(&z, &omega, &mut adjoint, &mut gz));
+                    let mut scratch = JacobianScratch::new(ni, o.len());
+                    let mut dy = vec![0.0; ni * o.len()];
+                    model.jacobian(&z, &mut scratch, &mut dy);
+                    let phi = |z: &[f64]| {
+                        let mut y = vec![0.0; o.len()];
+                        model.eval(z, &mut y);
+                        y.iter().zip(&omega).map(|(a, b)| a * b).sum::<f64>()
+                    };
+                    for i in 0..ni {
+                        let dual: f64 = (0..o.len()).map(|r| omega[r] * dy[r * ni + i]).sum();
+                        let scale = dual.abs().max(1.0);
+                        assert!(
+                            (gz[i] - dual).abs() <= 1e-11 * scale,
+                            "{}: input {i}: adjoint {} against duals {dual}",
+                            path.display(),
+                            gz[i]
+                        );
+                        let e = 1e-6 * z[i].abs().max(1e-2);
+                        let (mut zp, mut zm) = (z.clone(), z.clone());
+                        zp[i] += e;
+                        zm[i] -= e;
+                        let fd = (phi(&zp) - phi(&zm)) / (2.0 * e);
+                        assert!(
+                            (gz[i] - fd).abs() <= 1e-5 * scale,
+                            "{}: input {i}: adjoint {} against differences {fd}",
+                            path.display(),
+                            gz[i]
+                        );
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked >= 12, "only {checked} serial cases checked");
+    }
+}
