@@ -15,8 +15,16 @@ use crate::transcription::Transcription;
 
 /// The relative agreement demanded of a stored residual and its
 /// recomputation: the same code on the same point gives the same bits;
-/// this leaves room for another build's rounding only.
+/// this leaves room for another build's rounding only, or another exact
+/// derivative code's (the arm's adjoint step gradients moved a stored
+/// stationarity of 1e-8 by 1.2e-16).
 const AGREEMENT: f64 = 1e-9;
+
+/// The scale below which the agreement is absolute (`AGREEMENT ·
+/// AGREEMENT_FLOOR`): a small residual is the difference of terms of the
+/// order of the evaluator's scaled gradients, and rounding moves it by a
+/// few ulps of those terms, not of itself.
+const AGREEMENT_FLOOR: f64 = 1e-3;
 
 /// Checks `record`, filed as a run of `solver` on `problem` (whose NLP is
 /// `nlp`); `Err` says what disagrees.
@@ -95,7 +103,7 @@ fn compare(stored: &KktResiduals, computed: &KktResiduals) -> Result<(), String>
             computed.dual_infeasibility,
         ),
     ] {
-        let scale = a.abs().max(b.abs()).max(1e-12);
+        let scale = a.abs().max(b.abs()).max(AGREEMENT_FLOOR);
         if !((a - b).abs() <= AGREEMENT * scale) {
             return Err(format!(
                 "its {name} is stored as {a:e}, the common evaluator computes {b:e} at its point"
@@ -124,4 +132,30 @@ fn check_sizes(record: &SolveReport, nlp: &dyn Nlp) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn residuals(stationarity: f64) -> KktResiduals {
+        KktResiduals {
+            objective: 1.3,
+            stationarity,
+            primal_infeasibility: 2e-7,
+            ..Default::default()
+        }
+    }
+
+    /// A small residual recomputed with another rounding of its order-one
+    /// terms agrees; one that differs by more than rounding does not, small
+    /// or large.
+    #[test]
+    fn residuals_agree_to_rounding_of_their_terms_only() {
+        let stored = residuals(9.977276282935321e-9);
+        assert!(compare(&stored, &residuals(9.977276400896518e-9)).is_ok());
+        assert!(compare(&stored, &residuals(1.0e-8 + 1e-11)).is_err());
+        assert!(compare(&residuals(0.5), &residuals(0.5 * (1.0 + 1e-8))).is_err());
+        assert!(compare(&residuals(0.5), &residuals(0.5 * (1.0 + 1e-12))).is_ok());
+    }
 }

@@ -1,41 +1,70 @@
 //! The gradient of a weighted sum of one step's outputs, `∇_z (ωᵀ y(z))`,
 //! by reverse mode (adjoint code) for the serial arm: what single
 //! shooting's adjoint sweep needs of each step for the Lagrangian's
-//! gradient. The forward-mode Jacobian ([`StepModel::jacobian`]) costs
-//! about 7 real evaluations of the step for the arm's 10 inputs, the
-//! adjoint about 3 (docs/speed-history.md). The manipulator has no adjoint
-//! code: [`StepModel::weighted_gradient`] returns `false` for it.
+//! gradient, and, run in first-order duals seeded along each input, the
+//! step's Hessian `∇²_z (ωᵀ y)` one column per pass (forward over
+//! reverse). The forward-mode Jacobian ([`StepModel::jacobian`]) costs
+//! about 6 real evaluations of the step for the arm's 10 inputs, the
+//! adjoint about 2; the hyper-dual Hessian 55 passes of about 2.4 each
+//! (docs/speed-history.md). The manipulator has no adjoint code:
+//! [`StepModel::has_adjoint`] says so, and its callers take the duals.
+
+use num_dual::Dual64;
 
 use super::step::{double_integrator, Outputs, StepModel};
-use crate::robot::{Robot, SerialArm};
+use crate::robot::{c, Real, Robot, SerialArm};
 
 /// The buffers of [`StepModel::weighted_gradient`] for a robot of `n`
 /// joints, allocated once per transcription.
 #[derive(Debug, Clone)]
-pub(crate) struct AdjointScratch {
-    x1: Vec<f64>,
-    tau0: Vec<f64>,
-    tau1: Vec<f64>,
-    q1_bar: Vec<f64>,
-    qd1_bar: Vec<f64>,
-    tau0_bar: Vec<f64>,
-    tau1_bar: Vec<f64>,
-    angles0_bar: Vec<(f64, f64)>,
-    angles1_bar: Vec<(f64, f64)>,
+pub(crate) struct AdjointScratch<T = f64> {
+    x1: Vec<T>,
+    tau0: Vec<T>,
+    tau1: Vec<T>,
+    q1_bar: Vec<T>,
+    qd1_bar: Vec<T>,
+    tau0_bar: Vec<T>,
+    tau1_bar: Vec<T>,
+    angles0_bar: Vec<(T, T)>,
+    angles1_bar: Vec<(T, T)>,
 }
 
-impl AdjointScratch {
+impl<T: Real> AdjointScratch<T> {
     pub fn new(n: usize) -> Self {
+        let z = c::<T>(0.0);
         Self {
-            x1: vec![0.0; 2 * n],
-            tau0: vec![0.0; n],
-            tau1: vec![0.0; n],
-            q1_bar: vec![0.0; n],
-            qd1_bar: vec![0.0; n],
-            tau0_bar: vec![0.0; n],
-            tau1_bar: vec![0.0; n],
-            angles0_bar: vec![(0.0, 0.0); n],
-            angles1_bar: vec![(0.0, 0.0); n],
+            x1: vec![z; 2 * n],
+            tau0: vec![z; n],
+            tau1: vec![z; n],
+            q1_bar: vec![z; n],
+            qd1_bar: vec![z; n],
+            tau0_bar: vec![z; n],
+            tau1_bar: vec![z; n],
+            angles0_bar: vec![(z, z); n],
+            angles1_bar: vec![(z, z); n],
+        }
+    }
+}
+
+/// The buffers of [`StepModel::adjoint_hessian`]: the adjoint's in duals,
+/// and the seeded inputs, the weights and the gradient.
+#[derive(Debug, Clone)]
+pub(crate) struct AdjointHessianScratch {
+    adjoint: AdjointScratch<Dual64>,
+    z: Vec<Dual64>,
+    omega: Vec<Dual64>,
+    gz: Vec<Dual64>,
+}
+
+impl AdjointHessianScratch {
+    /// For `n` joints, `ni` step inputs and `m` step outputs.
+    pub fn new(n: usize, ni: usize, m: usize) -> Self {
+        let z = Dual64::from_re(0.0);
+        Self {
+            adjoint: AdjointScratch::new(n),
+            z: vec![z; ni],
+            omega: vec![z; m],
+            gz: vec![z; ni],
         }
     }
 }
@@ -66,20 +95,59 @@ impl StepModel<'_> {
         }
     }
 
+    /// `hk = ∇²_z (ωᵀ y(z))` (row-major, `ni × ni`) for the serial arm,
+    /// `true`: column `i` is the derivative of the adjoint gradient along
+    /// input `i`, and the two halves of the (exactly symmetric) matrix are
+    /// averaged. `false` (and `hk` untouched) for a robot without adjoint
+    /// code.
+    pub(crate) fn adjoint_hessian(
+        &self,
+        z: &[f64],
+        omega: &[f64],
+        scratch: &mut AdjointHessianScratch,
+        hk: &mut [f64],
+    ) -> bool {
+        let Robot::Serial(arm) = self.robot else {
+            return false;
+        };
+        let ni = z.len();
+        for (d, &w) in scratch.omega.iter_mut().zip(omega) {
+            *d = Dual64::from_re(w);
+        }
+        for col in 0..ni {
+            for (i, d) in scratch.z.iter_mut().enumerate() {
+                *d = Dual64::new(z[i], f64::from(u8::from(i == col)));
+            }
+            let s = &mut *scratch;
+            self.serial_gradient(arm, &s.z, &s.omega, &mut s.adjoint, &mut s.gz);
+            for (row, g) in scratch.gz.iter().enumerate() {
+                hk[row * ni + col] = g.eps;
+            }
+        }
+        for a in 0..ni {
+            for b in a + 1..ni {
+                let m = 0.5 * (hk[a * ni + b] + hk[b * ni + a]);
+                hk[a * ni + b] = m;
+                hk[b * ni + a] = m;
+            }
+        }
+        true
+    }
+
     /// The stage cost's adjoint: `l̄` into `q̄`, `q̇̄`, `τ̄`, and the
     /// singularity term's `d̄` of `det(JJᵀ) = det` (returned).
     #[allow(clippy::too_many_arguments)]
-    fn stage_cost_adjoint(
+    fn stage_cost_adjoint<T: Real>(
         &self,
-        q: &[f64],
-        qd: &[f64],
-        tau: &[f64],
-        det: f64,
-        l_bar: f64,
-        q_bar: &mut [f64],
-        qd_bar: &mut [f64],
-        tau_bar: &mut [f64],
-    ) -> f64 {
+        q: &[T],
+        qd: &[T],
+        tau: &[T],
+        det: T,
+        l_bar: T,
+        q_bar: &mut [T],
+        qd_bar: &mut [T],
+        tau_bar: &mut [T],
+    ) -> T {
         let c = self.cost;
         for j in 0..q.len() {
             tau_bar[j] += l_bar * c.effort_weights[j] * tau[j];
@@ -93,17 +161,17 @@ impl StepModel<'_> {
         if c.singularity_weight > 0.0 {
             -l_bar * c.singularity_weight / (det * det)
         } else {
-            0.0
+            T::from(0.0)
         }
     }
 
-    fn serial_gradient(
+    fn serial_gradient<T: Real>(
         &self,
         arm: &SerialArm,
-        z: &[f64],
-        omega: &[f64],
-        sc: &mut AdjointScratch,
-        gz: &mut [f64],
+        z: &[T],
+        omega: &[T],
+        sc: &mut AdjointScratch<T>,
+        gz: &mut [T],
     ) {
         let n = arm.dof();
         let o = Outputs { n };
@@ -120,7 +188,13 @@ impl StepModel<'_> {
         arm.motor_torque_at(a0, qd0, v, tau0);
         arm.motor_torque_at(a1, qd1, v, tau1);
         let singular = self.cost.singularity_weight > 0.0;
-        let det = |a: &[(f64, f64)]| if singular { arm.det_jjt_at(a) } else { 1.0 };
+        let det = |a: &[(T, T)]| {
+            if singular {
+                arm.det_jjt_at(a)
+            } else {
+                T::from(1.0)
+            }
+        };
         let (det0, det1) = (det(a0), det(a1));
         let trapezoid = self.quadrature == crate::ocp::Quadrature::Trapezoid;
         let l0 = self.stage_cost_with(q0, qd0, tau0, || det0);
@@ -128,17 +202,18 @@ impl StepModel<'_> {
         let w_cost = omega[Outputs::COST];
         let (l0_bar, l1_bar, mut h_bar) = if trapezoid {
             let l1 = self.stage_cost_with(q1, qd1, tau1, || det1);
-            (0.5 * h * w_cost, 0.5 * h * w_cost, 0.5 * w_cost * (l0 + l1))
+            (h * w_cost * 0.5, h * w_cost * 0.5, w_cost * (l0 + l1) * 0.5)
         } else {
-            (h * w_cost, 0.0, w_cost * l0)
+            (h * w_cost, T::from(0.0), w_cost * l0)
         };
         // Adjoints of the step's two ends.
         let (gq0, rest) = gz.split_at_mut(n);
         let (gqd0, rest) = rest.split_at_mut(n);
         let (gv, _) = rest.split_at_mut(n);
-        gq0.fill(0.0);
-        gqd0.fill(0.0);
-        gv.fill(0.0);
+        let zero = T::from(0.0);
+        gq0.fill(zero);
+        gqd0.fill(zero);
+        gv.fill(zero);
         let (q1_bar, qd1_bar) = (&mut sc.q1_bar, &mut sc.qd1_bar);
         let (tau0_bar, tau1_bar) = (&mut sc.tau0_bar, &mut sc.tau1_bar);
         for j in 0..n {
@@ -148,13 +223,13 @@ impl StepModel<'_> {
             tau1_bar[j] = omega[o.tau_plus(j)];
         }
         let (bar0, bar1) = (&mut sc.angles0_bar, &mut sc.angles1_bar);
-        bar0.fill((0.0, 0.0));
-        bar1.fill((0.0, 0.0));
+        bar0.fill((zero, zero));
+        bar1.fill((zero, zero));
         let d0_bar = self.stage_cost_adjoint(q0, qd0, tau0, det0, l0_bar, gq0, gqd0, tau0_bar);
         let d1_bar = if trapezoid {
             self.stage_cost_adjoint(q1, qd1, tau1, det1, l1_bar, q1_bar, qd1_bar, tau1_bar)
         } else {
-            0.0
+            zero
         };
         if singular {
             arm.det_jjt_adjoint(a0, d0_bar, bar0);
@@ -169,7 +244,7 @@ impl StepModel<'_> {
         for j in 0..n {
             gq0[j] += q1_bar[j];
             gqd0[j] += h * q1_bar[j] + qd1_bar[j];
-            gv[j] += 0.5 * h * h * q1_bar[j] + h * qd1_bar[j];
+            gv[j] += h * h * q1_bar[j] * 0.5 + h * qd1_bar[j];
             h_bar += q1_bar[j] * (qd0[j] + h * v[j]) + qd1_bar[j] * v[j];
         }
         gz[3 * n] = h_bar;
@@ -180,13 +255,14 @@ impl StepModel<'_> {
 mod tests {
     use super::*;
     use crate::transcription::step::JacobianScratch;
+    use num_dual::HyperDual64;
 
     /// Every bundled serial-arm problem: the adjoint gradient of a weighted
     /// sum of the outputs against the forward-mode Jacobian's (the dual
     /// numbers) and against central differences, at inputs spread around
     /// the problem's scale, with every output weighted.
     #[test]
-    fn the_serial_arms_adjoint_gradient_matches_the_duals_and_differences() {
+    fn the_serial_arms_adjoint_gradient_and_hessian_match_the_duals_and_differences() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems");
         let mut checked = 0;
         for entry in std::fs::read_dir(&dir).unwrap() {
@@ -273,6 +349,40 @@ mod tests {
                             path.display(),
                             gz[i]
                         );
+                    }
+                    // The Hessian, forward over reverse, against the
+                    // hyper-duals and against differences of the gradient.
+                    let mut hs = AdjointHessianScratch::new(n, ni, o.len());
+                    let mut hk = vec![0.0; ni * ni];
+                    assert!(model.adjoint_hessian(&z, &omega, &mut hs, &mut hk));
+                    let mut hz = vec![HyperDual64::from(0.0); ni];
+                    let mut hy = vec![HyperDual64::from(0.0); o.len()];
+                    let mut hyper = vec![0.0; ni * ni];
+                    model.hyper_dual_hessian(&z, &omega, &mut hz, &mut hy, &mut hyper);
+                    let hscale = hyper.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+                    for col in 0..ni {
+                        let e = 1e-6 * z[col].abs().max(1e-2);
+                        let (mut zp, mut zm) = (z.clone(), z.clone());
+                        zp[col] += e;
+                        zm[col] -= e;
+                        let (mut gp, mut gm) = (vec![0.0; ni], vec![0.0; ni]);
+                        model.weighted_gradient(&zp, &omega, &mut adjoint, &mut gp);
+                        model.weighted_gradient(&zm, &omega, &mut adjoint, &mut gm);
+                        for row in 0..ni {
+                            let h = hk[row * ni + col];
+                            let exact = hyper[row * ni + col];
+                            assert!(
+                                (h - exact).abs() <= 1e-10 * hscale,
+                                "{}: Hessian ({row}, {col}): adjoint {h} against hyper-duals {exact}",
+                                path.display()
+                            );
+                            let fd = (gp[row] - gm[row]) / (2.0 * e);
+                            assert!(
+                                (h - fd).abs() <= 1e-5 * hscale,
+                                "{}: Hessian ({row}, {col}): adjoint {h} against differences {fd}",
+                                path.display()
+                            );
+                        }
                     }
                     checked += 1;
                 }

@@ -11,9 +11,10 @@
 
 use std::collections::BTreeMap;
 
-use num_dual::HyperDual64;
 use trajbench_solvers::error::{check_finite, check_len};
 use trajbench_solvers::{EvalError, Quantity, SparsityPattern};
+
+use crate::transcription::step::HessianScratch;
 
 use super::MultipleShooting;
 
@@ -57,8 +58,7 @@ impl HessianPlan {
 pub(crate) struct HessianWorkspace {
     z: Vec<f64>,
     omega: Vec<f64>,
-    hz: Vec<HyperDual64>,
-    hy: Vec<HyperDual64>,
+    step: HessianScratch,
     hk: Vec<f64>,
 }
 
@@ -90,8 +90,7 @@ impl MultipleShooting {
         let hs = guard.get_or_insert_with(|| HessianWorkspace {
             z: vec![0.0; ni],
             omega: vec![0.0; m],
-            hz: vec![HyperDual64::from(0.0); ni],
-            hy: vec![HyperDual64::from(0.0); m],
+            step: HessianScratch::new(self.layout.n),
             hk: vec![0.0; ni * ni],
         });
         let model = self.model();
@@ -99,7 +98,7 @@ impl MultipleShooting {
         for (k, entries) in self.hessian.entries.iter().enumerate() {
             self.step_weights(k, sigma, lambda, mu, &mut hs.omega);
             self.fill_z(&mut hs.z, w, k);
-            model.weighted_hessian(&hs.z, &hs.omega, &mut hs.hz, &mut hs.hy, &mut hs.hk);
+            model.weighted_hessian(&hs.z, &hs.omega, &mut hs.step, &mut hs.hk);
             if convex {
                 crate::transcription::shared::mirror_eigenvalues(&mut hs.hk, ni);
             }

@@ -13,11 +13,11 @@
 //! directions at a time. The Hessian of single shooting is dense; its
 //! lower triangle is returned.
 
-use num_dual::HyperDual64;
 use trajbench_solvers::error::{check_finite, check_len};
 use trajbench_solvers::{EvalError, Quantity, SparsityPattern};
 
 use super::SingleShooting;
+use crate::transcription::step::HessianScratch;
 
 /// The largest number of variables whose dense Hessian is formed.
 pub const MAX_HESSIAN_VARS: usize = 5_000;
@@ -25,8 +25,7 @@ pub const MAX_HESSIAN_VARS: usize = 5_000;
 pub(crate) struct HessianWorkspace {
     /// `ω̂_k` of every step, `N × m`.
     omega: Vec<f64>,
-    hz: Vec<HyperDual64>,
-    hy: Vec<HyperDual64>,
+    step: HessianScratch,
     /// `H_k`, `ni × ni`.
     hk: Vec<f64>,
     /// `S̃_k` on its columns, `ni × cols`, and `H_k S̃_k`.
@@ -77,8 +76,7 @@ impl SingleShooting {
         let mut hguard = self.hws.borrow_mut();
         let hs = hguard.get_or_insert_with(|| HessianWorkspace {
             omega: vec![0.0; l.steps * m],
-            hz: vec![HyperDual64::from(0.0); ni],
-            hy: vec![HyperDual64::from(0.0); m],
+            step: HessianScratch::new(self.layout.n),
             hk: vec![0.0; ni * ni],
             t: vec![0.0; ni * nv],
             ht: vec![0.0; ni * nv],
@@ -102,7 +100,7 @@ impl SingleShooting {
         for k in 0..l.steps {
             self.fill_z(&mut ws.z, &ws.x, w, k);
             let omega = &hs.omega[k * m..(k + 1) * m];
-            model.weighted_hessian(&ws.z, omega, &mut hs.hz, &mut hs.hy, &mut hs.hk);
+            model.weighted_hessian(&ws.z, omega, &mut hs.step, &mut hs.hk);
             if convex {
                 crate::transcription::shared::mirror_eigenvalues(&mut hs.hk, ni);
             }
