@@ -15,7 +15,7 @@
 //! Every row depends on one step's `3n + 1` local inputs (a defect also on
 //! one component of `x_{k+1}`), so the Jacobians have O(N) nonzeros, and
 //! the Lagrangian Hessian is block diagonal: the sum over steps of the
-//! local Hessians `∇²_z(ω_kᵀ y_k)` (hyper-dual numbers), with O(N) nonzeros.
+//! local Hessians `∇²_z(ω_kᵀ y_k)` (`StepModel::weighted_hessian`), with O(N) nonzeros.
 
 use std::cell::{RefCell, RefMut};
 

@@ -9,9 +9,9 @@
 //! ```
 //!
 //! since the rollout's curvature enters through the adjoint weights on
-//! `x_{k+1}`. `H_k` comes from hyper-dual numbers, one pair of input
-//! directions at a time. The Hessian of single shooting is dense; its
-//! lower triangle is returned.
+//! `x_{k+1}`. `H_k` comes from `StepModel::weighted_hessian`: the arm's
+//! adjoint code in dual numbers, the manipulator's hyper-duals. The Hessian
+//! of single shooting is dense; its lower triangle is returned.
 
 use trajbench_solvers::error::{check_finite, check_len};
 use trajbench_solvers::{EvalError, Quantity, SparsityPattern};
