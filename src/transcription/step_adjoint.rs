@@ -257,23 +257,31 @@ mod tests {
     use crate::transcription::step::JacobianScratch;
     use num_dual::HyperDual64;
 
-    /// Every bundled serial-arm problem: the adjoint gradient of a weighted
-    /// sum of the outputs against the forward-mode Jacobian's (the dual
-    /// numbers) and against central differences, at inputs spread around
-    /// the problem's scale, with every output weighted.
+    /// Every bundled serial-arm problem, and generated arms of 2 and of 10
+    /// links (more than the adjoint keeps on the stack): the adjoint
+    /// gradient of a weighted sum of the outputs, and its Hessian, against
+    /// the forward-mode duals and against central differences, at inputs
+    /// spread around the problem's scale, with every output weighted.
     #[test]
     fn the_serial_arms_adjoint_gradient_and_hessian_match_the_duals_and_differences() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems");
-        let mut checked = 0;
+        let mut arms: Vec<(String, crate::ocp::Problem)> = Vec::new();
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
-            if path.extension().is_none_or(|e| e != "toml") {
-                continue;
+            if path.extension().is_some_and(|e| e == "toml") {
+                let p = crate::problem::load(&path).unwrap();
+                if matches!(p.robot, Robot::Serial(_)) {
+                    arms.push((path.display().to_string(), p));
+                }
             }
-            let loaded = crate::problem::load(&path).unwrap();
-            if !matches!(loaded.robot, Robot::Serial(_)) {
-                continue;
-            }
+        }
+        for links in [2, 10] {
+            let case = crate::scaling::cases::arm_text(links, 5);
+            let p = crate::problem::parse(&case.text, &case.name, &case.name).unwrap();
+            arms.push((case.name, p));
+        }
+        let mut checked = 0;
+        for (label, loaded) in &arms {
             // The file as it is, and with the terms no bundled file has:
             // rotors behind other gear ratios, and joint centring.
             let mut extended = loaded.clone();
@@ -288,8 +296,8 @@ mod tests {
                 ));
             }
             for (p, quadrature) in [
-                (&loaded, crate::ocp::Quadrature::Left),
-                (&loaded, crate::ocp::Quadrature::Trapezoid),
+                (loaded, crate::ocp::Quadrature::Left),
+                (loaded, crate::ocp::Quadrature::Trapezoid),
                 (&extended, crate::ocp::Quadrature::Trapezoid),
             ] {
                 let model = StepModel {
@@ -335,7 +343,7 @@ mod tests {
                         assert!(
                             (gz[i] - dual).abs() <= 1e-11 * scale,
                             "{}: input {i}: adjoint {} against duals {dual}",
-                            path.display(),
+                            label,
                             gz[i]
                         );
                         let e = 1e-6 * z[i].abs().max(1e-2);
@@ -346,7 +354,7 @@ mod tests {
                         assert!(
                             (gz[i] - fd).abs() <= 1e-5 * scale,
                             "{}: input {i}: adjoint {} against differences {fd}",
-                            path.display(),
+                            label,
                             gz[i]
                         );
                     }
@@ -374,13 +382,13 @@ mod tests {
                             assert!(
                                 (h - exact).abs() <= 1e-10 * hscale,
                                 "{}: Hessian ({row}, {col}): adjoint {h} against hyper-duals {exact}",
-                                path.display()
+                                label
                             );
                             let fd = (gp[row] - gm[row]) / (2.0 * e);
                             assert!(
                                 (h - fd).abs() <= 1e-5 * hscale,
                                 "{}: Hessian ({row}, {col}): adjoint {h} against differences {fd}",
-                                path.display()
+                                label
                             );
                         }
                     }
@@ -388,6 +396,6 @@ mod tests {
                 }
             }
         }
-        assert!(checked >= 12, "only {checked} serial cases checked");
+        assert!(checked >= 4 * 3 * 7, "only {checked} serial cases checked");
     }
 }
