@@ -11,10 +11,12 @@
 //!   parallel manipulator).
 
 mod parallel;
+mod parallel_adjoint;
 mod serial;
 mod serial_adjoint;
 
 pub use parallel::ParallelManipulator;
+pub use parallel_adjoint::EndBars;
 pub use serial::{Angles, SerialArm};
 
 use num_dual::DualNum;

@@ -12,7 +12,7 @@
 use num_dual::Dual64;
 
 use super::step::{double_integrator, Outputs, StepModel};
-use crate::robot::{c, Real, Robot, SerialArm};
+use crate::robot::{c, EndBars, ParallelManipulator, Real, Robot, SerialArm};
 
 /// The buffers of [`StepModel::weighted_gradient`] for a robot of `n`
 /// joints, allocated once per transcription.
@@ -73,7 +73,7 @@ impl StepModel<'_> {
     /// Whether [`StepModel::weighted_gradient`] has adjoint code for the
     /// robot.
     pub(crate) fn has_adjoint(&self) -> bool {
-        matches!(self.robot, Robot::Serial(_))
+        true
     }
 
     /// `gz = ∇_z (ωᵀ y(z))` (length [`Outputs::n_inputs`]) for the serial
@@ -86,13 +86,8 @@ impl StepModel<'_> {
         scratch: &mut AdjointScratch,
         gz: &mut [f64],
     ) -> bool {
-        match self.robot {
-            Robot::Serial(arm) => {
-                self.serial_gradient(arm, z, omega, scratch, gz);
-                true
-            }
-            Robot::Parallel(_) => false,
-        }
+        self.gradient_in(z, omega, scratch, gz);
+        true
     }
 
     /// `hk = ∇²_z (ωᵀ y(z))` (row-major, `ni × ni`) for the serial arm,
@@ -107,9 +102,6 @@ impl StepModel<'_> {
         scratch: &mut AdjointHessianScratch,
         hk: &mut [f64],
     ) -> bool {
-        let Robot::Serial(arm) = self.robot else {
-            return false;
-        };
         let ni = z.len();
         for (d, &w) in scratch.omega.iter_mut().zip(omega) {
             *d = Dual64::from_re(w);
@@ -119,7 +111,7 @@ impl StepModel<'_> {
                 *d = Dual64::new(z[i], f64::from(u8::from(i == col)));
             }
             let s = &mut *scratch;
-            self.serial_gradient(arm, &s.z, &s.omega, &mut s.adjoint, &mut s.gz);
+            self.gradient_in(&s.z, &s.omega, &mut s.adjoint, &mut s.gz);
             for (row, g) in scratch.gz.iter().enumerate() {
                 hk[row * ni + col] = g.eps;
             }
@@ -165,6 +157,111 @@ impl StepModel<'_> {
         }
     }
 
+    /// `∇_z (ωᵀ y)` in the scalar `T`, by the robot's adjoint code.
+    fn gradient_in<T: Real>(&self, z: &[T], omega: &[T], sc: &mut AdjointScratch<T>, gz: &mut [T]) {
+        match self.robot {
+            Robot::Serial(arm) => self.serial_gradient(arm, z, omega, sc, gz),
+            Robot::Parallel(pkm) => self.parallel_gradient(pkm, z, omega, sc, gz),
+        }
+    }
+
+    /// The step cost `h l0` or `h (l0 + l1)/2` (trapezoid): the adjoints of
+    /// `l0` and `l1` and the cost's share of `h̄`.
+    fn cost_bars<T: Real>(&self, h: T, w_cost: T, l0: T, l1: impl FnOnce() -> T) -> (T, T, T) {
+        if self.quadrature == crate::ocp::Quadrature::Trapezoid {
+            let l1 = l1();
+            (h * w_cost * 0.5, h * w_cost * 0.5, w_cost * (l0 + l1) * 0.5)
+        } else {
+            (h * w_cost, T::from(0.0), w_cost * l0)
+        }
+    }
+
+    /// The end state's adjoints `(q̄_{k+1}, q̇̄_{k+1})` taken back through
+    /// `q_{k+1} = q_k + h q̇_k + ½ h² v_k`, `q̇_{k+1} = q̇_k + h v_k` into
+    /// `gz = (q̄_k, q̇̄_k, v̄_k, h̄)`, `h_bar` the rest of `h̄`.
+    fn double_integrator_adjoint<T: Real>(
+        z: &[T],
+        q1_bar: &[T],
+        qd1_bar: &[T],
+        mut h_bar: T,
+        gz: &mut [T],
+    ) {
+        let n = q1_bar.len();
+        let h = z[3 * n];
+        for j in 0..n {
+            let (qd0, v) = (z[n + j], z[2 * n + j]);
+            gz[j] += q1_bar[j];
+            gz[n + j] += h * q1_bar[j] + qd1_bar[j];
+            gz[2 * n + j] += h * h * q1_bar[j] * 0.5 + h * qd1_bar[j];
+            h_bar += q1_bar[j] * (qd0 + h * v) + qd1_bar[j] * v;
+        }
+        gz[3 * n] = h_bar;
+    }
+
+    fn parallel_gradient<T: Real>(
+        &self,
+        pkm: &ParallelManipulator,
+        z: &[T],
+        omega: &[T],
+        sc: &mut AdjointScratch<T>,
+        gz: &mut [T],
+    ) {
+        let n = 2;
+        let o = Outputs { n };
+        let (q0, rest) = z.split_at(n);
+        let (qd0, rest) = rest.split_at(n);
+        let (v, h) = rest.split_at(n);
+        let h = h[0];
+        // The forward values the adjoint reads.
+        double_integrator(z, &mut sc.x1);
+        let (q1, qd1) = sc.x1.split_at(n);
+        let (tau0, tau1) = (&mut sc.tau0, &mut sc.tau1);
+        pkm.slider_forces(q0, qd0, v, tau0);
+        let mut rates = [T::from(0.0); 2];
+        let (_, d1) = pkm.end_of_step(q1, qd1, v, tau1, &mut rates);
+        let d0 = pkm.jacobian_determinant(q0);
+        let l0 = self.stage_cost_with(q0, qd0, tau0, || d0 * d0);
+        let (l0_bar, l1_bar, h_bar) = self.cost_bars(h, omega[Outputs::COST], l0, || {
+            self.stage_cost_with(q1, qd1, tau1, || d1 * d1)
+        });
+        let zero = T::from(0.0);
+        gz.fill(zero);
+        let (q1_bar, qd1_bar) = (&mut sc.q1_bar, &mut sc.qd1_bar);
+        let (tau0_bar, tau1_bar) = (&mut sc.tau0_bar, &mut sc.tau1_bar);
+        for j in 0..n {
+            // The tip is the platform, `p = q`.
+            q1_bar[j] = omega[o.q_next(j)] + omega[o.ee_next(j)];
+            qd1_bar[j] = omega[o.qd_next(j)];
+            tau0_bar[j] = omega[o.tau_minus(j)];
+            tau1_bar[j] = omega[o.tau_plus(j)];
+        }
+        let (gq0, rest) = gz.split_at_mut(n);
+        let (gqd0, rest) = rest.split_at_mut(n);
+        let (gv, _) = rest.split_at_mut(n);
+        // The cost's `det(JJᵀ) = (det J)²` at either end.
+        let m0_bar = self.stage_cost_adjoint(q0, qd0, tau0, d0 * d0, l0_bar, gq0, gqd0, tau0_bar);
+        let m1_bar = if self.quadrature == crate::ocp::Quadrature::Trapezoid {
+            self.stage_cost_adjoint(q1, qd1, tau1, d1 * d1, l1_bar, q1_bar, qd1_bar, tau1_bar)
+        } else {
+            zero
+        };
+        let start = EndBars {
+            tau: [tau0_bar[0], tau0_bar[1]],
+            rates: [zero, zero],
+            margin: zero,
+            det: m0_bar * d0 * 2.0,
+        };
+        pkm.end_adjoint(q0, qd0, v, &start, gq0, gqd0, gv);
+        let end = EndBars {
+            tau: [tau1_bar[0], tau1_bar[1]],
+            rates: [omega[o.rate_next(0)], omega[o.rate_next(1)]],
+            margin: omega[o.margin_next(0)],
+            det: (omega[o.margin_next(1)] + m1_bar) * d1 * 2.0,
+        };
+        pkm.end_adjoint(q1, qd1, v, &end, q1_bar, qd1_bar, gv);
+        Self::double_integrator_adjoint(z, q1_bar, qd1_bar, h_bar, gz);
+    }
+
     fn serial_gradient<T: Real>(
         &self,
         arm: &SerialArm,
@@ -198,14 +295,9 @@ impl StepModel<'_> {
         let (det0, det1) = (det(a0), det(a1));
         let trapezoid = self.quadrature == crate::ocp::Quadrature::Trapezoid;
         let l0 = self.stage_cost_with(q0, qd0, tau0, || det0);
-        // The step cost `h l0` or `h (l0 + l1)/2`.
-        let w_cost = omega[Outputs::COST];
-        let (l0_bar, l1_bar, mut h_bar) = if trapezoid {
-            let l1 = self.stage_cost_with(q1, qd1, tau1, || det1);
-            (h * w_cost * 0.5, h * w_cost * 0.5, w_cost * (l0 + l1) * 0.5)
-        } else {
-            (h * w_cost, T::from(0.0), w_cost * l0)
-        };
+        let (l0_bar, l1_bar, h_bar) = self.cost_bars(h, omega[Outputs::COST], l0, || {
+            self.stage_cost_with(q1, qd1, tau1, || det1)
+        });
         // Adjoints of the step's two ends.
         let (gq0, rest) = gz.split_at_mut(n);
         let (gqd0, rest) = rest.split_at_mut(n);
@@ -240,14 +332,7 @@ impl StepModel<'_> {
         arm.motor_torque_adjoint(a1, qd1, v, tau1_bar, bar1, qd1_bar, gv);
         arm.angles_adjoint(a0, bar0, gq0);
         arm.angles_adjoint(a1, bar1, q1_bar);
-        // q_{k+1} = q_k + h q̇_k + ½ h² v_k, q̇_{k+1} = q̇_k + h v_k.
-        for j in 0..n {
-            gq0[j] += q1_bar[j];
-            gqd0[j] += h * q1_bar[j] + qd1_bar[j];
-            gv[j] += h * h * q1_bar[j] * 0.5 + h * qd1_bar[j];
-            h_bar += q1_bar[j] * (qd0[j] + h * v[j]) + qd1_bar[j] * v[j];
-        }
-        gz[3 * n] = h_bar;
+        Self::double_integrator_adjoint(z, q1_bar, qd1_bar, h_bar, gz);
     }
 }
 
@@ -257,22 +342,20 @@ mod tests {
     use crate::transcription::step::JacobianScratch;
     use num_dual::HyperDual64;
 
-    /// Every bundled serial-arm problem, and generated arms of 2 and of 10
+    /// Every bundled problem, both robots, and generated arms of 2 and of 10
     /// links (more than the adjoint keeps on the stack): the adjoint
     /// gradient of a weighted sum of the outputs, and its Hessian, against
     /// the forward-mode duals and against central differences, at inputs
     /// spread around the problem's scale, with every output weighted.
     #[test]
-    fn the_serial_arms_adjoint_gradient_and_hessian_match_the_duals_and_differences() {
+    fn the_adjoint_gradient_and_hessian_match_the_duals_and_differences() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems");
         let mut arms: Vec<(String, crate::ocp::Problem)> = Vec::new();
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "toml") {
                 let p = crate::problem::load(&path).unwrap();
-                if matches!(p.robot, Robot::Serial(_)) {
-                    arms.push((path.display().to_string(), p));
-                }
+                arms.push((path.display().to_string(), p));
             }
         }
         for links in [2, 10] {
@@ -283,17 +366,17 @@ mod tests {
         let mut checked = 0;
         for (label, loaded) in &arms {
             // The file as it is, and with the terms no bundled file has:
-            // rotors behind other gear ratios, and joint centring.
+            // joint centring, and the arm's rotors behind other gear ratios.
             let mut extended = loaded.clone();
+            let n = extended.robot.dof();
+            extended.cost.centring = Some((
+                (0..n).map(|j| 0.5 + 0.1 * j as f64).collect(),
+                (0..n).map(|j| 0.2 * j as f64 - 0.1).collect(),
+            ));
             if let Robot::Serial(arm) = &mut extended.robot {
-                let n = arm.dof();
                 arm.gear_ratio = (0..n).map(|j| 3.0 + j as f64).collect();
                 arm.rotor_inertia = (0..n).map(|j| 1e-3 * (1.0 + j as f64)).collect();
                 arm.rotor_damping = (0..n).map(|j| 2e-3 * (1.0 + j as f64)).collect();
-                extended.cost.centring = Some((
-                    (0..n).map(|j| 0.5 + 0.1 * j as f64).collect(),
-                    (0..n).map(|j| 0.2 * j as f64 - 0.1).collect(),
-                ));
             }
             for (p, quadrature) in [
                 (loaded, crate::ocp::Quadrature::Left),
@@ -312,7 +395,9 @@ mod tests {
                     let s = seed as f64;
                     let z: Vec<f64> = (0..ni)
                         .map(|i| match i {
-                            i if i < n => 0.3 + 0.4 * ((i as f64 + s) * 1.7).sin(),
+                            // About the task's start (inside the
+                            // manipulator's reach).
+                            i if i < n => p.task.start[i] + 0.05 * ((i as f64 + s) * 1.7).sin(),
                             // The last seed's velocities are within the
                             // Coulomb smoothing's width, where tanh bends.
                             i if i < 2 * n => {
@@ -346,13 +431,16 @@ mod tests {
                             label,
                             gz[i]
                         );
+                        // The differences are the looser check (the
+                        // manipulator's forces lose about five digits to
+                        // them at this step); the duals are the tight one.
                         let e = 1e-6 * z[i].abs().max(1e-2);
                         let (mut zp, mut zm) = (z.clone(), z.clone());
                         zp[i] += e;
                         zm[i] -= e;
                         let fd = (phi(&zp) - phi(&zm)) / (2.0 * e);
                         assert!(
-                            (gz[i] - fd).abs() <= 1e-5 * scale,
+                            (gz[i] - fd).abs() <= 1e-4 * scale,
                             "{}: input {i}: adjoint {} against differences {fd}",
                             label,
                             gz[i]
@@ -386,7 +474,7 @@ mod tests {
                             );
                             let fd = (gp[row] - gm[row]) / (2.0 * e);
                             assert!(
-                                (h - fd).abs() <= 1e-5 * hscale,
+                                (h - fd).abs() <= 1e-4 * hscale,
                                 "{}: Hessian ({row}, {col}): adjoint {h} against differences {fd}",
                                 label
                             );
@@ -396,6 +484,6 @@ mod tests {
                 }
             }
         }
-        assert!(checked >= 4 * 3 * 7, "only {checked} serial cases checked");
+        assert!(checked >= 4 * 3 * 14, "only {checked} cases checked");
     }
 }
