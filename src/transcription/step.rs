@@ -4,9 +4,10 @@
 //! all of them, generically in the scalar so that their derivatives with
 //! respect to `z_k` are exact.
 
-use num_dual::{DualSVec64, HyperDual64};
+use num_dual::DualSVec64;
+#[cfg(test)]
+use num_dual::HyperDual64;
 
-use super::step_adjoint::AdjointHessianScratch;
 use crate::ocp::{Cost, Quadrature};
 use crate::robot::{Real, Robot};
 
@@ -40,28 +41,6 @@ impl JacobianScratch {
             Self::Wide(zeros(inputs), zeros(outputs))
         } else {
             Self::Narrow(zeros(inputs), zeros(outputs))
-        }
-    }
-}
-
-/// The buffers of [`StepModel::weighted_hessian`]: the hyper-duals' and the
-/// adjoint's.
-#[derive(Debug, Clone)]
-pub(crate) struct HessianScratch {
-    hz: Vec<HyperDual64>,
-    hy: Vec<HyperDual64>,
-    adjoint: AdjointHessianScratch,
-}
-
-impl HessianScratch {
-    /// For a robot of `n` joints.
-    pub fn new(n: usize) -> Self {
-        let o = Outputs { n };
-        let (ni, m) = (o.n_inputs(), o.len());
-        Self {
-            hz: vec![HyperDual64::from(0.0); ni],
-            hy: vec![HyperDual64::from(0.0); m],
-            adjoint: AdjointHessianScratch::new(n, ni, m),
         }
     }
 }
@@ -291,26 +270,12 @@ impl StepModel<'_> {
         }
     }
 
-    /// The local Hessian `∇²_z (ωᵀy)` at `z` into `hk` (row-major, `ni × ni`):
-    /// by the step's adjoint code in duals where the robot has it
-    /// ([`StepModel::adjoint_hessian`]: one pass per input, each about two
-    /// evaluations in duals), else by hyper-duals
-    /// ([`StepModel::hyper_dual_hessian`]: one pass per pair of inputs).
-    pub(crate) fn weighted_hessian(
-        &self,
-        z: &[f64],
-        omega: &[f64],
-        scratch: &mut HessianScratch,
-        hk: &mut [f64],
-    ) {
-        if !self.adjoint_hessian(z, omega, &mut scratch.adjoint, hk) {
-            self.hyper_dual_hessian(z, omega, &mut scratch.hz, &mut scratch.hy, hk);
-        }
-    }
-
     /// The local Hessian `∇²_z (ωᵀy)` at `z` into `hk` (row-major, `ni × ni`),
-    /// by hyper-dual numbers, one pair of input directions per evaluation.
-    /// `hz` and `hy` are scratch of the lengths of `z` and of the outputs.
+    /// by hyper-dual numbers, one pair of input directions per evaluation:
+    /// the reference the adjoint Hessian ([`StepModel::weighted_hessian`])
+    /// is tested against. `hz` and `hy` are scratch of the lengths of `z`
+    /// and of the outputs.
+    #[cfg(test)]
     pub(crate) fn hyper_dual_hessian(
         &self,
         z: &[f64],

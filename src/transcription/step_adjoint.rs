@@ -1,13 +1,12 @@
 //! The gradient of a weighted sum of one step's outputs, `∇_z (ωᵀ y(z))`,
-//! by reverse mode (adjoint code) for the serial arm: what single
-//! shooting's adjoint sweep needs of each step for the Lagrangian's
-//! gradient, and, run in first-order duals seeded along each input, the
-//! step's Hessian `∇²_z (ωᵀ y)` one column per pass (forward over
-//! reverse). The forward-mode Jacobian ([`StepModel::jacobian`]) costs
-//! about 6 real evaluations of the step for the arm's 10 inputs, the
-//! adjoint about 2; the hyper-dual Hessian 55 passes of about 2.4 each
-//! (docs/speed-history.md). The manipulator has no adjoint code:
-//! [`StepModel::has_adjoint`] says so, and its callers take the duals.
+//! by reverse mode (the robots' adjoint code): what single shooting's
+//! adjoint sweep needs of each step for the Lagrangian's gradient, and,
+//! run in first-order duals seeded along each input, the step's Hessian
+//! `∇²_z (ωᵀ y)` one column per pass (forward over reverse), for both
+//! transcriptions. The forward-mode Jacobian ([`StepModel::jacobian`])
+//! costs about 6 real evaluations of the step for the arm's 10 inputs, the
+//! adjoint about 2; the hyper-dual Hessian, which the tests keep as the
+//! reference, 55 passes of about 2.4 each (docs/speed-history.md).
 
 use num_dual::Dual64;
 
@@ -46,19 +45,21 @@ impl<T: Real> AdjointScratch<T> {
     }
 }
 
-/// The buffers of [`StepModel::adjoint_hessian`]: the adjoint's in duals,
+/// The buffers of [`StepModel::weighted_hessian`]: the adjoint's in duals,
 /// and the seeded inputs, the weights and the gradient.
 #[derive(Debug, Clone)]
-pub(crate) struct AdjointHessianScratch {
+pub(crate) struct HessianScratch {
     adjoint: AdjointScratch<Dual64>,
     z: Vec<Dual64>,
     omega: Vec<Dual64>,
     gz: Vec<Dual64>,
 }
 
-impl AdjointHessianScratch {
-    /// For `n` joints, `ni` step inputs and `m` step outputs.
-    pub fn new(n: usize, ni: usize, m: usize) -> Self {
+impl HessianScratch {
+    /// For a robot of `n` joints.
+    pub fn new(n: usize) -> Self {
+        let o = Outputs { n };
+        let (ni, m) = (o.n_inputs(), o.len());
         let z = Dual64::from_re(0.0);
         Self {
             adjoint: AdjointScratch::new(n),
@@ -70,38 +71,28 @@ impl AdjointHessianScratch {
 }
 
 impl StepModel<'_> {
-    /// Whether [`StepModel::weighted_gradient`] has adjoint code for the
-    /// robot.
-    pub(crate) fn has_adjoint(&self) -> bool {
-        true
-    }
-
-    /// `gz = ∇_z (ωᵀ y(z))` (length [`Outputs::n_inputs`]) for the serial
-    /// arm, `true`; `false` (and `gz` untouched) for a robot without
-    /// adjoint code.
+    /// `gz = ∇_z (ωᵀ y(z))` (length [`Outputs::n_inputs`]).
     pub(crate) fn weighted_gradient(
         &self,
         z: &[f64],
         omega: &[f64],
         scratch: &mut AdjointScratch,
         gz: &mut [f64],
-    ) -> bool {
+    ) {
         self.gradient_in(z, omega, scratch, gz);
-        true
     }
 
-    /// `hk = ∇²_z (ωᵀ y(z))` (row-major, `ni × ni`) for the serial arm,
-    /// `true`: column `i` is the derivative of the adjoint gradient along
-    /// input `i`, and the two halves of the (exactly symmetric) matrix are
-    /// averaged. `false` (and `hk` untouched) for a robot without adjoint
-    /// code.
-    pub(crate) fn adjoint_hessian(
+    /// The local Hessian `hk = ∇²_z (ωᵀ y(z))` (row-major, `ni × ni`):
+    /// column `i` is the derivative of the adjoint gradient along input `i`
+    /// (the gradient in duals), and the two halves of the (exactly
+    /// symmetric) matrix are averaged.
+    pub(crate) fn weighted_hessian(
         &self,
         z: &[f64],
         omega: &[f64],
-        scratch: &mut AdjointHessianScratch,
+        scratch: &mut HessianScratch,
         hk: &mut [f64],
-    ) -> bool {
+    ) {
         let ni = z.len();
         for (d, &w) in scratch.omega.iter_mut().zip(omega) {
             *d = Dual64::from_re(w);
@@ -123,7 +114,6 @@ impl StepModel<'_> {
                 hk[b * ni + a] = m;
             }
         }
-        true
     }
 
     /// The stage cost's adjoint: `l̄` into `q̄`, `q̇̄`, `τ̄`, and the
@@ -413,7 +403,7 @@ mod tests {
                         .collect();
                     let mut gz = vec![0.0; ni];
                     let mut adjoint = AdjointScratch::new(n);
-                    assert!(model.weighted_gradient(&z, &omega, &mut adjoint, &mut gz));
+                    model.weighted_gradient(&z, &omega, &mut adjoint, &mut gz);
                     let mut scratch = JacobianScratch::new(ni, o.len());
                     let mut dy = vec![0.0; ni * o.len()];
                     model.jacobian(&z, &mut scratch, &mut dy);
@@ -448,9 +438,9 @@ mod tests {
                     }
                     // The Hessian, forward over reverse, against the
                     // hyper-duals and against differences of the gradient.
-                    let mut hs = AdjointHessianScratch::new(n, ni, o.len());
+                    let mut hs = HessianScratch::new(n);
                     let mut hk = vec![0.0; ni * ni];
-                    assert!(model.adjoint_hessian(&z, &omega, &mut hs, &mut hk));
+                    model.weighted_hessian(&z, &omega, &mut hs, &mut hk);
                     let mut hz = vec![HyperDual64::from(0.0); ni];
                     let mut hy = vec![HyperDual64::from(0.0); o.len()];
                     let mut hyper = vec![0.0; ni * ni];

@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use trajbench_solvers::error::{check_finite, check_len};
 use trajbench_solvers::{EvalError, Quantity, SparsityPattern};
 
-use crate::transcription::step::HessianScratch;
+use crate::transcription::step_adjoint::HessianScratch;
 
 use super::MultipleShooting;
 

@@ -9,15 +9,15 @@
 //! ```
 //!
 //! since the rollout's curvature enters through the adjoint weights on
-//! `x_{k+1}`. `H_k` comes from `StepModel::weighted_hessian`: the arm's
-//! adjoint code in dual numbers, the manipulator's hyper-duals. The Hessian
-//! of single shooting is dense; its lower triangle is returned.
+//! `x_{k+1}`. `H_k` comes from `StepModel::weighted_hessian` (the step's
+//! adjoint code in dual numbers). The Hessian of single shooting is dense;
+//! its lower triangle is returned.
 
 use trajbench_solvers::error::{check_finite, check_len};
 use trajbench_solvers::{EvalError, Quantity, SparsityPattern};
 
 use super::SingleShooting;
-use crate::transcription::step::HessianScratch;
+use crate::transcription::step_adjoint::HessianScratch;
 
 /// The largest number of variables whose dense Hessian is formed.
 pub const MAX_HESSIAN_VARS: usize = 5_000;

@@ -335,20 +335,13 @@ impl SingleShooting {
         check_len(Quantity::Multipliers, self.rows.eq.len(), lambda.len())?;
         check_len(Quantity::Multipliers, self.rows.ineq.len(), mu.len())?;
         check_len(Quantity::Gradient, self.layout.n_vars(), out.len())?;
-        // Each step's gradient `J_kᵀ ω_k`: by the step's adjoint code where
-        // the robot has it (a few evaluations of the step), else from the
-        // forward-mode Jacobians (cached with the point).
+        // Each step's gradient `J_kᵀ ω_k` by the step's adjoint code (a few
+        // evaluations of the step; the Jacobians are not needed).
         let model = self.model();
-        let adjoint = model.has_adjoint();
-        let mut guard = if adjoint {
-            self.values(w)?
-        } else {
-            self.derivatives(w)?
-        };
+        let mut guard = self.values(w)?;
         let ws = &mut *guard;
         let l = self.layout;
         let (n, nx) = (l.n, 2 * l.n);
-        let (m, ni) = (self.outputs.len(), self.outputs.n_inputs());
         out.fill(0.0);
         ws.adj.fill(0.0);
         for k in (0..l.steps).rev() {
@@ -356,13 +349,8 @@ impl SingleShooting {
                 a[k * nx..(k + 1) * nx].copy_from_slice(&ws.adj);
             }
             self.step_weights(k, sigma, lambda, mu, &ws.adj, &mut ws.omega);
-            if adjoint {
-                self.fill_z(&mut ws.z, &ws.x, w, k);
-                model.weighted_gradient(&ws.z, &ws.omega, &mut ws.adjoint, &mut ws.gz);
-            } else {
-                let dyk = &ws.dy[k * m * ni..(k + 1) * m * ni];
-                shared::local_gradient(&ws.omega, dyk, &mut ws.gz);
-            }
+            self.fill_z(&mut ws.z, &ws.x, w, k);
+            model.weighted_gradient(&ws.z, &ws.omega, &mut ws.adjoint, &mut ws.gz);
             for j in 0..n {
                 out[l.v_col(k, j)] += ws.gz[nx + j];
             }
