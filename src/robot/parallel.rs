@@ -25,11 +25,13 @@ pub struct ParallelManipulator {
 }
 
 /// The leg quantities at a platform position.
-struct Legs<T> {
-    /// `s_i = sqrt(L² − u_i²)`, `u_1 = x + r − R`, `u_2 = x − r + R`.
-    s: [T; 2],
+pub(super) struct Legs<T> {
+    /// `u_1 = x + r − R`, `u_2 = x − r + R`.
+    pub(super) u: [T; 2],
+    /// `s_i = sqrt(L² − u_i²)`.
+    pub(super) s: [T; 2],
     /// `J_i1 = −u_i / s_i` (T4.66–T4.68).
-    j: [T; 2],
+    pub(super) j: [T; 2],
 }
 
 impl<T: Real> Legs<T> {
@@ -51,7 +53,7 @@ impl<T: Real> Legs<T> {
 }
 
 impl ParallelManipulator {
-    fn legs<T: Real>(&self, q: &[T]) -> Legs<T> {
+    pub(super) fn legs<T: Real>(&self, q: &[T]) -> Legs<T> {
         let (r, big_r, l2) = (
             self.platform_radius,
             self.base_radius,
@@ -63,6 +65,7 @@ impl ParallelManipulator {
             (c::<T>(l2) - u[1] * u[1]).sqrt(),
         ];
         Legs {
+            u,
             s,
             j: [-u[0] / s[0], -u[1] / s[1]],
         }

@@ -19,22 +19,6 @@ pub struct EndBars<T> {
 }
 
 impl ParallelManipulator {
-    /// `u_i`, `s_i = sqrt(L² − u_i²)` and `J_i1 = −u_i/s_i` at `q`, as the
-    /// forward code computes them.
-    fn legs_values<T: Real>(&self, q: &[T]) -> ([T; 2], [T; 2], [T; 2]) {
-        let (r, big_r, l2) = (
-            self.platform_radius,
-            self.base_radius,
-            self.leg_length.powi(2),
-        );
-        let u = [q[0] + (r - big_r), q[0] - (r - big_r)];
-        let s = [
-            (c::<T>(l2) - u[0] * u[0]).sqrt(),
-            (c::<T>(l2) - u[1] * u[1]).sqrt(),
-        ];
-        (u, s, [-u[0] / s[0], -u[1] / s[1]])
-    }
-
     /// The adjoint of one step end's slider forces `τ = J⁻ᵀ F(q, q̇, q̈)`,
     /// slider rates `J q̇`, leg margin and `det J` (what `end_of_step` and
     /// `slider_forces` compute): `bars` into `q̄`, `q̇̄`, `q̈̄`.
@@ -48,7 +32,8 @@ impl ParallelManipulator {
         qd_bar: &mut [T],
         qdd_bar: &mut [T],
     ) {
-        let (u, s, [j1, j2]) = self.legs_values(q);
+        let legs = self.legs(q);
+        let (u, s, [j1, j2]) = (legs.u, legs.s, legs.j);
         let (mp, ms, ml) = (self.platform_mass, self.slider_mass, self.leg_mass);
         let b = ms + ml / 3.0;
         let cc = ms + ml / 2.0;

@@ -70,6 +70,14 @@ impl HessianScratch {
     }
 }
 
+/// A step's inputs `z = (q_k, q̇_k, v_k, h_k)` for `n` joints.
+fn split_inputs<T: Copy>(z: &[T], n: usize) -> (&[T], &[T], &[T], T) {
+    let (q0, rest) = z.split_at(n);
+    let (qd0, rest) = rest.split_at(n);
+    let (v, h) = rest.split_at(n);
+    (q0, qd0, v, h[0])
+}
+
 impl StepModel<'_> {
     /// `gz = ∇_z (ωᵀ y(z))` (length [`Outputs::n_inputs`]).
     pub(crate) fn weighted_gradient(
@@ -198,10 +206,7 @@ impl StepModel<'_> {
     ) {
         let n = 2;
         let o = Outputs { n };
-        let (q0, rest) = z.split_at(n);
-        let (qd0, rest) = rest.split_at(n);
-        let (v, h) = rest.split_at(n);
-        let h = h[0];
+        let (q0, qd0, v, h) = split_inputs(z, n);
         // The forward values the adjoint reads.
         double_integrator(z, &mut sc.x1);
         let (q1, qd1) = sc.x1.split_at(n);
@@ -262,10 +267,7 @@ impl StepModel<'_> {
     ) {
         let n = arm.dof();
         let o = Outputs { n };
-        let (q0, rest) = z.split_at(n);
-        let (qd0, rest) = rest.split_at(n);
-        let (v, h) = rest.split_at(n);
-        let h = h[0];
+        let (q0, qd0, v, h) = split_inputs(z, n);
         // The forward values the adjoint reads.
         double_integrator(z, &mut sc.x1);
         let (q1, qd1) = sc.x1.split_at(n);
