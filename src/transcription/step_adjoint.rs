@@ -79,17 +79,6 @@ fn split_inputs<T: Copy>(z: &[T], n: usize) -> (&[T], &[T], &[T], T) {
 }
 
 impl StepModel<'_> {
-    /// `gz = ∇_z (ωᵀ y(z))` (length [`Outputs::n_inputs`]).
-    pub(crate) fn weighted_gradient(
-        &self,
-        z: &[f64],
-        omega: &[f64],
-        scratch: &mut AdjointScratch,
-        gz: &mut [f64],
-    ) {
-        self.gradient_in(z, omega, scratch, gz);
-    }
-
     /// The local Hessian `hk = ∇²_z (ωᵀ y(z))` (row-major, `ni × ni`):
     /// column `i` is the derivative of the adjoint gradient along input `i`
     /// (the gradient in duals), and the two halves of the (exactly
@@ -110,7 +99,7 @@ impl StepModel<'_> {
                 *d = Dual64::new(z[i], f64::from(u8::from(i == col)));
             }
             let s = &mut *scratch;
-            self.gradient_in(&s.z, &s.omega, &mut s.adjoint, &mut s.gz);
+            self.weighted_gradient(&s.z, &s.omega, &mut s.adjoint, &mut s.gz);
             for (row, g) in scratch.gz.iter().enumerate() {
                 hk[row * ni + col] = g.eps;
             }
@@ -155,8 +144,9 @@ impl StepModel<'_> {
         }
     }
 
-    /// `∇_z (ωᵀ y)` in the scalar `T`, by the robot's adjoint code.
-    fn gradient_in<T: Real>(&self, z: &[T], omega: &[T], sc: &mut AdjointScratch<T>, gz: &mut [T]) {
+    /// `gz = ∇_z (ωᵀ y(z))` (length [`Outputs::n_inputs`]) in the scalar
+    /// `T`, by the robot's adjoint code.
+    pub(crate) fn weighted_gradient<T: Real>(&self, z: &[T], omega: &[T], sc: &mut AdjointScratch<T>, gz: &mut [T]) {
         match self.robot {
             Robot::Serial(arm) => self.serial_gradient(arm, z, omega, sc, gz),
             Robot::Parallel(pkm) => self.parallel_gradient(pkm, z, omega, sc, gz),
