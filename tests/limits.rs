@@ -14,8 +14,10 @@ mod common;
 
 #[test]
 fn wall_time_limits_stop_every_backend_with_max_time() {
-    // serial3r-line takes several seconds with either backend.
-    let p = common::bundled_problem("serial3r-line");
+    // serial3r-via takes 0.35 s or more with every backend (the ALD, the
+    // fastest, in the committed bench); serial3r-line's ALD solve came
+    // within 0.2 s of the limit once the step derivatives were adjoint code.
+    let p = common::bundled_problem("serial3r-via");
     let options = SolveOptions {
         tolerances: p.tolerances,
         max_time: Some(Duration::from_millis(200)),

@@ -146,7 +146,13 @@ impl StepModel<'_> {
 
     /// `gz = ∇_z (ωᵀ y(z))` (length [`Outputs::n_inputs`]) in the scalar
     /// `T`, by the robot's adjoint code.
-    pub(crate) fn weighted_gradient<T: Real>(&self, z: &[T], omega: &[T], sc: &mut AdjointScratch<T>, gz: &mut [T]) {
+    pub(crate) fn weighted_gradient<T: Real>(
+        &self,
+        z: &[T],
+        omega: &[T],
+        sc: &mut AdjointScratch<T>,
+        gz: &mut [T],
+    ) {
         match self.robot {
             Robot::Serial(arm) => self.serial_gradient(arm, z, omega, sc, gz),
             Robot::Parallel(pkm) => self.parallel_gradient(pkm, z, omega, sc, gz),
