@@ -4,7 +4,10 @@
 //! `ε = min(ε̄, ‖w − P(w − ∇Φ)‖)`) are fixed; the L-BFGS direction acts on
 //! the others; an Armijo backtracking search runs along the projected path
 //! `P(w + α d)`, each trial step of an L-BFGS direction the minimizer of a
-//! quadratic fitted to `Φ` along it (a Newton direction's is halved). The
+//! quadratic fitted to `Φ` along it (a Newton direction's is halved). A
+//! full step whose predicted change is below `Φ`'s rounding is judged by
+//! the projected gradient instead, and a trial that does not move the
+//! point ends the search. The
 //! initial matrix of the two-loop recursion is diagonal
 //! (Jacobi scales), or the factored Hessian of `Φ` (`precond.rs`). With
 //! Newton directions, free variables on a bound that the
@@ -83,6 +86,9 @@ pub struct Inner {
     /// Whether the direction being computed is the fallback from a
     /// predicted one (the point's model, no new assembly).
     fallback: bool,
+    /// Whether `trial`'s gradient is evaluated (the line search judged
+    /// the trial by it, [`Inner::judged_by_gradient`]).
+    trial_gradient: bool,
 }
 
 impl Inner {
@@ -108,6 +114,7 @@ impl Inner {
             predict: false,
             predicted: false,
             fallback: false,
+            trial_gradient: false,
         }
     }
 
@@ -249,10 +256,7 @@ impl Inner {
     /// `‖w − P(w − ∇Φ)‖_∞`.
     pub fn update_free(&mut self, p: &Point, lo: &[f64], hi: &[f64]) -> f64 {
         let n = p.w.len();
-        let mut pg: f64 = 0.0;
-        for j in 0..n {
-            pg = pg.max((p.w[j] - (p.w[j] - p.grad[j]).clamp(lo[j], hi[j])).abs());
-        }
+        let pg = projected_gradient_norm(p, lo, hi);
         for j in 0..n {
             let eps = Self::bound_tolerance(pg, lo[j], hi[j]);
             let at_lo = p.w[j] - lo[j] <= eps && p.grad[j] > 0.0;
@@ -545,9 +549,17 @@ impl Inner {
         let mut accepted = false;
         let mut corrected = false;
         let mut trials = 0;
+        self.trial_gradient = false;
         for _ in 0..settings.max_backtracks {
             trials += 1;
             project_along(&p.w, &self.d, alpha, cx.lo, cx.hi, &mut self.trial.w);
+            // A step too short to move the point in floating point ends
+            // the search: such a trial passes Armijo's test with equality,
+            // and accepting it repeats the iteration unchanged (5 000 times
+            // on pkm-line-uniform at N = 1000, to the subproblem's cap).
+            if self.trial.w == p.w {
+                break;
+            }
             let ok = match tangent.as_deref_mut() {
                 Some(t) => self.restore_trial(cx, t),
                 None => true,
@@ -564,6 +576,14 @@ impl Inner {
                 0.0
             };
             if evaluated && sufficient_decrease(p, &self.trial, settings.armijo, slack) {
+                accepted = true;
+                break;
+            }
+            if alpha == 1.0
+                && evaluated
+                && tangent.is_none()
+                && self.judged_by_gradient(cx, merit, p)
+            {
                 accepted = true;
                 break;
             }
@@ -585,8 +605,9 @@ impl Inner {
         if !accepted {
             return None;
         }
-        // A corrected step is not extended: it is no longer along `d`.
-        if corrected {
+        // A corrected step is not extended: it is no longer along `d`;
+        // nor one that `Φ` could not judge.
+        if corrected || self.trial_gradient {
             return Some((alpha, trials + 1));
         }
         // A full step along a direction from a shifted matrix (negative
@@ -609,6 +630,32 @@ impl Inner {
             }
         }
         Some((alpha, trials))
+    }
+
+    /// The full step `self.trial` failed Armijo's test, but `Φ` cannot
+    /// judge it: the change it predicts, `∇Φ(p)ᵀ(w_t − w_p)`, is below
+    /// `Φ`'s rounding ([`rounding_slack`]), and `Φ` rose by no more than
+    /// the rounding of a sum of as many terms as variables
+    /// ([`noise_bound`]). The projected gradient judges it then: `true`
+    /// (with the trial's gradient evaluated) if its norm falls.
+    ///
+    /// Near a subproblem's minimizer at a large penalty, a Newton step's
+    /// decrease is far below `Φ`'s rounding while the projected gradient is
+    /// still above `ω`: on pkm-line-uniform at N = 1000 (ρ = 3e4) a step
+    /// predicting 4e-16 raised `Φ ≈ 11` by 2e-13, every shorter step too,
+    /// and the subproblem ended at its cap with the measure at 1.03e-6
+    /// against ω = 1e-6.
+    fn judged_by_gradient(&mut self, cx: &Context, merit: &mut Merit, p: &Point) -> bool {
+        let linear = first_order_change(p, &self.trial);
+        if linear.abs() > rounding_slack(p.phi)
+            || self.trial.phi - p.phi > noise_bound(p.phi, p.w.len())
+            || merit.gradient(cx.nlp, &mut self.trial).is_err()
+        {
+            return false;
+        }
+        self.trial_gradient = projected_gradient_norm(&self.trial, cx.lo, cx.hi)
+            < projected_gradient_norm(p, cx.lo, cx.hi);
+        self.trial_gradient
     }
 
     /// The full Newton step `self.trial = P(w + d)` failed Armijo's test:
@@ -690,7 +737,9 @@ impl Inner {
         p: &Point,
         tangent: Option<&mut Tangent>,
     ) -> Result<(), EvalError> {
-        merit.gradient(nlp, &mut self.trial)?;
+        if !std::mem::take(&mut self.trial_gradient) {
+            merit.gradient(nlp, &mut self.trial)?;
+        }
         for j in 0..p.w.len() {
             self.s[j] = self.trial.w[j] - p.w[j];
             self.y[j] = self.trial.grad[j] - p.grad[j];
@@ -764,6 +813,19 @@ fn first_order_change(p: &Point, t: &Point) -> f64 {
 /// sums hundreds of terms, each rounded.
 fn rounding_slack(phi: f64) -> f64 {
     10.0 * f64::EPSILON * phi.abs()
+}
+
+/// The rounding a sum of `n` terms of `Φ`'s size can carry at worst,
+/// `n ε|Φ|` (at least [`rounding_slack`]).
+fn noise_bound(phi: f64, n: usize) -> f64 {
+    rounding_slack(phi).max(n as f64 * f64::EPSILON * phi.abs())
+}
+
+/// The projected gradient's norm `‖w − P(w − ∇Φ)‖_∞` at `p`.
+fn projected_gradient_norm(p: &Point, lo: &[f64], hi: &[f64]) -> f64 {
+    (0..p.w.len()).fold(0.0f64, |m, j| {
+        m.max((p.w[j] - (p.w[j] - p.grad[j]).clamp(lo[j], hi[j])).abs())
+    })
 }
 
 #[cfg(test)]
@@ -856,6 +918,86 @@ mod tests {
         let mut worse = on_parabola(1.0 + 2e-3);
         worse.phi += offset;
         assert!(!sufficient_decrease(&p, &worse, 1e-4, slack));
+    }
+
+    /// `Φ = 1000 + Σ (x_j − 1)²` over 100 variables from `x_j = 1 − 10⁻⁷`,
+    /// each point's value raised by `raised(x)` as the rounding of a sum
+    /// of many terms might (a constant to the derivatives). The Newton
+    /// inner solve's stop and its iterations, to `ω = 10⁻¹²`.
+    fn noisy_bowl(raised: fn(f64) -> f64) -> InnerResult {
+        use crate::testproblems::auto::{AutoNlp, Functions};
+        use num_dual::DualNum;
+        struct Bowl(fn(f64) -> f64);
+        impl Functions for Bowl {
+            fn eval<T: DualNum<Primitive = f64> + Copy>(
+                &self,
+                x: &[T],
+                _: &mut [T],
+                _: &mut [T],
+            ) -> T {
+                let sum = x
+                    .iter()
+                    .fold(T::zero(), |a, &xj| a + (xj - 1.0) * (xj - 1.0));
+                sum + 1000.0 + (self.0)(x[0].re())
+            }
+        }
+        let n = 100;
+        let dims = crate::nlp::NlpDims {
+            n_vars: n,
+            n_eq: 0,
+            n_ineq: 0,
+        };
+        let mut nlp = AutoNlp::unbounded(Bowl(raised), dims);
+        nlp.x0 = vec![1.0 - 1e-7; n];
+        let mut merit = Merit::new(0, 0, 1.0, true);
+        let mut p = Point::new(n, 0, 0);
+        p.w = nlp.x0.clone();
+        merit.value(&nlp, &mut p).unwrap();
+        merit.gradient(&nlp, &mut p).unwrap();
+        let mut inner = Inner::new(n, 0, 0, 5, &vec![1.0; n]);
+        inner.enable_newton(&nlp);
+        inner
+            .solve(
+                &nlp,
+                &mut merit,
+                &mut p,
+                1e-12,
+                50,
+                &AldSettings::default(),
+                &Deadline::new(None),
+                None,
+                1e-12,
+                (0, &mut crate::observer::Silent),
+            )
+            .unwrap()
+    }
+
+    /// The Newton step to the bowl's minimizer predicts a decrease of
+    /// 2e-12, below `Φ`'s rounding (2.2e-12), and the minimizer's value
+    /// comes out 1.5e-11 high: within the rounding of a sum of 100 terms
+    /// (2.2e-11). Armijo's test refuses the step; the projected gradient,
+    /// which vanishes there, takes it: one iteration. Without that rule
+    /// each step is halved, and the gradient falls by half per iteration
+    /// (ω = 10⁻¹² after about 18). Raised by 1e-9, beyond rounding, the
+    /// full step is refused and the solve does not end in one step.
+    #[test]
+    fn a_step_the_merit_cannot_judge_is_judged_by_the_projected_gradient() {
+        let r = noisy_bowl(|x| if x == 1.0 { 1.5e-11 } else { 0.0 });
+        assert_eq!((r.stop, r.iterations), (InnerStop::Converged, 1));
+        let r = noisy_bowl(|x| if x == 1.0 { 1e-9 } else { 0.0 });
+        assert_eq!(r.stop, InnerStop::Converged);
+        assert!(r.iterations > 10, "{r:?}");
+    }
+
+    /// Every point but the start is raised by 1e-9, far above any decrease
+    /// a step makes: the search backtracks until the step no longer moves
+    /// the point. That trial passes Armijo's test with equality; taken, it
+    /// would repeat the iteration to the cap (50). The search fails
+    /// instead, and so does the retry from steepest descent.
+    #[test]
+    fn a_step_too_short_to_move_the_point_fails_the_line_search() {
+        let r = noisy_bowl(|x| if x == 1.0 - 1e-7 { 0.0 } else { 1e-9 });
+        assert_eq!((r.stop, r.iterations), (InnerStop::LineSearchFailed, 0));
     }
 
     /// On the box QP the Newton direction at the start pushes `x₁`, which
