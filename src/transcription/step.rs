@@ -167,10 +167,7 @@ impl StepModel<'_> {
     pub fn eval<T: Real>(&self, z: &[T], out: &mut [T]) {
         let n = self.robot.dof();
         let o = Outputs { n };
-        let (q0, rest) = z.split_at(n);
-        let (qd0, rest) = rest.split_at(n);
-        let (v, h) = rest.split_at(n);
-        let h = h[0];
+        let (q0, qd0, v, h) = split_inputs(z, n);
         // Exact double-integrator step (T4.54).
         double_integrator(z, &mut out[o.q_next(0)..o.rate_next(0)]);
         let (head, tail) = out.split_at_mut(1 + 2 * n);
@@ -216,14 +213,28 @@ impl StepModel<'_> {
 }
 
 /// The end state `x_{k+1} = (q_{k+1}, q̇_{k+1})` of a step from its inputs
+/// A step's inputs `z = (q_k, q̇_k, v_k, h_k)` for `n` joints.
+pub(crate) fn split_inputs<T: Copy>(z: &[T], n: usize) -> (&[T], &[T], &[T], T) {
+    let (q0, rest) = z.split_at(n);
+    let (qd0, rest) = rest.split_at(n);
+    let (v, h) = rest.split_at(n);
+    (q0, qd0, v, h[0])
+}
+
+/// The adjoints `(q̄_k, q̇̄_k, v̄_k)` of a step's inputs in `gz` (its
+/// `h̄_k`, the last entry, left out), for `n` joints.
+pub(crate) fn split_input_bars<T>(gz: &mut [T], n: usize) -> (&mut [T], &mut [T], &mut [T]) {
+    let (q0, rest) = gz.split_at_mut(n);
+    let (qd0, rest) = rest.split_at_mut(n);
+    let (v, _) = rest.split_at_mut(n);
+    (q0, qd0, v)
+}
+
 /// `z = (q_k, q̇_k, v_k, h_k)`: the exact double-integrator step (T4.54),
 /// `q_{k+1} = q_k + h q̇_k + ½ h² v_k`, `q̇_{k+1} = q̇_k + h v_k`.
 pub(crate) fn double_integrator<T: Real>(z: &[T], next: &mut [T]) {
     let n = (z.len() - 1) / 3;
-    let (q0, rest) = z.split_at(n);
-    let (qd0, rest) = rest.split_at(n);
-    let (v, h) = rest.split_at(n);
-    let h = h[0];
+    let (q0, qd0, v, h) = split_inputs(z, n);
     for j in 0..n {
         next[j] = q0[j] + h * qd0[j] + h * h * v[j] * 0.5;
         next[n + j] = qd0[j] + h * v[j];

@@ -10,7 +10,7 @@
 
 use num_dual::Dual64;
 
-use super::step::{double_integrator, Outputs, StepModel};
+use super::step::{double_integrator, split_input_bars, split_inputs, Outputs, StepModel};
 use crate::robot::{c, EndBars, ParallelManipulator, Real, Robot, SerialArm};
 
 /// The buffers of [`StepModel::weighted_gradient`] for a robot of `n`
@@ -68,14 +68,6 @@ impl HessianScratch {
             gz: vec![z; ni],
         }
     }
-}
-
-/// A step's inputs `z = (q_k, q̇_k, v_k, h_k)` for `n` joints.
-fn split_inputs<T: Copy>(z: &[T], n: usize) -> (&[T], &[T], &[T], T) {
-    let (q0, rest) = z.split_at(n);
-    let (qd0, rest) = rest.split_at(n);
-    let (v, h) = rest.split_at(n);
-    (q0, qd0, v, h[0])
 }
 
 impl StepModel<'_> {
@@ -226,9 +218,7 @@ impl StepModel<'_> {
             tau0_bar[j] = omega[o.tau_minus(j)];
             tau1_bar[j] = omega[o.tau_plus(j)];
         }
-        let (gq0, rest) = gz.split_at_mut(n);
-        let (gqd0, rest) = rest.split_at_mut(n);
-        let (gv, _) = rest.split_at_mut(n);
+        let (gq0, gqd0, gv) = split_input_bars(gz, n);
         // The cost's `det(JJᵀ) = (det J)²` at either end.
         let m0_bar = self.stage_cost_adjoint(q0, qd0, tau0, d0 * d0, l0_bar, gq0, gqd0, tau0_bar);
         let m1_bar = if self.quadrature == crate::ocp::Quadrature::Trapezoid {
@@ -287,9 +277,7 @@ impl StepModel<'_> {
             self.stage_cost_with(q1, qd1, tau1, || det1)
         });
         // Adjoints of the step's two ends.
-        let (gq0, rest) = gz.split_at_mut(n);
-        let (gqd0, rest) = rest.split_at_mut(n);
-        let (gv, _) = rest.split_at_mut(n);
+        let (gq0, gqd0, gv) = split_input_bars(gz, n);
         let zero = T::from(0.0);
         gq0.fill(zero);
         gqd0.fill(zero);

@@ -345,7 +345,8 @@ impl Inner {
                     Some(newton_ok) => newton_ok,
                     None => return stopped(InnerStop::LineSearchFailed),
                 };
-            let mut searched = self.line_search(&cx, merit, p, newton_ok, tangent.as_deref_mut());
+            let mut searched =
+                self.line_search(&cx, merit, p, pg, newton_ok, tangent.as_deref_mut());
             // A predicted model whose step the search cuts gives way to
             // the point's model: where the prediction is wrong (the arm's
             // collapsed grids), its steps were cut to 2⁻⁸ for thousands of
@@ -359,7 +360,7 @@ impl Inner {
                     Some(newton_ok) => newton_ok,
                     None => return stopped(InnerStop::LineSearchFailed),
                 };
-                searched = self.line_search(&cx, merit, p, newton_ok, tangent.as_deref_mut());
+                searched = self.line_search(&cx, merit, p, pg, newton_ok, tangent.as_deref_mut());
             }
             let Some((alpha, trials)) = searched else {
                 if !steepest_retry && !self.lbfgs.is_empty() {
@@ -535,12 +536,13 @@ impl Inner {
     /// Armijo backtracking along the projected path from `p` along
     /// `self.d` (`backtrack`), a full step from a shifted Newton matrix
     /// extended: the accepted step and the trial points it took, the point
-    /// in `self.trial`, or `None`.
+    /// in `self.trial`, or `None`. `pg` is `p`'s projected-gradient norm.
     fn line_search(
         &mut self,
         cx: &Context,
         merit: &mut Merit,
         p: &Point,
+        pg: f64,
         newton_ok: bool,
         mut tangent: Option<&mut Tangent>,
     ) -> Option<(f64, usize)> {
@@ -582,7 +584,7 @@ impl Inner {
             if alpha == 1.0
                 && evaluated
                 && tangent.is_none()
-                && self.judged_by_gradient(cx, merit, p)
+                && self.judged_by_gradient(cx, merit, p, pg)
             {
                 accepted = true;
                 break;
@@ -637,7 +639,8 @@ impl Inner {
     /// `Φ`'s rounding ([`rounding_slack`]), and `Φ` rose by no more than
     /// the rounding of a sum of as many terms as variables
     /// ([`noise_bound`]). The projected gradient judges it then: `true`
-    /// (with the trial's gradient evaluated) if its norm falls.
+    /// (with the trial's gradient evaluated) if its norm falls below `p`'s,
+    /// `pg`.
     ///
     /// Near a subproblem's minimizer at a large penalty, a Newton step's
     /// decrease is far below `Φ`'s rounding while the projected gradient is
@@ -645,7 +648,7 @@ impl Inner {
     /// predicting 4e-16 raised `Φ ≈ 11` by 2e-13, every shorter step too,
     /// and the subproblem ended at its cap with the measure at 1.03e-6
     /// against ω = 1e-6.
-    fn judged_by_gradient(&mut self, cx: &Context, merit: &mut Merit, p: &Point) -> bool {
+    fn judged_by_gradient(&mut self, cx: &Context, merit: &mut Merit, p: &Point, pg: f64) -> bool {
         let linear = first_order_change(p, &self.trial);
         if linear.abs() > rounding_slack(p.phi)
             || self.trial.phi - p.phi > noise_bound(p.phi, p.w.len())
@@ -653,8 +656,7 @@ impl Inner {
         {
             return false;
         }
-        self.trial_gradient = projected_gradient_norm(&self.trial, cx.lo, cx.hi)
-            < projected_gradient_norm(p, cx.lo, cx.hi);
+        self.trial_gradient = projected_gradient_norm(&self.trial, cx.lo, cx.hi) < pg;
         self.trial_gradient
     }
 
