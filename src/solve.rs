@@ -277,6 +277,132 @@ pub fn solve_by_grid_continuation(
     } else {
         (nlp.initial_point(), None)
     };
+    let mut r = second_solve(
+        nlp.as_ref(),
+        &w0,
+        warm,
+        &first,
+        1.0,
+        t0,
+        backend,
+        options,
+        observer,
+    )?;
+    r.message = format!(
+        "{}; grid continuation: the uniform grid first ({}, {} outer / {} inner iterations, {:.3} s)",
+        r.message, first.status, first.iterations_outer, first.iterations_inner, first.wall_time_s
+    );
+    Ok(r)
+}
+
+/// Solves `problem` by mesh refinement along `ladder`, increasing step
+/// counts below the problem's: the same problem on `ladder[0]` steps
+/// first (its step-length bounds scaled to match,
+/// [`crate::transcription::refine::coarse_problem`]), then each next grid
+/// and at last `problem` from the solution before, its motion and
+/// multipliers carried over ([`crate::transcription::refine`]), the ALD at
+/// the penalty that solve ended with. The record is the last solve's, its
+/// wall time every solve's, and its message says what the others took; a
+/// solve that does not converge leaves the next to start from its
+/// problem's own guess.
+pub fn solve_by_refinement(
+    problem: &Problem,
+    ladder: &[usize],
+    backend: &Backend,
+    options: &SolveOptions,
+    observer: &mut dyn Observer,
+) -> Result<SolveReport, SolveError> {
+    use crate::transcription::refine;
+    if ladder.is_empty() || ladder.windows(2).any(|w| w[0] >= w[1]) {
+        return Err(SolveError::Settings(format!(
+            "--refine-from {ladder:?}: give one or more step counts in increasing order"
+        )));
+    }
+    let grids = ladder
+        .iter()
+        .map(|&steps| refine::coarse_problem(problem, steps))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(SolveError::Settings)?;
+    let t0 = std::time::Instant::now();
+    let mut silent = trajbench_solvers::observer::Silent;
+    let mut last = solve(&grids[0], backend, options, &mut silent)?;
+    let mut notes = Vec::new();
+    for (i, next) in grids.iter().skip(1).chain([problem]).enumerate() {
+        let done = &grids[i];
+        notes.push(format!(
+            "{} steps ({}, {} outer / {} inner iterations, {:.3} s)",
+            done.grid.steps,
+            last.status,
+            last.iterations_outer,
+            last.iterations_inner,
+            last.wall_time_s
+        ));
+        let nlp = transcribe(next)?;
+        let (w0, warm) = if last.status == Status::Converged {
+            let from = transcribe(done)?;
+            let times = refine::node_times(&last.trajectory, next.grid.steps, next.grid.time_grid);
+            let w0 = refine::refined_point(&last.trajectory, &times, nlp.as_ref());
+            let m = refine::refined_multipliers(
+                from.as_ref(),
+                &last.w,
+                &last.multipliers,
+                &last.trajectory,
+                &times,
+                nlp.as_ref(),
+            )?;
+            (w0, Some(m))
+        } else {
+            (nlp.initial_point(), None)
+        };
+        let watch: &mut dyn Observer = if std::ptr::eq(next, problem) {
+            &mut *observer
+        } else {
+            &mut silent
+        };
+        let started = std::time::Instant::now();
+        // A defect of the finer grid is a fraction `N_done/N_next` of the
+        // coarser one's over the same motion: the penalty grows by the
+        // inverse, so that the same error costs the same.
+        let factor = next.grid.steps as f64 / done.grid.steps as f64;
+        let mut r = second_solve(
+            nlp.as_ref(),
+            &w0,
+            warm,
+            &last,
+            factor,
+            t0,
+            backend,
+            options,
+            watch,
+        )?;
+        r.wall_time_s = started.elapsed().as_secs_f64();
+        last = r;
+    }
+    last.wall_time_s = t0.elapsed().as_secs_f64();
+    last.message = format!(
+        "{}; mesh refinement: {}",
+        last.message,
+        notes.join(", then ")
+    );
+    Ok(last)
+}
+
+/// The next solve of a continuation from `first` (the continuation begun
+/// at `t0`): from `w0` and, when the first converged, its multipliers
+/// carried over (`warm`), within what is left of the time limit; its
+/// record's wall time is the whole continuation's.
+#[allow(clippy::too_many_arguments)]
+fn second_solve(
+    nlp: &dyn Transcription,
+    w0: &[f64],
+    warm: Option<Multipliers>,
+    first: &SolveReport,
+    penalty_factor: f64,
+    t0: std::time::Instant,
+    backend: &Backend,
+    options: &SolveOptions,
+    observer: &mut dyn Observer,
+) -> Result<SolveReport, SolveError> {
     let left = options.max_time.map(|t| t.saturating_sub(t0.elapsed()));
     let options = SolveOptions {
         max_time: left,
@@ -285,24 +411,14 @@ pub fn solve_by_grid_continuation(
     // From the first solve's multipliers the second continues at the
     // penalty they were accurate at (`Backend::continuing`), not at the
     // schedule's first: from ρ₀ = 30 its first subproblems pulled the
-    // uniform optimum away and the schedule climbed back (serial3r-line:
-    // 891 inner iterations against 238; docs/speed-history.md).
+    // first optimum away and the schedule climbed back (grid continuation
+    // on serial3r-line: 891 inner iterations against 238;
+    // docs/speed-history.md).
     let second = match warm {
-        Some(_) => backend.continuing(&first.history),
+        Some(_) => backend.continuing_scaled(&first.history, penalty_factor),
         None => backend.clone(),
     };
-    let mut r = solve_from(
-        nlp.as_ref(),
-        &w0,
-        warm.as_ref(),
-        &second,
-        &options,
-        observer,
-    )?;
+    let mut r = solve_from(nlp, w0, warm.as_ref(), &second, &options, observer)?;
     r.wall_time_s = t0.elapsed().as_secs_f64();
-    r.message = format!(
-        "{}; grid continuation: the uniform grid first ({}, {} outer / {} inner iterations, {:.3} s)",
-        r.message, first.status, first.iterations_outer, first.iterations_inner, first.wall_time_s
-    );
     Ok(r)
 }

@@ -80,12 +80,24 @@ impl Backend {
     /// 0.02–0.05 s from the earlier solve's). The other backends keep
     /// their settings.
     pub fn continuing(&self, history: &[crate::result::IterationRecord]) -> Backend {
+        self.continuing_scaled(history, 1.0)
+    }
+
+    /// As [`Backend::continuing`], the penalty multiplied by `factor` (a
+    /// refinement to `factor` times as many steps, whose defect rows are
+    /// each `1/factor` of the coarse ones: the same penalty on the same
+    /// motion).
+    pub fn continuing_scaled(
+        &self,
+        history: &[crate::result::IterationRecord],
+        factor: f64,
+    ) -> Backend {
         let last = history.last().and_then(|h| h.penalty);
         match (self, last) {
             (Backend::Ald(s), Some(rho)) if rho.is_finite() && rho > 0.0 => {
                 let mut s = s.clone();
                 let mut changes = s.schedule.take().unwrap_or_default();
-                changes.initial_penalty = Some(rho.min(s.max_penalty));
+                changes.initial_penalty = Some((rho * factor).min(s.max_penalty));
                 s.schedule = Some(changes);
                 Backend::Ald(s)
             }

@@ -92,12 +92,26 @@ pub struct SolveArgs {
     /// both solves'.
     #[arg(long, conflicts_with = "warm_start")]
     pub grid_continuation: bool,
+    /// Mesh refinement: solve the same problem on this many steps first
+    /// (fewer than the file's, the step-length bounds scaled to match) and
+    /// start the file's grid from that motion and its multipliers, read as
+    /// functions of time. Several increasing counts (`30,100,300`) make a
+    /// ladder, each grid started from the one before. The record is the
+    /// last solve's; its wall time is every solve's. Not for problems with
+    /// via points.
+    #[arg(
+        long,
+        value_name = "STEPS",
+        value_delimiter = ',',
+        conflicts_with_all = ["warm_start", "grid_continuation"]
+    )]
+    pub refine_from: Vec<usize>,
     /// Start from a trained online planner's plan (a model that `nefumop
     /// train` wrote): its motion from the problem's start to its target,
     /// as the initial guess in place of the file's `[initial_guess]`
     /// (docs/formulation.md §5), with the least-squares multipliers at
     /// that point; stderr says how far the plan ends from the target.
-    #[arg(long, value_name = "MODEL", conflicts_with_all = ["warm_start", "grid_continuation"])]
+    #[arg(long, value_name = "MODEL", conflicts_with_all = ["warm_start", "grid_continuation", "refine_from"])]
     pub guess_from: Option<PathBuf>,
     /// Print one JSON object (the full record, trajectory included) on
     /// stdout instead of the summary.
@@ -221,10 +235,19 @@ pub(super) fn run(args: &SolveArgs) -> ExitCode {
             return ExitCode::from(EXIT_FAILURE);
         }
     };
-    if args.grid_continuation {
-        return match trajbench::solve::solve_by_grid_continuation(
-            &problem, &backend, &options, observer,
-        ) {
+    if args.grid_continuation || !args.refine_from.is_empty() {
+        let solved = if args.refine_from.is_empty() {
+            trajbench::solve::solve_by_grid_continuation(&problem, &backend, &options, observer)
+        } else {
+            trajbench::solve::solve_by_refinement(
+                &problem,
+                &args.refine_from,
+                &backend,
+                &options,
+                observer,
+            )
+        };
+        return match solved {
             Ok(mut report) => {
                 report.overrides = args.set.given();
                 finish(args, report)

@@ -6,6 +6,7 @@
 
 pub mod layout;
 mod multiple_shooting;
+pub mod refine;
 pub mod rows;
 mod shared;
 mod single_shooting;
