@@ -301,10 +301,11 @@ pub fn solve_by_grid_continuation(
 /// [`crate::transcription::refine::coarse_problem`]), then each next grid
 /// and at last `problem` from the solution before, its motion and
 /// multipliers carried over ([`crate::transcription::refine`]), the ALD at
-/// the penalty that solve ended with. The record is the last solve's, its
-/// wall time every solve's, and its message says what the others took; a
-/// solve that does not converge leaves the next to start from its
-/// problem's own guess.
+/// the penalty that solve ended with times the ratio of the step counts.
+/// The record is the last solve's, but its iteration counts (outer, inner,
+/// QP) and wall time are every solve's, and its message says what each
+/// coarser solve took; a solve that does not converge leaves the next to
+/// start from its problem's own guess.
 pub fn solve_by_refinement(
     problem: &Problem,
     ladder: &[usize],
@@ -327,7 +328,11 @@ pub fn solve_by_refinement(
     let mut silent = trajbench_solvers::observer::Silent;
     let mut last = solve(&grids[0], backend, options, &mut silent)?;
     let mut notes = Vec::new();
+    let mut counts = (0, 0, 0);
     for (i, next) in grids.iter().skip(1).chain([problem]).enumerate() {
+        counts.0 += last.iterations_outer;
+        counts.1 += last.iterations_inner;
+        counts.2 += last.iterations_qp;
         let done = &grids[i];
         notes.push(format!(
             "{} steps ({}, {} outer / {} inner iterations, {:.3} s)",
@@ -379,8 +384,11 @@ pub fn solve_by_refinement(
         last = r;
     }
     last.wall_time_s = t0.elapsed().as_secs_f64();
+    last.iterations_outer += counts.0;
+    last.iterations_inner += counts.1;
+    last.iterations_qp += counts.2;
     last.message = format!(
-        "{}; mesh refinement: {}",
+        "{}; mesh refinement: {} (the iteration counts are every grid's)",
         last.message,
         notes.join(", then ")
     );

@@ -180,6 +180,12 @@ fn a_refinement_ladder_solves_the_finer_grid() {
         "{}",
         r.message
     );
+    // The counts are every grid's: more than the last solve's own history.
+    assert!(
+        r.iterations_outer > r.history.len(),
+        "{}",
+        r.iterations_outer
+    );
     let cold = common::solve_with(&fine, SolverName::Ald);
     assert!(
         common::rel(r.objective, cold.objective) < 1e-4,

@@ -44,6 +44,16 @@ pub struct ScaleArgs {
     /// and ipopt where its library is installed (grids).
     #[arg(long, value_delimiter = ',')]
     pub solvers: Option<Vec<SolverName>>,
+    /// Backends that also run by mesh refinement (`solve --refine-from`),
+    /// beside their runs from the problem's guess: at N steps, each solves
+    /// the study's N from `--refine-from` up to below N first, every grid
+    /// started from the one before. Default: none.
+    #[arg(long, value_delimiter = ',')]
+    pub refined: Vec<SolverName>,
+    /// The coarsest grid of the refined runs (`--refined`); at this N and
+    /// below they solve the problem as it is.
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(2..))]
+    pub refine_from: u64,
     /// Transcriptions. Default: single-shooting,multiple-shooting.
     #[arg(long, value_delimiter = ',')]
     pub transcriptions: Option<Vec<TranscriptionKind>>,
@@ -113,7 +123,7 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
     };
     let study = run_study(&exe, &settings, swap.dir(), |pass, r| {
         eprintln!(
-            "{}{:<28} {:<18} {:<8} {:<22} {}",
+            "{}{:<28} {:<18} {:<14} {:<22} {}",
             if args.passes > 1 {
                 format!("pass {pass}  ")
             } else {
@@ -121,7 +131,7 @@ pub(super) fn run(args: &ScaleArgs) -> ExitCode {
             },
             r.case,
             r.transcription.label(),
-            r.solver,
+            r.method().to_string(),
             r.status,
             r.wall_time_s.map_or("—".into(), |w| format!("{w:.3} s"))
         );
@@ -193,5 +203,7 @@ fn settings(args: &ScaleArgs) -> Result<StudySettings, String> {
         transcriptions: args.transcriptions.clone().unwrap_or(transcriptions),
         max_time: args.max_time,
         passes: args.passes as usize,
+        refined: args.refined.clone(),
+        refine_from: args.refine_from as usize,
     })
 }

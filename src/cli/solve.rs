@@ -97,8 +97,8 @@ pub struct SolveArgs {
     /// start the file's grid from that motion and its multipliers, read as
     /// functions of time. Several increasing counts (`30,100,300`) make a
     /// ladder, each grid started from the one before. The record is the
-    /// last solve's; its wall time is every solve's. Not for problems with
-    /// via points.
+    /// last solve's; its wall time and iteration counts are every solve's.
+    /// Not for problems with via points.
     #[arg(
         long,
         value_name = "STEPS",

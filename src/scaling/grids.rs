@@ -83,7 +83,7 @@ fn combination(r: &ScaleRun) -> String {
         "{} grid, N = {}, `{}` ({})",
         r.time_grid.map_or("?", grid_label),
         r.steps,
-        r.solver,
+        r.method(),
         r.transcription.label()
     )
 }
@@ -98,15 +98,15 @@ fn figure(problem: &str, runs: &[&ScaleRun], best: f64) -> Result<String, String
     panel.x_axis = Axis::Log10;
     let mut solvers = Vec::new();
     for r in runs {
-        if !solvers.contains(&r.solver) {
-            solvers.push(r.solver);
+        if !solvers.contains(&r.method()) {
+            solvers.push(r.method());
         }
     }
     for s in solvers {
         for grid in [TimeGrid::Uniform, TimeGrid::Variable] {
             let mut pts: Vec<(usize, (f64, f64))> = runs
                 .iter()
-                .filter(|r| r.solver == s && r.time_grid == Some(grid))
+                .filter(|r| r.method() == s && r.time_grid == Some(grid))
                 .filter_map(|r| Some((r.steps, (r.wall_time_s?, gap(r, best)?.max(GAP_FLOOR)))))
                 .collect();
             pts.sort_by_key(|p| p.0);
@@ -120,7 +120,7 @@ fn figure(problem: &str, runs: &[&ScaleRun], best: f64) -> Result<String, String
             panel.series.push(
                 Series::new(
                     format!("{s} {}", grid_label(grid)),
-                    crate::report::solver_color(s),
+                    s.color(),
                     pts.into_iter().map(|p| p.1).collect(),
                 )
                 .styled(style),
@@ -211,24 +211,22 @@ fn growth_of(runs: &[&ScaleRun]) -> Growth {
 fn series<'a>(
     runs: &[&'a ScaleRun],
     grid: TimeGrid,
-    solver: crate::suite::SolverName,
+    solver: super::run::Method,
     t: crate::ocp::TranscriptionKind,
 ) -> Vec<&'a ScaleRun> {
     runs.iter()
         .copied()
-        .filter(|r| r.time_grid == Some(grid) && r.solver == solver && r.transcription == t)
+        .filter(|r| r.time_grid == Some(grid) && r.method() == solver && r.transcription == t)
         .collect()
 }
 
 /// The combinations of backend and transcription among `runs`, in the
 /// order run.
-fn combinations(
-    runs: &[&ScaleRun],
-) -> Vec<(crate::suite::SolverName, crate::ocp::TranscriptionKind)> {
+fn combinations(runs: &[&ScaleRun]) -> Vec<(super::run::Method, crate::ocp::TranscriptionKind)> {
     let mut out = Vec::new();
     for r in runs {
-        if !out.contains(&(r.solver, r.transcription)) {
-            out.push((r.solver, r.transcription));
+        if !out.contains(&(r.method(), r.transcription)) {
+            out.push((r.method(), r.transcription));
         }
     }
     out
@@ -304,7 +302,7 @@ fn variable_grid_answer(out: &mut String, study: &Study, problems: &[String]) {
     let all: Vec<&ScaleRun> = variable().collect();
     let mut passing = Vec::new();
     for (s, t) in combinations(&all) {
-        if s == SolverName::Ipopt {
+        if s.solver == SolverName::Ipopt {
             continue;
         }
         let holds = problems.iter().all(|p| {
@@ -332,7 +330,7 @@ fn variable_grid_answer(out: &mut String, study: &Study, problems: &[String]) {
         }));
         let ipopt: Vec<String> = combinations(&runs)
             .into_iter()
-            .filter(|(s, _)| *s == SolverName::Ipopt)
+            .filter(|(s, _)| *s == super::run::Method::plain(SolverName::Ipopt))
             .map(|(s, t)| {
                 let g = growth_of(&series(&runs, TimeGrid::Variable, s, t));
                 format!(
@@ -349,7 +347,7 @@ fn variable_grid_answer(out: &mut String, study: &Study, problems: &[String]) {
             match fastest {
                 Some(r) => format!(
                     "fastest converged at N = {n_max} on the variable grid: `{}` ({}), {} s, {} inner iterations",
-                    r.solver,
+                    r.method(),
                     r.transcription.label(),
                     r.wall_time_s.map_or("—".into(), secs),
                     r.iterations_inner.map_or("—".into(), |n| n.to_string())
@@ -377,7 +375,7 @@ fn run_table(out: &mut String, runs: &[&ScaleRun], best: f64) {
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.time_grid.map_or("?", grid_label),
             r.steps,
-            r.solver,
+            r.method(),
             r.transcription.label(),
             r.status,
             r.objective.map_or("—".into(), |j| format!("{j:.8}")),
@@ -475,6 +473,8 @@ mod tests {
             time_grid: Some(grid),
             transcription: TranscriptionKind::MultipleShooting,
             solver,
+            refined: false,
+            ladder: Vec::new(),
             n_vars: 10 * steps,
             status: status.into(),
             wall_time_s: Some(wall),
@@ -509,10 +509,11 @@ mod tests {
         }
     }
 
-    /// The answer names the backend that converges at the largest N of
-    /// every problem within the limit with iterations ∝ N^0.5, and not
-    /// the one whose iterations grow as N² nor the one too slow on one
-    /// problem; the growth table gives the exponents fitted to the runs.
+    /// The answer names the backends that converge at the largest N of
+    /// every problem within the limit with iterations ∝ N^0.5 or constant,
+    /// and not the one whose iterations grow as N² nor the one too slow on
+    /// one problem (whose refined runs are a method of their own); the
+    /// growth table gives the exponents fitted to the runs.
     #[test]
     fn the_variable_grid_answer_follows_the_runs() {
         use SolverName::{Ald, Ipopt, Sqp};
@@ -539,21 +540,27 @@ mod tests {
                     0.1 * k,
                     (10.0 * k * k) as usize,
                 ));
-                // The SQP is too slow at N = 100 on problem b only.
+                // The SQP is too slow at N = 100 on problem b only; by
+                // mesh refinement it is not.
                 let wall = if p == "b" && n == 100 { 20.0 } else { 1.0 };
                 runs.push(run(p, v, n, Sqp, "converged", wall, 5));
+                let mut refined = run(p, v, n, Sqp, "converged", 0.5, 4);
+                refined.refined = true;
+                runs.push(refined);
             }
         }
         let s = study(runs);
         let mut out = String::new();
         variable_grid_answer(&mut out, &s, &["a".into(), "b".into()]);
         assert!(
-            out.contains("(fitted exponent ≤ 1): `ald` (multiple-shooting)."),
+            out.contains(
+                "(fitted exponent ≤ 1): `ald` (multiple-shooting), `sqp (refined)` (multiple-shooting)."
+            ),
             "{out}"
         );
         assert!(out.contains("iterations ∝ N^2.00"), "{out}");
         assert!(
-            out.contains("`ald` (multiple-shooting), 1.00 s, 31 inner"),
+            out.contains("`sqp (refined)` (multiple-shooting), 0.500 s, 4 inner"),
             "{out}"
         );
         let of_a: Vec<&ScaleRun> = s.runs.iter().filter(|r| r.case.starts_with("a-")).collect();

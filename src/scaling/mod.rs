@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 pub use cases::{Case, Sweep};
 pub use report::{fit_exponent, write_report};
-pub use run::ScaleRun;
+pub use run::{Method, ScaleRun};
 
 use crate::ocp::TranscriptionKind;
 use crate::suite::{Machine, SolverName};
@@ -54,6 +54,25 @@ pub struct StudySettings {
     /// every solve that ended within its time limit, and the fastest run
     /// of each is kept ([`run::keep_fastest`]).
     pub passes: usize,
+    /// The backends that also run by mesh refinement, and the coarsest
+    /// grid they start from: at N steps, the ladder of the study's step
+    /// counts from `refine_from` up to below N ([`ladder`]).
+    pub refined: Vec<SolverName>,
+    pub refine_from: usize,
+}
+
+/// The coarser grids a refined run of `steps` steps solves first: the
+/// study's step counts `study_steps` from `from` up to below `steps`
+/// (none at or below `from`, where the run is the problem's own solve).
+pub fn ladder(study_steps: &[usize], from: usize, steps: usize) -> Vec<usize> {
+    let mut out: Vec<usize> = study_steps
+        .iter()
+        .copied()
+        .filter(|&n| n >= from && n < steps)
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
 }
 
 /// A finished study, as saved in `runs.json`.
@@ -134,13 +153,32 @@ pub fn run_study(
     // What each run solved, to run it again: (case, transcription,
     // backend), or `None` for a run not to repeat (skipped, out of time or
     // failed).
-    let mut made: Vec<Option<(&Case, TranscriptionKind, SolverName)>> = Vec::new();
-    let once = |case: &Case, file: &Path, n_vars, t, s| {
-        run::repeated_if_short(|| run::run_one(exe, case, file, n_vars, t, s, settings.max_time))
+    let mut made: Vec<Option<(&Case, TranscriptionKind, Method)>> = Vec::new();
+    let once = |case: &Case, file: &Path, n_vars, t, m: Method| {
+        let ladder = if m.refined && case.sweep == Sweep::Steps {
+            ladder(&settings.steps, settings.refine_from, case.steps)
+        } else {
+            Vec::new()
+        };
+        run::repeated_if_short(|| {
+            run::run_one(exe, case, file, n_vars, t, m, &ladder, settings.max_time)
+        })
     };
-    // (sweep, base, transcription, solver) → the case that ended its sweep
+    let methods: Vec<Method> = settings
+        .solvers
+        .iter()
+        .map(|&solver| Method {
+            solver,
+            refined: false,
+        })
+        .chain(settings.refined.iter().map(|&solver| Method {
+            solver,
+            refined: true,
+        }))
+        .collect();
+    // (sweep, base, transcription, method) → the case that ended its sweep
     // (out of time, or failed), and why.
-    type Sweeping = (Sweep, String, TranscriptionKind, SolverName);
+    type Sweeping = (Sweep, String, TranscriptionKind, Method);
     let mut stopped: Vec<(Sweeping, String, &str)> = Vec::new();
     for case in &cases {
         let file = run::case_file(dir, case);
@@ -159,7 +197,12 @@ pub fn run_study(
             // large (single shooting at N = 1000 holds an 18-million-entry
             // Jacobian pattern).
             let n_vars = crate::transcription::variable_count(&p);
-            for &s in &settings.solvers {
+            // Refinement refines N: the arm sweep's cases have no coarser
+            // grid to come from.
+            for &s in methods
+                .iter()
+                .filter(|m| !m.refined || case.sweep == Sweep::Steps)
+            {
                 let key = (case.sweep, family.clone(), t, s);
                 let run = match stopped.iter().find(|(k, _, _)| *k == key) {
                     Some((_, smaller, why)) => {
@@ -250,4 +293,21 @@ pub fn load_study(dir: &Path) -> Result<Study, String> {
     let text = crate::fsio::read_capped(&path, crate::fsio::MAX_TEXT_FILE)
         .map_err(|e| format!("{}: {e}", path.display()))?;
     serde_json::from_str(&text).map_err(|e| format!("{}: not a scaling study: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ladder;
+
+    /// A refined run solves the study's coarser grids from `from` up; at
+    /// `from` and below it has none.
+    #[test]
+    fn a_refined_run_climbs_the_study_s_coarser_grids() {
+        let steps = [10, 30, 100, 300, 1000];
+        assert_eq!(ladder(&steps, 30, 1000), vec![30, 100, 300]);
+        assert_eq!(ladder(&steps, 30, 100), vec![30]);
+        assert!(ladder(&steps, 30, 30).is_empty());
+        assert!(ladder(&steps, 30, 10).is_empty());
+        assert_eq!(ladder(&[300, 30, 30], 10, 1000), vec![30, 300]);
+    }
 }

@@ -5,6 +5,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use super::run::Method;
 use super::{load_study, ScaleRun, Study, Sweep};
 use crate::ocp::TranscriptionKind;
 use crate::report::plot::{render, Axis, Panel, Series, Style};
@@ -83,11 +84,11 @@ pub(super) fn families(study: &Study) -> Vec<String> {
     out
 }
 
-fn solvers(study: &Study) -> Vec<SolverName> {
-    let mut out: Vec<SolverName> = Vec::new();
+fn methods(study: &Study) -> Vec<Method> {
+    let mut out: Vec<Method> = Vec::new();
     for r in &study.runs {
-        if !out.contains(&r.solver) {
-            out.push(r.solver);
+        if !out.contains(&r.method()) {
+            out.push(r.method());
         }
     }
     out
@@ -97,12 +98,12 @@ fn solvers(study: &Study) -> Vec<SolverName> {
 fn points(
     runs: &[&ScaleRun],
     t: TranscriptionKind,
-    s: SolverName,
+    s: Method,
     x: impl Fn(&ScaleRun) -> f64,
     y: impl Fn(&ScaleRun) -> Option<f64>,
 ) -> Vec<(f64, f64)> {
     runs.iter()
-        .filter(|r| r.transcription == t && r.solver == s)
+        .filter(|r| r.transcription == t && r.method() == s)
         .filter_map(|r| y(r).map(|v| (x(r), v)))
         .collect()
 }
@@ -122,10 +123,10 @@ fn figure(
     for p in &mut panels {
         p.x_axis = x_axis;
     }
-    for s in solvers(study) {
+    for s in methods(study) {
         for t in TRANSCRIPTIONS {
             let label = format!("{s} {}", short(t));
-            let color = crate::report::solver_color(s);
+            let color = s.color();
             let style = match t {
                 TranscriptionKind::SingleShooting => Style::Dashed,
                 TranscriptionKind::MultipleShooting => Style::Line,
@@ -158,7 +159,7 @@ fn run_table(out: &mut String, runs: &[&ScaleRun], x_name: &str, x: impl Fn(&Sca
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             x(r),
             r.transcription.label(),
-            r.solver,
+            r.method(),
             r.n_vars,
             r.status,
             match (r.iterations_outer, r.iterations_inner) {
@@ -175,11 +176,11 @@ fn run_table(out: &mut String, runs: &[&ScaleRun], x_name: &str, x: impl Fn(&Sca
 /// Why a backend's time per iteration grows as it does: the fitted
 /// exponent of each timed phase per inner iteration and its share at the
 /// largest N (from the runs' phase timings; empty if none were recorded).
-fn breakdown(runs: &[&ScaleRun], t: TranscriptionKind, s: SolverName) -> String {
+fn breakdown(runs: &[&ScaleRun], t: TranscriptionKind, s: Method) -> String {
     let mine: Vec<&&ScaleRun> = runs
         .iter()
         .filter(|r| {
-            r.transcription == t && r.solver == s && r.iterations_inner.is_some_and(|i| i > 0)
+            r.transcription == t && r.method() == s && r.iterations_inner.is_some_and(|i| i > 0)
         })
         .filter(|r| !r.timings.phases.is_empty())
         .collect();
@@ -259,12 +260,12 @@ fn breakdown(runs: &[&ScaleRun], t: TranscriptionKind, s: SolverName) -> String 
 /// converged up to the largest N (the fastest there on a tie), with its
 /// iteration counts along the sweep and how it ended beyond.
 fn furthest(runs: &[&ScaleRun], study: &Study) -> String {
-    let mut pick: Option<(usize, f64, SolverName, TranscriptionKind)> = None;
-    for s in solvers(study) {
+    let mut pick: Option<(usize, f64, Method, TranscriptionKind)> = None;
+    for s in methods(study) {
         for t in TRANSCRIPTIONS {
             let last = runs
                 .iter()
-                .filter(|r| r.solver == s && r.transcription == t && r.converged())
+                .filter(|r| r.method() == s && r.transcription == t && r.converged())
                 .max_by_key(|r| r.steps);
             if let Some(r) = last {
                 let key = (r.steps, r.wall_time_s.unwrap_or(f64::INFINITY));
@@ -279,7 +280,7 @@ fn furthest(runs: &[&ScaleRun], study: &Study) -> String {
     };
     let mine: Vec<&&ScaleRun> = runs
         .iter()
-        .filter(|r| r.solver == s && r.transcription == t)
+        .filter(|r| r.method() == s && r.transcription == t)
         .collect();
     let counts: Vec<String> = mine
         .iter()
@@ -322,7 +323,7 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
     let sqp = points(
         runs,
         TranscriptionKind::MultipleShooting,
-        SolverName::Sqp,
+        Method::plain(SolverName::Sqp),
         n_of,
         |r| r.time_per_iteration_s,
     );
@@ -341,20 +342,20 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
             Some(_) => "missed",
             None => "not measured (fewer than two runs)",
         },
-        breakdown(runs, TranscriptionKind::MultipleShooting, SolverName::Sqp),
+        breakdown(runs, TranscriptionKind::MultipleShooting, Method::plain(SolverName::Sqp)),
     );
     // 2. The best backend's total time, N_min to N_max: among trajbench's
     // own backends; IPOPT is the reference they are read against, not a
     // candidate.
-    let mut best: Option<(SolverName, TranscriptionKind, f64, Option<f64>)> = None;
-    for s in solvers(study)
+    let mut best: Option<(Method, TranscriptionKind, f64, Option<f64>)> = None;
+    for s in methods(study)
         .into_iter()
-        .filter(|&s| s != SolverName::Ipopt)
+        .filter(|s| s.solver != SolverName::Ipopt)
     {
         for t in TRANSCRIPTIONS {
             let conv: Vec<&&ScaleRun> = runs
                 .iter()
-                .filter(|r| r.solver == s && r.transcription == t && r.converged())
+                .filter(|r| r.method() == s && r.transcription == t && r.converged())
                 .collect();
             let at = |n: usize| {
                 conv.iter()
@@ -395,7 +396,7 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
                 },
                 exponent(per_it),
                 exponent(its),
-                if t == TranscriptionKind::MultipleShooting && s == SolverName::Sqp {
+                if t == TranscriptionKind::MultipleShooting && s == Method::plain(SolverName::Sqp) {
                     String::new() // said in the first target
                 } else {
                     breakdown(runs, t, s)
@@ -406,7 +407,7 @@ fn targets(out: &mut String, family: &str, runs: &[&ScaleRun], study: &Study) {
             let at_max: Vec<String> = runs
                 .iter()
                 .filter(|r| r.steps == n_max)
-                .map(|r| format!("{} {}: {}", r.solver, short(r.transcription), r.status))
+                .map(|r| format!("{} {}: {}", r.method(), short(r.transcription), r.status))
                 .collect();
             let _ = writeln!(
                 out,
@@ -477,7 +478,7 @@ pub fn write_report(dir: &Path) -> Result<(), String> {
         let _ = writeln!(out, "Fitted exponents in N:\n");
         let _ = writeln!(out, "| backend | transcription | wall time (converged) | time per iteration | peak memory |");
         let _ = writeln!(out, "|---|---|---:|---:|---:|");
-        for s in solvers(&study) {
+        for s in methods(&study) {
             for t in TRANSCRIPTIONS {
                 let n = |r: &ScaleRun| r.steps as f64;
                 let _ = writeln!(

@@ -17,6 +17,46 @@ use crate::solve::SolveReport;
 use crate::suite::SolverName;
 use trajbench_solvers::result::PhaseTimings;
 
+/// A backend and how it is started: from the problem's guess, or by mesh
+/// refinement (`solve --refine-from`) along the study's coarser step
+/// counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Method {
+    pub solver: SolverName,
+    pub refined: bool,
+}
+
+impl Method {
+    /// The method's color in the study's figures: its backend's, darker
+    /// when refined.
+    pub fn color(self) -> plotters::style::RGBColor {
+        let c = crate::report::solver_color(self.solver);
+        if self.refined {
+            plotters::style::RGBColor(c.0 / 2, c.1 / 2, c.2 / 2)
+        } else {
+            c
+        }
+    }
+
+    /// `solver` from the problem's guess.
+    pub fn plain(solver: SolverName) -> Self {
+        Self {
+            solver,
+            refined: false,
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.refined {
+            write!(f, "{} (refined)", self.solver)
+        } else {
+            write!(f, "{}", self.solver)
+        }
+    }
+}
+
 /// One run of the study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScaleRun {
@@ -30,6 +70,14 @@ pub struct ScaleRun {
     pub time_grid: Option<TimeGrid>,
     pub transcription: TranscriptionKind,
     pub solver: SolverName,
+    /// Whether the backend ran by mesh refinement (false in studies saved
+    /// before it), and the coarser step counts it solved first (empty where
+    /// the study has none coarser than its first: the solve is then the
+    /// problem's own).
+    #[serde(default)]
+    pub refined: bool,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ladder: Vec<usize>,
     /// Decision variables of the NLP.
     pub n_vars: usize,
     /// `converged`, another status of the solve, or `skipped` (the same
@@ -71,6 +119,14 @@ pub(super) fn one() -> usize {
 impl ScaleRun {
     pub fn converged(&self) -> bool {
         self.status == "converged"
+    }
+
+    /// The backend and how it was started.
+    pub fn method(&self) -> Method {
+        Method {
+            solver: self.solver,
+            refined: self.refined,
+        }
     }
 }
 
@@ -166,25 +222,33 @@ pub fn keep_fastest(kept: &mut ScaleRun, again: ScaleRun, pass: usize) {
     kept.passes = pass;
 }
 
-/// Solves `file` with `solver` in `transcription` once, in a child process
-/// of `exe` (the trajbench binary).
+/// Solves `file` with `method` in `transcription` once, in a child process
+/// of `exe` (the trajbench binary); a refined method along `ladder`, its
+/// coarser step counts (none: the problem's own solve).
+#[allow(clippy::too_many_arguments)]
 pub fn run_one(
     exe: &Path,
     case: &Case,
     file: &Path,
     n_vars: usize,
     transcription: TranscriptionKind,
-    solver: SolverName,
+    method: Method,
+    ladder: &[usize],
     max_time: f64,
 ) -> ScaleRun {
     let mut cmd = Command::new(exe);
     cmd.arg("solve")
         .arg(file)
-        .args(["--solver", solver.as_str()])
+        .args(["--solver", method.solver.as_str()])
         .args(["--transcription", transcription.label()])
         .args(["--max-time", &max_time.to_string()])
         .arg("--json");
-    let mut run = blank(case, n_vars, transcription, solver, "failed", String::new());
+    if !ladder.is_empty() {
+        let steps: Vec<String> = ladder.iter().map(|n| n.to_string()).collect();
+        cmd.args(["--refine-from", &steps.join(",")]);
+    }
+    let mut run = blank(case, n_vars, transcription, method, "failed", String::new());
+    run.ladder = ladder.to_vec();
     match run_child(cmd) {
         Err(e) => run.message = e,
         Ok((out, err, end)) => match (serde_json::from_str::<SolveReport>(&out), end) {
@@ -221,7 +285,7 @@ pub fn skipped(
     case: &Case,
     n_vars: usize,
     transcription: TranscriptionKind,
-    solver: SolverName,
+    method: Method,
     smaller: &str,
     why: &str,
 ) -> ScaleRun {
@@ -229,7 +293,7 @@ pub fn skipped(
         case,
         n_vars,
         transcription,
-        solver,
+        method,
         "skipped",
         format!("not run: {why} on {smaller}"),
     )
@@ -252,7 +316,7 @@ fn blank(
     case: &Case,
     n_vars: usize,
     transcription: TranscriptionKind,
-    solver: SolverName,
+    method: Method,
     status: &str,
     message: String,
 ) -> ScaleRun {
@@ -264,7 +328,9 @@ fn blank(
         steps: case.steps,
         time_grid: case.grid,
         transcription,
-        solver,
+        solver: method.solver,
+        refined: method.refined,
+        ladder: Vec::new(),
         n_vars,
         status: status.into(),
         wall_time_s: None,
@@ -304,7 +370,7 @@ mod tests {
             &case,
             68,
             TranscriptionKind::MultipleShooting,
-            SolverName::Sqp,
+            Method::plain(SolverName::Sqp),
             status,
             "converged".into(),
         );
