@@ -347,6 +347,21 @@ fn blank(
     }
 }
 
+/// The reports' account of the refined methods among `runs` (empty where
+/// there are none): what a backend marked *(refined)* did, and from which
+/// coarsest grid.
+pub fn refinement_note(runs: &[ScaleRun]) -> String {
+    if !runs.iter().any(|r| r.refined) {
+        return String::new();
+    }
+    match runs.iter().filter_map(|r| r.ladder.first()).min() {
+        Some(from) => format!(
+            " A backend marked *(refined)* ran by mesh refinement (`solve --refine-from`): at N steps it solved the same problem on the study's N from {from} up to below N first, each grid started from the one before, its motion and multipliers read in time (docs/formulation.md §3.1); its iterations and wall time are every grid's. At {from} steps and below it solved the problem as it is."
+        ),
+        None => " A backend marked *(refined)* would run by mesh refinement, but no case had a coarser grid to start from: it solved every problem as it is.".to_string(),
+    }
+}
+
 /// Where a case's problem file is written.
 pub fn case_file(dir: &Path, case: &Case) -> PathBuf {
     dir.join("problems").join(format!("{}.toml", case.name))
