@@ -117,6 +117,9 @@ pub enum SolveError {
     Transcription(#[from] crate::transcription::TranscriptionError),
     #[error("invalid solver settings: {0}")]
     Settings(String),
+    /// A refinement that cannot be made (`solve --refine-from`).
+    #[error("cannot refine: {0}")]
+    Refinement(String),
     #[error("the final point cannot be evaluated: {0}")]
     Evaluation(#[from] trajbench_solvers::EvalError),
 }
@@ -315,15 +318,17 @@ pub fn solve_by_refinement(
 ) -> Result<SolveReport, SolveError> {
     use crate::transcription::refine;
     if ladder.is_empty() || ladder.windows(2).any(|w| w[0] >= w[1]) {
-        return Err(SolveError::Settings(format!(
-            "--refine-from {ladder:?}: give one or more step counts in increasing order"
+        let given: Vec<String> = ladder.iter().map(|n| n.to_string()).collect();
+        return Err(SolveError::Refinement(format!(
+            "--refine-from {}: give one or more step counts in increasing order",
+            given.join(",")
         )));
     }
     let grids = ladder
         .iter()
         .map(|&steps| refine::coarse_problem(problem, steps))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(SolveError::Settings)?;
+        .map_err(SolveError::Refinement)?;
     let t0 = std::time::Instant::now();
     let mut silent = trajbench_solvers::observer::Silent;
     let mut last = solve(&grids[0], backend, options, &mut silent)?;

@@ -233,9 +233,10 @@ fn a_refinement_that_cannot_be_made_is_refused_with_the_reason() {
             .unwrap_err()
             .to_string()
     };
+    assert!(refuse(&p, &[30]).starts_with("cannot refine: --refine-from 30:"));
     assert!(refuse(&p, &[30]).contains("fewer than the problem's 30"));
     assert!(refuse(&p, &[1]).contains("at least 2 steps"));
-    assert!(refuse(&p, &[20, 10]).contains("increasing order"));
+    assert!(refuse(&p, &[20, 10]).contains("--refine-from 20,10: give one or more"));
     assert!(refuse(&p, &[]).contains("increasing order"));
     let via = common::bundled_problem("serial3r-via");
     assert!(refuse(&via, &[10]).contains("via points"));
