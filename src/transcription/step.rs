@@ -212,7 +212,6 @@ impl StepModel<'_> {
     }
 }
 
-/// The end state `x_{k+1} = (q_{k+1}, q̇_{k+1})` of a step from its inputs
 /// A step's inputs `z = (q_k, q̇_k, v_k, h_k)` for `n` joints.
 pub(crate) fn split_inputs<T: Copy>(z: &[T], n: usize) -> (&[T], &[T], &[T], T) {
     let (q0, rest) = z.split_at(n);
@@ -230,6 +229,7 @@ pub(crate) fn split_input_bars<T>(gz: &mut [T], n: usize) -> (&mut [T], &mut [T]
     (q0, qd0, v)
 }
 
+/// The end state `x_{k+1} = (q_{k+1}, q̇_{k+1})` of a step from its inputs
 /// `z = (q_k, q̇_k, v_k, h_k)`: the exact double-integrator step (T4.54),
 /// `q_{k+1} = q_k + h q̇_k + ½ h² v_k`, `q̇_{k+1} = q̇_k + h v_k`.
 pub(crate) fn double_integrator<T: Real>(z: &[T], next: &mut [T]) {
