@@ -291,6 +291,7 @@ pub fn solve_by_grid_continuation(
         options,
         observer,
     )?;
+    r.wall_time_s = t0.elapsed().as_secs_f64();
     r.message = format!(
         "{}; grid continuation: the uniform grid first ({}, {} outer / {} inner iterations, {:.3} s)",
         r.message, first.status, first.iterations_outer, first.iterations_inner, first.wall_time_s
@@ -350,14 +351,11 @@ pub fn solve_by_refinement(
         let nlp = transcribe(next)?;
         let (w0, warm) = if last.status == Status::Converged {
             let from = transcribe(done)?;
-            let times = refine::node_times(&last.trajectory, next.grid.steps, next.grid.time_grid);
-            let w0 = refine::refined_point(&last.trajectory, &times, nlp.as_ref());
-            let m = refine::refined_multipliers(
+            let (w0, m) = refine::refined_start(
                 from.as_ref(),
                 &last.w,
                 &last.multipliers,
                 &last.trajectory,
-                &times,
                 nlp.as_ref(),
             )?;
             (w0, Some(m))
@@ -369,12 +367,11 @@ pub fn solve_by_refinement(
         } else {
             &mut silent
         };
-        let started = std::time::Instant::now();
         // A defect of the finer grid is a fraction `N_done/N_next` of the
         // coarser one's over the same motion: the penalty grows by the
         // inverse, so that the same error costs the same.
         let factor = next.grid.steps as f64 / done.grid.steps as f64;
-        let mut r = second_solve(
+        last = second_solve(
             nlp.as_ref(),
             &w0,
             warm,
@@ -385,8 +382,6 @@ pub fn solve_by_refinement(
             options,
             watch,
         )?;
-        r.wall_time_s = started.elapsed().as_secs_f64();
-        last = r;
     }
     last.wall_time_s = t0.elapsed().as_secs_f64();
     last.iterations_outer += counts.0;
@@ -402,8 +397,8 @@ pub fn solve_by_refinement(
 
 /// The next solve of a continuation from `first` (the continuation begun
 /// at `t0`): from `w0` and, when the first converged, its multipliers
-/// carried over (`warm`), within what is left of the time limit; its
-/// record's wall time is the whole continuation's.
+/// carried over (`warm`), within what is left of the time limit, the ALD
+/// at `first`'s last penalty times `penalty_factor`.
 #[allow(clippy::too_many_arguments)]
 fn second_solve(
     nlp: &dyn Transcription,
@@ -431,7 +426,5 @@ fn second_solve(
         Some(_) => backend.continuing_scaled(&first.history, penalty_factor),
         None => backend.clone(),
     };
-    let mut r = solve_from(nlp, w0, warm.as_ref(), &second, &options, observer)?;
-    r.wall_time_s = t0.elapsed().as_secs_f64();
-    Ok(r)
+    solve_from(nlp, w0, warm.as_ref(), &second, &options, observer)
 }

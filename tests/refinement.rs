@@ -35,14 +35,11 @@ fn coarse_solution(fine: &Problem, coarse: usize) -> (Problem, SolveReport) {
 fn refined(fine: &Problem, coarse: usize) -> (Box<dyn Transcription>, Vec<f64>, Multipliers) {
     let (p, r) = coarse_solution(fine, coarse);
     let (from, to) = (transcribe(&p).unwrap(), transcribe(fine).unwrap());
-    let times = refine::node_times(&r.trajectory, fine.grid.steps, fine.grid.time_grid);
-    let w = refine::refined_point(&r.trajectory, &times, to.as_ref());
-    let m = refine::refined_multipliers(
+    let (w, m) = refine::refined_start(
         from.as_ref(),
         &r.w,
         &r.multipliers,
         &r.trajectory,
-        &times,
         to.as_ref(),
     )
     .unwrap();
@@ -194,18 +191,14 @@ fn a_refinement_ladder_solves_the_finer_grid() {
         cold.objective
     );
     // The last solve started at the 30-step solve's final penalty × 3.
-    let (_, thirty) = {
-        let mut r30 = solve_by_refinement(
-            &refine::coarse_problem(&fine, 30).unwrap(),
-            &[10],
-            &backend,
-            &common::options(&fine),
-            &mut Silent,
-        )
-        .unwrap();
-        r30.message.clear();
-        ((), r30)
-    };
+    let thirty = solve_by_refinement(
+        &refine::coarse_problem(&fine, 30).unwrap(),
+        &[10],
+        &backend,
+        &common::options(&fine),
+        &mut Silent,
+    )
+    .unwrap();
     let ended = thirty.history.last().and_then(|h| h.penalty).unwrap();
     let trajbench_solvers::Backend::Ald(ran) = &r.settings else {
         panic!("{:?}", r.settings)

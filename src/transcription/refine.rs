@@ -57,6 +57,24 @@ pub fn coarse_problem(problem: &Problem, steps: usize) -> Result<Problem, String
     Ok(coarse)
 }
 
+/// The start of `to` from `from`'s solution `w` (multipliers `m`,
+/// trajectory `tr`): the point that flies the coarse motion through
+/// `to`'s nodes ([`node_times`], [`refined_point`]) and the multipliers
+/// carried to them ([`refined_multipliers`]).
+pub fn refined_start(
+    from: &dyn Transcription,
+    w: &[f64],
+    m: &Multipliers,
+    tr: &Trajectory,
+    to: &dyn Transcription,
+) -> Result<(Vec<f64>, Multipliers), EvalError> {
+    let grid = &to.problem().grid;
+    let times = node_times(tr, grid.steps, grid.time_grid);
+    let point = refined_point(tr, &times, to);
+    let multipliers = refined_multipliers(from, w, m, tr, &times, to)?;
+    Ok((point, multipliers))
+}
+
 /// The times of `steps + 1` nodes on the coarse trajectory `tr`'s grid:
 /// node `k` at the fractional coarse index `k·N_c/N` (exactly `k·T/N` on
 /// a uniform grid).
@@ -76,7 +94,8 @@ pub fn node_times(tr: &Trajectory, steps: usize, grid: TimeGrid) -> Vec<f64> {
 }
 
 /// The point of `to` (a problem of `times.len() − 1` steps) that flies the
-/// coarse trajectory `tr` through the node times `times` ([`node_times`]).
+/// coarse trajectory `tr` through the node times `times` ([`node_times`]),
+/// within `to`'s bounds.
 pub fn refined_point(tr: &Trajectory, times: &[f64], to: &dyn Transcription) -> Vec<f64> {
     let problem = to.problem();
     let n = problem.robot.dof();
@@ -86,19 +105,24 @@ pub fn refined_point(tr: &Trajectory, times: &[f64], to: &dyn Transcription) -> 
         TimeGrid::Uniform => vec![times[steps] / steps as f64; steps],
         TimeGrid::Variable => times.windows(2).map(|w| w[1] - w[0]).collect(),
     };
-    let (lo, hi) = acceleration_bounds(problem);
     let mut v = Vec::with_capacity(steps * n);
     for k in 0..steps {
         for j in 0..n {
-            let a = (nodes[k + 1].1[j] - nodes[k].1[j]) / h[k];
-            v.push(a.clamp(lo[j], hi[j]));
+            v.push((nodes[k + 1].1[j] - nodes[k].1[j]) / h[k]);
         }
     }
     let states: Vec<f64> = nodes
         .iter()
         .flat_map(|(q, qd)| q.iter().chain(qd).copied())
         .collect();
-    to.point(&Controls { v, h }, &states)
+    let mut w = to.point(&Controls { v, h }, &states);
+    for (x, (&lo, &hi)) in w
+        .iter_mut()
+        .zip(to.lower_bounds().iter().zip(to.upper_bounds()))
+    {
+        *x = x.clamp(lo, hi);
+    }
+    w
 }
 
 /// The multipliers of `to` from those of `from` at its solution `w`
@@ -285,13 +309,4 @@ fn shared_equalities(t: &dyn Transcription) -> usize {
         .iter()
         .filter(|r| r.family != Family::Defect)
         .count()
-}
-
-/// The acceleration bounds, `∓∞` where the problem gives none.
-fn acceleration_bounds(problem: &Problem) -> (Vec<f64>, Vec<f64>) {
-    let n = problem.robot.dof();
-    match &problem.limits.acceleration_max {
-        Some(a) => (a.iter().map(|x| -x).collect(), a.clone()),
-        None => (vec![f64::NEG_INFINITY; n], vec![f64::INFINITY; n]),
-    }
 }
