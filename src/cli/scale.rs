@@ -51,9 +51,13 @@ pub struct ScaleArgs {
     #[arg(long, value_delimiter = ',')]
     pub refined: Vec<SolverName>,
     /// The coarsest grid of the refined runs (`--refined`); at this N and
-    /// below they solve the problem as it is.
-    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(2..))]
-    pub refine_from: u64,
+    /// below they solve the problem as it is. Default: the study's smallest
+    /// N, so that a refined run at N solves every coarser N of the study
+    /// first (on the variable grids at N = 300 in multiple shooting, the
+    /// ALD from 10 took half the iterations it took from 30:
+    /// docs/speed-history.md).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(2..))]
+    pub refine_from: Option<u64>,
     /// Transcriptions. Default: single-shooting,multiple-shooting.
     #[arg(long, value_delimiter = ',')]
     pub transcriptions: Option<Vec<TranscriptionKind>>,
@@ -188,6 +192,9 @@ fn settings(args: &ScaleArgs) -> Result<StudySettings, String> {
     let mut steps = args.steps.clone().unwrap_or(steps);
     steps.sort_unstable();
     steps.dedup();
+    let refine_from = args
+        .refine_from
+        .map_or_else(|| steps.first().copied().unwrap_or(2), |n| n as usize);
     Ok(StudySettings {
         kind: args.study,
         bases: args.bases.clone().unwrap_or(bases),
@@ -204,6 +211,6 @@ fn settings(args: &ScaleArgs) -> Result<StudySettings, String> {
         max_time: args.max_time,
         passes: args.passes as usize,
         refined: args.refined.clone(),
-        refine_from: args.refine_from as usize,
+        refine_from,
     })
 }
