@@ -52,10 +52,11 @@ pub struct ScaleArgs {
     pub refined: Vec<SolverName>,
     /// The coarsest grid of the refined runs (`--refined`); at this N and
     /// below they solve the problem as it is. Default: the study's smallest
-    /// N, so that a refined run at N solves every coarser N of the study
-    /// first (on the variable grids at N = 300 in multiple shooting, the
-    /// ALD from 10 took half the iterations it took from 30:
-    /// docs/speed-history.md).
+    /// N of at least 2 steps, so that a refined run at N solves every
+    /// coarser N of the study first. On the variable grids at N = 300 in
+    /// multiple shooting the ALD then takes 758–1 854 inner iterations
+    /// where from 30 it took 2 172–5 144; on the uniform arm at N = 1000 it
+    /// takes more (docs/speed-history.md).
     #[arg(long, value_parser = clap::value_parser!(u64).range(2..))]
     pub refine_from: Option<u64>,
     /// Transcriptions. Default: single-shooting,multiple-shooting.
@@ -192,9 +193,10 @@ fn settings(args: &ScaleArgs) -> Result<StudySettings, String> {
     let mut steps = args.steps.clone().unwrap_or(steps);
     steps.sort_unstable();
     steps.dedup();
-    let refine_from = args
-        .refine_from
-        .map_or_else(|| steps.first().copied().unwrap_or(2), |n| n as usize);
+    let refine_from = args.refine_from.map_or_else(
+        || steps.iter().copied().find(|&n| n >= 2).unwrap_or(2),
+        |n| n as usize,
+    );
     Ok(StudySettings {
         kind: args.study,
         bases: args.bases.clone().unwrap_or(bases),
@@ -213,4 +215,33 @@ fn settings(args: &ScaleArgs) -> Result<StudySettings, String> {
         refined: args.refined.clone(),
         refine_from,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: ScaleArgs,
+    }
+
+    fn refine_from(extra: &[&str]) -> usize {
+        let argv = ["scale", "--refined", "ald", "--out", "out"];
+        let cli = Cli::try_parse_from(argv.iter().chain(extra)).unwrap();
+        settings(&cli.args).unwrap().refine_from
+    }
+
+    /// Refined runs start from the study's smallest N unless told.
+    #[test]
+    fn refined_runs_start_from_the_smallest_n_of_the_study() {
+        assert_eq!(refine_from(&[]), 10);
+        assert_eq!(refine_from(&["--study", "grids"]), 10);
+        assert_eq!(refine_from(&["--steps", "300,30,100"]), 30);
+        // One step is no coarse grid.
+        assert_eq!(refine_from(&["--steps", "1,10"]), 10);
+        assert_eq!(refine_from(&["--refine-from", "30"]), 30);
+    }
 }
