@@ -260,15 +260,17 @@ pub fn solve_by_grid_continuation(
     let t0 = std::time::Instant::now();
     let mut uniform = problem.clone();
     uniform.grid.time_grid = TimeGrid::Uniform;
-    let first = solve(
-        &uniform,
+    let from = transcribe(&uniform)?;
+    let first = solve_from(
+        from.as_ref(),
+        &from.initial_point(),
+        None,
         backend,
         options,
         &mut trajbench_solvers::observer::Silent,
     )?;
     let nlp = transcribe(problem)?;
     let (w0, warm) = if first.status == Status::Converged {
-        let from = transcribe(&uniform)?;
         let start = crate::warm::start_from(&first, nlp.as_ref()).map_err(SolveError::Settings)?;
         let m = crate::transcription::uniform_to_variable_multipliers(
             from.as_ref(),
@@ -332,7 +334,16 @@ pub fn solve_by_refinement(
         .map_err(SolveError::Refinement)?;
     let t0 = std::time::Instant::now();
     let mut silent = trajbench_solvers::observer::Silent;
-    let mut last = solve(&grids[0], backend, options, &mut silent)?;
+    // The transcription of the grid solved last.
+    let mut from = transcribe(&grids[0])?;
+    let mut last = solve_from(
+        from.as_ref(),
+        &from.initial_point(),
+        None,
+        backend,
+        options,
+        &mut silent,
+    )?;
     let mut notes = Vec::new();
     let mut counts = (0, 0, 0);
     for (i, next) in grids.iter().skip(1).chain([problem]).enumerate() {
@@ -350,7 +361,6 @@ pub fn solve_by_refinement(
         ));
         let nlp = transcribe(next)?;
         let (w0, warm) = if last.status == Status::Converged {
-            let from = transcribe(done)?;
             let (w0, m) = refine::refined_start(
                 from.as_ref(),
                 &last.w,
@@ -382,6 +392,7 @@ pub fn solve_by_refinement(
             options,
             watch,
         )?;
+        from = nlp;
     }
     last.wall_time_s = t0.elapsed().as_secs_f64();
     last.iterations_outer += counts.0;

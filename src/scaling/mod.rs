@@ -167,14 +167,9 @@ pub fn run_study(
     let methods: Vec<Method> = settings
         .solvers
         .iter()
-        .map(|&solver| Method {
-            solver,
-            refined: false,
-        })
-        .chain(settings.refined.iter().map(|&solver| Method {
-            solver,
-            refined: true,
-        }))
+        .copied()
+        .map(Method::plain)
+        .chain(settings.refined.iter().copied().map(Method::refined))
         .collect();
     // (sweep, base, transcription, method) → the case that ended its sweep
     // (out of time, or failed), and why.

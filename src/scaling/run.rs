@@ -45,6 +45,14 @@ impl Method {
             refined: false,
         }
     }
+
+    /// `solver` by mesh refinement.
+    pub fn refined(solver: SolverName) -> Self {
+        Self {
+            solver,
+            refined: true,
+        }
+    }
 }
 
 impl std::fmt::Display for Method {
