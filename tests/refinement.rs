@@ -15,11 +15,7 @@ use trajbench_solvers::{Multipliers, Status};
 fn at(name: &str, transcription: TranscriptionKind, steps: usize) -> Problem {
     let mut p = common::bundled_problem(name);
     p.grid.transcription = transcription;
-    let factor = p.grid.steps as f64 / steps as f64;
-    p.grid.steps = steps;
-    p.limits.step.min *= factor;
-    p.limits.step.max *= factor;
-    p
+    refine::on_steps(&p, steps)
 }
 
 /// The coarse solve of `fine` on `coarse` steps, converged.

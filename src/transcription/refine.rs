@@ -49,12 +49,19 @@ pub fn coarse_problem(problem: &Problem, steps: usize) -> Result<Problem, String
             problem.name
         ));
     }
-    let mut coarse = problem.clone();
-    coarse.grid.steps = steps;
-    let factor = n as f64 / steps as f64;
-    coarse.limits.step.min *= factor;
-    coarse.limits.step.max *= factor;
-    Ok(coarse)
+    Ok(on_steps(problem, steps))
+}
+
+/// `problem` on `steps` steps, its step-length bounds scaled by
+/// `N/steps` so that the same total times stay reachable (coarser or
+/// finer, unchecked).
+pub fn on_steps(problem: &Problem, steps: usize) -> Problem {
+    let mut p = problem.clone();
+    let factor = p.grid.steps as f64 / steps as f64;
+    p.grid.steps = steps;
+    p.limits.step.min *= factor;
+    p.limits.step.max *= factor;
+    p
 }
 
 /// The start of `to` from `from`'s solution `w` (multipliers `m`,
